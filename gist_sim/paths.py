@@ -1,0 +1,22 @@
+"""Where the project's bundled files live, found relative to the package."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+ASSETS_DIR = REPO_ROOT / "assets"
+HAND_XML = ASSETS_DIR / "shadow_hand" / "right_hand.xml"
+SCENES_DIR = REPO_ROOT / "scenes" / "bottle_caps"
+DATA_DIR = REPO_ROOT / "data"
+
+
+def shared_dir() -> Path | None:
+    """The read-only `shared/` folder beside the checkout (or `$GIST_SIM_SHARED`), if present.
+
+    Real glove recordings and the Menagerie hand live there; they are never part of the
+    project, so every user of this function must cope with `None`.
+    """
+    candidate = Path(os.environ.get("GIST_SIM_SHARED", REPO_ROOT.parent / "shared"))
+    return candidate if candidate.is_dir() else None
