@@ -4,11 +4,20 @@ Every reader normalises to one convention: flexion positive (closing a finger in
 the value). The channel map picks, per finger, the four channels the gist algorithm
 needs (paper Sec. 4, Fig. 3), each with a sign:
 v1 distal, v2 proximal-intermediate, v3 abduction (thumb: rotation), v4 MCP (thumb: abduction).
+
+`load(path)` reads any supported format (detected from the content, or named with
+`format=`); `save_csv` writes the project's canonical `cyberglove-csv`. Bad input raises
+`GloveDataError` naming the file, the line and the problem; suspicious but usable input
+(duplicated frames, saturated channels, missing sensors) gives a `GloveDataWarning`.
 """
 
 from __future__ import annotations
 
+import json
+import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -27,13 +36,25 @@ CYBERGLOVE_CHANNELS: tuple[str, ...] = (
     "palm_arch", "wrist_pitch", "wrist_yaw",
 )  # fmt: skip
 
+UNITS: tuple[str, ...] = ("raw", "rad", "deg")
+
+#: Raw CyberGlove counts are 8-bit: a channel at 0 or 255 has hit the end of its range.
+CYBERGLOVE_RAW_LIMITS: tuple[float, float] = (0.0, 255.0)
+
+#: Frame rate assumed for a cyberglove-csv without a `time_s` column (pass `rate_hz=` to change).
+DEFAULT_RATE_HZ = 100.0
+
 
 class GloveDataError(GistSimError):
     """A recording that cannot be read; the message names the file, the line and the problem."""
 
 
+class GloveDataWarning(UserWarning):
+    """A recording that loads but looks suspicious: repeated frames, saturated or absent sensors."""
+
+
 class SignedChannel(NamedTuple):
-    """One glove channel feeding one of v1..v4, with the sign that makes it follow the convention."""
+    """One glove channel feeding one of v1..v4, with the sign that fits the convention."""
 
     index: int
     sign: float = 1.0
@@ -62,7 +83,8 @@ class GloveRecording:
     """A glove recording normalised to flexion-positive values.
 
     `values` is float64 (N frames, C channels); `units` is "raw", "rad" or "deg";
-    `channel_map` is the map that fits these channels (used by `gist.extract` by default).
+    `channel_map` is the map that fits these channels (used by `gist.extract` by default);
+    `missing` names channels the glove has no sensor for (they hold a constant).
     """
 
     values: np.ndarray
@@ -72,13 +94,558 @@ class GloveRecording:
     source: str | None = None
     time_s: np.ndarray | None = None
     channel_map: ChannelMap = field(default_factory=lambda: dict(CYBERGLOVE_MAP))
+    format: str = "cyberglove-csv"
+    missing: tuple[str, ...] = ()
 
     @property
     def n_frames(self) -> int:
         return int(self.values.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        """Seconds from the first to the last frame."""
+        if self.time_s is not None:
+            return float(self.time_s[-1] - self.time_s[0])
+        return (self.n_frames - 1) / self.rate_hz
 
     def finger_values(self, finger: str, channel_map: ChannelMap | None = None) -> np.ndarray:
         """The (N, 4) signed v1..v4 source values of one finger (before differencing)."""
         mapping = (channel_map or self.channel_map)[finger]
         columns = [self.values[:, ch.index] * ch.sign for ch in mapping]
         return np.stack(columns, axis=1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Text tables with line numbers
+
+
+def _split(line: str, delimiter: str | None) -> list[str]:
+    return [cell.strip() for cell in line.split(delimiter)]
+
+
+def _read_lines(path: Path) -> list[tuple[int, str]]:
+    """Non-blank lines of a text file with their 1-based numbers; empty file is an error."""
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise GloveDataError(f"{path}: not a text file ({error.reason}); pass --format") from None
+    numbered = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip()]
+    if not numbered:
+        raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
+    return numbered
+
+
+def _parse_rows(
+    path: Path,
+    numbered: Sequence[tuple[int, str]],
+    delimiter: str | None,
+    n_columns: int,
+    usecols: Sequence[int] | None = None,
+    column_names: Sequence[str] | None = None,
+) -> np.ndarray:
+    """Parse numeric rows, each with exactly `n_columns` cells; errors name the line and cell.
+
+    numpy parses the whole block at once; only when that fails do we walk the rows to find
+    the first bad cell, so good files stay fast and bad files get a precise message.
+    """
+    for number, text in numbered:
+        found = len(_split(text, delimiter))
+        if found != n_columns:
+            raise GloveDataError(
+                f"{path}, line {number}: {found} columns, expected {n_columns} "
+                "(one value per column of the header)"
+            )
+    texts = [text for _, text in numbered]
+    try:
+        return np.loadtxt(texts, delimiter=delimiter, usecols=usecols, ndmin=2, dtype=np.float64)
+    except ValueError as error:
+        for number, text in numbered:
+            cells = _split(text, delimiter)
+            for position in usecols if usecols is not None else range(n_columns):
+                if not _is_number(cells[position]):
+                    name = column_names[position] if column_names else f"column {position + 1}"
+                    raise GloveDataError(
+                        f"{path}, line {number}: {cells[position]!r} in {name} is not a number"
+                    ) from None
+        raise GloveDataError(f"{path}: cannot parse the numbers ({error})") from None
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+# ---------------------------------------------------------------------------------------------
+# Checks shared by every reader
+
+
+@dataclass(frozen=True)
+class _Request:
+    """What the caller of `load` asked for, beyond the file: units, rate and channel map."""
+
+    units: str | None = None
+    rate_hz: float | None = None
+    channel_map: ChannelMap | None = None
+
+
+def _finish(
+    path: Path,
+    values: np.ndarray,
+    locate: Sequence[str],
+    request: _Request,
+    *,
+    channels: Sequence[str],
+    units: str,
+    fmt: str,
+    channel_map: ChannelMap | None,
+    time_s: np.ndarray | None = None,
+    rate_hz: float | None = None,
+    limits: tuple[float, float] | None = None,
+    missing: Sequence[str] = (),
+) -> GloveRecording:
+    """Validate decoded frames and wrap them; `locate[i]` says where frame i is in the file.
+
+    `channel_map` is the format's own map (None when the format cannot know one); the
+    caller's `request.channel_map` replaces it.
+    """
+    n = values.shape[0]
+    if n < 2:
+        raise GloveDataError(
+            f"{path}: {n} frame{'' if n == 1 else 's'}; a gist needs at least 2 frames"
+        )
+    bad = ~np.isfinite(values)
+    if bad.any():
+        frame, channel = np.argwhere(bad)[0]
+        raise GloveDataError(
+            f"{path}, {locate[frame]}: {values[frame, channel]} in {channels[channel]}; "
+            "fill or cut the gap (NaN and inf are not allowed)"
+        )
+    if time_s is not None:
+        rate_hz = _rate_from_time(path, time_s, locate)
+    rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
+    mapping = request.channel_map or channel_map
+    if mapping is None:
+        raise GloveDataError(
+            f"{path}: cannot tell which of its {len(channels)} channels are v1..v4 of each "
+            "finger; pass a channel map (--map map.json)"
+        )
+    validate_channel_map(mapping, len(channels), str(path))
+    _warn_repeats(path, values)
+    if limits is not None:
+        _warn_saturation(path, values, channels, limits)
+    if missing:
+        _warn_missing(path, channels, mapping, missing)
+    return GloveRecording(
+        values=np.ascontiguousarray(values, dtype=np.float64),
+        rate_hz=float(rate_hz),
+        channels=tuple(channels),
+        units=units,
+        source=str(path),
+        time_s=None if time_s is None else np.ascontiguousarray(time_s, dtype=np.float64),
+        channel_map=mapping,
+        format=fmt,
+        missing=tuple(missing),
+    )
+
+
+def _rate_from_time(path: Path, time_s: np.ndarray, locate: Sequence[str]) -> float:
+    """The frame rate from the median time step; time must be finite and never decrease."""
+    if not np.all(np.isfinite(time_s)):
+        frame = int(np.flatnonzero(~np.isfinite(time_s))[0])
+        raise GloveDataError(f"{path}, {locate[frame]}: timestamp {time_s[frame]} is not finite")
+    steps = np.diff(time_s)
+    backwards = np.flatnonzero(steps < 0)
+    if backwards.size:
+        i = int(backwards[0]) + 1
+        raise GloveDataError(
+            f"{path}, {locate[i]}: time goes backwards ({time_s[i]:g} s after "
+            f"{time_s[i - 1]:g} s); sort the frames or fix the clock"
+        )
+    step = float(np.median(steps))
+    if step <= 0:
+        raise GloveDataError(f"{path}: the timestamps do not advance; cannot tell the frame rate")
+    return 1.0 / step
+
+
+def short_repeats(values: np.ndarray, longest: int = 2) -> int:
+    """Frames identical to their predecessor in runs of at most `longest` between changes.
+
+    Over-polling a glove repeats a frame once or twice between real updates; a still hand
+    gives long runs of identical frames, which are data, not duplicates.
+    """
+    same = np.all(values[1:] == values[:-1], axis=1).astype(np.int8)
+    edges = np.diff(np.concatenate(([0], same, [0])))
+    lengths = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    return int(lengths[lengths <= longest].sum())
+
+
+def _warn(message: str) -> None:
+    warnings.warn(GloveDataWarning(message), stacklevel=4)
+
+
+def _warn_repeats(path: Path, values: np.ndarray) -> None:
+    repeats = short_repeats(values)
+    if repeats:
+        _warn(
+            f"{path}: {repeats} of {values.shape[0]} frames repeat the previous frame exactly "
+            "(the glove was polled faster than it updates); kept, so frame numbers match the file"
+        )
+
+
+def _warn_saturation(
+    path: Path, values: np.ndarray, channels: Sequence[str], limits: tuple[float, float]
+) -> None:
+    low, high = limits
+    counts = ((values <= low) | (values >= high)).sum(axis=0)
+    hit = [f"{channels[c]} {counts[c]}" for c in np.flatnonzero(counts)]
+    if hit:
+        _warn(
+            f"{path}: {int(counts.sum())} samples sit at the sensor limit {low:g} or {high:g} "
+            f"(saturated frames per channel: {', '.join(hit)})"
+        )
+
+
+def _warn_missing(
+    path: Path, channels: Sequence[str], channel_map: ChannelMap, missing: Sequence[str]
+) -> None:
+    missing_index = {channels.index(name) for name in missing}
+    affected = [
+        f"{finger} v{slot + 1}"
+        for finger, mapping in channel_map.items()
+        for slot, channel in enumerate(mapping)
+        if channel.index in missing_index
+    ]
+    _warn(
+        f"{path}: this glove has no sensor for {', '.join(missing)}; they read as a constant 0, "
+        f"so {', '.join(affected) or 'no mapped value'} carry no motion"
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Channel maps
+
+
+def validate_channel_map(channel_map: ChannelMap, n_channels: int, where: str = "map") -> None:
+    """Raise `GloveDataError` unless every finger has four signed channels below n_channels."""
+    absent = [finger for finger in FINGERS if finger not in channel_map]
+    if absent:
+        raise GloveDataError(f"{where}: the channel map has no entry for {', '.join(absent)}")
+    for finger in FINGERS:
+        mapping = channel_map[finger]
+        if len(mapping) != 4:
+            raise GloveDataError(
+                f"{where}: {finger} maps {len(mapping)} channels; give four (v1 v2 v3 v4)"
+            )
+        for slot, channel in enumerate(mapping):
+            if not 0 <= channel.index < n_channels:
+                raise GloveDataError(
+                    f"{where}: {finger} v{slot + 1} uses channel {channel.index}, but the "
+                    f"recording has channels 0..{n_channels - 1}"
+                )
+            if channel.sign not in (1.0, -1.0):
+                raise GloveDataError(
+                    f"{where}: {finger} v{slot + 1} has sign {channel.sign:g}; use 1 or -1"
+                )
+
+
+def map_by_name(channels: Sequence[str], names: dict[str, Sequence[str]]) -> ChannelMap:
+    """A channel map from channel names per finger; a leading '-' on a name flips its sign."""
+    return {
+        finger: tuple(  # type: ignore[misc]
+            SignedChannel(channels.index(name.lstrip("-")), -1.0 if name[0] == "-" else 1.0)
+            for name in names[finger]
+        )
+        for finger in FINGERS
+    }
+
+
+#: The default CyberGlove map by channel name: fits any glove whose channels carry these names.
+CYBERGLOVE_MAP_NAMES: dict[str, tuple[str, ...]] = {
+    finger: tuple(("-" if ch.sign < 0 else "") + CYBERGLOVE_CHANNELS[ch.index] for ch in mapping)
+    for finger, mapping in CYBERGLOVE_MAP.items()
+}
+
+
+def _map_for(channels: Sequence[str]) -> ChannelMap | None:
+    """The CyberGlove map by name when the channels carry its names, else None."""
+    needed = {name.lstrip("-") for names in CYBERGLOVE_MAP_NAMES.values() for name in names}
+    return map_by_name(channels, CYBERGLOVE_MAP_NAMES) if needed <= set(channels) else None
+
+
+def load_channel_map(path: str | Path, channels: Sequence[str] = CYBERGLOVE_CHANNELS) -> ChannelMap:
+    """Read a `--map` JSON file: `{"thumb": [[2, 1], [1, 1], [0, 1], [3, 1]], ...}`.
+
+    Each finger lists v1..v4; an entry is a channel index, a channel name (from `channels`),
+    or a pair [channel, sign] with sign 1 or -1 (default 1). Errors name the file and key.
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise GloveDataError(f"{path}: no such channel-map file") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise GloveDataError(f"{path}: not valid JSON ({error})") from None
+    if not isinstance(data, dict):
+        raise GloveDataError(f"{path}: the map must be a JSON object with one key per finger")
+    unknown = sorted(set(data) - set(FINGERS))
+    if unknown:
+        raise GloveDataError(
+            f"{path}: unknown finger {', '.join(unknown)}; the fingers are {', '.join(FINGERS)}"
+        )
+    channel_map: ChannelMap = {}
+    for finger in FINGERS:
+        if finger not in data:
+            raise GloveDataError(f"{path}: no entry for {finger}; give all five fingers")
+        entries = data[finger]
+        if not isinstance(entries, list) or len(entries) != 4:
+            raise GloveDataError(f"{path}: {finger} must list four channels (v1 v2 v3 v4)")
+        channel_map[finger] = tuple(  # type: ignore[assignment]
+            _map_entry(path, finger, slot, entry, channels) for slot, entry in enumerate(entries)
+        )
+    return channel_map
+
+
+def _map_entry(
+    path: Path, finger: str, slot: int, entry: object, channels: Sequence[str]
+) -> SignedChannel:
+    where = f"{path}: {finger} v{slot + 1}"
+    channel, sign = entry if isinstance(entry, list) and len(entry) == 2 else (entry, 1)
+    if isinstance(channel, str):
+        if channel not in channels:
+            raise GloveDataError(f"{where}: unknown channel name {channel!r}")
+        channel = channels.index(channel)
+    if isinstance(channel, bool) or not isinstance(channel, int) or channel < 0:
+        raise GloveDataError(
+            f"{where}: {entry!r} is not a channel; use an index, a name or [channel, sign]"
+        )
+    if isinstance(sign, bool) or sign not in (1, -1):
+        raise GloveDataError(f"{where}: sign {sign!r}; use 1 or -1")
+    return SignedChannel(channel, float(sign))
+
+
+# ---------------------------------------------------------------------------------------------
+# cyberglove-csv: the project's canonical format
+
+
+def _guess_units(values: np.ndarray) -> str:
+    """Whole numbers are raw counts; otherwise radians, or degrees beyond one turn."""
+    if values.size == 0 or np.all(values == np.round(values)):
+        return "raw"
+    return "deg" if np.max(np.abs(values[np.isfinite(values)])) > 2 * np.pi else "rad"
+
+
+def _read_cyberglove_csv(path: Path, request: _Request) -> GloveRecording:
+    numbered = _read_lines(path)
+    header_line, header_text = numbered[0]
+    header = _split(header_text, ",")
+    if _is_number(header[0]):
+        raise GloveDataError(
+            f"{path}, line {header_line}: no header row; start the file with "
+            f"'time_s,{CYBERGLOVE_CHANNELS[0]},{CYBERGLOVE_CHANNELS[1]},...'"
+        )
+    has_time = header[0].lower() == "time_s"
+    n_channels = len(header) - has_time
+    if n_channels != len(CYBERGLOVE_CHANNELS):
+        raise GloveDataError(
+            f"{path}, line {header_line}: the header has {n_channels} channel columns; "
+            f"cyberglove-csv needs the {len(CYBERGLOVE_CHANNELS)} CyberGlove channels in "
+            "stream order (after an optional time_s column)"
+        )
+    body = numbered[1:]
+    table = _parse_rows(path, body, ",", len(header), column_names=header)
+    values = table[:, 1:] if has_time else table
+    units = request.units or _guess_units(values)
+    return _finish(
+        path,
+        values,
+        [f"line {number}" for number, _ in body],
+        request,
+        channels=CYBERGLOVE_CHANNELS,
+        units=units,
+        fmt="cyberglove-csv",
+        channel_map=dict(CYBERGLOVE_MAP),
+        time_s=table[:, 0] if has_time else None,
+        limits=CYBERGLOVE_RAW_LIMITS if units == "raw" else None,
+    )
+
+
+def _cyberglove_stream(recording: GloveRecording) -> np.ndarray:
+    """The recording's values as the 22-channel CyberGlove stream, found by channel name."""
+    absent = [name for name in CYBERGLOVE_CHANNELS if name not in recording.channels]
+    if absent:
+        raise GloveDataError(
+            f"{recording.source or 'recording'}: cyberglove-csv holds the 22 CyberGlove "
+            f"channels, and this {recording.format} recording lacks {', '.join(absent[:4])}"
+            f"{'...' if len(absent) > 4 else ''}; save it with save_npz instead"
+        )
+    return recording.values[:, [recording.channels.index(n) for n in CYBERGLOVE_CHANNELS]]
+
+
+def save_csv(recording: GloveRecording, path: str | Path) -> Path:
+    """Write `recording` as canonical cyberglove-csv: header, `time_s`, the 22 channels.
+
+    Raw counts are written as integers, angles as shortest round-trip decimals, so
+    `load(save_csv(r, p))` gives back the same values, time and units (degrees are
+    recognised when some value exceeds 2 pi; otherwise load with units="deg"). The channel
+    map is not stored: the file reads back with the default CyberGlove map.
+    """
+    path = Path(path)
+    stream = _cyberglove_stream(recording)
+    time_s = recording.time_s
+    if time_s is None:
+        time_s = np.arange(recording.n_frames) / recording.rate_hz
+    if recording.units == "raw":
+        if not np.all(stream == np.round(stream)):
+            raise GloveDataError(
+                f"{recording.source or 'recording'}: units are raw but the values are not "
+                "whole counts; set units to 'rad' or 'deg'"
+            )
+        rows = [",".join(map(str, row)) for row in stream.astype(np.int64).tolist()]
+    else:
+        rows = [",".join(map(repr, row)) for row in stream.tolist()]
+    lines = ["time_s," + ",".join(CYBERGLOVE_CHANNELS)]
+    lines += [f"{t!r},{row}" for t, row in zip(time_s.tolist(), rows, strict=True)]
+    _write_atomically(path, "\n".join(lines) + "\n")
+    return path
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """Write via a temporary file beside `path`, so a failure never leaves half a file."""
+    temporary = path.with_name(path.name + ".part")
+    try:
+        temporary.write_text(text, encoding="utf-8")
+        temporary.replace(path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# npz: values, rate and channel names in a numpy archive
+
+
+def save_npz(recording: GloveRecording, path: str | Path) -> Path:
+    """Write any recording as `.npz` (values, rate_hz, channels, units, time_s if known)."""
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {
+        "values": recording.values,
+        "rate_hz": np.float64(recording.rate_hz),
+        "channels": np.array(recording.channels),
+        "units": np.array(recording.units),
+    }
+    if recording.time_s is not None:
+        arrays["time_s"] = recording.time_s
+    with path.open("wb") as stream:
+        np.savez(stream, **arrays)
+    return path
+
+
+def _read_npz(path: Path, request: _Request) -> GloveRecording:
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise GloveDataError(f"{path}: not a readable .npz archive ({error})") from None
+    with archive:
+        if "values" not in archive:
+            raise GloveDataError(
+                f"{path}: the archive has no 'values' array (it has {', '.join(archive.files)})"
+            )
+        values = np.asarray(archive["values"], dtype=np.float64)
+        if values.ndim != 2:
+            raise GloveDataError(f"{path}: 'values' has shape {values.shape}; expected (N, C)")
+        if "channels" in archive:
+            channels = tuple(str(c) for c in archive["channels"])
+        elif values.shape[1] == len(CYBERGLOVE_CHANNELS):
+            channels = CYBERGLOVE_CHANNELS
+        else:
+            channels = tuple(f"channel_{c}" for c in range(values.shape[1]))
+        if len(channels) != values.shape[1]:
+            raise GloveDataError(
+                f"{path}: 'values' has {values.shape[1]} columns but 'channels' names "
+                f"{len(channels)}"
+            )
+        stored_units = str(archive["units"]) if "units" in archive else None
+        time_s = np.asarray(archive["time_s"], dtype=np.float64) if "time_s" in archive else None
+        rate_hz = float(archive["rate_hz"]) if "rate_hz" in archive else None
+    if time_s is not None and time_s.shape != (values.shape[0],):
+        raise GloveDataError(f"{path}: 'time_s' has {time_s.size} entries for {len(values)} frames")
+    units = request.units or stored_units or _guess_units(values)
+    return _finish(
+        path,
+        values,
+        [f"frame {i}" for i in range(values.shape[0])],
+        request,
+        channels=channels,
+        units=units,
+        fmt="npz",
+        channel_map=_map_for(channels),
+        time_s=time_s,
+        rate_hz=rate_hz,
+        limits=CYBERGLOVE_RAW_LIMITS if units == "raw" and _map_for(channels) else None,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# load: pick the reader
+
+
+_READERS = {
+    "cyberglove-csv": _read_cyberglove_csv,
+    "npz": _read_npz,
+}
+
+#: Every format `load` reads, by the name `format=` / `--format` takes.
+FORMATS: tuple[str, ...] = tuple(_READERS)
+
+
+def detect_format(path: str | Path) -> str:
+    """Tell a recording's format from its content (magic bytes, header row, column count)."""
+    path = Path(path)
+    try:
+        with path.open("rb") as stream:
+            head = stream.read(4096)
+    except FileNotFoundError:
+        raise GloveDataError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise GloveDataError(f"{path}: is a folder; give a recording file") from None
+    if not head.strip():
+        raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
+    if head.startswith(b"PK\x03\x04"):
+        return "npz"
+    first = head.decode("utf-8", errors="replace").lstrip("\ufeff").strip().splitlines()[0]
+    if "thumb_rotation" in first.lower():
+        return "cyberglove-csv"
+    raise GloveDataError(
+        f"{path}: cannot tell the format from the content; pass --format "
+        f"(one of {', '.join(FORMATS)})"
+    )
+
+
+def load(
+    path: str | Path,
+    format: str | None = None,
+    units: str | None = None,
+    channel_map: ChannelMap | None = None,
+    rate_hz: float | None = None,
+) -> GloveRecording:
+    """Read a glove recording in any supported format, normalised to flexion positive.
+
+    `format` is one of FORMATS (default: detected from the content); `units` overrides the
+    units of formats that do not fix them (cyberglove-csv, npz, ninapro-mat); `channel_map`
+    replaces the format's own map; `rate_hz` sets the rate of files without timestamps.
+    Raises `GloveDataError` for unreadable input; warns with `GloveDataWarning`.
+    """
+    path = Path(path)
+    if format is None:
+        format = detect_format(path)
+    if format not in _READERS:
+        raise GloveDataError(f"unknown format {format!r}; use one of {', '.join(FORMATS)}")
+    if units is not None and units not in UNITS:
+        raise GloveDataError(f"unknown units {units!r}; use one of {', '.join(UNITS)}")
+    if rate_hz is not None and not rate_hz > 0:
+        raise GloveDataError(f"frame rate {rate_hz} Hz; it must be positive")
+    if not path.is_file():
+        raise GloveDataError(f"{path}: no such file")
+    return _READERS[format](path, _Request(units, rate_hz, channel_map))
