@@ -286,10 +286,10 @@
     <fixed name="rh_RFJ0"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="1"/></fixed>
     <fixed name="rh_LFJ0"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="1"/></fixed>
     <!-- J2 - J1 >= 0: the loop-back keeps the distal joint from leading the middle one. -->
-    <fixed name="rh_FFJ1_lag" range="0 1.5708"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="-1"/></fixed>
-    <fixed name="rh_MFJ1_lag" range="0 1.5708"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="-1"/></fixed>
-    <fixed name="rh_RFJ1_lag" range="0 1.5708"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="-1"/></fixed>
-    <fixed name="rh_LFJ1_lag" range="0 1.5708"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="-1"/></fixed>
+    <fixed name="rh_FFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="-1"/></fixed>
+    <fixed name="rh_MFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="-1"/></fixed>
+    <fixed name="rh_RFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="-1"/></fixed>
+    <fixed name="rh_LFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="-1"/></fixed>
   </tendon>
 
   <actuator>
