@@ -1,0 +1,511 @@
+"""Per-finger action gists from glove values (paper Sec. 3-4, Eq. 1-3, Fig. 3) and their consensus.
+
+Conventions (issue 2, Sec. 3), for one finger with source values x (N frames, v1..v4):
+
+* Node i is frame i for i >= 1 with v_i = x_i - x_{i-1}; frame 0 takes the label of frame 1.
+* s = sign(v2), or sign(v1) where v2 == 0. s < 0 opens (motions 1-4), s > 0 closes (5-8),
+  s == 0 is no kinetic motion. Quadrants have inclusive bounds, so a node on an axis counts
+  for both neighbours: 1/5 v3 >= 0, v4 >= 0; 2/6 v3 <= 0, v4 >= 0; 3/7 v3 <= 0, v4 <= 0;
+  4/8 v3 >= 0, v4 <= 0.
+* Eq. 1: I_i^j = |v1| + |v2| + |v3| + |v4| + eps for every motion j whose condition holds.
+* Eq. 2: P_i^j = sum_t I_t^j G(t, i, sigma) over all nodes (no wrap-around); the label is the
+  smallest j with P_i^j >= (1 - 1e-6) max_j P_i^j (ties within relative 1e-6 go to smaller j).
+  A finger with no kinetic node is idle throughout.
+* Eq. 3: I_i^9 = 1 where all four |v| <= deadband. Node i is idle when the mean of I^9 over
+  nodes [i - window//2, i - window//2 + window), clipped to the nodes 1..N-1, exceeds
+  `threshold`; the mean divides by the number of nodes left after clipping (frame 0 is no
+  node and never enters a window). Maximal idle runs shorter than sigma nodes are not idle.
+  Idle overrides the kinetic label.
+
+The production path (`extract_finger`) evaluates Eq. 2 with the Gaussian truncated at
+`TRUNCATE_SIGMAS` sigma as banded block matrix products: O(N) per finger, and because every
+term is non-negative its sums keep full relative precision, so it reproduces the direct
+O(N^2) evaluation (`reference_finger`) on every node within 6 sigma of a kinetic node. Nodes
+with no kinetic node within the truncation radius have no evidence (all P are 0); they take
+the label of the nearest node that has evidence (the earlier one when both are equally far).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
+
+IDLE = 9
+KINETIC_MOTIONS = 8
+#: Likelihoods within this relative distance of the maximum are ties (the smaller motion wins).
+TIE_RTOL = 1e-6
+#: The fast path truncates the Gaussian here; the tails beyond are below float precision
+#: relative to any node within 6 sigma of a kinetic node.
+TRUNCATE_SIGMAS = 12.0
+#: Smallest block of the banded evaluation (small blocks make slow matrix products).
+BLOCK_MIN = 256
+#: Version of the JSON schema written by `ActionGist.save`.
+SCHEMA = "gist-sim/action-gist"
+SCHEMA_VERSION = 1
+
+
+class Segment(NamedTuple):
+    """A maximal run of one motion over the half-open frame range [start, end)."""
+
+    motion: int
+    start: int
+    end: int
+
+
+class GistParams(NamedTuple):
+    """The extraction parameters (paper defaults: sigma 5, eps 0.05, threshold 0.9, d_sw 20)."""
+
+    sigma: float = 5.0
+    eps: float = 0.05
+    threshold: float = 0.9
+    window: int = 20
+    deadband: float = 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# The math: small pure functions shared by the production path and the reference.
+
+
+def node_differences(values: np.ndarray) -> np.ndarray:
+    """(N, 4) source values -> (4, N-1) differences v1..v4; column k is node k+1.
+
+    Channel-major, so that each of v1..v4 is a contiguous row.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] != 4 or values.shape[0] < 1:
+        raise ValueError(f"values must have shape (N >= 1, 4), got {values.shape}")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("values contain NaN or inf")
+    return np.diff(values.T, axis=1)
+
+
+def kinetic_intensities(diffs: np.ndarray, eps: float) -> np.ndarray:
+    """Eq. 1 with the Fig. 3 conditions: (4, M) node differences -> (8, M) intensities I^1..I^8.
+
+    Channel-major (row j-1 is motion j) so that each motion's row is contiguous.
+    """
+    v1, v2, v3, v4 = diffs
+    s = np.where(v2 != 0, v2, v1)
+    magnitude = np.abs(v1) + np.abs(v2) + np.abs(v3) + np.abs(v4) + eps
+    v3_up, v3_down, v4_up, v4_down = v3 >= 0, v3 <= 0, v4 >= 0, v4 <= 0
+    quadrants = (v3_up & v4_up, v3_down & v4_up, v3_down & v4_down, v3_up & v4_down)
+    out = np.empty((KINETIC_MOTIONS, diffs.shape[1]))
+    for row, direction in ((0, s < 0), (4, s > 0)):
+        directed = magnitude * direction
+        for offset, quadrant in enumerate(quadrants):
+            np.multiply(directed, quadrant, out=out[row + offset])
+    return out
+
+
+def gaussian(distance: np.ndarray, sigma: float) -> np.ndarray:
+    """G(t, i, sigma) of Eq. 2 as a function of t - i."""
+    return np.exp(-0.5 * (distance / sigma) ** 2) / (sigma * np.sqrt(2.0 * np.pi))
+
+
+def reference_likelihoods(intensities: np.ndarray, sigma: float) -> np.ndarray:
+    """Eq. 2 evaluated directly, every node against every node: O(M^2) time, O(M) memory.
+
+    (8, M) intensities -> (8, M) likelihoods P^1..P^8.
+    """
+    m = intensities.shape[1]
+    nodes = np.arange(m, dtype=np.float64)
+    out = np.empty_like(intensities)
+    rows = max(1, 2**22 // max(m, 1))
+    for start in range(0, m, rows):
+        stop = min(m, start + rows)
+        weights = gaussian(nodes[None, :] - nodes[start:stop, None], sigma)
+        out[:, start:stop] = intensities @ weights.T
+    return out
+
+
+def banded_likelihoods(intensities: np.ndarray, sigma: float) -> np.ndarray:
+    """Eq. 2 with the Gaussian truncated at TRUNCATE_SIGMAS sigma: O(M) time and memory.
+
+    The nodes are cut into blocks of at least twice the kernel radius R, so an output block
+    sees its own input block fully and only the last (first) R nodes of the block before
+    (after) it; the three contributions are dense Toeplitz matrix products, which BLAS runs
+    near peak speed. (8, M) intensities -> (8, M) likelihoods.
+    """
+    channels, m = intensities.shape
+    radius = max(1, int(np.ceil(TRUNCATE_SIGMAS * sigma)))
+    block = max(2 * radius, BLOCK_MIN)
+    n_blocks = -(-m // block)
+    padded = np.zeros((channels, (n_blocks + 2) * block))
+    padded[:, block : block + m] = intensities
+    blocks = padded.reshape(channels, n_blocks + 2, block)
+    inner = np.arange(block)
+    edge = np.arange(radius)
+    # Toeplitz matrices indexed [source offset, target offset], value G(source - target).
+    own = gaussian(inner[:, None] - inner[None, :], sigma)
+    own[np.abs(inner[:, None] - inner[None, :]) > radius] = 0.0
+    before = gaussian(edge[:, None] - edge[None, :] - radius, sigma) * (edge[:, None] >= edge)
+    after = gaussian(edge[:, None] - edge[None, :] + radius, sigma) * (edge[:, None] <= edge)
+    out = np.matmul(blocks[:, 1:-1], own)
+    out[:, :, :radius] += blocks[:, :-2, block - radius :] @ before
+    out[:, :, block - radius :] += blocks[:, 2:, :radius] @ after
+    return out.reshape(channels, n_blocks * block)[:, :m]
+
+
+def kinetic_labels(likelihoods: np.ndarray) -> np.ndarray:
+    """argmax_j P^j with the tie rule (smaller j within relative TIE_RTOL); 0 where all P are 0.
+
+    (8, M) likelihoods -> (M,) labels.
+    """
+    best = likelihoods.max(axis=0)
+    floor = best * (1.0 - TIE_RTOL)
+    labels = np.zeros(best.size, dtype=np.int64)
+    for j in range(KINETIC_MOTIONS, 0, -1):
+        labels[likelihoods[j - 1] >= floor] = j
+    labels[best <= 0.0] = 0
+    return labels
+
+
+def fill_from_nearest(labels: np.ndarray) -> np.ndarray:
+    """Replace 0 (no evidence) by the label of the nearest non-zero entry (the earlier on a tie)."""
+    known = labels != 0
+    if known.all() or not known.any():
+        return labels
+    index = np.arange(labels.size)
+    previous = np.maximum.accumulate(np.where(known, index, -1))
+    following = np.minimum.accumulate(np.where(known, index, labels.size)[::-1])[::-1]
+    use_previous = (previous >= 0) & (
+        (following >= labels.size) | (index - previous <= following - index)
+    )
+    return labels[np.where(use_previous, previous, following)]
+
+
+def idle_indicator(diffs: np.ndarray, deadband: float) -> np.ndarray:
+    """I^9 of Eq. 3: True where all four |v| <= deadband; (4, M) differences -> (M,)."""
+    v1, v2, v3, v4 = diffs
+    return (
+        (np.abs(v1) <= deadband)
+        & (np.abs(v2) <= deadband)
+        & ((np.abs(v3) <= deadband) & (np.abs(v4) <= deadband))
+    )
+
+
+def runs(labels: np.ndarray) -> list[Segment]:
+    """Maximal runs of equal labels as half-open ranges."""
+    if labels.size == 0:
+        return []
+    edges = np.flatnonzero(labels[1:] != labels[:-1]) + 1
+    starts = np.concatenate(([0], edges))
+    ends = np.concatenate((edges, [labels.size]))
+    return [Segment(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends, strict=True)]
+
+
+def idle_nodes(indicator: np.ndarray, threshold: float, window: int, min_run: float) -> np.ndarray:
+    """Eq. 3 plus the minimum-length rule: which nodes are idle.
+
+    The window of node k is [k - window//2, k - window//2 + window) clipped to the nodes;
+    its mean divides by the clipped length. Idle runs shorter than `min_run` nodes are dropped.
+    """
+    m = indicator.size
+    counts = np.concatenate(([0], np.cumsum(indicator, dtype=np.int64)))
+    k = np.arange(m)
+    lo = np.clip(k - window // 2, 0, m)
+    hi = np.clip(k - window // 2 + window, 0, m)
+    idle = (counts[hi] - counts[lo]) / (hi - lo) > threshold
+    for motion, start, end in runs(idle.astype(np.int8)):
+        if motion and end - start < min_run:
+            idle[start:end] = False
+    return idle
+
+
+def _finger_labels(
+    values: np.ndarray,
+    params: GistParams,
+    likelihoods: Callable[[np.ndarray, float], np.ndarray],
+) -> np.ndarray:
+    """The whole per-finger pipeline with a pluggable Eq. 2 evaluator."""
+    _check_params(params)
+    diffs = node_differences(values)
+    n_nodes = diffs.shape[1]
+    if not (diffs[0].any() or diffs[1].any()):
+        return np.full(n_nodes + 1, IDLE, dtype=np.int64)
+    intensities = kinetic_intensities(diffs, params.eps)
+    nodes = fill_from_nearest(kinetic_labels(likelihoods(intensities, params.sigma)))
+    idle = idle_nodes(
+        idle_indicator(diffs, params.deadband), params.threshold, params.window, params.sigma
+    )
+    nodes = np.where(idle, IDLE, nodes).astype(np.int64)
+    return np.concatenate((nodes[:1], nodes))
+
+
+def _check_params(params: GistParams) -> None:
+    if not params.sigma > 0:
+        raise ValueError(f"sigma must be > 0, got {params.sigma}")
+    if not params.eps > 0:
+        raise ValueError(f"eps must be > 0, got {params.eps}")
+    if int(params.window) != params.window or params.window < 1:
+        raise ValueError(f"window must be a positive integer, got {params.window}")
+    if params.deadband < 0:
+        raise ValueError(f"deadband must be >= 0, got {params.deadband}")
+
+
+def extract_finger(
+    values: np.ndarray,
+    sigma: float = 5.0,
+    eps: float = 0.05,
+    threshold: float = 0.9,
+    window: int = 20,
+    deadband: float = 0.0,
+) -> np.ndarray:
+    """Labels 1..9 for every frame of one finger's (N, 4) v1..v4 source values; O(N)."""
+    params = GistParams(sigma, eps, threshold, int(window), deadband)
+    return _finger_labels(values, params, banded_likelihoods)
+
+
+def reference_finger(
+    values: np.ndarray,
+    sigma: float = 5.0,
+    eps: float = 0.05,
+    threshold: float = 0.9,
+    window: int = 20,
+    deadband: float = 0.0,
+) -> np.ndarray:
+    """`extract_finger` with Eq. 2 evaluated directly in O(N^2): the reference for tests."""
+    params = GistParams(sigma, eps, threshold, int(window), deadband)
+    return _finger_labels(values, params, reference_likelihoods)
+
+
+# --------------------------------------------------------------------------------------------
+# The gist types.
+
+
+@dataclass(frozen=True, eq=False)
+class FingerGist:
+    """One finger's labels (N,) and their segments."""
+
+    labels: np.ndarray
+
+    @classmethod
+    def from_segments(cls, segments: Sequence[Sequence[int]]) -> FingerGist:
+        """Rebuild the labels from contiguous segments starting at frame 0."""
+        labels = np.empty(segments[-1][2] if segments else 0, dtype=np.int64)
+        for motion, start, end in segments:
+            labels[start:end] = motion
+        return cls(labels)
+
+    @cached_property
+    def segments(self) -> tuple[Segment, ...]:
+        return tuple(runs(self.labels))
+
+    @property
+    def motions(self) -> tuple[int, ...]:
+        """The meta-motion sequence (one entry per segment)."""
+        return tuple(s.motion for s in self.segments)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, FingerGist) and np.array_equal(self.labels, other.labels)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+class FingerConsensus(NamedTuple):
+    """How the trials agree on one finger of a consensus gist.
+
+    `agreement` is the fraction of trials whose (simplified) motion sequence equals the
+    consensus sequence; `disagreeing` names the others; `support[k]` counts the trials that
+    contain consensus segment k; `distances` is each trial's edit distance to the consensus.
+    """
+
+    agreement: float
+    disagreeing: tuple[str, ...]
+    support: tuple[int, ...]
+    distances: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class ConsensusInfo:
+    """Where a consensus gist came from: the trials, the method and per-finger agreement."""
+
+    trials: tuple[str, ...]
+    fingers: dict[str, FingerConsensus]
+    min_fraction: float
+    method: str = "medoid-lcs-majority"
+
+
+@dataclass(frozen=True)
+class ActionGist:
+    """Per-finger meta-motion labels of one recording (or the consensus of several)."""
+
+    fingers: dict[str, FingerGist]
+    params: GistParams
+    rate_hz: float
+    source: str | None = None
+    consensus: ConsensusInfo | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        lengths = {f.labels.size for f in self.fingers.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"fingers have different lengths: {sorted(lengths)}")
+
+    @property
+    def n_frames(self) -> int:
+        return next(iter(self.fingers.values())).labels.size if self.fingers else 0
+
+    def slice(self, start: int, end: int) -> ActionGist:
+        """The gist of frames [start, end) (e.g. only the twist phase of a demonstration)."""
+        if not 0 <= start < end <= self.n_frames:
+            raise ValueError(f"need 0 <= start < end <= {self.n_frames}, got [{start}, {end})")
+        fingers = {name: FingerGist(f.labels[start:end].copy()) for name, f in self.fingers.items()}
+        return ActionGist(fingers, self.params, self.rate_hz, self.source, self.consensus)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON document (schema in the README): labels stored as segments."""
+        doc: dict[str, Any] = {
+            "schema": SCHEMA,
+            "version": SCHEMA_VERSION,
+            "source": self.source,
+            "rate_hz": self.rate_hz,
+            "n_frames": self.n_frames,
+            "params": self.params._asdict(),
+            "fingers": {
+                name: {"segments": [list(s) for s in f.segments]}
+                for name, f in self.fingers.items()
+            },
+            "consensus": None,
+        }
+        if self.consensus is not None:
+            c = self.consensus
+            doc["consensus"] = {
+                "method": c.method,
+                "min_fraction": c.min_fraction,
+                "trials": list(c.trials),
+                "fingers": {
+                    name: {
+                        "agreement": fc.agreement,
+                        "disagreeing": list(fc.disagreeing),
+                        "support": list(fc.support),
+                        "distances": list(fc.distances),
+                    }
+                    for name, fc in c.fingers.items()
+                },
+            }
+        return doc
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> ActionGist:
+        """Inverse of `to_dict`; raises GistSimError on a document that is not a valid gist."""
+        try:
+            if doc.get("schema") != SCHEMA:
+                raise ValueError(f"'schema' is {doc.get('schema')!r}, expected {SCHEMA!r}")
+            if doc.get("version") != SCHEMA_VERSION:
+                raise ValueError(f"unsupported version {doc.get('version')!r}")
+            n_frames = int(doc["n_frames"])
+            fingers = {
+                name: FingerGist.from_segments(_checked_segments(f["segments"], n_frames, name))
+                for name, f in doc["fingers"].items()
+            }
+            p = doc["params"]
+            params = GistParams(
+                float(p["sigma"]),
+                float(p["eps"]),
+                float(p["threshold"]),
+                int(p["window"]),
+                float(p["deadband"]),
+            )
+            consensus = None
+            if doc.get("consensus") is not None:
+                c = doc["consensus"]
+                consensus = ConsensusInfo(
+                    trials=tuple(c["trials"]),
+                    fingers={
+                        name: FingerConsensus(
+                            float(fc["agreement"]),
+                            tuple(fc["disagreeing"]),
+                            tuple(int(x) for x in fc["support"]),
+                            tuple(int(x) for x in fc["distances"]),
+                        )
+                        for name, fc in c["fingers"].items()
+                    },
+                    min_fraction=float(c["min_fraction"]),
+                    method=c["method"],
+                )
+            return cls(fingers, params, float(doc["rate_hz"]), doc.get("source"), consensus)
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
+            problem = f"missing key {error}" if isinstance(error, KeyError) else str(error)
+            raise GistSimError(f"not a valid gist document: {problem}") from None
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the JSON document atomically (no partial file on failure)."""
+        _write_atomically(Path(path), lambda p: p.write_text(json.dumps(self.to_dict()) + "\n"))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> ActionGist:
+        """Read a gist JSON file; GistSimError names the file and the problem."""
+        path = Path(path)
+        try:
+            doc = json.loads(path.read_text())
+        except OSError as error:
+            raise GistSimError(f"{path}: cannot read gist file ({error.strerror})") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise GistSimError(f"{path}: not a JSON gist file ({error})") from None
+        if not isinstance(doc, dict):
+            raise GistSimError(f"{path}: not a gist file (top level is not an object)")
+        try:
+            return cls.from_dict(doc)
+        except GistSimError as error:
+            raise GistSimError(f"{path}: {error}") from None
+
+
+def _checked_segments(segments: Any, n_frames: int, finger: str) -> list[Segment]:
+    """Segments must be [motion 1..9, start, end] tiling [0, n_frames) in order."""
+    checked = [Segment(*(int(x) for x in s)) for s in segments]
+    position = 0
+    for s in checked:
+        if not 1 <= s.motion <= IDLE or s.start != position or s.end <= s.start:
+            raise ValueError(f"finger {finger!r}: bad segment {list(s)} at frame {position}")
+        position = s.end
+    if position != n_frames:
+        raise ValueError(f"finger {finger!r}: segments end at {position}, n_frames is {n_frames}")
+    return checked
+
+
+def _write_atomically(path: Path, write: Callable[[Path], None]) -> None:
+    """Write through a temporary file beside `path`, then rename; GistSimError on failure."""
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    except OSError as error:
+        raise GistSimError(f"cannot write {path}: {error.strerror}") from None
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except OSError as error:
+        raise GistSimError(f"cannot write {path}: {error.strerror}") from None
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def extract(
+    recording: GloveRecording,
+    channel_map: ChannelMap | None = None,
+    sigma: float = 5.0,
+    eps: float = 0.05,
+    threshold: float = 0.9,
+    window: int = 20,
+    deadband: float = 0.0,
+) -> ActionGist:
+    """The action gist of a recording: `extract_finger` for each of the five fingers."""
+    params = GistParams(float(sigma), float(eps), float(threshold), int(window), float(deadband))
+    channel_map = channel_map or recording.channel_map
+    fingers = {
+        name: FingerGist(extract_finger(recording.finger_values(name, channel_map), *params))
+        for name in FINGERS
+    }
+    source = None if recording.source is None else str(recording.source)
+    return ActionGist(fingers, params, float(recording.rate_hz), source)
