@@ -13,6 +13,8 @@ v1 distal, v2 proximal-intermediate, v3 abduction (thumb: rotation), v4 MCP (thu
 
 from __future__ import annotations
 
+import datetime
+import functools
 import json
 import warnings
 from collections.abc import Sequence
@@ -233,9 +235,10 @@ def _finish(
             "finger; pass a channel map (--map map.json)"
         )
     validate_channel_map(mapping, len(channels), str(path))
-    _warn_repeats(path, values)
+    _warn_repeats(path, values, rate_hz)
     if limits is not None:
-        _warn_saturation(path, values, channels, limits)
+        used = sorted({channel.index for fingers in mapping.values() for channel in fingers})
+        _warn_saturation(path, values, channels, limits, used)
     if missing:
         _warn_missing(path, channels, mapping, missing)
     return GloveRecording(
@@ -270,11 +273,11 @@ def _rate_from_time(path: Path, time_s: np.ndarray, locate: Sequence[str]) -> fl
     return 1.0 / step
 
 
-def short_repeats(values: np.ndarray, longest: int = 2) -> int:
-    """Frames identical to their predecessor in runs of at most `longest` between changes.
+def short_repeats(values: np.ndarray, longest: int) -> int:
+    """Frames identical to their predecessor, in runs of at most `longest` between changes.
 
-    Over-polling a glove repeats a frame once or twice between real updates; a still hand
-    gives long runs of identical frames, which are data, not duplicates.
+    Polling a glove faster than it updates repeats each frame a few times between real
+    updates; a still hand gives long runs of identical frames, which are data.
     """
     same = np.all(values[1:] == values[:-1], axis=1).astype(np.int8)
     edges = np.diff(np.concatenate(([0], same, [0])))
@@ -282,29 +285,39 @@ def short_repeats(values: np.ndarray, longest: int = 2) -> int:
     return int(lengths[lengths <= longest].sum())
 
 
+#: Runs of identical frames shorter than this count as over-polling, longer ones as stillness.
+REPEAT_RUN_S = 0.1
+
+
 def _warn(message: str) -> None:
     warnings.warn(GloveDataWarning(message), stacklevel=4)
 
 
-def _warn_repeats(path: Path, values: np.ndarray) -> None:
-    repeats = short_repeats(values)
+def _warn_repeats(path: Path, values: np.ndarray, rate_hz: float) -> None:
+    longest = max(2, round(REPEAT_RUN_S * rate_hz))
+    repeats = short_repeats(values, longest)
     if repeats:
         _warn(
             f"{path}: {repeats} of {values.shape[0]} frames repeat the previous frame exactly "
-            "(the glove was polled faster than it updates); kept, so frame numbers match the file"
+            f"in runs under {REPEAT_RUN_S:g} s (the glove was polled faster than it updates); "
+            "kept, so frame numbers match the file"
         )
 
 
 def _warn_saturation(
-    path: Path, values: np.ndarray, channels: Sequence[str], limits: tuple[float, float]
+    path: Path,
+    values: np.ndarray,
+    channels: Sequence[str],
+    limits: tuple[float, float],
+    used: Sequence[int],
 ) -> None:
     low, high = limits
-    counts = ((values <= low) | (values >= high)).sum(axis=0)
-    hit = [f"{channels[c]} {counts[c]}" for c in np.flatnonzero(counts)]
+    counts = ((values[:, used] <= low) | (values[:, used] >= high)).sum(axis=0)
+    hit = [f"{channels[used[c]]} {counts[c]}" for c in np.flatnonzero(counts)]
     if hit:
         _warn(
-            f"{path}: {int(counts.sum())} samples sit at the sensor limit {low:g} or {high:g} "
-            f"(saturated frames per channel: {', '.join(hit)})"
+            f"{path}: {int(counts.sum())} samples of mapped channels sit at the sensor limit "
+            f"{low:g} or {high:g} (saturated frames per channel: {', '.join(hit)})"
         )
 
 
@@ -588,12 +601,295 @@ def _read_npz(path: Path, request: _Request) -> GloveRecording:
 
 
 # ---------------------------------------------------------------------------------------------
+# Formats of published glove datasets
+
+
+def _fixed_units(path: Path, request: _Request, units: str, fmt: str) -> str:
+    """Formats that store one unit: refuse a contradicting `units=` instead of mislabelling."""
+    if request.units not in (None, units):
+        raise GloveDataError(
+            f"{path}: {fmt} files hold {units}; --units {request.units} does not apply"
+        )
+    return units
+
+
+def _with_constant(
+    values: np.ndarray, channels: Sequence[str], absent: Sequence[str]
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Append constant-zero columns for channels the glove has no sensor for."""
+    extra = np.zeros((values.shape[0], len(absent)))
+    return np.hstack([values, extra]), (*channels, *absent)
+
+
+#: DB-KS / CyberGlove manual order: the 22-value stream plus an unused index-abduction slot.
+DBKS_CHANNELS: tuple[str, ...] = (
+    *CYBERGLOVE_CHANNELS[:7], "index_absolute_abduction", *CYBERGLOVE_CHANNELS[7:]
+)  # fmt: skip
+
+#: The DIP slots the 18-sensor CyberGlove does not measure (DB-KS fills them with estimates).
+DBKS_ABSENT: tuple[str, ...] = ("index_dip", "middle_dip", "ring_dip", "little_dip")
+
+#: The DB-KS map: the CyberGlove map by name, so first v3 is slot 11, not 10.
+DBKS_MAP: ChannelMap = map_by_name(DBKS_CHANNELS, CYBERGLOVE_MAP_NAMES)
+
+
+def _wall_clock_seconds(table: np.ndarray) -> np.ndarray:
+    """Seconds since the first frame from DB-KS's year month day hour minute second columns."""
+    dates = table[:, :3].astype(np.int64)
+    days = np.array(
+        [_date_ordinal(*row) for row in dates.tolist()], dtype=np.float64
+    )  # few distinct dates; the cache keeps this fast
+    seconds = ((days * 24 + table[:, 3]) * 60 + table[:, 4]) * 60 + table[:, 5]
+    return seconds - seconds[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _date_ordinal(year: int, month: int, day: int) -> int:
+    return datetime.date(year, month, day).toordinal()
+
+
+def _read_dbks(path: Path, request: _Request) -> GloveRecording:
+    """DB-KS (H-BRS GraspDB14) text: 6 clock columns, switch state, 23 angles in rad.
+
+    The angles store flexion negative, so every slot is negated (as the database's own
+    tools do); the four DIP slots hold estimates, not measurements, and read as 0.
+    """
+    numbered = _read_lines(path)
+    table = _parse_rows(path, numbered, None, 30)
+    locate = [f"line {number}" for number, _ in numbered]
+    try:
+        time_s = _wall_clock_seconds(table)
+    except ValueError as error:
+        raise GloveDataError(f"{path}: the date columns are not a valid date ({error})") from None
+    values = -table[:, 7:]
+    for name in DBKS_ABSENT:
+        values[:, DBKS_CHANNELS.index(name)] = 0.0
+    switched_off = int(np.sum(table[:, 6] == 0))
+    if switched_off:
+        _warn(f"{path}: {switched_off} frames were recorded with the glove switch off")
+    return _finish(
+        path,
+        values,
+        locate,
+        request,
+        channels=DBKS_CHANNELS,
+        units=_fixed_units(path, request, "rad", "dbks"),
+        fmt="dbks",
+        channel_map=DBKS_MAP,
+        time_s=time_s,
+        missing=DBKS_ABSENT,
+    )
+
+
+#: The 20 ergonomic angles of a Manus Metagloves export, in degrees, flexion positive.
+MANUS_CHANNELS: tuple[str, ...] = tuple(
+    f"{finger}_{joint}"
+    for finger, joints in (
+        ("Thumb", ("CMC_Spread", "CMC_Flex", "PIP_Flex", "DIP_Flex")),
+        *((f, ("MCP_Spread", "MCP_Flex", "PIP_Flex", "DIP_Flex"))
+          for f in ("Index", "Middle", "Ring", "Pinky")),
+    )
+    for joint in joints
+)  # fmt: skip
+
+#: Manus: thumb IP is "DIP", thumb MCP "PIP", rotation across the palm is CMC flexion;
+#: spread is one hand-frame angle per finger, positive towards the thumb for every finger,
+#: which is the direction the CyberGlove map's v3 takes (so no finger flips its sign).
+MANUS_MAP: ChannelMap = map_by_name(
+    MANUS_CHANNELS,
+    {
+        "thumb": ("Thumb_DIP_Flex", "Thumb_PIP_Flex", "Thumb_CMC_Flex", "Thumb_CMC_Spread"),
+        **{
+            finger: (f"{name}_DIP_Flex", f"{name}_PIP_Flex", f"{name}_MCP_Spread",
+                     f"{name}_MCP_Flex")
+            for finger, name in zip(FINGERS[1:], ("Index", "Middle", "Ring", "Pinky"), strict=True)
+        },
+    },
+)  # fmt: skip
+
+MANUS_TIME = "Elapsed_Time_In_Milliseconds"
+
+
+def _read_manus_csv(path: Path, request: _Request) -> GloveRecording:
+    """Manus Metagloves export: any CSV whose header has the 20 ergonomic angles (degrees)."""
+    numbered = _read_lines(path)
+    header_line, header_text = numbered[0]
+    header = _split(header_text, ",")
+    absent = [name for name in (MANUS_TIME, *MANUS_CHANNELS) if name not in header]
+    if absent:
+        raise GloveDataError(
+            f"{path}, line {header_line}: the header lacks {', '.join(absent[:3])}"
+            f"{'...' if len(absent) > 3 else ''}; a Manus export needs "
+            f"{MANUS_TIME} and the 20 ergonomic angles"
+        )
+    usecols = [header.index(name) for name in (MANUS_TIME, *MANUS_CHANNELS)]
+    body = numbered[1:]
+    table = _parse_rows(path, body, ",", len(header), usecols=usecols, column_names=header)
+    return _finish(
+        path,
+        table[:, 1:],
+        [f"line {number}" for number, _ in body],
+        request,
+        channels=MANUS_CHANNELS,
+        units=_fixed_units(path, request, "deg", "manus-csv"),
+        fmt="manus-csv",
+        channel_map=MANUS_MAP,
+        time_s=table[:, 0] / 1000.0,
+    )
+
+
+#: NinaPro publishes DB2-DB9 resampled to 2 kHz; DB1 is 100 Hz (pass rate_hz=100).
+NINAPRO_RATE_HZ = 2000.0
+
+
+def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
+    """NinaPro `.mat`: variable `glove`, the 22 raw CyberGlove II channels (read by scipy.io)."""
+    import scipy.io
+
+    try:
+        variables = {name for name, _, _ in scipy.io.whosmat(path)}
+        if "glove" not in variables:
+            raise GloveDataError(
+                f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})"
+            )
+        glove = scipy.io.loadmat(path, variable_names=["glove"])["glove"]
+    except (ValueError, NotImplementedError, OSError) as error:
+        raise GloveDataError(
+            f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
+            "with save(..., '-v7')"
+        ) from None
+    values = np.asarray(glove, dtype=np.float64)
+    if values.ndim != 2 or values.shape[1] != len(CYBERGLOVE_CHANNELS):
+        raise GloveDataError(
+            f"{path}: 'glove' has shape {values.shape}; expected (frames, 22) CyberGlove channels"
+        )
+    return _finish(
+        path,
+        values,
+        [f"frame {i}" for i in range(values.shape[0])],
+        request,
+        channels=CYBERGLOVE_CHANNELS,
+        units=request.units or "raw",
+        fmt="ninapro-mat",
+        channel_map=dict(CYBERGLOVE_MAP),
+        rate_hz=NINAPRO_RATE_HZ,
+    )
+
+
+#: CyberGlove III (VirtualHand SDK) free-motion rows: 5 fingers x metacarpal, proximal, distal.
+CYBERGLOVE3_JOINTS: tuple[str, ...] = (
+    "thumb_rotation", "thumb_mcp", "thumb_ip",
+    "index_mcp", "index_pip", "index_dip", "middle_mcp", "middle_pip", "middle_dip",
+    "ring_mcp", "ring_pip", "ring_dip", "little_mcp", "little_pip", "little_dip",
+)  # fmt: skip
+
+CYBERGLOVE3_ABSENT: tuple[str, ...] = tuple(
+    name for name in CYBERGLOVE_CHANNELS if name not in CYBERGLOVE3_JOINTS
+)
+
+
+def _read_cyberglove3_csv(path: Path, request: _Request) -> GloveRecording:
+    """CyberGlove III SDK dump, transposed (rows = channels, last row = MATLAB datenum).
+
+    16 rows: 15 joint angles (no abduction sensors: those read as 0); 25 rows: the 24-slot
+    manual order of DB-KS plus a spare. Column 1 is the SDK's all-zero init sample and is
+    dropped. Flexion is stored negative and negated, as in DB-KS.
+    """
+    numbered = _read_lines(path)
+    n_rows = len(numbered)
+    if n_rows not in (len(CYBERGLOVE3_JOINTS) + 1, len(DBKS_CHANNELS) + 2):
+        raise GloveDataError(
+            f"{path}: {n_rows} rows; a CyberGlove III dump has 16 (15 joints + time) or 25 "
+            "(24 slots + time)"
+        )
+    n_columns = len(_split(numbered[0][1], ","))
+    table = _parse_rows(path, numbered, ",", n_columns)[:, 1:].T
+    locate = [f"column {c + 2}" for c in range(table.shape[0])]
+    time_s = (table[:, -1] - table[0, -1]) * 86400.0
+    units = _fixed_units(path, request, "rad", "cyberglove3-csv")
+    if n_rows == len(CYBERGLOVE3_JOINTS) + 1:
+        values, channels = _with_constant(-table[:, :-1], CYBERGLOVE3_JOINTS, CYBERGLOVE3_ABSENT)
+        channel_map, missing = map_by_name(channels, CYBERGLOVE_MAP_NAMES), CYBERGLOVE3_ABSENT
+    else:
+        values, channels = -table[:, : len(DBKS_CHANNELS)], DBKS_CHANNELS
+        channel_map, missing = DBKS_MAP, ()
+    return _finish(
+        path,
+        values,
+        locate,
+        request,
+        channels=channels,
+        units=units,
+        fmt="cyberglove3-csv",
+        channel_map=channel_map,
+        time_s=time_s,
+        missing=missing,
+    )
+
+
+#: VMG30 sensors (Virtual Motion Labs, right hand), calibrated 0..1000, flexion positive.
+VMG30_SENSORS: tuple[str, ...] = (
+    "thumb_ph2", "thumb_ph1", "index_ph2", "index_ph1", "middle_ph2", "middle_ph1",
+    "ring_ph2", "ring_ph1", "little_ph2", "little_ph1", "palm_arch", "unassigned_11",
+    "thumb_crossover", "unassigned_13", "pressure_thumb", "pressure_index", "pressure_middle",
+    "pressure_ring", "pressure_little", "abduction_thumb", "abduction_index", "abduction_ring",
+    "abduction_little",
+)  # fmt: skip
+
+#: The VMG30 bends each finger at two places (ph1 over the MCP, ph2 over the PIP): no distal.
+VMG30_ABSENT: tuple[str, ...] = ("index_dip", "middle_dip", "ring_dip", "little_dip")
+VMG30_CHANNELS: tuple[str, ...] = (*VMG30_SENSORS, *VMG30_ABSENT)
+VMG30_LIMITS: tuple[float, float] = (0.0, 1000.0)
+
+#: v1..v4 for the VMG30, by analogy with the CyberGlove map (abduction signs unverified).
+VMG30_MAP: ChannelMap = map_by_name(
+    VMG30_CHANNELS,
+    {
+        "thumb": ("thumb_ph2", "thumb_ph1", "thumb_crossover", "abduction_thumb"),
+        "first": ("index_dip", "index_ph2", "abduction_index", "index_ph1"),
+        "middle": ("middle_dip", "middle_ph2", "abduction_ring", "middle_ph1"),
+        "ring": ("ring_dip", "ring_ph2", "abduction_little", "ring_ph1"),
+        "little": ("little_dip", "little_ph2", "-abduction_little", "little_ph1"),
+    },
+)
+
+VMG30_COLUMNS = 2 + len(VMG30_SENSORS) + 8  # packet tick, time_s, sensors, two quaternions
+
+
+def _read_vmg30(path: Path, request: _Request) -> GloveRecording:
+    """VMG30 text: packet tick, time_s, 23 sensors (0..1000), two orientation quaternions."""
+    numbered = _read_lines(path)
+    table = _parse_rows(path, numbered, ",", VMG30_COLUMNS)
+    values, channels = _with_constant(
+        table[:, 2 : 2 + len(VMG30_SENSORS)], VMG30_SENSORS, VMG30_ABSENT
+    )
+    return _finish(
+        path,
+        values,
+        [f"line {number}" for number, _ in numbered],
+        request,
+        channels=channels,
+        units=_fixed_units(path, request, "raw", "vmg30"),
+        fmt="vmg30",
+        channel_map=VMG30_MAP,
+        time_s=table[:, 1],
+        limits=VMG30_LIMITS,
+        missing=VMG30_ABSENT,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
 # load: pick the reader
 
 
 _READERS = {
     "cyberglove-csv": _read_cyberglove_csv,
     "npz": _read_npz,
+    "dbks": _read_dbks,
+    "manus-csv": _read_manus_csv,
+    "ninapro-mat": _read_ninapro_mat,
+    "cyberglove3-csv": _read_cyberglove3_csv,
+    "vmg30": _read_vmg30,
 }
 
 #: Every format `load` reads, by the name `format=` / `--format` takes.
@@ -606,6 +902,8 @@ def detect_format(path: str | Path) -> str:
     try:
         with path.open("rb") as stream:
             head = stream.read(4096)
+            stream.seek(0)
+            first_line = next((line for line in stream if line.strip()), b"")
     except FileNotFoundError:
         raise GloveDataError(f"{path}: no such file") from None
     except IsADirectoryError:
@@ -614,13 +912,29 @@ def detect_format(path: str | Path) -> str:
         raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
     if head.startswith(b"PK\x03\x04"):
         return "npz"
-    first = head.decode("utf-8", errors="replace").lstrip("\ufeff").strip().splitlines()[0]
+    if head.startswith(b"MATLAB"):
+        return "ninapro-mat"
+    first = first_line.decode("utf-8", errors="replace").lstrip("\ufeff").strip()
     if "thumb_rotation" in first.lower():
         return "cyberglove-csv"
+    if "Thumb_CMC_Flex" in first:
+        return "manus-csv"
+    n_comma, n_space = len(first.split(",")), len(first.split())
+    if n_comma == 1 and n_space == 30:
+        return "dbks"
+    if n_comma == VMG30_COLUMNS:
+        return "vmg30"
+    if n_comma > 100 and _count_lines(path) in (16, 25):
+        return "cyberglove3-csv"
     raise GloveDataError(
         f"{path}: cannot tell the format from the content; pass --format "
         f"(one of {', '.join(FORMATS)})"
     )
+
+
+def _count_lines(path: Path) -> int:
+    with path.open("rb") as stream:
+        return sum(1 for line in stream if line.strip())
 
 
 def load(
