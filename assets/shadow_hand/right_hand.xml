@@ -99,9 +99,10 @@
           <joint name="rh_WRJ1" class="rh_wrist" axis="1 0 0" range="-0.6981 0.4887"/>
           <site name="rh_palm" pos="0 -0.011 0.05"/>
           <!-- Palm shell: black back, dark grey palm plate, metal knuckle bar. -->
-          <geom class="rh_visual" type="box" size="0.032 0.011 0.044" pos="0.01 0 0.044"/>
-          <geom class="rh_vis_grey" type="box" size="0.031 0.0015 0.041" pos="0.01 -0.0112 0.045"/>
-          <geom class="rh_vis_grey" type="box" size="0.03 0.0015 0.04" pos="0.01 0.0112 0.045"/>
+          <geom class="rh_visual" type="box" size="0.0215 0.0105 0.042" pos="0.0095 0 0.046"/>
+          <geom class="rh_visual" type="capsule" size="0.0105 0.033" pos="0.0315 0 0.05"/>
+          <geom class="rh_vis_grey" type="box" size="0.026 0.001 0.034" pos="0.012 -0.0105 0.048"/>
+          <geom class="rh_vis_grey" type="box" size="0.018 0.001 0.022" pos="0.008 0.0105 0.045"/>
           <geom class="rh_vis_metal" type="capsule" size="0.0075 0.033" pos="0.0 0.0 0.088"
                 quat="0.7071068 0 0.7071068 0"/>
           <geom class="rh_vis_metal" type="box" size="0.02 0.012 0.006" pos="0 0 0.004"/>
@@ -116,13 +117,11 @@
               <joint name="rh_FFJ3" class="rh_J3"/>
               <geom class="rh_vis_axle"/>
               <geom class="rh_visual" type="capsule" size="0.0095 0.0135" pos="0 0 0.0225"/>
-              <geom class="rh_vis_grey" type="box" size="0.0065 0.0015 0.011" pos="0 -0.0093 0.0225"/>
               <geom class="rh_collision" type="capsule" size="0.009 0.0135" pos="0 0 0.0225" mass="0.03"/>
               <body name="rh_ffmiddle" pos="0 0 0.045">
                 <joint name="rh_FFJ2" class="rh_J2"/>
                 <geom class="rh_vis_axle"/>
                 <geom class="rh_visual" type="capsule" size="0.0088 0.0055" pos="0 0 0.0125"/>
-                <geom class="rh_vis_grey" type="box" size="0.006 0.0015 0.0055" pos="0 -0.0086 0.0125"/>
                 <geom class="rh_collision" type="capsule" size="0.0085 0.0055" pos="0 0 0.0125" mass="0.017"/>
                 <body name="rh_ffdistal" pos="0 0 0.025">
                   <joint name="rh_FFJ1" class="rh_J1"/>
@@ -145,13 +144,11 @@
               <joint name="rh_MFJ3" class="rh_J3"/>
               <geom class="rh_vis_axle"/>
               <geom class="rh_visual" type="capsule" size="0.0095 0.0135" pos="0 0 0.0225"/>
-              <geom class="rh_vis_grey" type="box" size="0.0065 0.0015 0.011" pos="0 -0.0093 0.0225"/>
               <geom class="rh_collision" type="capsule" size="0.009 0.0135" pos="0 0 0.0225" mass="0.03"/>
               <body name="rh_mfmiddle" pos="0 0 0.045">
                 <joint name="rh_MFJ2" class="rh_J2"/>
                 <geom class="rh_vis_axle"/>
                 <geom class="rh_visual" type="capsule" size="0.0088 0.0055" pos="0 0 0.0125"/>
-                <geom class="rh_vis_grey" type="box" size="0.006 0.0015 0.0055" pos="0 -0.0086 0.0125"/>
                 <geom class="rh_collision" type="capsule" size="0.0085 0.0055" pos="0 0 0.0125" mass="0.017"/>
                 <body name="rh_mfdistal" pos="0 0 0.025">
                   <joint name="rh_MFJ1" class="rh_J1"/>
@@ -174,13 +171,11 @@
               <joint name="rh_RFJ3" class="rh_J3"/>
               <geom class="rh_vis_axle"/>
               <geom class="rh_visual" type="capsule" size="0.0095 0.0135" pos="0 0 0.0225"/>
-              <geom class="rh_vis_grey" type="box" size="0.0065 0.0015 0.011" pos="0 -0.0093 0.0225"/>
               <geom class="rh_collision" type="capsule" size="0.009 0.0135" pos="0 0 0.0225" mass="0.03"/>
               <body name="rh_rfmiddle" pos="0 0 0.045">
                 <joint name="rh_RFJ2" class="rh_J2"/>
                 <geom class="rh_vis_axle"/>
                 <geom class="rh_visual" type="capsule" size="0.0088 0.0055" pos="0 0 0.0125"/>
-                <geom class="rh_vis_grey" type="box" size="0.006 0.0015 0.0055" pos="0 -0.0086 0.0125"/>
                 <geom class="rh_collision" type="capsule" size="0.0085 0.0055" pos="0 0 0.0125" mass="0.017"/>
                 <body name="rh_rfdistal" pos="0 0 0.025">
                   <joint name="rh_RFJ1" class="rh_J1"/>
@@ -208,13 +203,11 @@
                 <joint name="rh_LFJ3" class="rh_J3"/>
                 <geom class="rh_vis_axle"/>
                 <geom class="rh_visual" type="capsule" size="0.0095 0.0135" pos="0 0 0.0225"/>
-                <geom class="rh_vis_grey" type="box" size="0.0065 0.0015 0.011" pos="0 -0.0093 0.0225"/>
                 <geom class="rh_collision" type="capsule" size="0.009 0.0135" pos="0 0 0.0225" mass="0.03"/>
                 <body name="rh_lfmiddle" pos="0 0 0.045">
                   <joint name="rh_LFJ2" class="rh_J2"/>
                   <geom class="rh_vis_axle"/>
                   <geom class="rh_visual" type="capsule" size="0.0088 0.0055" pos="0 0 0.0125"/>
-                  <geom class="rh_vis_grey" type="box" size="0.006 0.0015 0.0055" pos="0 -0.0086 0.0125"/>
                   <geom class="rh_collision" type="capsule" size="0.0085 0.0055" pos="0 0 0.0125" mass="0.017"/>
                   <body name="rh_lfdistal" pos="0 0 0.025">
                     <joint name="rh_LFJ1" class="rh_J1"/>

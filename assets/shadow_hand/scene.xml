@@ -6,7 +6,7 @@
 
   <visual>
     <headlight diffuse="0.5 0.5 0.5" ambient="0.25 0.25 0.25" specular="0 0 0"/>
-    <global azimuth="150" elevation="-25"/>
+    <global azimuth="150" elevation="-25" offwidth="1280" offheight="960"/>
   </visual>
 
   <asset>
