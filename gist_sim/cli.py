@@ -7,10 +7,18 @@ on stderr with exit status 2; nothing is written on failure.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
+import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from gist_sim.errors import GistSimError
+
+if TYPE_CHECKING:
+    from gist_sim.gist import ActionGist
 
 #: name -> (help, function that adds the arguments, function that runs the command)
 Command = tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]
@@ -41,15 +49,166 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run_cli(run: Callable[[], int]) -> int:
-    """Run a command body, turning a `GistSimError` into one line on stderr and status 2."""
+    """Run a command body, turning a `GistSimError` into one line on stderr and status 2.
+
+    Warnings (e.g. a glove recording with repeated frames) are printed as one line each.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = _print_warning
+        try:
+            return run()
+        except GistSimError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print("interrupted", file=sys.stderr)
+            return 130
+
+
+def _print_warning(message: Warning | str, *_: object, **__: object) -> None:
+    print(f"warning: {message}", file=sys.stderr)
+
+
+# --- extract / consensus / plot: glove recordings to action gists --------------------------
+
+
+def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
+    from gist_sim.glove import FORMATS, UNITS
+
+    p.add_argument("file", type=Path, metavar="FILE", help="glove recording")
+    p.add_argument("--format", choices=FORMATS, help="file format (default: from the content)")
+    p.add_argument("--units", choices=UNITS, help="units of a cyberglove-csv (default: guessed)")
+    p.add_argument("--map", type=Path, metavar="JSON", help="per-finger channel map (README)")
+    p.add_argument("--rate", type=float, metavar="HZ", help="frame rate of files without time")
+    p.add_argument("--sigma", type=float, default=5.0, help="Gaussian width, frames (default 5)")
+    p.add_argument(
+        "--deadband", type=float, default=0.0, help="idle if all |v| <= this (default 0)"
+    )
+    p.add_argument("--eps", type=float, default=0.05, help="Eq. 1 epsilon (default 0.05)")
+    p.add_argument("--threshold", type=float, default=0.9, help="idle fraction (default 0.9)")
+    p.add_argument("--window", type=int, default=20, help="idle window, frames (default 20)")
+    p.add_argument("-o", "--output", type=Path, metavar="JSON", help="gist file to write")
+
+
+@command(
+    "extract", "Extract the per-finger action gist of a glove recording.", _add_extract_arguments
+)
+def _run_extract(args: argparse.Namespace) -> int:
+    from gist_sim import glove
+    from gist_sim.gist import extract
+
+    _check_output(args.output, (".json",))
+    recording = glove.load(
+        args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
+    )
     try:
-        return run()
-    except GistSimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+        gist = extract(
+            recording,
+            sigma=args.sigma,
+            eps=args.eps,
+            threshold=args.threshold,
+            window=args.window,
+            deadband=args.deadband,
+        )
+    except ValueError as error:
+        raise GistSimError(f"{error}; see gist-sim extract --help") from None
+    print(
+        f"{args.file}: {recording.format}, {recording.n_frames} frames at "
+        f"{recording.rate_hz:.4g} Hz ({recording.duration_s:.1f} s, {recording.units}), "
+        f"sigma {args.sigma:g}"
+    )
+    _print_summary(gist)
+    if args.output is not None:
+        gist.save(args.output)
+        print(f"wrote {args.output}")
+    return 0
+
+
+def _add_consensus_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("gists", type=Path, nargs="+", metavar="GIST", help="gist JSON files")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="JSON", help="to write")
+
+
+@command(
+    "consensus",
+    "Combine the gists of several trials of one task into the popular gist.",
+    _add_consensus_arguments,
+)
+def _run_consensus(args: argparse.Namespace) -> int:
+    from gist_sim.gist import ActionGist, consensus
+
+    _check_output(args.output, (".json",))
+    gists = [ActionGist.load(path) for path in args.gists]
+    try:
+        popular = consensus(gists)
+    except ValueError as error:
+        raise GistSimError(f"cannot combine these gists: {error}") from None
+    print(f"consensus of {len(gists)} gists")
+    _print_summary(popular)
+    popular.save(args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("gists", type=Path, nargs="+", metavar="GIST", help="gist JSON files")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="PNG", help="image")
+    p.add_argument("--title", action="append", help="a title per gist (default: file names)")
+
+
+@command("plot", "Draw gists as a Fig. 5-style timeline (one row per finger).", _add_plot_arguments)
+def _run_plot(args: argparse.Namespace) -> int:
+    from gist_sim.gist import ActionGist
+    from gist_sim.plot import plot_gists
+
+    _check_output(args.output, PLOT_SUFFIXES)
+    if args.title is not None and len(args.title) != len(args.gists):
+        raise GistSimError(f"{len(args.title)} --title for {len(args.gists)} gists; give one each")
+    gists = [ActionGist.load(path) for path in args.gists]
+    titles = args.title or [path.name for path in args.gists]
+    _write_via_temporary(args.output, lambda path: plot_gists(gists, path, titles=titles))
+    print(f"wrote {args.output}")
+    return 0
+
+
+#: Image types `gist-sim plot` writes (matplotlib picks the format from the suffix).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+#: Motions shown per finger in the summary before it is cut short.
+SUMMARY_MOTIONS = 24
+
+
+def _print_summary(gist: ActionGist) -> None:
+    """One line per finger: segment count, then the meta-motion sequence."""
+    print("finger  segments  motions")
+    for name, finger in gist.fingers.items():
+        motions = [str(m) for m in finger.motions]
+        shown = " ".join(motions[:SUMMARY_MOTIONS])
+        more = f" ... (+{len(motions) - SUMMARY_MOTIONS})" if len(motions) > SUMMARY_MOTIONS else ""
+        print(f"{name:<7} {len(motions):>8}  {shown}{more}")
+
+
+def _check_output(path: Path | None, suffixes: Sequence[str]) -> None:
+    """Fail before any work when the output cannot be written where asked."""
+    if path is None:
+        return
+    if path.suffix.lower() not in suffixes:
+        raise GistSimError(f"{path}: the output must end in {' or '.join(suffixes)}")
+    if not path.parent.is_dir():
+        raise GistSimError(f"{path}: folder {path.parent} does not exist")
+
+
+def _write_via_temporary(path: Path, write: Callable[[Path], None]) -> None:
+    """Let `write` fill a temporary file beside `path`, then rename: no partial output."""
+    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(temporary))
+        os.replace(temporary, path)
+    finally:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
