@@ -16,11 +16,13 @@ from __future__ import annotations
 import datetime
 import functools
 import json
+import os
+import tempfile
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import BinaryIO, NamedTuple
 
 import numpy as np
 
@@ -190,7 +192,7 @@ class _Request:
 
     units: str | None = None
     rate_hz: float | None = None
-    channel_map: ChannelMap | None = None
+    channel_map: ChannelMap | Path | None = None
 
 
 def _finish(
@@ -229,6 +231,8 @@ def _finish(
         rate_hz = _rate_from_time(path, time_s, locate)
     rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
     mapping = request.channel_map or channel_map
+    if isinstance(mapping, Path):
+        mapping = load_channel_map(mapping, channels)
     if mapping is None:
         raise GloveDataError(
             f"{path}: cannot tell which of its {len(channels)} channels are v1..v4 of each "
@@ -521,18 +525,26 @@ def save_csv(recording: GloveRecording, path: str | Path) -> Path:
         rows = [",".join(map(repr, row)) for row in stream.tolist()]
     lines = ["time_s," + ",".join(CYBERGLOVE_CHANNELS)]
     lines += [f"{t!r},{row}" for t, row in zip(time_s.tolist(), rows, strict=True)]
-    _write_atomically(path, "\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    _write_atomically(path, lambda stream: stream.write(text.encode("utf-8")))
     return path
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    """Write via a temporary file beside `path`, so a failure never leaves half a file."""
-    temporary = path.with_name(path.name + ".part")
+def _write_atomically(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Write through a temporary file beside `path`, then rename: never half a file."""
     try:
-        temporary.write_text(text, encoding="utf-8")
-        temporary.replace(path)
+        fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
+    except OSError as error:
+        raise GloveDataError(f"cannot write {path}: {error.strerror}") from None
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            write(stream)
+        os.replace(temporary, path)
+    except OSError as error:
+        raise GloveDataError(f"cannot write {path}: {error.strerror}") from None
     finally:
-        temporary.unlink(missing_ok=True)
+        if os.path.exists(temporary):
+            os.unlink(temporary)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -550,8 +562,7 @@ def save_npz(recording: GloveRecording, path: str | Path) -> Path:
     }
     if recording.time_s is not None:
         arrays["time_s"] = recording.time_s
-    with path.open("wb") as stream:
-        np.savez(stream, **arrays)
+    _write_atomically(path, lambda stream: np.savez(stream, **arrays))
     return path
 
 
@@ -941,15 +952,16 @@ def load(
     path: str | Path,
     format: str | None = None,
     units: str | None = None,
-    channel_map: ChannelMap | None = None,
+    channel_map: ChannelMap | str | Path | None = None,
     rate_hz: float | None = None,
 ) -> GloveRecording:
     """Read a glove recording in any supported format, normalised to flexion positive.
 
     `format` is one of FORMATS (default: detected from the content); `units` overrides the
     units of formats that do not fix them (cyberglove-csv, npz, ninapro-mat); `channel_map`
-    replaces the format's own map; `rate_hz` sets the rate of files without timestamps.
-    Raises `GloveDataError` for unreadable input; warns with `GloveDataWarning`.
+    (a map, or the path of a `--map` JSON file whose names refer to this recording's
+    channels) replaces the format's own map; `rate_hz` sets the rate of files without
+    timestamps. Raises `GloveDataError` for unreadable input; warns with `GloveDataWarning`.
     """
     path = Path(path)
     if format is None:
@@ -962,4 +974,6 @@ def load(
         raise GloveDataError(f"frame rate {rate_hz} Hz; it must be positive")
     if not path.is_file():
         raise GloveDataError(f"{path}: no such file")
+    if isinstance(channel_map, str):
+        channel_map = Path(channel_map)
     return _READERS[format](path, _Request(units, rate_hz, channel_map))
