@@ -274,20 +274,20 @@
 
   <tendon>
     <!-- J0 = J1 + J2: the one actuated distal pair of each finger. -->
-    <fixed name="rh_FFJ0"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="1"/></fixed>
-    <fixed name="rh_MFJ0"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="1"/></fixed>
-    <fixed name="rh_RFJ0"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="1"/></fixed>
-    <fixed name="rh_LFJ0"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="1"/></fixed>
+    <fixed name="rh_FFJ0" group="4"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="1"/></fixed>
+    <fixed name="rh_MFJ0" group="4"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="1"/></fixed>
+    <fixed name="rh_RFJ0" group="4"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="1"/></fixed>
+    <fixed name="rh_LFJ0" group="4"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="1"/></fixed>
     <!-- J2 - J1 >= 0: the loop-back keeps the distal joint from leading the middle one. -->
-    <fixed name="rh_FFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="-1"/></fixed>
-    <fixed name="rh_MFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="-1"/></fixed>
-    <fixed name="rh_RFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="-1"/></fixed>
-    <fixed name="rh_LFJ1_lag" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="-1"/></fixed>
+    <fixed name="rh_FFJ1_lag" group="4" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_FFJ2" coef="1"/><joint joint="rh_FFJ1" coef="-1"/></fixed>
+    <fixed name="rh_MFJ1_lag" group="4" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_MFJ2" coef="1"/><joint joint="rh_MFJ1" coef="-1"/></fixed>
+    <fixed name="rh_RFJ1_lag" group="4" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_RFJ2" coef="1"/><joint joint="rh_RFJ1" coef="-1"/></fixed>
+    <fixed name="rh_LFJ1_lag" group="4" range="0 1.5708" solreflimit="0.005 1"><joint joint="rh_LFJ2" coef="1"/><joint joint="rh_LFJ1" coef="-1"/></fixed>
   </tendon>
 
   <actuator>
-    <position name="rh_A_WRJ2" class="rh_hand" joint="rh_WRJ2" ctrlrange="-0.5236 0.1745" kp="10" forcerange="-10 10"/>
-    <position name="rh_A_WRJ1" class="rh_hand" joint="rh_WRJ1" ctrlrange="-0.6981 0.4887" kp="8" forcerange="-5 5"/>
+    <position name="rh_A_WRJ2" class="rh_hand" joint="rh_WRJ2" ctrlrange="-0.5236 0.1745" kp="30" forcerange="-10 10"/>
+    <position name="rh_A_WRJ1" class="rh_hand" joint="rh_WRJ1" ctrlrange="-0.6981 0.4887" kp="30" forcerange="-10 10"/>
     <position name="rh_A_THJ5" class="rh_hand" joint="rh_THJ5" ctrlrange="-1.0472 1.0472" kp="1.0" forcerange="-2 2"/>
     <position name="rh_A_THJ4" class="rh_hand" joint="rh_THJ4" ctrlrange="0 1.2217" kp="1.5" forcerange="-2 2"/>
     <position name="rh_A_THJ3" class="rh_hand" joint="rh_THJ3" ctrlrange="-0.2094 0.2094"/>
