@@ -1,0 +1,214 @@
+"""The quantised per-finger joint-step policy: an action gist becomes an open-loop control sequence.
+
+Each digit has three actuator groups (`gist_sim.scene.FingerGroups`): flexion, v3 and v4.
+A meta motion fixes the *glove-space* sign of each group's change (open/close -> flexion,
+the quadrant of (v3, v4) -> the other two; idle holds), the convention table turns glove
+signs into Shadow joint signs, and `StepMagnitudes` say how far each group moves per
+control tick. Every tick each actuator target advances by sign x magnitude, clipped to its
+control range. The result is a plain (nstep, nu) array, so many candidates can be simulated
+at once with `mujoco.rollout`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
+
+GROUPS: tuple[str, ...] = ("flexion", "v3", "v4")
+
+#: Glove-space direction of (flexion, v3, v4) for each meta motion (paper Fig. 3).
+#: Open (1-4) = values falling, close (5-8) = rising; quadrants 1/5 (+,+), 2/6 (-,+),
+#: 3/7 (-,-), 4/8 (+,-) in (v3, v4); idle (9) holds every group.
+MOTION_DIRECTIONS: dict[int, tuple[int, int, int]] = {
+    1: (-1, +1, +1), 2: (-1, -1, +1), 3: (-1, -1, -1), 4: (-1, +1, -1),
+    5: (+1, +1, +1), 6: (+1, -1, +1), 7: (+1, -1, -1), 8: (+1, +1, -1),
+    9: (0, 0, 0),
+}  # fmt: skip
+
+#: Sign linking a glove-space change of (flexion, v3, v4) to the Shadow joint targets, from
+#: Shadow's CyberGlove-to-hand mapping (sr_cyberglove_config, rows of the 22 x 20 matrix):
+#: thumb: THJ1 = +ThumbIJ, THJ2 = +ThumbMPJ, THJ5 = +ThumbRotate, THJ4 = +ThumbAb;
+#: first: FFJ0 = +(IndexPIJ + IndexDIJ), FFJ4 = -MiddleIndexAb, FFJ3 = +IndexMPJ;
+#: middle: MFJ0 = +(PIJ + DIJ), MFJ4 = -RingMiddleAb, MFJ3 = +MiddleMPJ;
+#: ring: RFJ0 = +(PIJ + DIJ), RFJ3 = +RingMPJ; RFJ4 is 0 in the matrix and set by Shadow's
+#: abduction post-processing with the convention opposite to FF/MF, so v3 (the little-ring
+#: sensor) maps to +RFJ4; little: v3 = -PinkieRingAb and LFJ4 = -PinkieRingAb, so +1.
+#: The refiner never changes these signs.
+JOINT_SIGNS: dict[str, tuple[int, int, int]] = {
+    "thumb": (+1, +1, +1),
+    "first": (+1, -1, +1),
+    "middle": (+1, -1, +1),
+    "ring": (+1, +1, +1),
+    "little": (+1, +1, +1),
+}
+
+DEFAULT_QUANTUM_DEG = 0.05
+DEFAULT_TICK_S = 0.02
+
+
+@dataclass(frozen=True)
+class StepMagnitudes:
+    """Per digit and group, the joint-target step per control tick, on a quantised lattice.
+
+    `quanta[f, g]` is a non-negative integer count of `quantum_deg`; zero switches a group off.
+    Rows follow `FINGERS`, columns `GROUPS`.
+    """
+
+    quanta: np.ndarray
+    quantum_deg: float = DEFAULT_QUANTUM_DEG
+
+    def __post_init__(self) -> None:
+        quanta = np.asarray(self.quanta)
+        if quanta.shape != (len(FINGERS), len(GROUPS)):
+            raise GistSimError(f"step magnitudes need shape (5, 3), got {quanta.shape}")
+        if not np.all(np.isfinite(quanta)) or np.any(quanta < 0) or np.any(quanta != np.round(quanta)):
+            raise GistSimError("step magnitudes must be non-negative whole numbers of quanta")
+        if not self.quantum_deg > 0:
+            raise GistSimError(f"the step quantum must be positive, got {self.quantum_deg}")
+        object.__setattr__(self, "quanta", quanta.astype(np.int64))
+
+    @classmethod
+    def uniform(cls, quanta: int, quantum_deg: float = DEFAULT_QUANTUM_DEG) -> StepMagnitudes:
+        return cls(np.full((len(FINGERS), len(GROUPS)), quanta), quantum_deg)
+
+    @classmethod
+    def from_degrees(cls, degrees: np.ndarray, quantum_deg: float = DEFAULT_QUANTUM_DEG):
+        """The nearest lattice point to per-tick steps given in degrees (negatives clip to 0)."""
+        quanta = np.round(np.clip(np.asarray(degrees, float), 0.0, None) / quantum_deg)
+        return cls(quanta, quantum_deg)
+
+    @property
+    def degrees(self) -> np.ndarray:
+        """(5, 3) step per tick in degrees."""
+        return self.quanta * self.quantum_deg
+
+    def to_dict(self) -> dict:
+        """`{"quantum_deg": q, "degrees_per_tick": {finger: {group: deg}}}` (JSON-ready)."""
+        per_finger = {
+            f: {g: float(self.degrees[i, j]) for j, g in enumerate(GROUPS)} for i, f in enumerate(FINGERS)
+        }
+        return {"quantum_deg": self.quantum_deg, "degrees_per_tick": per_finger}
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> StepMagnitudes:
+        try:
+            quantum = float(data.get("quantum_deg", DEFAULT_QUANTUM_DEG))
+            table = data["degrees_per_tick"]
+            degrees = np.array([[float(table[f][g]) for g in GROUPS] for f in FINGERS])
+        except (KeyError, TypeError, ValueError) as error:
+            raise GistSimError(
+                f"step magnitudes need 'degrees_per_tick' with {list(GROUPS)} for each of "
+                f"{list(FINGERS)} ({error})"
+            ) from None
+        return cls.from_degrees(degrees, quantum)
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> StepMagnitudes:
+        """Read magnitudes from a JSON file: either their own dict or a refiner output holding them."""
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise GistSimError(f"cannot read step magnitudes from {path}: {error}") from None
+        return cls.from_dict(data.get("magnitudes", data))
+
+
+@dataclass(frozen=True)
+class PolicyTiming:
+    """How gist time maps to simulated time: `time_scale` stretches it, a tick holds each target."""
+
+    tick_s: float = DEFAULT_TICK_S
+    time_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (self.tick_s > 0 and self.time_scale > 0):
+            raise GistSimError("tick and time scale must be positive")
+
+
+@dataclass(frozen=True)
+class ControlSequence:
+    """The open-loop controls of one policy execution.
+
+    ctrl: (nstep, nu) actuator targets for every simulation step; tick_motions: (ntick, 5)
+    meta motion each digit executes per tick; clipped: (5, 3) number of ticks on which a
+    group's target hit its control range.
+    """
+
+    ctrl: np.ndarray
+    tick_motions: np.ndarray
+    clipped: np.ndarray
+    steps_per_tick: int
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def nstep(self) -> int:
+        return int(self.ctrl.shape[0])
+
+    def clipping_report(self) -> dict[str, dict[str, int]]:
+        return {f: {g: int(self.clipped[i, j]) for j, g in enumerate(GROUPS)} for i, f in enumerate(FINGERS)}
+
+
+def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: PolicyTiming) -> np.ndarray:
+    """(ntick, 5) meta motion per tick and digit: the gist label at the tick's start time.
+
+    The gist covers `n_frames / rate_hz * time_scale` seconds of simulated time.
+    """
+    n_frames = len(next(iter(labels.values())))
+    duration = n_frames / rate_hz * timing.time_scale
+    n_ticks = max(1, int(round(duration / timing.tick_s)))
+    starts = np.arange(n_ticks) * timing.tick_s
+    frames = np.minimum((starts / timing.time_scale * rate_hz).astype(np.int64), n_frames - 1)
+    return np.stack([np.asarray(labels[f])[frames] for f in FINGERS], axis=1)
+
+
+def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
+    """(ntick, 5, 3) signed joint-target step in radians per tick, digit and group."""
+    directions = np.array([MOTION_DIRECTIONS[int(m)] for m in range(1, 10)])  # (9, 3)
+    glove_sign = directions[motions - 1]  # (ntick, 5, 3)
+    joint_sign = np.array([JOINT_SIGNS[f] for f in FINGERS])  # (5, 3)
+    return glove_sign * joint_sign * np.deg2rad(magnitudes.degrees)
+
+
+def build_controls(
+    motions: np.ndarray,
+    magnitudes: StepMagnitudes,
+    finger_groups: Mapping,
+    initial_ctrl: np.ndarray,
+    ctrlrange: np.ndarray,
+    timestep: float,
+    timing: PolicyTiming = PolicyTiming(),
+) -> ControlSequence:
+    """Integrate the per-tick steps into actuator targets, clipped to `ctrlrange` (nu, 2).
+
+    `finger_groups[finger]` has `flexion`, `v3` and `v4`: tuples of actuator ids. Targets
+    move at the start of each tick and are held for `tick_s / timestep` simulation steps.
+    """
+    steps_per_tick = max(1, int(round(timing.tick_s / timestep)))
+    steps = group_steps(motions, magnitudes)
+    target = np.array(initial_ctrl, dtype=float)
+    lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
+    per_tick = np.empty((len(motions), target.size))
+    clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
+    for t in range(len(motions)):
+        for i, finger in enumerate(FINGERS):
+            groups = finger_groups[finger]
+            for j, group in enumerate(GROUPS):
+                delta = steps[t, i, j]
+                if delta == 0.0:
+                    continue
+                ids = np.asarray(getattr(groups, group))
+                wanted = target[ids] + delta
+                target[ids] = np.clip(wanted, lo[ids], hi[ids])
+                clipped[i, j] += bool(np.any(target[ids] != wanted))
+        per_tick[t] = target
+    ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
+    return ControlSequence(ctrl, motions, clipped, steps_per_tick)
