@@ -72,9 +72,7 @@ def _menagerie(shared: Path) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(str(path))
 
 
-def _tip_in_palm(
-    model: mujoco.MjModel, data: mujoco.MjData, finger: str, rot: np.ndarray
-) -> np.ndarray:
+def _tip_in_palm(model: mujoco.MjModel, data: mujoco.MjData, finger: str, rot: np.ndarray) -> np.ndarray:
     """Tip of `finger` (ff..th) in the palm-aligned frame `rot`; needs no tip sites (Menagerie)."""
     distal = data.body(f"rh_{finger}distal")
     tip = distal.xpos + distal.xmat.reshape(3, 3) @ np.array([0.0, 0.0, TIP_LENGTH[finger]])
@@ -152,9 +150,7 @@ def test_j0_flexes_j2_first_then_j1(
     for finger in FINGERS:
         j2 = np.degrees(data.joint(f"rh_{finger}J2").qpos[0])
         j1 = np.degrees(data.joint(f"rh_{finger}J1").qpos[0])
-        assert abs(j2 - j2_deg) < 10 and abs(j1 - j1_deg) < 10, (
-            f"{finger}: J2 {j2:.1f}, J1 {j1:.1f}"
-        )
+        assert abs(j2 - j2_deg) < 10 and abs(j1 - j1_deg) < 10, f"{finger}: J2 {j2:.1f}, J1 {j1:.1f}"
 
 
 def test_kinematic_conventions(model: mujoco.MjModel) -> None:
@@ -179,3 +175,10 @@ def test_random_controls_stay_stable_and_keep_j1_behind_j2(model: mujoco.MjModel
     assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
     assert all(w.number == 0 for w in data.warning), [w.number for w in data.warning]
     assert np.degrees(worst_lead) < 3.0
+
+
+def test_viewer_scene_holds_the_hand_a_floor_and_a_camera() -> None:
+    scene = mujoco.MjModel.from_xml_path(str(HAND_XML.with_name("scene.xml")))
+    assert scene.njnt == 24 and scene.nu == 20
+    scene.geom("floor")
+    scene.camera("hand_view")
