@@ -1,0 +1,25 @@
+"""Write the shipped demonstrations: data/demos/capN_trialK.csv + .truth.json (4 caps x 5 trials).
+
+The files are seeded and reproducible bit for bit; tests/test_demo.py regenerates and compares.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from gist_sim.demo import DEMO_SEED, DEMOS_DIR, write_demos
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", default=str(DEMOS_DIR), help="output folder (default: %(default)s)")
+    parser.add_argument("--caps", type=int, nargs="+", default=[1, 2, 3, 4], help="caps 1-4")
+    parser.add_argument("--trials", type=int, default=5, help="trials per cap (default: %(default)s)")
+    parser.add_argument("--seed", type=int, default=DEMO_SEED, help="seed (default: %(default)s)")
+    args = parser.parse_args()
+    written = write_demos(args.out, caps=args.caps, trials=args.trials, seed=args.seed)
+    print(f"wrote {len(written)} files to {args.out}")
+
+
+if __name__ == "__main__":
+    main()

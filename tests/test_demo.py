@@ -1,0 +1,198 @@
+"""The virtual CyberGlove demonstrator: reproducibility, shipped files, sensor model, truth."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gist_sim import demo
+from gist_sim.errors import GistSimError
+from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS
+
+CH = {name: k for k, name in enumerate(CYBERGLOVE_CHANNELS)}
+
+
+def test_same_seed_same_bits_other_seed_other_trial():
+    a = demo.generate_trial(2, 3)
+    b = demo.generate_trial(2, 3)
+    c = demo.generate_trial(2, 3, seed=7)
+    assert np.array_equal(a.recording.values, b.recording.values)
+    assert all(np.array_equal(a.truth.labels[f], b.truth.labels[f]) for f in FINGERS)
+    assert a.recording.values.shape != c.recording.values.shape or not np.array_equal(
+        a.recording.values, c.recording.values
+    )
+
+
+def test_shipped_demos_regenerate_byte_for_byte(tmp_path: Path):
+    shipped = sorted(p.name for p in demo.DEMOS_DIR.iterdir())
+    assert len(shipped) == 40  # 4 caps x 5 trials x (csv, truth)
+    demo.write_demos(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == shipped
+    for name in shipped:
+        assert (tmp_path / name).read_bytes() == (demo.DEMOS_DIR / name).read_bytes(), name
+
+
+def test_recording_is_raw_8bit_cyberglove_stream():
+    d = demo.load_demo(demo.bundled_demo(3, 1))
+    values = d.recording.values
+    assert d.recording.units == "raw" and d.recording.channels == CYBERGLOVE_CHANNELS
+    assert values.shape[1] == 22 and np.all(values == np.round(values))
+    assert values.min() >= 0 and values.max() <= 255
+    assert d.truth.n_frames == d.recording.n_frames
+    duration = d.recording.n_frames / d.truth.rate_hz
+    assert 4.0 < duration < 12.0
+
+
+def test_truth_round_trips_through_json():
+    d = demo.generate_trial(4, 2)
+    back = demo.GroundTruth.from_json(json.loads(json.dumps(d.truth.to_json())))
+    assert back.phases == d.truth.phases and back.sensor_model == d.truth.sensor_model
+    assert all(np.array_equal(back.labels[f], d.truth.labels[f]) for f in FINGERS)
+
+
+def test_phases_cover_the_recording_in_order():
+    for cap in (1, 4):
+        truth = demo.generate_trial(cap, 5).truth
+        assert [p[0] for p in truth.phases] == list(demo.PHASES)
+        assert truth.phases[0][1] == 0 and truth.phases[-1][2] == truth.n_frames
+        for (_, _, end), (_, start, _) in zip(truth.phases, truth.phases[1:], strict=False):
+            assert end == start
+        assert all(end > start for _, start, end in truth.phases)
+        assert set(truth.phase_of_frames()) == set(demo.PHASES)
+
+
+def test_twist_truth_is_the_papers_gist_with_idle_between():
+    for cap in (1, 2, 3, 4):
+        for trial in range(1, 6):
+            truth = demo.load_demo(demo.bundled_demo(cap, trial)).truth
+            start, end = truth.phase_range("twist")
+            for finger, motion in demo.TWIST_GIST.items():
+                labels = set(truth.labels[finger][start:end].tolist())
+                assert labels <= {motion, demo.IDLE} and motion in labels, (cap, trial, finger)
+            little = set(truth.labels["little"][start:end].tolist())
+            assert little == ({1, demo.IDLE} if truth.little_drifts else {demo.IDLE})
+
+
+def test_twist_moves_the_channels_the_way_the_gist_says():
+    """Thumb MCP up, rotation and abduction down; index PIP up; middle/ring PIP down; the
+    ring-middle spread widens (its sensor falls)."""
+    d = demo.generate_trial(3, 1)
+    start, end = d.truth.phase_range("twist")
+    v = d.recording.values
+    change = v[end + 5] - v[start - 5]
+    assert change[CH["thumb_mcp"]] > 0 and change[CH["thumb_abduction"]] < 0
+    assert change[CH["thumb_rotation"]] < 0
+    assert change[CH["index_pip"]] > 0 and change[CH["index_mcp"]] > 0
+    assert change[CH["middle_pip"]] < 0 and change[CH["ring_middle_abduction"]] < 0
+    assert change[CH["ring_pip"]] < 0
+
+
+def test_larger_caps_open_the_hand_wider():
+    small, large = demo.preshape_posture(0.0), demo.preshape_posture(1.0)
+    aperture = demo._J["thumb_abduction"]
+    assert large[aperture] > small[aperture]
+    for joint in ("index_mcp", "index_pip", "middle_pip"):
+        assert large[demo._J[joint]] < small[demo._J[joint]]
+
+
+def test_abduction_sensors_measure_the_angle_between_neighbours():
+    q = np.zeros((2, len(demo.JOINTS)))
+    q[1, demo._J["ring_abduction"]] = 10.0
+    moved = np.flatnonzero(np.abs(np.diff(demo.counts_of_joints(q), axis=0)[0]) > 1e-9)
+    assert set(moved) == {CH["ring_middle_abduction"], CH["little_ring_abduction"]}
+
+
+def test_classify_velocities_follows_the_extractor_conventions():
+    v = np.array(
+        [
+            [0, -1, 1, 1],  # open, quadrant 1
+            [0, -1, -1, 1],  # 2
+            [0, -1, -1, -1],  # 3
+            [0, -1, 1, -1],  # 4
+            [0, 1, 1, 1],  # close: 5
+            [0, 1, -1, 1],  # 6
+            [0, 1, -1, -1],  # 7
+            [0, 1, 1, -1],  # 8
+            [0, 0, 0, 0],  # idle
+            [1, 0, -1, -1],  # v2 = 0: sign of v1 -> close, 7
+            [5, -1, 0, 0],  # v2 decides over v1; on both axes the smallest motion wins: 1
+            [0, 1, -2, 0],  # on the v4 axis: 6 and 7 tie -> 6
+            [0, 0, 3, 0],  # moves, neither opens nor closes
+        ],
+        dtype=float,
+    )
+    assert demo.classify_velocities(v).tolist() == [1, 2, 3, 4, 5, 6, 7, 8, 9, 7, 1, 6, 0]
+
+
+def test_truth_labels_fill_unsigned_frames_from_their_movement():
+    x = np.zeros((8, 4))
+    x[2:, 2] = [1, 2, 3, 3, 3, 3]  # v3 alone moves on nodes 2-4 ...
+    x[3:, 1] = [-1, -2, -2, -2, -2]  # ... and v2 opens on nodes 3-4
+    assert demo.truth_labels(x).tolist() == [9, 9, 1, 1, 1, 9, 9, 9]
+
+
+def test_over_polling_repeats_frames():
+    """Without noise and hysteresis, a 60 Hz glove polled at 100 Hz repeats 40% of frames."""
+    plan = demo.plan_trial(55.0, np.random.default_rng(0))
+    ideal = demo.SensorModel(hysteresis_counts=1, noise_counts=0.0, wander_counts=0.0)
+    raw = demo.sense(plan, ideal, np.random.default_rng(1))
+    fresh = np.zeros(len(raw), dtype=bool)
+    t = np.arange(len(raw)) / ideal.rate_hz
+    fresh[1:] = np.floor(t[1:] * 60.0) != np.floor(t[:-1] * 60.0)
+    assert abs((1.0 - fresh[1:].mean()) - 0.4) < 0.02
+    moving = np.any(np.diff(raw, axis=0) != 0, axis=1)
+    assert moving.mean() < fresh[1:].mean()
+
+
+def test_hysteresis_steps_are_at_least_the_threshold():
+    d = demo.generate_trial(1, 4)
+    steps = np.abs(np.diff(d.recording.values, axis=0))
+    nonzero = steps[steps > 0]
+    assert nonzero.min() >= d.truth.sensor_model.hysteresis_counts
+
+
+def test_synthetic_sensor_statistics_match_the_real_range():
+    """At the DB-KS rate (62.5 Hz) the synthetic over-polling lies in the measured range:
+    4-12% non-zero differences, steps of 4 counts the mode with 60-80% of the steps."""
+    model = demo.SensorModel(rate_hz=62.5)
+    for cap in (1, 3):
+        stats = demo.sensor_statistics(demo.generate_trial(cap, 1, sensor=model).recording.values, 1.0)
+        assert 0.04 <= stats.nonzero_fraction <= 0.12
+        assert stats.modal_step == 4 and 0.6 <= stats.step_fractions[3] <= 0.8
+        assert stats.step_fractions[4] > stats.step_fractions[5]
+
+
+def test_sensor_statistics_on_the_real_dbks_glove(shared: Path):
+    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
+    trial = np.loadtxt(folder / "r_01_11_ex03-rad-004-grasp-su04.txt")[:, 7:]
+    stats = demo.sensor_statistics(trial)
+    assert stats.n_channels >= 10
+    assert 0.04 <= stats.nonzero_fraction <= 0.12
+    assert stats.modal_step == 4 and stats.step_fractions[3] > 0.6
+
+
+def test_channel_quantum_finds_the_lattice():
+    column = np.cumsum(np.array([0, 4, 5, 0, 0, -4, 6, 0, 4]) * 0.0158) + 0.3
+    assert demo.channel_quantum(column) == pytest.approx(0.0158, rel=1e-6)
+    assert demo.channel_quantum(np.full(10, 0.2)) is None
+
+
+def test_disturbances_stay_out_of_the_truth():
+    quiet = demo.SensorModel(tremor_deg=0.0, spike_deg=0.0, unnecessary_deg=0.0)
+    a, b = demo.generate_trial(2, 2), demo.generate_trial(2, 2, sensor=quiet)
+    assert all(np.array_equal(a.truth.labels[f], b.truth.labels[f]) for f in FINGERS)
+    assert not np.array_equal(a.recording.values, b.recording.values)
+
+
+def test_missing_files_give_one_line_errors(tmp_path: Path):
+    with pytest.raises(GistSimError, match="make_demos"):
+        demo.bundled_demo(9, 1)
+    lonely = tmp_path / "x.csv"
+    lonely.write_text("time_s\n")
+    with pytest.raises(GistSimError, match="no ground truth"):
+        demo.load_demo(lonely)
+    with pytest.raises(GistSimError, match="no phase"):
+        demo.generate_trial(1, 1).truth.phase_range("wiggle")
