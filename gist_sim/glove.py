@@ -160,6 +160,8 @@ def _parse_rows(
                 "(one value per column of the header)"
             )
     texts = [text for _, text in numbered]
+    if not texts:
+        return np.empty((0, len(usecols) if usecols is not None else n_columns))
     try:
         return np.loadtxt(texts, delimiter=delimiter, usecols=usecols, ndmin=2, dtype=np.float64)
     except ValueError as error:
@@ -217,9 +219,7 @@ def _finish(
     """
     n = values.shape[0]
     if n < 2:
-        raise GloveDataError(
-            f"{path}: {n} frame{'' if n == 1 else 's'}; a gist needs at least 2 frames"
-        )
+        raise GloveDataError(f"{path}: {n} frame{'' if n == 1 else 's'}; a gist needs at least 2 frames")
     bad = ~np.isfinite(values)
     if bad.any():
         frame, channel = np.argwhere(bad)[0]
@@ -241,7 +241,8 @@ def _finish(
     validate_channel_map(mapping, len(channels), str(path))
     _warn_repeats(path, values, rate_hz)
     if limits is not None:
-        used = sorted({channel.index for fingers in mapping.values() for channel in fingers})
+        absent = {channels.index(name) for name in missing}
+        used = sorted({c.index for fingers in mapping.values() for c in fingers} - absent)
         _warn_saturation(path, values, channels, limits, used)
     if missing:
         _warn_missing(path, channels, mapping, missing)
@@ -353,9 +354,7 @@ def validate_channel_map(channel_map: ChannelMap, n_channels: int, where: str = 
     for finger in FINGERS:
         mapping = channel_map[finger]
         if len(mapping) != 4:
-            raise GloveDataError(
-                f"{where}: {finger} maps {len(mapping)} channels; give four (v1 v2 v3 v4)"
-            )
+            raise GloveDataError(f"{where}: {finger} maps {len(mapping)} channels; give four (v1 v2 v3 v4)")
         for slot, channel in enumerate(mapping):
             if not 0 <= channel.index < n_channels:
                 raise GloveDataError(
@@ -363,9 +362,7 @@ def validate_channel_map(channel_map: ChannelMap, n_channels: int, where: str = 
                     f"recording has channels 0..{n_channels - 1}"
                 )
             if channel.sign not in (1.0, -1.0):
-                raise GloveDataError(
-                    f"{where}: {finger} v{slot + 1} has sign {channel.sign:g}; use 1 or -1"
-                )
+                raise GloveDataError(f"{where}: {finger} v{slot + 1} has sign {channel.sign:g}; use 1 or -1")
 
 
 def map_by_name(channels: Sequence[str], names: dict[str, Sequence[str]]) -> ChannelMap:
@@ -387,9 +384,12 @@ CYBERGLOVE_MAP_NAMES: dict[str, tuple[str, ...]] = {
 
 
 def _map_for(channels: Sequence[str]) -> ChannelMap | None:
-    """The CyberGlove map by name when the channels carry its names, else None."""
-    needed = {name.lstrip("-") for names in CYBERGLOVE_MAP_NAMES.values() for name in names}
-    return map_by_name(channels, CYBERGLOVE_MAP_NAMES) if needed <= set(channels) else None
+    """The map of the first known glove (CyberGlove, Manus, VMG30) whose names all appear."""
+    for names in (CYBERGLOVE_MAP_NAMES, MANUS_MAP_NAMES, VMG30_MAP_NAMES):
+        needed = {name.lstrip("-") for finger in names.values() for name in finger}
+        if needed <= set(channels):
+            return map_by_name(channels, names)
+    return None
 
 
 def load_channel_map(path: str | Path, channels: Sequence[str] = CYBERGLOVE_CHANNELS) -> ChannelMap:
@@ -425,9 +425,7 @@ def load_channel_map(path: str | Path, channels: Sequence[str] = CYBERGLOVE_CHAN
     return channel_map
 
 
-def _map_entry(
-    path: Path, finger: str, slot: int, entry: object, channels: Sequence[str]
-) -> SignedChannel:
+def _map_entry(path: Path, finger: str, slot: int, entry: object, channels: Sequence[str]) -> SignedChannel:
     where = f"{path}: {finger} v{slot + 1}"
     channel, sign = entry if isinstance(entry, list) and len(entry) == 2 else (entry, 1)
     if isinstance(channel, str):
@@ -435,9 +433,7 @@ def _map_entry(
             raise GloveDataError(f"{where}: unknown channel name {channel!r}")
         channel = channels.index(channel)
     if isinstance(channel, bool) or not isinstance(channel, int) or channel < 0:
-        raise GloveDataError(
-            f"{where}: {entry!r} is not a channel; use an index, a name or [channel, sign]"
-        )
+        raise GloveDataError(f"{where}: {entry!r} is not a channel; use an index, a name or [channel, sign]")
     if isinstance(sign, bool) or sign not in (1, -1):
         raise GloveDataError(f"{where}: sign {sign!r}; use 1 or -1")
     return SignedChannel(channel, float(sign))
@@ -587,8 +583,7 @@ def _read_npz(path: Path, request: _Request) -> GloveRecording:
             channels = tuple(f"channel_{c}" for c in range(values.shape[1]))
         if len(channels) != values.shape[1]:
             raise GloveDataError(
-                f"{path}: 'values' has {values.shape[1]} columns but 'channels' names "
-                f"{len(channels)}"
+                f"{path}: 'values' has {values.shape[1]} columns but 'channels' names {len(channels)}"
             )
         stored_units = str(archive["units"]) if "units" in archive else None
         time_s = np.asarray(archive["time_s"], dtype=np.float64) if "time_s" in archive else None
@@ -618,9 +613,7 @@ def _read_npz(path: Path, request: _Request) -> GloveRecording:
 def _fixed_units(path: Path, request: _Request, units: str, fmt: str) -> str:
     """Formats that store one unit: refuse a contradicting `units=` instead of mislabelling."""
     if request.units not in (None, units):
-        raise GloveDataError(
-            f"{path}: {fmt} files hold {units}; --units {request.units} does not apply"
-        )
+        raise GloveDataError(f"{path}: {fmt} files hold {units}; --units {request.units} does not apply")
     return units
 
 
@@ -646,10 +639,8 @@ DBKS_MAP: ChannelMap = map_by_name(DBKS_CHANNELS, CYBERGLOVE_MAP_NAMES)
 
 def _wall_clock_seconds(table: np.ndarray) -> np.ndarray:
     """Seconds since the first frame from DB-KS's year month day hour minute second columns."""
-    dates = table[:, :3].astype(np.int64)
-    days = np.array(
-        [_date_ordinal(*row) for row in dates.tolist()], dtype=np.float64
-    )  # few distinct dates; the cache keeps this fast
+    days = np.array([_date_ordinal(*row) for row in table[:, :3].astype(np.int64).tolist()])
+    days -= days[0]  # before scaling to seconds: absolute day counts would cost microseconds
     seconds = ((days * 24 + table[:, 3]) * 60 + table[:, 4]) * 60 + table[:, 5]
     return seconds - seconds[0]
 
@@ -706,17 +697,14 @@ MANUS_CHANNELS: tuple[str, ...] = tuple(
 #: Manus: thumb IP is "DIP", thumb MCP "PIP", rotation across the palm is CMC flexion;
 #: spread is one hand-frame angle per finger, positive towards the thumb for every finger,
 #: which is the direction the CyberGlove map's v3 takes (so no finger flips its sign).
-MANUS_MAP: ChannelMap = map_by_name(
-    MANUS_CHANNELS,
-    {
-        "thumb": ("Thumb_DIP_Flex", "Thumb_PIP_Flex", "Thumb_CMC_Flex", "Thumb_CMC_Spread"),
-        **{
-            finger: (f"{name}_DIP_Flex", f"{name}_PIP_Flex", f"{name}_MCP_Spread",
-                     f"{name}_MCP_Flex")
-            for finger, name in zip(FINGERS[1:], ("Index", "Middle", "Ring", "Pinky"), strict=True)
-        },
+MANUS_MAP_NAMES: dict[str, tuple[str, ...]] = {
+    "thumb": ("Thumb_DIP_Flex", "Thumb_PIP_Flex", "Thumb_CMC_Flex", "Thumb_CMC_Spread"),
+    **{
+        finger: (f"{name}_DIP_Flex", f"{name}_PIP_Flex", f"{name}_MCP_Spread", f"{name}_MCP_Flex")
+        for finger, name in zip(FINGERS[1:], ("Index", "Middle", "Ring", "Pinky"), strict=True)
     },
-)  # fmt: skip
+}
+MANUS_MAP: ChannelMap = map_by_name(MANUS_CHANNELS, MANUS_MAP_NAMES)
 
 MANUS_TIME = "Elapsed_Time_In_Milliseconds"
 
@@ -759,16 +747,14 @@ def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
 
     try:
         variables = {name for name, _, _ in scipy.io.whosmat(path)}
-        if "glove" not in variables:
-            raise GloveDataError(
-                f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})"
-            )
-        glove = scipy.io.loadmat(path, variable_names=["glove"])["glove"]
-    except (ValueError, NotImplementedError, OSError) as error:
+        glove = scipy.io.loadmat(path, variable_names=["glove"]).get("glove")
+    except Exception as error:  # scipy's parser fails in many ways on a damaged file
         raise GloveDataError(
             f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
             "with save(..., '-v7')"
         ) from None
+    if glove is None:
+        raise GloveDataError(f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})")
     values = np.asarray(glove, dtype=np.float64)
     if values.ndim != 2 or values.shape[1] != len(CYBERGLOVE_CHANNELS):
         raise GloveDataError(
@@ -810,8 +796,7 @@ def _read_cyberglove3_csv(path: Path, request: _Request) -> GloveRecording:
     n_rows = len(numbered)
     if n_rows not in (len(CYBERGLOVE3_JOINTS) + 1, len(DBKS_CHANNELS) + 2):
         raise GloveDataError(
-            f"{path}: {n_rows} rows; a CyberGlove III dump has 16 (15 joints + time) or 25 "
-            "(24 slots + time)"
+            f"{path}: {n_rows} rows; a CyberGlove III dump has 16 (15 joints + time) or 25 (24 slots + time)"
         )
     n_columns = len(_split(numbered[0][1], ","))
     table = _parse_rows(path, numbered, ",", n_columns)[:, 1:].T
@@ -853,16 +838,14 @@ VMG30_CHANNELS: tuple[str, ...] = (*VMG30_SENSORS, *VMG30_ABSENT)
 VMG30_LIMITS: tuple[float, float] = (0.0, 1000.0)
 
 #: v1..v4 for the VMG30, by analogy with the CyberGlove map (abduction signs unverified).
-VMG30_MAP: ChannelMap = map_by_name(
-    VMG30_CHANNELS,
-    {
-        "thumb": ("thumb_ph2", "thumb_ph1", "thumb_crossover", "abduction_thumb"),
-        "first": ("index_dip", "index_ph2", "abduction_index", "index_ph1"),
-        "middle": ("middle_dip", "middle_ph2", "abduction_ring", "middle_ph1"),
-        "ring": ("ring_dip", "ring_ph2", "abduction_little", "ring_ph1"),
-        "little": ("little_dip", "little_ph2", "-abduction_little", "little_ph1"),
-    },
-)
+VMG30_MAP_NAMES: dict[str, tuple[str, ...]] = {
+    "thumb": ("thumb_ph2", "thumb_ph1", "thumb_crossover", "abduction_thumb"),
+    "first": ("index_dip", "index_ph2", "abduction_index", "index_ph1"),
+    "middle": ("middle_dip", "middle_ph2", "abduction_ring", "middle_ph1"),
+    "ring": ("ring_dip", "ring_ph2", "abduction_little", "ring_ph1"),
+    "little": ("little_dip", "little_ph2", "-abduction_little", "little_ph1"),
+}
+VMG30_MAP: ChannelMap = map_by_name(VMG30_CHANNELS, VMG30_MAP_NAMES)
 
 VMG30_COLUMNS = 2 + len(VMG30_SENSORS) + 8  # packet tick, time_s, sensors, two quaternions
 
@@ -871,9 +854,7 @@ def _read_vmg30(path: Path, request: _Request) -> GloveRecording:
     """VMG30 text: packet tick, time_s, 23 sensors (0..1000), two orientation quaternions."""
     numbered = _read_lines(path)
     table = _parse_rows(path, numbered, ",", VMG30_COLUMNS)
-    values, channels = _with_constant(
-        table[:, 2 : 2 + len(VMG30_SENSORS)], VMG30_SENSORS, VMG30_ABSENT
-    )
+    values, channels = _with_constant(table[:, 2 : 2 + len(VMG30_SENSORS)], VMG30_SENSORS, VMG30_ABSENT)
     return _finish(
         path,
         values,
@@ -935,11 +916,11 @@ def detect_format(path: str | Path) -> str:
         return "dbks"
     if n_comma == VMG30_COLUMNS:
         return "vmg30"
-    if n_comma > 100 and _count_lines(path) in (16, 25):
+    lead = first.split(",")[0].strip()
+    if n_comma > 2 and _is_number(lead) and float(lead) == 0 and _count_lines(path) in (16, 25):
         return "cyberglove3-csv"
     raise GloveDataError(
-        f"{path}: cannot tell the format from the content; pass --format "
-        f"(one of {', '.join(FORMATS)})"
+        f"{path}: cannot tell the format from the content; pass --format (one of {', '.join(FORMATS)})"
     )
 
 
