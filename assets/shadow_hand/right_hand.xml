@@ -28,7 +28,7 @@
       <site group="4" type="sphere" size="0.003" rgba="1 0.2 0.2 1"/>
 
       <default class="rh_visual">
-        <geom group="2" contype="0" conaffinity="0" material="rh_black"/>
+        <geom group="2" contype="0" conaffinity="0" density="0" material="rh_black"/>
         <default class="rh_vis_metal">
           <geom material="rh_metal"/>
         </default>
