@@ -1,0 +1,132 @@
+"""Consensus of several trials (paper Sec. 5): shared motion sequence, timing, disagreement."""
+
+from __future__ import annotations
+
+import pytest
+
+from gist_sim.errors import GistSimError
+from gist_sim.gist import (
+    ActionGist,
+    FingerGist,
+    GistParams,
+    Segment,
+    consensus,
+    edit_distance,
+    lcs_pairs,
+)
+from gist_sim.glove import FINGERS
+
+
+def trial(source: str, segments: list[tuple[int, int, int]], **others) -> ActionGist:
+    """A gist whose thumb has `segments`; other fingers as given, else idle throughout."""
+    n = segments[-1][2]
+    fingers = {f: FingerGist.from_segments(others.get(f, [(9, 0, n)])) for f in FINGERS}
+    fingers["thumb"] = FingerGist.from_segments(segments)
+    return ActionGist(fingers, GistParams(), 100.0, source)
+
+
+def test_agreeing_trials_give_their_sequence_with_median_timing() -> None:
+    trials = [
+        trial("a", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+        trial("b", [(9, 0, 30), (7, 30, 80), (9, 80, 100)]),
+        trial("c", [(9, 0, 25), (7, 25, 70), (9, 70, 100)]),
+    ]
+    result = consensus(trials)
+    thumb = result.fingers["thumb"]
+    # Median relative start of 7 is 0.25 (idle ends at 0.25 too), median end 0.70.
+    assert thumb.segments == (Segment(9, 0, 25), Segment(7, 25, 70), Segment(9, 70, 100))
+    info = result.consensus.fingers["thumb"]
+    assert info.agreement == 1.0 and info.disagreeing == () and info.distances == (0, 0, 0)
+    assert info.support == (3, 3, 3)
+    assert result.consensus.trials == ("a", "b", "c")
+    assert result.fingers["ring"].motions == (9,)
+
+
+def test_disagreeing_trial_is_outvoted_and_named() -> None:
+    trials = [
+        trial("a", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+        trial("b", [(9, 0, 20), (5, 20, 60), (9, 60, 100)]),  # closes the other way
+        trial("c", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+    ]
+    info = consensus(trials).consensus.fingers["thumb"]
+    assert consensus(trials).fingers["thumb"].motions == (9, 7, 9)
+    assert info.agreement == pytest.approx(2 / 3)
+    assert info.disagreeing == ("b",)
+    assert info.support == (3, 2, 3)
+    assert info.distances == (0, 1, 0)
+
+
+def test_a_motion_only_one_trial_has_is_dropped() -> None:
+    trials = [
+        trial("a", [(9, 0, 20), (7, 20, 50), (2, 50, 70), (9, 70, 100)]),
+        trial("b", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+        trial("c", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+        trial("d", [(9, 0, 20), (7, 20, 60), (1, 60, 80), (9, 80, 100)]),
+    ]
+    result = consensus(trials)
+    assert result.fingers["thumb"].motions == (9, 7, 9)
+    assert result.consensus.fingers["thumb"].disagreeing == ("a", "d")
+
+
+def test_short_blips_do_not_break_agreement() -> None:
+    trials = [
+        trial("a", [(9, 0, 20), (7, 20, 40), (6, 40, 41), (7, 41, 60), (9, 60, 100)]),
+        trial("b", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+    ]
+    result = consensus(trials)  # the 1-frame 6 is under 2 % of the trial
+    assert result.fingers["thumb"].motions == (9, 7, 9)
+    assert result.consensus.fingers["thumb"].agreement == 1.0
+    assert consensus(trials, min_fraction=0.005).consensus.fingers["thumb"].agreement == 0.5
+
+
+def test_consensus_length_is_the_median_trial_length() -> None:
+    trials = [
+        trial("a", [(9, 0, 10), (5, 10, 100)]),
+        trial("b", [(9, 0, 30), (5, 30, 300)]),
+        trial("c", [(9, 0, 20), (5, 20, 200)]),
+    ]
+    result = consensus(trials)
+    assert result.n_frames == 200
+    assert result.fingers["thumb"].segments == (Segment(9, 0, 20), Segment(5, 20, 200))
+
+
+def test_with_no_majority_the_medoid_is_kept() -> None:
+    trials = [
+        trial("a", [(1, 0, 50), (2, 50, 100)]),
+        trial("b", [(3, 0, 50), (4, 50, 100)]),
+        trial("c", [(5, 0, 50), (6, 50, 100)]),
+    ]
+    result = consensus(trials)
+    assert result.fingers["thumb"].motions == (1, 2)  # all equally far: the first trial
+    assert result.consensus.fingers["thumb"].disagreeing == ("b", "c")
+
+
+def test_consensus_round_trips_through_json(tmp_path) -> None:
+    trials = [
+        trial("a", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+        trial("a", [(9, 0, 20), (5, 20, 60), (9, 60, 100)]),
+        trial("c", [(9, 0, 20), (7, 20, 60), (9, 60, 100)]),
+    ]
+    result = consensus(trials)
+    assert result.consensus.trials == ("a #1", "a #2", "c")  # repeated sources made unique
+    path = tmp_path / "consensus.json"
+    result.save(path)
+    assert ActionGist.load(path) == result
+
+
+def test_mismatched_or_missing_trials_are_errors() -> None:
+    good = trial("a", [(9, 0, 100)])
+    other = ActionGist(good.fingers, GistParams(sigma=20.0), 100.0, "b")
+    with pytest.raises(GistSimError, match="same parameters"):
+        consensus([good, other])
+    with pytest.raises(GistSimError, match="frame rate"):
+        consensus([good, ActionGist(good.fingers, good.params, 50.0, "b")])
+    with pytest.raises(GistSimError, match="at least one"):
+        consensus([])
+
+
+def test_sequence_alignment_helpers() -> None:
+    assert edit_distance((9, 7, 9), (9, 5, 9)) == 1
+    assert edit_distance((), (1, 2)) == 2
+    assert edit_distance((1, 2, 3), (2, 3, 4)) == 2
+    assert lcs_pairs((9, 7, 2, 9), (9, 7, 9)) == [(0, 0), (1, 1), (3, 2)]
