@@ -40,6 +40,7 @@ from PIL import Image, ImageDraw, ImageFont
 
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
+from gist_sim.plot import MOTION_COLOURS
 
 if TYPE_CHECKING:
     import mujoco
@@ -117,9 +118,7 @@ def no_backend_message(reasons: Mapping[str, str]) -> str:
     return f"no offscreen OpenGL backend works ({why}); {advice}"
 
 
-def select_backend(
-    candidates: Sequence[str], probe: Callable[[str], str | None] = probe_backend
-) -> str:
+def select_backend(candidates: Sequence[str], probe: Callable[[str], str | None] = probe_backend) -> str:
     """The first candidate whose probe succeeds; a `GistSimError` naming the packages if none."""
     reasons: dict[str, str] = {}
     for backend in candidates:
@@ -404,9 +403,7 @@ def render_video(
         raise GistSimError(f"the timeline strip is {strip.width} px wide, the frames {width}")
 
     def frames(renderer: OffscreenRenderer) -> Iterator[np.ndarray]:
-        for i in tqdm(
-            range(n_frames), desc=f"video {Path(path).name}", unit="frame", disable=not progress
-        ):
+        for i in tqdm(range(n_frames), desc=f"video {Path(path).name}", unit="frame", disable=not progress):
             advance(i)
             frame = renderer.render(data)
             yield frame if strip is None else np.vstack([frame, strip.draw(data.time)])
@@ -446,18 +443,8 @@ def render_qpos_video(
 
 # --------------------------------------------------------------------------- gist strip
 
-#: one colour per meta motion (1-4 open, 5-8 close, 9 idle), shared with the gist plots.
-MOTION_COLOURS: dict[int, str] = {
-    1: "#4e79a7",
-    2: "#76b7b2",
-    3: "#59a14f",
-    4: "#b07aa1",
-    5: "#e15759",
-    6: "#f28e2b",
-    7: "#edc948",
-    8: "#9c755f",
-    9: "#bab0ac",
-}
+#: the time cursor: black, with a white column either side so it shows on any block
+CURSOR_COLOUR = (0, 0, 0)
 
 
 @dataclass(frozen=True)
@@ -559,17 +546,11 @@ class TimelineStrip:
             pen = ImageDraw.Draw(image)
             for row, (finger, segments) in enumerate(self.segments.items()):
                 top = row * self.row_height
-                pen.text(
-                    (4, top + self.row_height / 2), finger, fill="black", font=font, anchor="lm"
-                )
+                pen.text((4, top + self.row_height / 2), finger, fill="black", font=font, anchor="lm")
                 for s in segments:
                     x0, x1 = self.x_of(s.start_s), self.x_of(s.end_s)
-                    colour = tuple(
-                        round(c + fade * (255 - c)) for c in _rgb(MOTION_COLOURS[s.motion])
-                    )
-                    pen.rectangle(
-                        (x0, top + 1, max(x0, x1 - 1), top + self.row_height - 2), fill=colour
-                    )
+                    colour = tuple(round(c + fade * (255 - c)) for c in _rgb(MOTION_COLOURS[s.motion]))
+                    pen.rectangle((x0, top + 1, max(x0, x1 - 1), top + self.row_height - 2), fill=colour)
                     if x1 - x0 >= self.row_height * 0.7:
                         pen.text(
                             ((x0 + x1) / 2, top + self.row_height / 2),
@@ -607,8 +588,9 @@ class TimelineStrip:
             image[top:bottom, x0:x1] = self._full[top:bottom, x0:x1]
             image[top, x0:x1] = image[bottom - 1, x0:x1] = 0  # outline the current block
             image[top:bottom, x0] = image[top:bottom, max(x0, x1 - 1)] = 0
-        x = self.x_of(t)
-        image[:, max(x - 1, 0) : x + 1] = (200, 0, 0)
+        x, rows = self.x_of(t), slice(0, len(self.segments) * self.row_height + 4)  # not the labels
+        image[rows, max(x - 2, 0) : x + 2] = 255
+        image[rows, max(x - 1, 0) : x + 1] = CURSOR_COLOUR
         return image
 
 
