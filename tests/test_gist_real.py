@@ -71,7 +71,7 @@ def test_fingers_end_idle_in_the_final_rest(trial, finger: str) -> None:
     open there (v2 steps of -0.058 rad at frame 248 and -0.072 rad at frame 243) and both
     abduct slightly at frame 254, so Eq. 3 (more than 18 of 20 nodes still) finds them idle
     only from frames 259 and 254. What holds for all three: within the rest there is only
-    then idle, and the recording ends in an idle segment of at least 20 frames.
+    opening then idle, and the recording ends in an idle segment of at least 20 frames.
     """
     gist, phases = trial
     start, end = phases[".rest"]
