@@ -7,9 +7,7 @@ on stderr with exit status 2; nothing is written on failure.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -82,18 +80,14 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--map", type=Path, metavar="JSON", help="per-finger channel map (README)")
     p.add_argument("--rate", type=float, metavar="HZ", help="frame rate of files without time")
     p.add_argument("--sigma", type=float, default=5.0, help="Gaussian width, frames (default 5)")
-    p.add_argument(
-        "--deadband", type=float, default=0.0, help="idle if all |v| <= this (default 0)"
-    )
+    p.add_argument("--deadband", type=float, default=0.0, help="idle if all |v| <= this (default 0)")
     p.add_argument("--eps", type=float, default=0.05, help="Eq. 1 epsilon (default 0.05)")
     p.add_argument("--threshold", type=float, default=0.9, help="idle fraction (default 0.9)")
     p.add_argument("--window", type=int, default=20, help="idle window, frames (default 20)")
-    p.add_argument("-o", "--output", type=Path, metavar="JSON", help="gist file to write")
+    p.add_argument("-o", "--output", type=Path, metavar="JSON", help="gist to write (else print)")
 
 
-@command(
-    "extract", "Extract the per-finger action gist of a glove recording.", _add_extract_arguments
-)
+@command("extract", "Extract the per-finger action gist of a glove recording.", _add_extract_arguments)
 def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
     from gist_sim.gist import extract
@@ -154,7 +148,7 @@ def _run_consensus(args: argparse.Namespace) -> int:
 def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("gists", type=Path, nargs="+", metavar="GIST", help="gist JSON files")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="PNG", help="image")
-    p.add_argument("--title", action="append", help="a title per gist (default: file names)")
+    p.add_argument("--title", action="append", help="a title per gist, repeated (default: the recordings)")
 
 
 @command("plot", "Draw gists as a Fig. 5-style timeline (one row per finger).", _add_plot_arguments)
@@ -162,18 +156,14 @@ def _run_plot(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist
     from gist_sim.plot import plot_gists
 
-    _check_output(args.output, PLOT_SUFFIXES)
+    _check_output(args.output, (".png",))
     if args.title is not None and len(args.title) != len(args.gists):
         raise GistSimError(f"{len(args.title)} --title for {len(args.gists)} gists; give one each")
     gists = [ActionGist.load(path) for path in args.gists]
-    titles = args.title or [path.name for path in args.gists]
-    _write_via_temporary(args.output, lambda path: plot_gists(gists, path, titles=titles))
+    plot_gists(gists, args.output, titles=args.title)
     print(f"wrote {args.output}")
     return 0
 
-
-#: Image types `gist-sim plot` writes (matplotlib picks the format from the suffix).
-PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 #: Motions shown per finger in the summary before it is cut short.
 SUMMARY_MOTIONS = 24
@@ -197,18 +187,6 @@ def _check_output(path: Path | None, suffixes: Sequence[str]) -> None:
         raise GistSimError(f"{path}: the output must end in {' or '.join(suffixes)}")
     if not path.parent.is_dir():
         raise GistSimError(f"{path}: folder {path.parent} does not exist")
-
-
-def _write_via_temporary(path: Path, write: Callable[[Path], None]) -> None:
-    """Let `write` fill a temporary file beside `path`, then rename: no partial output."""
-    fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(Path(temporary))
-        os.replace(temporary, path)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
