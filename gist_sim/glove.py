@@ -156,7 +156,8 @@ def _parse_rows(
         found = len(_split(text, delimiter))
         if found != n_columns:
             raise GloveDataError(
-                f"{path}, line {number}: {found} columns, expected {n_columns} "
+                f"{path}, line {number}: {found} column{'' if found == 1 else 's'}, "
+                f"expected {n_columns} "
                 "(one value per column of the header)"
             )
     texts = [text for _, text in numbered]
