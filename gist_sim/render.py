@@ -16,8 +16,8 @@ renderer still open is closed at interpreter exit before EGL tears its display d
 Files. `save_png`, `write_video` (H.264 MP4, yuv420p, via imageio-ffmpeg), and
 `render_video` / `render_qpos_video` for trajectories, with a tqdm progress bar and an
 optional `TimelineStrip` (each finger's meta motions, a cursor and the current motion
-highlighted) under every frame. Outputs are written to a temporary file and renamed, so a
-failure never leaves a partial file behind.
+highlighted) under every frame. Outputs are written to a temporary file and renamed (the
+gist module's atomic writer), so a failure never leaves a partial file behind.
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ import importlib
 import os
 import subprocess
 import sys
-import tempfile
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from gist_sim.errors import GistSimError
+from gist_sim.gist import _write_atomically as write_atomically
 from gist_sim.glove import FINGERS
 from gist_sim.plot import MOTION_COLOURS
 
@@ -165,10 +165,14 @@ def _create_gl_context(width: int, height: int) -> Any:
         hint = f"`sudo apt-get install {packages}`, or " if packages else ""
         other = "osmesa" if backend == "egl" else "egl"
         raise GistSimError(
-            f"cannot create a {backend.upper()} OpenGL context ({error}); {hint}start again "
+            f"cannot create a {backend.upper()} OpenGL context ({_one_line(error)}); {hint}start again "
             f"with MUJOCO_GL={other}"
         ) from error
     return context
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
 
 
 def _mujoco() -> Any:
@@ -225,7 +229,7 @@ class OffscreenRenderer:
         except Exception as error:  # e.g. "gladLoadGL error": the GL library is unusable
             self.close()
             raise GistSimError(
-                f"MuJoCo cannot use the {gl_backend().upper()} OpenGL context ({error}); "
+                f"MuJoCo cannot use the {gl_backend().upper()} OpenGL context ({_one_line(error)}); "
                 "start again with the other MUJOCO_GL (egl or osmesa)"
             ) from error
         self._scene = mj.MjvScene(model, maxgeom=10_000)
@@ -309,20 +313,6 @@ def check_output_path(path: str | Path, suffix: str) -> Path:
     return path
 
 
-@contextlib.contextmanager
-def _atomic_output(path: Path, suffix: str) -> Iterator[Path]:
-    """A temporary path beside `path`, renamed to `path` only if the block succeeds."""
-    check_output_path(path, suffix)
-    handle, name = tempfile.mkstemp(suffix=suffix, prefix=f".{path.stem}.", dir=path.parent)
-    os.close(handle)
-    temporary = Path(name)
-    try:
-        yield temporary
-        temporary.replace(path)
-    finally:
-        temporary.unlink(missing_ok=True)
-
-
 def _check_image(frame: np.ndarray) -> np.ndarray:
     frame = np.asarray(frame)
     if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
@@ -332,10 +322,9 @@ def _check_image(frame: np.ndarray) -> np.ndarray:
 
 def save_png(frame: np.ndarray, path: str | Path) -> Path:
     """Write an RGB frame as PNG."""
-    path = Path(path)
+    path = check_output_path(path, ".png")
     image = Image.fromarray(_check_image(frame))
-    with _atomic_output(path, ".png") as temporary:
-        image.save(temporary, format="PNG")
+    write_atomically(path, lambda temporary: image.save(temporary, format="PNG"))
     return path
 
 
@@ -347,34 +336,40 @@ def even_size(frame: np.ndarray) -> np.ndarray:
 
 def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float = 30.0) -> int:
     """Encode RGB frames (all one size) as an H.264 yuv420p MP4; returns the frame count."""
-    import imageio.v2 as imageio
-
-    path = Path(path)
+    path = check_output_path(path, ".mp4")
     if fps <= 0:
         raise GistSimError(f"fps must be positive, got {fps}")
+    counted: list[int] = []
+    write_atomically(path, lambda temporary: counted.append(_encode(frames, temporary, fps)))
+    return counted[0]
+
+
+def _encode(frames: Iterable[np.ndarray], path: Path, fps: float) -> int:
+    """Stream frames through imageio-ffmpeg into `path`; the number written."""
+    import imageio.v2 as imageio
+
+    writer = imageio.get_writer(
+        path,
+        format="FFMPEG",
+        mode="I",
+        fps=fps,
+        codec="libx264",
+        pixelformat="yuv420p",
+        macro_block_size=2,
+        quality=6,
+        ffmpeg_log_level="error",
+    )
     count, shape = 0, None
-    with _atomic_output(path, ".mp4") as temporary:
-        writer = imageio.get_writer(
-            temporary,
-            format="FFMPEG",
-            mode="I",
-            fps=fps,
-            codec="libx264",
-            pixelformat="yuv420p",
-            macro_block_size=2,
-            quality=6,
-            ffmpeg_log_level="error",
-        )
-        with contextlib.closing(writer):
-            for frame in frames:
-                frame = even_size(_check_image(frame))
-                if shape is not None and frame.shape != shape:
-                    raise GistSimError(f"frame {count} is {frame.shape}, the first was {shape}")
-                shape = frame.shape
-                writer.append_data(frame)
-                count += 1
-        if count == 0:
-            raise GistSimError(f"no frames to write to {path}")
+    with contextlib.closing(writer):
+        for frame in frames:
+            frame = even_size(_check_image(frame))
+            if shape is not None and frame.shape != shape:
+                raise GistSimError(f"frame {count} is {frame.shape}, the first was {shape}")
+            shape = frame.shape
+            writer.append_data(frame)
+            count += 1
+    if count == 0:
+        raise GistSimError(f"no frames to write to {path.name}")
     return count
 
 
