@@ -192,8 +192,9 @@
           <!-- Little finger, on its own metacarpal (LFJ5 cups it toward the palm). -->
           <body name="rh_lfmetacarpal" pos="-0.033 0 0.02071">
             <joint name="rh_LFJ5" axis="0.5736 0 0.8192" range="0 0.7854"/>
-            <geom class="rh_visual" type="box" size="0.0088 0.0105 0.032" pos="0 0 0.033"/>
-            <geom class="rh_vis_grey" type="box" size="0.0078 0.0015 0.03" pos="0 -0.0108 0.033"/>
+            <geom class="rh_visual" type="box" size="0.0045 0.0105 0.032" pos="0.0043 0 0.033"/>
+            <geom class="rh_visual" type="capsule" size="0.0105 0.026" pos="-0.0001 0 0.037"/>
+            <geom class="rh_vis_grey" type="box" size="0.0062 0.001 0.026" pos="0.0015 -0.0105 0.036"/>
             <geom class="rh_collision" type="box" size="0.0088 0.0105 0.032" pos="0 0 0.033" mass="0.03"/>
             <body name="rh_lfknuckle" pos="0 0 0.06579">
               <inertial pos="0 0 0" mass="0.008" diaginertia="3.2e-7 2.6e-7 2.6e-7"/>
