@@ -60,11 +60,15 @@ def _draw_gist(ax: plt.Axes, gist: ActionGist, title: str, width: int) -> None:
 
 
 def plot_gists(
-    gists: Sequence[ActionGist], path: str | os.PathLike[str], titles: Sequence[str] | None = None
+    gists: Sequence[ActionGist],
+    path: str | os.PathLike[str],
+    titles: Sequence[str] | None = None,
+    phases: Sequence[tuple[str, int]] | None = None,
 ) -> None:
     """Write a PNG with the gists stacked (for comparing trials), one panel each.
 
     All panels share the frame range of the longest gist; the top axis of each is in seconds.
+    `phases` (name, first frame) draws dashed lines, e.g. a recording's annotation.
     """
     if not gists:
         raise GistSimError("nothing to plot: give at least one gist")
@@ -77,9 +81,14 @@ def plot_gists(
     try:
         for ax, gist, title in zip(axes[:, 0], gists, titles, strict=True):
             _draw_gist(ax, gist, title, width)
+            if phases:  # a strip under the little finger for the phase names
+                ax.set_ylim(-1.3, len(gist.fingers) - 0.4)
+            for name, frame in phases or ():
+                ax.axvline(frame, color="black", linestyle="--", linewidth=0.8)
+                ax.text(frame + 1, -0.95, name, fontsize=7, va="center", ha="left")
         legend = [Patch(color=MOTION_COLOURS[m], label=MOTION_NAMES[m]) for m in MOTION_COLOURS]
-        fig.legend(handles=legend, loc="lower center", ncol=9, fontsize=7, frameon=False)
-        fig.tight_layout(rect=(0, 0.05, 1, 1))
+        fig.legend(handles=legend, loc="lower center", ncol=5, fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, 0.08, 1, 1))
         _write_atomically(Path(path), lambda p: fig.savefig(p, dpi=120, format="png"))
     finally:
         plt.close(fig)

@@ -1,0 +1,61 @@
+"""Draw the Fig. 5-style gist of a real recording from ../shared (README picture).
+
+    python scripts/plot_real_gist.py [--recording glove-real/...txt] [--format dbks]
+                                     [--sigma 5 10] [-o docs/gist_dbks.png]
+
+The recording is read from the shared folder (never part of the project); one panel per sigma.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+from gist_sim.errors import GistSimError
+from gist_sim.gist import extract
+from gist_sim.glove import load
+from gist_sim.paths import REPO_ROOT, shared_dir
+from gist_sim.plot import plot_gists
+
+DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
+
+
+def annotation(recording: Path) -> list[tuple[str, int]]:
+    """DB-KS phases (name, 0-based first frame) from the `_annot-.txt` file beside `r_*.txt`."""
+    path = recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
+    if not path.is_file():
+        return []
+    rows = [line.split() for line in path.read_text().splitlines()]
+    return [(r[2].lstrip("."), int(r[0]) - 1) for r in rows if len(r) == 3 and r[0].isdigit()]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared")
+    parser.add_argument("--format", default="dbks", help="glove format (default: dbks)")
+    parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0])
+    parser.add_argument("-o", "--output", type=Path, default=REPO_ROOT / "docs" / "gist_dbks.png")
+    args = parser.parse_args()
+    shared = shared_dir()
+    if shared is None:
+        print("error: ../shared is absent; this script draws a recording from it", file=sys.stderr)
+        return 2
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            recording = load(shared / args.recording, format=args.format)
+        gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
+        name = Path(args.recording).name
+        titles = [f"{name}, sigma {s:g}" for s in args.sigma]
+        plot_gists(gists, args.output, titles=titles, phases=annotation(shared / args.recording))
+    except GistSimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
