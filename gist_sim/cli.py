@@ -140,6 +140,7 @@ def _run_consensus(args: argparse.Namespace) -> int:
         raise GistSimError(f"cannot combine these gists: {error}") from None
     print(f"consensus of {len(gists)} gists")
     _print_summary(popular)
+    _print_agreement(popular)
     popular.save(args.output)
     print(f"wrote {args.output}")
     return 0
@@ -177,6 +178,19 @@ def _print_summary(gist: ActionGist) -> None:
         shown = " ".join(motions[:SUMMARY_MOTIONS])
         more = f" ... (+{len(motions) - SUMMARY_MOTIONS})" if len(motions) > SUMMARY_MOTIONS else ""
         print(f"{name:<7} {len(motions):>8}  {shown}{more}")
+
+
+def _print_agreement(popular: ActionGist) -> None:
+    """Per finger: the share of trials whose motion sequence is the consensus, and each
+    trial's edit distance to it (trials named by file, in the order given)."""
+    info = popular.consensus
+    if info is None:
+        return
+    names = [Path(trial).name for trial in info.trials]
+    print("finger  agreement  edit distance per trial (" + ", ".join(names) + ")")
+    for name, finger in info.fingers.items():
+        distances = " ".join(str(d) for d in finger.distances)
+        print(f"{name:<7} {finger.agreement:>9.0%}  {distances}")
 
 
 def _check_output(path: Path | None, suffixes: Sequence[str]) -> None:
