@@ -155,9 +155,14 @@ def test_consensus_of_trials(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     popular = gist.ActionGist.load(output)
     assert popular.consensus is not None and len(popular.consensus.trials) == 3
     assert out.splitlines()[0] == "consensus of 3 gists"
-    rows = {line.split()[0]: line.split()[2:] for line in out.splitlines()[2:7]}
+    lines = out.splitlines()
+    rows = {line.split()[0]: line.split()[2:] for line in lines[2:7]}
+    agreement = {line.split()[0]: line.split()[1:] for line in lines[8:13]}
+    assert lines[7].endswith("(t0.csv, t1.csv, t2.csv)")  # trials by their recordings
     for finger in FINGERS:
         assert rows[finger] == [str(m) for m in popular.fingers[finger].motions]
+        info = popular.consensus.fingers[finger]
+        assert agreement[finger] == [f"{info.agreement:.0%}", *map(str, info.distances)]
 
 
 def test_consensus_and_plot_reject_a_bad_gist_file(
