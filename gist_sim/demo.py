@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gist_sim import glove
+from gist_sim import gist, glove
 from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 from gist_sim.paths import DATA_DIR
@@ -160,10 +160,12 @@ class SensorModel:
     - `noise_counts` 0.5: Gaussian read noise (std, counts) before rounding; the CyberGlove
       III resolution is "< 1 degree" and one count is 0.4-2.3 degrees here, so the noise is
       below one count.
-    - `wander_counts` 2.0: slow wander of every reading (std, counts; low-pass, 0.5 s time
-      constant): sensor drift and postural micro-motion. Calibrated on the annotated DB-KS
-      trial, whose static sections still change: 2.8% of frame-to-frame differences are
-      non-zero while holding the ball, 2.1-8.2% at rest (62.5 Hz), in back-and-forth steps of 4.
+    - `wander_counts` 1.7: slow wander of every reading (std, counts; low-pass, 0.5 s time
+      constant): sensor drift and postural micro-motion. Calibrated on the still sections of
+      the annotated DB-KS trial (ball held, final rest), which still change in back-and-forth
+      steps of 4: at 62.5 Hz, 5.6-7.2% of their frames change some channel of the first,
+      middle or ring finger (thumb 13.6%, little 9.6%); this value gives 5-7% on the
+      synthetic still frames at 62.5 Hz.
     - `tremor_deg` 0.3: amplitude of physiological tremor, an 8-12 Hz joint oscillation of
       well under a degree in healthy hands (an order-of-magnitude literature figure, not a
       measurement here); it stays below the glove's resolution unless swept up.
@@ -179,7 +181,7 @@ class SensorModel:
     update_hz: float = 60.0
     hysteresis_counts: int = 4
     noise_counts: float = 0.5
-    wander_counts: float = 2.0
+    wander_counts: float = 1.7
     tremor_deg: float = 0.3
     spike_deg: float = 6.0
     unnecessary_deg: float = 5.0
@@ -306,9 +308,9 @@ def grasp_posture(size: float) -> np.ndarray:
             "thumb_abduction": 28 + 12 * s,
             "index_mcp": 40 - 12 * s, "index_pip": 45 - 15 * s, "index_dip": 25 - 8 * s,
             "index_abduction": 6 + 5 * s,
-            "middle_mcp": 42 - 12 * s, "middle_pip": 45 - 15 * s, "middle_dip": 25 - 8 * s,
+            "middle_mcp": 42 - 12 * s, "middle_pip": 50 - 10 * s, "middle_dip": 28 - 6 * s,
             "middle_abduction": 0,
-            "ring_mcp": 42 - 12 * s, "ring_pip": 45 - 15 * s, "ring_dip": 25 - 8 * s,
+            "ring_mcp": 42 - 12 * s, "ring_pip": 50 - 10 * s, "ring_dip": 28 - 6 * s,
             "ring_abduction": -6 - 5 * s,
             "little_mcp": 50 - 10 * s, "little_pip": 55 - 10 * s, "little_dip": 30 - 5 * s,
             "little_abduction": -14 - 8 * s,
@@ -322,18 +324,20 @@ def twist_delta(amplitude: float) -> np.ndarray:
 
     The thumb flexes and abducts while rotating out (7), the first finger curls (5), the
     middle and ring fingers extend while sliding along the rim (2 and 1; the middle finger
-    moves towards the index, widening its gap to the ring finger). The fingertip arc for a
-    90 degree turn is pi/4 x diameter, so `amplitude` is about diameter / 55 mm.
+    moves towards the index, widening its gap to the ring finger). Size: a 90 degree turn
+    moves each fingertip along an arc of pi/4 x diameter (43 mm on the 55 mm cap); with an
+    effective lever of about 45 mm (the proximal phalanx, Shadow/human 45 mm) that takes
+    about 55 degrees of summed joint flexion per finger at `amplitude` 1 (= diameter / 55 mm).
     """
     a = amplitude
     return _posture(
         {
-            "thumb_rotation": -8 * a, "thumb_mcp": 14 * a, "thumb_ip": 8 * a,
-            "thumb_abduction": 10 * a,
-            "index_mcp": 10 * a, "index_pip": 18 * a, "index_dip": 10 * a,
-            "middle_mcp": 6 * a, "middle_pip": -16 * a, "middle_dip": -8 * a,
+            "thumb_rotation": -10 * a, "thumb_mcp": 20 * a, "thumb_ip": 12 * a,
+            "thumb_abduction": 14 * a,
+            "index_mcp": 15 * a, "index_pip": 25 * a, "index_dip": 15 * a,
+            "middle_mcp": 8 * a, "middle_pip": -22 * a, "middle_dip": -12 * a,
             "middle_abduction": 6 * a,
-            "ring_mcp": 6 * a, "ring_pip": -16 * a, "ring_dip": -8 * a,
+            "ring_mcp": 8 * a, "ring_pip": -22 * a, "ring_dip": -12 * a,
         }
     )  # fmt: skip
 
@@ -562,18 +566,14 @@ def _hysteresis(reading: np.ndarray, threshold: int) -> np.ndarray:
 def classify_velocities(v: np.ndarray) -> np.ndarray:
     """Meta motion 1-9 of every node from its (N, 4) v1..v4 differences, by signs alone.
 
-    The extractor's per-node conditions (issue 2, Sec. 3; paper Fig. 3): s = sign(v2), or
-    sign(v1) where v2 = 0; s < 0 opens (1-4), s > 0 closes (5-8); the quadrant of (v3, v4)
-    with inclusive bounds, the smaller motion winning a tie; all four zero is idle (9). A node
-    that moves but has s = 0 has no kinetic label of its own: 0 is returned there.
+    The extractor's own per-node conditions (`gist.kinetic_intensities`, Eq. 1 and Fig. 3:
+    open/close from v2, or v1 where v2 = 0; the (v3, v4) quadrant with inclusive bounds, the
+    smaller motion winning a tie) and its idle test (all four zero). A node that moves but
+    neither opens nor closes has no kinetic label of its own: 0 is returned there.
     """
-    v1, v2, v3, v4 = (v[:, k] for k in range(4))
-    s = np.where(v2 != 0, np.sign(v2), np.sign(v1))
-    quadrant = np.select([(v3 >= 0) & (v4 >= 0), (v3 <= 0) & (v4 >= 0), (v3 <= 0) & (v4 <= 0)], [1, 2, 3], 4)
-    labels = np.where(s < 0, quadrant, quadrant + 4)
-    labels = np.where(s == 0, 0, labels)
-    idle = np.all(v == 0, axis=1)
-    return np.where(idle, IDLE, labels).astype(np.int64)
+    diffs = np.asarray(v, dtype=np.float64).T
+    labels = gist.kinetic_labels(gist.kinetic_intensities(diffs, gist.GistParams().eps))
+    return np.where(gist.idle_indicator(diffs, 0.0), IDLE, labels).astype(np.int64)
 
 
 def truth_labels(intended: np.ndarray) -> np.ndarray:
