@@ -98,7 +98,7 @@ def kinetic_intensities(diffs: np.ndarray, eps: float) -> np.ndarray:
     """
     v1, v2, v3, v4 = diffs
     s = np.where(v2 != 0, v2, v1)
-    magnitude = np.abs(v1) + np.abs(v2) + np.abs(v3) + np.abs(v4) + eps
+    magnitude = np.abs(diffs).sum(axis=0) + eps
     v3_up, v3_down, v4_up, v4_down = v3 >= 0, v3 <= 0, v4 >= 0, v4 <= 0
     quadrants = (v3_up & v4_up, v3_down & v4_up, v3_down & v4_down, v3_up & v4_down)
     out = np.empty((KINETIC_MOTIONS, diffs.shape[1]))
@@ -180,9 +180,7 @@ def fill_from_nearest(labels: np.ndarray) -> np.ndarray:
     index = np.arange(labels.size)
     previous = np.maximum.accumulate(np.where(known, index, -1))
     following = np.minimum.accumulate(np.where(known, index, labels.size)[::-1])[::-1]
-    use_previous = (previous >= 0) & (
-        (following >= labels.size) | (index - previous <= following - index)
-    )
+    use_previous = (previous >= 0) & ((following >= labels.size) | (index - previous <= following - index))
     return labels[np.where(use_previous, previous, following)]
 
 
@@ -218,10 +216,13 @@ def idle_nodes(indicator: np.ndarray, threshold: float, window: int, min_run: fl
     lo = np.clip(k - window // 2, 0, m)
     hi = np.clip(k - window // 2 + window, 0, m)
     idle = (counts[hi] - counts[lo]) / (hi - lo) > threshold
-    for motion, start, end in runs(idle.astype(np.int8)):
-        if motion and end - start < min_run:
-            idle[start:end] = False
-    return idle
+    edges = np.flatnonzero(np.diff(idle.astype(np.int8), prepend=0, append=0))
+    starts, ends = edges[0::2], edges[1::2]  # the idle runs [start, end)
+    short = ends - starts < min_run
+    toggles = np.zeros(m + 1, dtype=np.int8)  # runs are disjoint: +1 at start, -1 at end
+    toggles[starts[short]] = 1
+    toggles[ends[short]] = -1
+    return idle & (np.cumsum(toggles[:m]) == 0)
 
 
 def _finger_labels(
@@ -237,9 +238,7 @@ def _finger_labels(
         return np.full(n_nodes + 1, IDLE, dtype=np.int64)
     intensities = kinetic_intensities(diffs, params.eps)
     nodes = fill_from_nearest(kinetic_labels(likelihoods(intensities, params.sigma)))
-    idle = idle_nodes(
-        idle_indicator(diffs, params.deadband), params.threshold, params.window, params.sigma
-    )
+    idle = idle_nodes(idle_indicator(diffs, params.deadband), params.threshold, params.window, params.sigma)
     nodes = np.where(idle, IDLE, nodes).astype(np.int64)
     return np.concatenate((nodes[:1], nodes))
 
@@ -374,8 +373,7 @@ class ActionGist:
             "n_frames": self.n_frames,
             "params": self.params._asdict(),
             "fingers": {
-                name: {"segments": [list(s) for s in f.segments]}
-                for name, f in self.fingers.items()
+                name: {"segments": [list(s) for s in f.segments]} for name, f in self.fingers.items()
             },
             "consensus": None,
         }
@@ -556,9 +554,7 @@ def lcs_pairs(a: Sequence[int], b: Sequence[int]) -> list[tuple[int, int]]:
     table = [[0] * (len(b) + 1) for _ in range(len(a) + 1)]
     for i in range(len(a) - 1, -1, -1):
         for j in range(len(b) - 1, -1, -1):
-            table[i][j] = (
-                table[i + 1][j + 1] + 1 if a[i] == b[j] else max(table[i + 1][j], table[i][j + 1])
-            )
+            table[i][j] = table[i + 1][j + 1] + 1 if a[i] == b[j] else max(table[i + 1][j], table[i][j + 1])
     pairs, i, j = [], 0, 0
     while i < len(a) and j < len(b):
         if a[i] == b[j]:
@@ -574,9 +570,7 @@ def lcs_pairs(a: Sequence[int], b: Sequence[int]) -> list[tuple[int, int]]:
 def _trial_names(gists: Sequence[ActionGist]) -> tuple[str, ...]:
     """Each trial's source (or 'trial k'), made unique by a ' #k' suffix where repeated."""
     names = [g.source or f"trial {k + 1}" for k, g in enumerate(gists)]
-    return tuple(
-        f"{name} #{k + 1}" if names.count(name) > 1 else name for k, name in enumerate(names)
-    )
+    return tuple(f"{name} #{k + 1}" if names.count(name) > 1 else name for k, name in enumerate(names))
 
 
 def _finger_consensus(
