@@ -68,6 +68,36 @@ def _print_warning(message: Warning | str, *_: object, **__: object) -> None:
     print(f"warning: {message}", file=sys.stderr)
 
 
+def _add_render_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cap", type=int, default=3, help="table cap 1-4 (default 3: 55 mm)")
+    p.add_argument("--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm")
+    p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. Menagerie)")
+    p.add_argument("-o", "--output", required=True, metavar="PNG", help="image to write (.png)")
+    p.add_argument("--width", type=int, default=640, help="pixels (default 640)")
+    p.add_argument("--height", type=int, default=480, help="pixels (default 480)")
+    p.add_argument("--camera", metavar="NAME", help="camera name (default: the scene's closeup)")
+
+
+@command("render", "Render a cap scene at its pre-grasp to a PNG.", _add_render_arguments)
+def _run_render(args: argparse.Namespace) -> int:
+    from gist_sim import render
+
+    output = render.check_output_path(args.output, ".png")
+    backend = render.gl_backend()  # before mujoco is imported, so that OSMesa can stand in
+    from gist_sim import scene
+
+    loaded = scene.load(cap=args.cap, hand_xml=args.hand_xml, cap_diameter=args.cap_diameter)
+    loaded.reset()
+    camera = args.camera or scene.CAMERA
+    with render.OffscreenRenderer(loaded.model, args.width, args.height, camera) as renderer:
+        render.save_png(renderer.render(loaded.data), output)
+    print(
+        f"wrote {output} ({args.width}x{args.height}, {loaded.cap.diameter_mm:g} mm cap, "
+        f"camera {camera}, {render.BACKEND_NAMES[backend]})"
+    )
+    return 0
+
+
 # --- extract / consensus / plot: glove recordings to action gists --------------------------
 
 

@@ -49,6 +49,8 @@ if TYPE_CHECKING:
 
 #: apt packages that provide each headless backend (Debian/Ubuntu names).
 GL_PACKAGES = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+#: how each backend is spelled in messages.
+BACKEND_NAMES = {"egl": "EGL", "osmesa": "OSMesa", "glfw": "GLFW"}
 #: the mujoco module whose `GLContext` each backend uses.
 _CONTEXT_MODULES = {"egl": "mujoco.egl", "osmesa": "mujoco.osmesa", "glfw": "mujoco.glfw"}
 #: `MUJOCO_GL` value -> the backends to try, in order.
@@ -110,7 +112,7 @@ def no_backend_message(reasons: Mapping[str, str]) -> str:
     """One line: why each backend failed and which apt packages provide them."""
     why = "; ".join(f"{name}: {reason}" for name, reason in reasons.items())
     install = " or ".join(
-        f"`sudo apt-get install {GL_PACKAGES[name]}` ({name.upper()})"
+        f"`sudo apt-get install {GL_PACKAGES[name]}` ({BACKEND_NAMES[name]})"
         for name in reasons
         if name in GL_PACKAGES
     )
@@ -165,8 +167,8 @@ def _create_gl_context(width: int, height: int) -> Any:
         hint = f"`sudo apt-get install {packages}`, or " if packages else ""
         other = "osmesa" if backend == "egl" else "egl"
         raise GistSimError(
-            f"cannot create a {backend.upper()} OpenGL context ({_one_line(error)}); {hint}start again "
-            f"with MUJOCO_GL={other}"
+            f"the {BACKEND_NAMES[backend]} OpenGL context failed ({_one_line(error)}); "
+            f"{hint}start again with MUJOCO_GL={other}"
         ) from error
     return context
 
@@ -229,7 +231,7 @@ class OffscreenRenderer:
         except Exception as error:  # e.g. "gladLoadGL error": the GL library is unusable
             self.close()
             raise GistSimError(
-                f"MuJoCo cannot use the {gl_backend().upper()} OpenGL context ({_one_line(error)}); "
+                f"MuJoCo cannot use the {BACKEND_NAMES[gl_backend()]} OpenGL context ({_one_line(error)}); "
                 "start again with the other MUJOCO_GL (egl or osmesa)"
             ) from error
         self._scene = mj.MjvScene(model, maxgeom=10_000)
