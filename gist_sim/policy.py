@@ -13,13 +13,19 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+import mujoco
 import numpy as np
 
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
+
+if TYPE_CHECKING:
+    from gist_sim.gist import ActionGist
+    from gist_sim.scene import Scene
 
 GROUPS: tuple[str, ...] = ("flexion", "v3", "v4")
 
@@ -32,25 +38,40 @@ MOTION_DIRECTIONS: dict[int, tuple[int, int, int]] = {
     9: (0, 0, 0),
 }  # fmt: skip
 
-#: Sign linking a glove-space change of (flexion, v3, v4) to the Shadow joint targets, from
-#: Shadow's CyberGlove-to-hand mapping (sr_cyberglove_config, rows of the 22 x 20 matrix):
-#: thumb: THJ1 = +ThumbIJ, THJ2 = +ThumbMPJ, THJ5 = +ThumbRotate, THJ4 = +ThumbAb;
-#: first: FFJ0 = +(IndexPIJ + IndexDIJ), FFJ4 = -MiddleIndexAb, FFJ3 = +IndexMPJ;
-#: middle: MFJ0 = +(PIJ + DIJ), MFJ4 = -RingMiddleAb, MFJ3 = +MiddleMPJ;
-#: ring: RFJ0 = +(PIJ + DIJ), RFJ3 = +RingMPJ; RFJ4 is 0 in the matrix and set by Shadow's
-#: abduction post-processing with the convention opposite to FF/MF, so v3 (the little-ring
-#: sensor) maps to +RFJ4; little: v3 = -PinkieRingAb and LFJ4 = -PinkieRingAb, so +1.
-#: The refiner never changes these signs.
+#: Sign linking a glove-space change of (flexion, v3, v4) to the Shadow joint targets.
+#:
+#: Glove space is the extractor's: values normalised "closing increases the value"; for the
+#: CyberGlove that is the raw count stream, where every flexion count rises with flexion but
+#: the abduction sensors (10, 14, 18) *fall* as the spread between neighbours grows and the
+#: thumb-abduction sensor (3) falls as the thumb abducts (Shadow's calibration,
+#: `sr_cyberglove_config/calibrations/cyberglove.cal`: e.g. G_MiddleIndexAb raw 0.47 -> 0 deg,
+#: 0.39 -> 50 deg). Shadow's generic mapping (`mappings/GloveToHandMappings_generic`) acts on
+#: the *calibrated* degrees, so each sign here is (sign in Shadow's matrix) x (sign of the
+#: sensor's calibration gain):
+#:   thumb:  THJ1 = +ThumbIJ, THJ2 = +ThumbMPJ (gain +) -> +1; THJ5 = +ThumbRotate (gain +)
+#:           -> v3 +1; THJ4 = +ThumbAb (gain -) -> v4 -1.
+#:   first:  FFJ0 = +(IndexPIJ + IndexDIJ), FFJ3 = +IndexMPJ -> +1, +1;
+#:           FFJ4 = -MiddleIndexAb (gain -) -> v3 +1.
+#:   middle: MFJ4 = -RingMiddleAb (gain -) -> v3 +1.
+#:   ring:   RFJ4 is 0 in the matrix and set by Shadow's abduction post-processing with the
+#:           convention opposite to FF/MF: +RFJ4 = +PinkieRingAb (gain -) -> v3 -1.
+#:   little: v3 = -little_ring counts, LFJ4 = -PinkieRingAb -> v3 -1.
+#: The hand's kinematic conventions (assets/shadow_hand/README.md) agree: a rising v3 brings
+#: every finger toward the little finger (+FFJ4, +MFJ4, -RFJ4, -LFJ4 move it there), a rising
+#: thumb v4 brings the thumb back toward the index (THJ4 falls). `tests/test_policy.py`
+#: checks both derivations. The refiner never changes these signs.
 JOINT_SIGNS: dict[str, tuple[int, int, int]] = {
-    "thumb": (+1, +1, +1),
-    "first": (+1, -1, +1),
-    "middle": (+1, -1, +1),
-    "ring": (+1, +1, +1),
-    "little": (+1, +1, +1),
+    "thumb": (+1, +1, -1),
+    "first": (+1, +1, +1),
+    "middle": (+1, +1, +1),
+    "ring": (+1, -1, +1),
+    "little": (+1, -1, +1),
 }
 
 DEFAULT_QUANTUM_DEG = 0.05
 DEFAULT_TICK_S = 0.02
+DEFAULT_HOLD_S = 0.2
+IDLE_MOTION = 9
 
 
 @dataclass(frozen=True)
@@ -124,14 +145,22 @@ class StepMagnitudes:
 
 @dataclass(frozen=True)
 class PolicyTiming:
-    """How gist time maps to simulated time: `time_scale` stretches it, a tick holds each target."""
+    """How gist time maps to simulated time.
+
+    `time_scale` stretches the gist's duration; every `tick_s` the targets take one step;
+    after the gist the hand holds its last targets (idle, motion 9) for `hold_s`, so that the
+    measured cap angle is the one the grasp keeps, not a transient.
+    """
 
     tick_s: float = DEFAULT_TICK_S
     time_scale: float = 1.0
+    hold_s: float = DEFAULT_HOLD_S
 
     def __post_init__(self) -> None:
         if not (self.tick_s > 0 and self.time_scale > 0):
             raise GistSimError("tick and time scale must be positive")
+        if not self.hold_s >= 0:
+            raise GistSimError(f"the hold time must be >= 0 s, got {self.hold_s}")
 
 
 @dataclass(frozen=True)
@@ -139,15 +168,14 @@ class ControlSequence:
     """The open-loop controls of one policy execution.
 
     ctrl: (nstep, nu) actuator targets for every simulation step; tick_motions: (ntick, 5)
-    meta motion each digit executes per tick; clipped: (5, 3) number of ticks on which a
-    group's target hit its control range.
+    meta motion each digit executes per tick (the hold included); clipped: (5, 3) number of
+    ticks on which a group's target hit its control range.
     """
 
     ctrl: np.ndarray
     tick_motions: np.ndarray
     clipped: np.ndarray
     steps_per_tick: int
-    extra: dict = field(default_factory=dict)
 
     @property
     def nstep(self) -> int:
@@ -160,14 +188,17 @@ class ControlSequence:
 def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: PolicyTiming) -> np.ndarray:
     """(ntick, 5) meta motion per tick and digit: the gist label at the tick's start time.
 
-    The gist covers `n_frames / rate_hz * time_scale` seconds of simulated time.
+    The gist covers `n_frames / rate_hz * time_scale` seconds of simulated time; `hold_s`
+    of idle ticks follow it.
     """
     n_frames = len(next(iter(labels.values())))
     duration = n_frames / rate_hz * timing.time_scale
     n_ticks = max(1, int(round(duration / timing.tick_s)))
     starts = np.arange(n_ticks) * timing.tick_s
     frames = np.minimum((starts / timing.time_scale * rate_hz).astype(np.int64), n_frames - 1)
-    return np.stack([np.asarray(labels[f])[frames] for f in FINGERS], axis=1)
+    motions = np.stack([np.asarray(labels[f])[frames] for f in FINGERS], axis=1)
+    hold = np.full((int(round(timing.hold_s / timing.tick_s)), len(FINGERS)), IDLE_MOTION)
+    return np.concatenate([motions, hold]).astype(np.int64)
 
 
 def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
@@ -212,3 +243,47 @@ def build_controls(
         per_tick[t] = target
     ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
     return ControlSequence(ctrl, motions, clipped, steps_per_tick)
+
+
+def scene_controls(
+    scene: Scene, gist: ActionGist, magnitudes: StepMagnitudes, timing: PolicyTiming = PolicyTiming()
+) -> ControlSequence:
+    """The controls that execute `gist` (already cut to the part to execute) in `scene`.
+
+    Execution starts from the scene's pre-grasp with its squeeze targets.
+    """
+    labels = {f: gist.fingers[f].labels for f in FINGERS}
+    motions = tick_motions(labels, gist.rate_hz, timing)
+    return build_controls(
+        motions, magnitudes, scene.finger_groups, scene.pregrasp_ctrl,
+        scene.model.actuator_ctrlrange, scene.model.opt.timestep, timing,
+    )  # fmt: skip
+
+
+# ---------------------------------------------------------------------------------------------
+# The inverse: what the robot did, in glove space (for the round trip through the extractor)
+
+#: Per digit, the Shadow joints read back as v1 (distal), v2 (proximal-intermediate), v3, v4.
+GLOVE_SLOT_JOINTS: dict[str, tuple[str, str, str, str]] = {
+    "thumb": ("THJ1", "THJ2", "THJ5", "THJ4"),
+    "first": ("FFJ1", "FFJ2", "FFJ4", "FFJ3"),
+    "middle": ("MFJ1", "MFJ2", "MFJ4", "MFJ3"),
+    "ring": ("RFJ1", "RFJ2", "RFJ4", "RFJ3"),
+    "little": ("LFJ1", "LFJ2", "LFJ4", "LFJ3"),
+}
+
+
+def joints_to_glove(model: mujoco.MjModel, qpos: np.ndarray) -> dict[str, np.ndarray]:
+    """Joint positions (T, nq) -> per digit (T, 4) glove-space v1..v4 in radians.
+
+    v1, v2 carry the flexion sign, v3 and v4 their groups' signs from `JOINT_SIGNS`, so that
+    `gist_sim.gist.extract_finger` labels the robot's motion in the demonstrator's terms.
+    """
+    qpos = np.atleast_2d(np.asarray(qpos, dtype=float))
+    out = {}
+    for finger in FINGERS:
+        flexion, v3, v4 = JOINT_SIGNS[finger]
+        signs = np.array([flexion, flexion, v3, v4], dtype=float)
+        columns = [model.jnt_qposadr[model.joint(f"rh_{name}").id] for name in GLOVE_SLOT_JOINTS[finger]]
+        out[finger] = qpos[:, columns] * signs
+    return out
