@@ -130,7 +130,6 @@ def test_mp4_of_a_trajectory_reads_back_with_its_frames_and_size(ball, tmp_path)
     for decoded, same, other in ((frames[0], first, last), (frames[-1], last, first)):
         strip_part = decoded[120:].astype(int)  # the strip under frame i follows data.time
         assert np.abs(strip_part - same).mean() < np.abs(strip_part - other).mean() / 2
-    print(f"MP4 {path.stat().st_size} bytes for 12 frames of 160x{120 + strip.height}")
 
 
 def test_odd_frames_are_padded_to_even(tmp_path):
