@@ -206,14 +206,14 @@ float_signal = hnp.arrays(
 )
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(steps=quantised_signal, sigma=st.floats(0.3, 30.0))
 def test_fast_path_matches_reference_on_quantised_signals(steps: np.ndarray, sigma: float) -> None:
     """Integer steps with many zeros, like raw glove counts (ties, axis nodes, idle runs)."""
     assert_matches_reference(np.cumsum(steps, axis=0).astype(float), sigma=sigma)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(values=float_signal, sigma=st.floats(0.3, 30.0), deadband=st.sampled_from([0.0, 5.0]))
 def test_fast_path_matches_reference_on_float_signals(
     values: np.ndarray, sigma: float, deadband: float

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gist_sim.gist import extract
+from gist_sim.gist import extract, extract_finger, reference_finger
 from gist_sim.glove import load
 
 DBKS = Path("glove-real") / "dbks_hbrs_grasp2014"
@@ -82,3 +82,22 @@ def test_fingers_end_idle_in_the_final_rest(trial, finger: str) -> None:
     rest = finger_gist.labels[start:end]
     assert set(rest.tolist()) <= {*OPENING, 9}
     assert np.all(np.diff((rest == 9).astype(int)) >= 0)  # once idle, idle to the end
+
+
+def test_fast_path_equals_the_reference_on_real_recordings(shared: Path) -> None:
+    folder = shared / DBKS
+    files = [p for p in (folder / TRIAL, folder / "02_i_r_ex02-rad-021-grasp-su01.txt") if p.is_file()]
+    if not files:
+        pytest.skip(f"no DB-KS recordings in {folder}")
+    for path in files:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            recording = load(path, format="dbks")
+        for finger in recording.channel_map:
+            values = recording.finger_values(finger)
+            for sigma in (5.0, 20.0):
+                np.testing.assert_array_equal(
+                    extract_finger(values, sigma=sigma),
+                    reference_finger(values, sigma=sigma),
+                    err_msg=f"{path.name} {finger} sigma {sigma}",
+                )
