@@ -69,6 +69,8 @@ JOINT_SIGNS: dict[str, tuple[int, int, int]] = {
 }
 
 DEFAULT_QUANTUM_DEG = 0.05
+#: The default step of every group: 10 quanta = 0.5 deg per 20 ms tick (25 deg/s).
+DEFAULT_STEP_QUANTA = 10
 DEFAULT_TICK_S = 0.02
 DEFAULT_HOLD_S = 0.2
 IDLE_MOTION = 9
@@ -98,6 +100,11 @@ class StepMagnitudes:
     @classmethod
     def uniform(cls, quanta: int, quantum_deg: float = DEFAULT_QUANTUM_DEG) -> StepMagnitudes:
         return cls(np.full((len(FINGERS), len(GROUPS)), quanta), quantum_deg)
+
+    @classmethod
+    def default(cls) -> StepMagnitudes:
+        """Every group at `DEFAULT_STEP_QUANTA`: where refinement starts, and the fallback."""
+        return cls.uniform(DEFAULT_STEP_QUANTA)
 
     @classmethod
     def from_degrees(cls, degrees: np.ndarray, quantum_deg: float = DEFAULT_QUANTUM_DEG):
@@ -163,6 +170,10 @@ class PolicyTiming:
             raise GistSimError(f"the hold time must be >= 0 s, got {self.hold_s}")
 
 
+#: The default timing (20 ms ticks, real time, 0.2 s hold).
+DEFAULT_TIMING = PolicyTiming()
+
+
 @dataclass(frozen=True)
 class ControlSequence:
     """The open-loop controls of one policy execution.
@@ -216,7 +227,7 @@ def build_controls(
     initial_ctrl: np.ndarray,
     ctrlrange: np.ndarray,
     timestep: float,
-    timing: PolicyTiming = PolicyTiming(),
+    timing: PolicyTiming = DEFAULT_TIMING,
 ) -> ControlSequence:
     """Integrate the per-tick steps into actuator targets, clipped to `ctrlrange` (nu, 2).
 
@@ -246,7 +257,7 @@ def build_controls(
 
 
 def scene_controls(
-    scene: Scene, gist: ActionGist, magnitudes: StepMagnitudes, timing: PolicyTiming = PolicyTiming()
+    scene: Scene, gist: ActionGist, magnitudes: StepMagnitudes, timing: PolicyTiming = DEFAULT_TIMING
 ) -> ControlSequence:
     """The controls that execute `gist` (already cut to the part to execute) in `scene`.
 

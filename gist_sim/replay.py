@@ -1,0 +1,349 @@
+"""Replay a demonstration on the simulated hand: gist -> policy -> rollout -> rotation (and video).
+
+`replay()` is what `scripts/replay_gist.py` runs. The executed part of the demonstration is
+the twist phase (grasped -> cap turned) from the demonstration's phase annotation, or any
+`frames=(start, end)`; the gist is extracted from the whole recording and then cut to that
+window, so the smoothing near the window's edges sees the frames around it. Step
+magnitudes come from the committed refined file `data/refined/capN.json` unless given;
+without that file the documented defaults (`StepMagnitudes.default()`) are used, with a
+notice. `baseline="joint-replay"` replays the glove's joint angles instead of the gist
+(`gist_sim.baseline`).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gist_sim import demo as demos
+from gist_sim import gist as gists
+from gist_sim import glove
+from gist_sim import scene as scenes
+from gist_sim.errors import GistSimError
+from gist_sim.paths import DATA_DIR
+from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.sim import RolloutResult, rollout
+
+REFINED_DIR = DATA_DIR / "refined"
+TARGET_DEG = 90.0
+TOLERANCE_DEG = 5.0
+BASELINES = ("joint-replay",)
+VIDEO_FPS = 30.0
+VIDEO_SIZE = (640, 480)
+
+
+def refined_path(cap: int) -> Path:
+    """Where the committed refined magnitudes of table cap `cap` live."""
+    return REFINED_DIR / f"cap{cap}.json"
+
+
+@dataclass(frozen=True)
+class MagnitudeChoice:
+    """The step magnitudes of a replay and where they came from."""
+
+    magnitudes: StepMagnitudes
+    source: str  # a file path, "refined now" or "defaults"
+    notice: str | None = None  # said to the user when the defaults stand in for a missing file
+
+
+def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
+    """The magnitudes in `path`, else the committed `data/refined/capN.json`, else the defaults."""
+    if path is not None:
+        return MagnitudeChoice(StepMagnitudes.load(path), str(path))
+    committed = refined_path(cap)
+    if committed.is_file():
+        return MagnitudeChoice(StepMagnitudes.load(committed), str(committed.relative_to(DATA_DIR.parent)))
+    notice = (
+        f"no refined magnitudes for cap {cap} ({committed.relative_to(DATA_DIR.parent)} is absent): "
+        f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg per tick for every group; "
+        "run scripts/refine_gist.py or pass --refine"
+    )
+    return MagnitudeChoice(StepMagnitudes.default(), "defaults", notice)
+
+
+@dataclass(frozen=True)
+class Trial:
+    """The recording to replay, its gist and the executed window [start, end) in frames."""
+
+    recording: glove.GloveRecording
+    gist: gists.ActionGist  # of the whole recording
+    frames: tuple[int, int]
+    path: Path
+    window: str  # "twist" (from the annotation) or "frames" (given)
+
+    @property
+    def executed(self) -> gists.ActionGist:
+        return self.gist.slice(*self.frames)
+
+
+def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None) -> Trial:
+    """The bundled trial 1 of cap `cap` (or the recording `demo`) with its executed window."""
+    path = Path(demo) if demo is not None else demos.bundled_demo(cap)
+    if not path.is_file():
+        raise GistSimError(f"demonstration {path} not found: pass an existing recording to --demo")
+    has_truth = demos.truth_path(path).is_file()
+    if has_truth:
+        demonstration = demos.load_demo(path)
+        recording, annotated = demonstration.recording, demonstration.truth.phase_range("twist")
+    else:
+        if frames is None:
+            raise GistSimError(
+                f"{path} has no phase annotation ({demos.truth_path(path).name}): pass --frames START:END "
+                "for the part to execute (grasped -> cap turned)"
+            )
+        recording, annotated = glove.load(path), None
+    window = frames if frames is not None else annotated
+    start, end = window
+    if not 0 <= start < end <= recording.n_frames:
+        raise GistSimError(
+            f"--frames {start}:{end} is outside the recording's {recording.n_frames} frames: "
+            f"choose 0 <= START < END <= {recording.n_frames}"
+        )
+    return Trial(
+        recording, gists.extract(recording), (start, end), path, "frames" if frames is not None else "twist"
+    )
+
+
+@dataclass
+class ReplayResult:
+    """A replay's outcome; `to_json()` has the keys of the script's --json output."""
+
+    cap: int
+    cap_diameter_mm: float
+    method: str  # "gist" or a baseline name
+    rotation: RolloutResult
+    magnitudes: MagnitudeChoice | None
+    trial: Trial
+    timing: PolicyTiming
+    wall_s: dict[str, float] = field(default_factory=dict)  # load, extract, refine, simulate, video
+    video: Path | None = None
+    refine: dict[str, Any] | None = None
+
+    @property
+    def rotation_deg(self) -> float:
+        return self.rotation.rotation_deg
+
+    @property
+    def within_tolerance(self) -> bool:
+        return abs(self.rotation_deg - TARGET_DEG) <= TOLERANCE_DEG
+
+    @property
+    def wall_time_s(self) -> float:
+        """Everything but the video: scene load with its pre-grasp, extraction, simulation."""
+        return sum(v for k, v in self.wall_s.items() if k != "video")
+
+    def to_json(self) -> dict[str, Any]:
+        r = self.rotation
+        out: dict[str, Any] = {
+            "cap": self.cap,
+            "cap_diameter_mm": self.cap_diameter_mm,
+            "method": self.method,
+            "rotation_deg": self.rotation_deg,
+            "target_deg": TARGET_DEG,
+            "tolerance_deg": TOLERANCE_DEG,
+            "within_tolerance": self.within_tolerance,
+            "sim_time_s": r.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "wall_breakdown_s": dict(self.wall_s),
+            "steps": r.steps,
+            "magnitudes": None if self.magnitudes is None else self.magnitudes.magnitudes.to_dict(),
+            "magnitudes_source": None if self.magnitudes is None else self.magnitudes.source,
+            "contacts": r.summary()["contacts"],
+            "slip_mm": r.slip_mm,
+            "max_penetration_mm": r.max_penetration_mm,
+            "clipped_ticks": r.clipped,
+            "warnings": r.warnings,
+            "demo": str(self.trial.path),
+            "frames": list(self.trial.frames),
+            "window": self.trial.window,
+            "timing": {
+                "tick_s": self.timing.tick_s,
+                "time_scale": self.timing.time_scale,
+                "hold_s": self.timing.hold_s,
+            },
+            "video": None if self.video is None else str(self.video),
+        }
+        if self.refine is not None:
+            out["refine"] = self.refine
+        return out
+
+    def report(self) -> str:
+        """The lines the script prints."""
+        r, trial = self.rotation, self.trial
+        c = r.contacts
+        held = ", ".join(c.touching) or "no fingertip"
+        other = [f"{f} ({', '.join(links)})" for f, links in c.other_links.items() if links]
+        lines = [
+            f"cap {self.cap} ({self.cap_diameter_mm:g} mm), {trial.path.name} "
+            f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), {self.method}"
+            + ("" if self.magnitudes is None else f", magnitudes: {self.magnitudes.source}"),
+            f"rotation {self.rotation_deg:+.1f} deg (target {TARGET_DEG:g} +- {TOLERANCE_DEG:g}: "
+            f"{'within' if self.within_tolerance else 'outside'})",
+            f"held by {held}"
+            + (f"; other links on the cap: {'; '.join(other)}" if other else "")
+            + (f"; palm/wrist: {', '.join(c.palm_or_wrist)}" if c.palm_or_wrist else "")
+            + f"; max penetration {r.max_penetration_mm:.2f} mm",
+            f"simulated {r.sim_time_s:.2f} s ({r.steps} steps) "
+            f"in {self.wall_s.get('simulate', 0.0):.3f} s wall; "
+            f"scene load + pre-grasp {self.wall_s.get('load', 0.0):.2f} s; "
+            f"total without video {self.wall_time_s:.2f} s",
+        ]
+        if self.video is not None:
+            lines.append(f"video {self.video} ({self.wall_s.get('video', 0.0):.1f} s)")
+        return "\n".join(lines)
+
+
+def replay(
+    cap: int = 3,
+    demo: str | Path | None = None,
+    frames: tuple[int, int] | None = None,
+    magnitudes: str | Path | StepMagnitudes | None = None,
+    refine: bool = False,
+    hand_xml: str | Path | None = None,
+    cap_diameter: float | None = None,
+    video: str | Path | None = None,
+    json_path: str | Path | None = None,
+    baseline: str | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    progress: bool = True,
+    notify=None,
+) -> ReplayResult:
+    """Extract, (optionally refine), simulate, and write the video and JSON if asked.
+
+    `notify(message)` receives notices (default: print to stderr). Output files are checked
+    before the work starts and written only when everything succeeded.
+    """
+    notify = notify or (lambda message: print(f"notice: {message}", file=sys.stderr))
+    if baseline is not None and baseline not in BASELINES:
+        raise GistSimError(f"unknown baseline {baseline!r}: choose {', '.join(BASELINES)}")
+    if baseline is not None and (refine or magnitudes is not None):
+        raise GistSimError("--baseline replays joint angles: it takes no --magnitudes or --refine")
+    video_path = _checked_output(video, ".mp4")
+    json_out = _checked_output(json_path, ".json")
+    wall: dict[str, float] = {}
+
+    clock = time.perf_counter()
+    scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
+    wall["load"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    trial = load_trial(cap, demo, frames)
+    wall["extract"] = time.perf_counter() - clock
+
+    choice, refine_report = None, None
+    if baseline is None:
+        if isinstance(magnitudes, StepMagnitudes):
+            choice = MagnitudeChoice(magnitudes, "given")
+        elif refine:
+            clock = time.perf_counter()
+            choice, refine_report = _refine(scene, trial, timing, magnitudes, cap, progress)
+            wall["refine"] = time.perf_counter() - clock
+        else:
+            choice = choose_magnitudes(cap, magnitudes)
+        if choice.notice:
+            notify(choice.notice)
+
+    clock = time.perf_counter()
+    controls = _controls(scene, trial, choice, timing, baseline)
+    result = rollout(scene, controls)
+    wall["simulate"] = time.perf_counter() - clock
+
+    replayed = ReplayResult(
+        cap=cap,
+        cap_diameter_mm=scene.cap.diameter_mm,
+        method=baseline or "gist",
+        rotation=result,
+        magnitudes=choice,
+        trial=trial,
+        timing=timing,
+        wall_s=wall,
+        refine=refine_report,
+    )
+    if video_path is not None:
+        clock = time.perf_counter()
+        write_replay_video(scene, replayed, video_path, progress=progress)
+        wall["video"] = time.perf_counter() - clock
+        replayed.video = video_path
+    if json_out is not None:
+        text = json.dumps(replayed.to_json(), indent=2) + "\n"
+        gists._write_atomically(json_out, lambda p: p.write_text(text))
+    return replayed
+
+
+def _checked_output(path: str | Path | None, suffix: str) -> Path | None:
+    if path is None:
+        return None
+    path = Path(path)
+    if path.suffix.lower() != suffix:
+        raise GistSimError(f"{path}: the output must end in {suffix}")
+    if not path.parent.is_dir():
+        raise GistSimError(f"{path}: folder {path.parent} does not exist; create it first")
+    return path
+
+
+def _controls(
+    scene: scenes.Scene,
+    trial: Trial,
+    choice: MagnitudeChoice | None,
+    timing: PolicyTiming,
+    baseline: str | None,
+) -> ControlSequence:
+    if baseline == "joint-replay":
+        from gist_sim.baseline import joint_replay_controls
+
+        return joint_replay_controls(scene, trial.recording, trial.frames, timing, labels=trial.executed)
+    assert choice is not None
+    return scene_controls(scene, trial.executed, choice.magnitudes, timing)
+
+
+def _refine(
+    scene: scenes.Scene,
+    trial: Trial,
+    timing: PolicyTiming,
+    start: str | Path | None,
+    cap: int,
+    progress: bool,
+) -> tuple[MagnitudeChoice, dict[str, Any]]:
+    """Run the refiner (`gist_sim.refine`, imported only when asked) on this scene and gist."""
+    try:
+        from gist_sim import refine as refiner
+    except ImportError as error:
+        raise GistSimError(f"--refine needs gist_sim.refine, which is not available ({error})") from None
+    initial = StepMagnitudes.load(start) if start is not None else None
+    outcome = refiner.refine(scene, trial.executed, initial=initial, timing=timing, progress=progress)
+    report = outcome.to_json() if hasattr(outcome, "to_json") else {}
+    return MagnitudeChoice(outcome.magnitudes, "refined now"), report
+
+
+def write_replay_video(
+    scene: scenes.Scene, replayed: ReplayResult, path: Path, *, fps: float = VIDEO_FPS, progress: bool = True
+) -> int:
+    """Render the rollout at `fps` with the gist timeline strip under the frames."""
+    from gist_sim import render
+
+    r = replayed.rotation
+    width, height = VIDEO_SIZE
+    times = r.time_s
+    picks = np.unique(np.round(np.arange(0.0, times[-1] + 1e-9, 1.0 / fps) / r.timestep).astype(int))
+    picks = picks[picks < len(times)]
+    strip = render.TimelineStrip.from_gist(
+        replayed.trial.gist, width, frames=replayed.trial.frames, time_scale=replayed.timing.time_scale
+    )
+    return render.render_qpos_video(
+        scene.model,
+        r.qpos[picks],
+        path,
+        times=times[picks],
+        fps=fps,
+        width=width,
+        height=height,
+        camera=scenes.CAMERA,
+        strip=strip,
+        progress=progress,
+    )

@@ -1,0 +1,92 @@
+#!/usr/bin/env python
+"""Replay a demonstration's action gist on the simulated Shadow hand and report the cap rotation.
+
+    python scripts/replay_gist.py --cap 3
+    python scripts/replay_gist.py --cap 3 --video cap3.mp4 --json cap3.json
+    python scripts/replay_gist.py --cap 2 --baseline joint-replay
+
+Extracts the gist of the bundled demonstration of cap N (data/demos/capN_trial1.csv, or
+--demo), executes its twist phase (or --frames) from the scene's pre-grasp with the committed
+refined step magnitudes (data/refined/capN.json, or --magnitudes, or --refine), and prints
+the rotation and timing. All logic lives in gist_sim.replay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from gist_sim.cli import run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.replay import BASELINES, replay
+
+
+def frame_range(text: str) -> tuple[int, int]:
+    """`START:END` -> (start, end)."""
+    try:
+        start, end = (int(part) for part in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected START:END in frames, e.g. 314:414, got {text!r}"
+        ) from None
+    return start, end
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2])
+    p.add_argument(
+        "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap: 1-4 = 30, 40, 55, 70 mm"
+    )
+    p.add_argument(
+        "--demo", metavar="PATH", help="a recording to replay (default: the bundled trial 1 of --cap)"
+    )
+    p.add_argument(
+        "--frames", type=frame_range, metavar="A:B", help="frames to execute (default: the twist phase)"
+    )
+    p.add_argument(
+        "--magnitudes", metavar="PATH", help="step magnitudes JSON (default: data/refined/capN.json)"
+    )
+    p.add_argument("--refine", action="store_true", help="refine the magnitudes on this scene first")
+    p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
+    p.add_argument(
+        "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the demo stays cap N's)"
+    )
+    p.add_argument("--video", metavar="OUT.mp4", help="write a video with the gist timeline under the frames")
+    p.add_argument("--json", metavar="OUT.json", help="write the result as JSON")
+    p.add_argument(
+        "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bars or notices")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        result = replay(
+            cap=args.cap,
+            demo=args.demo,
+            frames=args.frames,
+            magnitudes=args.magnitudes,
+            refine=args.refine,
+            hand_xml=args.hand_xml,
+            cap_diameter=args.cap_diameter,
+            video=args.video,
+            json_path=args.json,
+            baseline=args.baseline,
+            progress=not args.quiet,
+            notify=(lambda message: None) if args.quiet else None,
+        )
+        print(result.report())
+        return 0
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except GistSimError as error:  # raised before run_cli takes over (argument checks)
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
