@@ -291,10 +291,18 @@ class FingerGist:
     labels: np.ndarray
 
     @classmethod
-    def from_segments(cls, segments: Sequence[Sequence[int]]) -> FingerGist:
-        """Rebuild the labels from contiguous segments starting at frame 0."""
-        labels = np.empty(segments[-1][2] if segments else 0, dtype=np.int64)
-        for motion, start, end in segments:
+    def from_segments(
+        cls, segments: Sequence[Sequence[int]], n_frames: int | None = None, name: str = ""
+    ) -> FingerGist:
+        """Rebuild the labels from segments that tile [0, n_frames) in order (ValueError if not).
+
+        `n_frames` defaults to the end of the last segment; `name` goes into the message.
+        """
+        if n_frames is None:
+            n_frames = int(segments[-1][2]) if segments else 0
+        checked = _checked_segments(segments, n_frames, name)
+        labels = np.empty(n_frames, dtype=np.int64)
+        for motion, start, end in checked:
             labels[start:end] = motion
         return cls(labels)
 
@@ -405,7 +413,7 @@ class ActionGist:
                 raise ValueError(f"unsupported version {doc.get('version')!r}")
             n_frames = int(doc["n_frames"])
             fingers = {
-                name: FingerGist.from_segments(_checked_segments(f["segments"], n_frames, name))
+                name: FingerGist.from_segments(f["segments"], n_frames, name)
                 for name, f in doc["fingers"].items()
             }
             p = doc["params"]
@@ -462,14 +470,15 @@ class ActionGist:
 
 def _checked_segments(segments: Any, n_frames: int, finger: str) -> list[Segment]:
     """Segments must be [motion 1..9, start, end] tiling [0, n_frames) in order."""
+    where = f"finger {finger!r}: " if finger else ""
     checked = [Segment(*(int(x) for x in s)) for s in segments]
     position = 0
     for s in checked:
         if not 1 <= s.motion <= IDLE or s.start != position or s.end <= s.start:
-            raise ValueError(f"finger {finger!r}: bad segment {list(s)} at frame {position}")
+            raise ValueError(f"{where}bad segment {list(s)} at frame {position}")
         position = s.end
     if position != n_frames:
-        raise ValueError(f"finger {finger!r}: segments end at {position}, n_frames is {n_frames}")
+        raise ValueError(f"{where}segments end at frame {position}, n_frames is {n_frames}")
     return checked
 
 

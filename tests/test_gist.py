@@ -306,3 +306,13 @@ def test_slice_keeps_a_frame_range() -> None:
         assert part.fingers[finger].segments[0].start == 0
     with pytest.raises(ValueError, match="start < end"):
         gist.slice(400, 150)
+
+
+def test_from_segments_rejects_gaps_and_bad_motions() -> None:
+    assert FingerGist.from_segments([(9, 0, 2), (5, 2, 4)]).labels.tolist() == [9, 9, 5, 5]
+    with pytest.raises(ValueError, match=r"bad segment \[5, 3, 4\] at frame 2"):
+        FingerGist.from_segments([(9, 0, 2), (5, 3, 4)])
+    with pytest.raises(ValueError, match="bad segment"):
+        FingerGist.from_segments([(10, 0, 2)])
+    with pytest.raises(ValueError, match="n_frames is 5"):
+        FingerGist.from_segments([(9, 0, 2)], n_frames=5)
