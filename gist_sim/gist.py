@@ -661,6 +661,8 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
             )
         if set(g.fingers) != set(first.fingers):
             raise GistSimError(f"{name} and {names[0]} have different fingers")
+        if g.n_frames == 0:
+            raise GistSimError(f"{name} has no frames")
     n_frames = int(np.round(np.median([g.n_frames for g in gists])))
     fingers: dict[str, FingerGist] = {}
     infos: dict[str, FingerConsensus] = {}

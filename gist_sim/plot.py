@@ -72,6 +72,9 @@ def plot_gists(
     """
     if not gists:
         raise GistSimError("nothing to plot: give at least one gist")
+    empty = [k + 1 for k, g in enumerate(gists) if g.n_frames == 0]
+    if empty:
+        raise GistSimError(f"gist {empty[0]} has no frames; nothing to draw")
     if titles is not None and len(titles) != len(gists):
         raise GistSimError(f"got {len(titles)} titles for {len(gists)} gists")
     if titles is None:
