@@ -196,6 +196,45 @@ def _run_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- evaluate: the extractor and baselines against the demonstrator's ground truth ---------
+
+
+def _add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("directory", type=Path, metavar="DIR", help="demonstrations (csv + .truth.json)")
+    p.add_argument("--json", type=Path, metavar="OUT", help="write every figure as JSON")
+    p.add_argument(
+        "--plots",
+        type=Path,
+        metavar="DIR",
+        help="also sweep the sensor model and sigma (minutes) and write PNGs here",
+    )
+
+
+@command(
+    "evaluate",
+    "Score the GMRF extractor and baselines against demonstrations with ground truth.",
+    _add_evaluate_arguments,
+)
+def _run_evaluate(args: argparse.Namespace) -> int:
+    from gist_sim import evaluate
+    from gist_sim.paths import shared_dir
+
+    _check_output(args.json, (".json",))
+    if args.plots is not None and not args.plots.is_dir():
+        raise GistSimError(f"{args.plots}: no such folder for the plots")
+    result = evaluate.evaluate(
+        args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True
+    )
+    print(result.markdown(), end="")
+    if args.json is not None:
+        evaluate.save_json(result, args.json)
+        print(f"wrote {args.json}")
+    if args.plots is not None:
+        for path in evaluate.plot_sweeps(result, args.plots):
+            print(f"wrote {path}")
+    return 0
+
+
 #: Motions shown per finger in the summary before it is cut short.
 SUMMARY_MOTIONS = 24
 

@@ -1,0 +1,799 @@
+"""How well is the gist extracted? The GMRF extractor and baselines against the demonstrator's truth.
+
+Metrics follow the action-segmentation literature (MS-TCN's evaluation, Farha & Gall 2019):
+frame accuracy; the segmental edit score, 100 x (1 - Levenshtein distance between the segment
+label sequences / the longer one's length); F1@k, where a predicted segment is a true
+positive when its IoU with a not yet matched truth segment of the same label reaches k, with
+true/false positives and misses summed over trials before F1 is formed; and boundary
+precision/recall, a predicted label change counting when it lies within `BOUNDARY_MARGIN`
+frames of a not yet matched true one. Idle (9) is a class like any other.
+
+Methods, all on a finger's (N, 4) v1..v4 values through the default channel map:
+the paper's GMRF extractor (`gist.extract_finger`) at sigma 5, 10, 20; the per-node sign
+classification without smoothing; a moving average of the differences (2 x 5 + 1 frames,
+the GMRF's sigma-5 scale) before the same classification; and change-point segmentation
+(ruptures PELT, l2 cost on the moving-averaged, standardised differences, BIC-style penalty
+d log n) with each segment labelled idle when more than 90% of its nodes are still (the
+paper's idle threshold) and otherwise by the majority of its nodes' kinetic labels.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+from gist_sim import demo, gist, glove
+from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel
+from gist_sim.errors import GistSimError
+
+BOUNDARY_MARGIN = 10
+F1_OVERLAPS: tuple[float, ...] = (0.10, 0.25, 0.50)
+SIGMAS: tuple[float, ...] = (5.0, 10.0, 20.0)
+
+# ---------------------------------------------------------------------------------------------
+# Metrics on label sequences
+
+
+def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
+    """Maximal runs (label, start, end)."""
+    return demo.segments_of(labels)
+
+
+def frame_accuracy(predicted: np.ndarray, truth: np.ndarray) -> float:
+    """Fraction of frames whose label is right."""
+    return float(np.mean(np.asarray(predicted) == np.asarray(truth)))
+
+
+def levenshtein(a: Sequence[int], b: Sequence[int]) -> int:
+    """Edit distance between two label sequences (insert, delete, substitute: cost 1)."""
+    previous = list(range(len(b) + 1))
+    for i, x in enumerate(a, 1):
+        current = [i]
+        for j, y in enumerate(b, 1):
+            current.append(min(previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (x != y)))
+        previous = current
+    return previous[-1]
+
+
+def edit_score(predicted: np.ndarray, truth: np.ndarray) -> float:
+    """MS-TCN's segmental edit score in 0..100: 100 x (1 - edit distance / longer length)."""
+    p = [s[0] for s in segments(predicted)]
+    t = [s[0] for s in segments(truth)]
+    longest = max(len(p), len(t))
+    return 100.0 if longest == 0 else 100.0 * (1.0 - levenshtein(p, t) / longest)
+
+
+@dataclass(frozen=True)
+class Counts:
+    """True positives, false positives and misses, to be summed over trials."""
+
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+
+    def __add__(self, other: Counts) -> Counts:
+        return Counts(self.tp + other.tp, self.fp + other.fp, self.fn + other.fn)
+
+    @property
+    def precision(self) -> float:
+        return self.tp / (self.tp + self.fp) if self.tp + self.fp else 0.0
+
+    @property
+    def recall(self) -> float:
+        return self.tp / (self.tp + self.fn) if self.tp + self.fn else 0.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+
+def overlap_counts(predicted: np.ndarray, truth: np.ndarray, overlap: float) -> Counts:
+    """MS-TCN's F1@k counting: each predicted segment takes the truth segment of the same label
+    with the highest IoU; a hit when IoU >= `overlap` and that truth segment is still free."""
+    pred, true = segments(predicted), segments(truth)
+    used = [False] * len(true)
+    tp = fp = 0
+    for label, start, end in pred:
+        best, best_iou = -1, 0.0
+        for k, (t_label, t_start, t_end) in enumerate(true):
+            if t_label != label:
+                continue
+            inter = min(end, t_end) - max(start, t_start)
+            if inter <= 0:
+                continue
+            iou = inter / (max(end, t_end) - min(start, t_start))
+            if iou > best_iou:
+                best, best_iou = k, iou
+        if best >= 0 and best_iou >= overlap and not used[best]:
+            used[best] = True
+            tp += 1
+        else:
+            fp += 1
+    return Counts(tp, fp, len(true) - sum(used))
+
+
+def boundaries(labels: np.ndarray) -> np.ndarray:
+    """Frames where the label changes (the first frame of every segment but the first)."""
+    return np.flatnonzero(np.diff(np.asarray(labels))) + 1
+
+
+def boundary_counts(predicted: np.ndarray, truth: np.ndarray, margin: int = BOUNDARY_MARGIN) -> Counts:
+    """Predicted boundaries within `margin` frames of a still unmatched true one (closest first)."""
+    pred, true = boundaries(predicted), boundaries(truth)
+    used = np.zeros(len(true), dtype=bool)
+    tp = 0
+    for b in pred:
+        if len(true) == 0:
+            break
+        distance = np.where(used, np.iinfo(np.int64).max, np.abs(true - b))
+        k = int(np.argmin(distance))
+        if not used[k] and distance[k] <= margin:
+            used[k] = True
+            tp += 1
+    return Counts(tp, len(pred) - tp, len(true) - tp)
+
+
+@dataclass
+class Scores:
+    """Accumulated scores of one method on one finger (or all fingers)."""
+
+    correct: int = 0
+    frames: int = 0
+    edits: list[float] = field(default_factory=list)
+    overlaps: dict[float, Counts] = field(default_factory=lambda: {k: Counts() for k in F1_OVERLAPS})
+    boundary: Counts = field(default_factory=Counts)
+    n_segments: int = 0
+    n_true_segments: int = 0
+
+    def add(self, predicted: np.ndarray, truth: np.ndarray) -> None:
+        self.correct += int(np.sum(predicted == truth))
+        self.frames += len(truth)
+        self.edits.append(edit_score(predicted, truth))
+        for k in F1_OVERLAPS:
+            self.overlaps[k] = self.overlaps[k] + overlap_counts(predicted, truth, k)
+        self.boundary = self.boundary + boundary_counts(predicted, truth)
+        self.n_segments += len(segments(predicted))
+        self.n_true_segments += len(segments(truth))
+
+    def merge(self, other: Scores) -> None:
+        self.correct += other.correct
+        self.frames += other.frames
+        self.edits += other.edits
+        for k in F1_OVERLAPS:
+            self.overlaps[k] = self.overlaps[k] + other.overlaps[k]
+        self.boundary = self.boundary + other.boundary
+        self.n_segments += other.n_segments
+        self.n_true_segments += other.n_true_segments
+
+    def summary(self) -> dict[str, float]:
+        """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)."""
+        out = {
+            "accuracy": 100.0 * self.correct / max(self.frames, 1),
+            "edit": float(np.mean(self.edits)) if self.edits else 0.0,
+        }
+        for k in F1_OVERLAPS:
+            out[f"f1@{int(round(k * 100))}"] = 100.0 * self.overlaps[k].f1
+        out["boundary_precision"] = 100.0 * self.boundary.precision
+        out["boundary_recall"] = 100.0 * self.boundary.recall
+        out["segments_per_truth_segment"] = self.n_segments / max(self.n_true_segments, 1)
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Methods
+
+
+FingerLabeller = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Method:
+    """A way to label every frame of one finger from its (N, 4) v1..v4 values."""
+
+    name: str
+    label: FingerLabeller
+    description: str
+
+
+def _frames_from_nodes(nodes: np.ndarray) -> np.ndarray:
+    """Node labels (N-1,) -> frame labels (N,): frame 0 takes node 1's label."""
+    return np.concatenate([nodes[:1], nodes]).astype(np.int64)
+
+
+def _signs_to_labels(diffs: np.ndarray) -> np.ndarray:
+    """Per-node sign classification; nodes that move without opening/closing take the nearest label."""
+    nodes = demo.classify_velocities(diffs)
+    return _frames_from_nodes(gist.fill_from_nearest(nodes))
+
+
+def per_frame_signs(values: np.ndarray) -> np.ndarray:
+    """Baseline: every node labelled by the signs of its own differences, no smoothing."""
+    return _signs_to_labels(np.diff(values, axis=0))
+
+
+def moving_average(values: np.ndarray, width: int = 11) -> np.ndarray:
+    """Baseline: the differences averaged over `width` nodes, then the per-node signs."""
+    smoothed = uniform_filter1d(np.diff(values, axis=0), width, axis=0, mode="constant")
+    smoothed[np.abs(smoothed) < 1e-12] = 0.0
+    return _signs_to_labels(smoothed)
+
+
+def change_points(values: np.ndarray, width: int = 11, threshold: float = 0.9) -> np.ndarray:
+    """Baseline: PELT segments of the smoothed differences, each labelled by its nodes."""
+    import ruptures
+
+    diffs = np.diff(values, axis=0)
+    if not np.any(diffs):
+        return np.full(len(values), IDLE, dtype=np.int64)
+    smoothed = uniform_filter1d(diffs, width, axis=0, mode="constant")
+    scale = smoothed.std(axis=0)
+    scale[scale == 0] = 1.0
+    signal = smoothed / scale
+    penalty = signal.shape[1] * np.log(len(signal))
+    ends = ruptures.Pelt(model="l2", min_size=5, jump=2).fit(signal).predict(pen=penalty)
+    node_labels = demo.classify_velocities(diffs)
+    nodes = np.empty(len(diffs), dtype=np.int64)
+    start = 0
+    for end in ends:
+        part = node_labels[start:end]
+        kinetic = part[(part >= 1) & (part <= 8)]
+        if np.mean(part == IDLE) > threshold or len(kinetic) == 0:
+            nodes[start:end] = IDLE
+        else:
+            nodes[start:end] = int(np.argmax(np.bincount(kinetic, minlength=9)))
+        start = end
+    return _frames_from_nodes(nodes)
+
+
+def gmrf(sigma: float) -> Method:
+    return Method(
+        f"GMRF sigma={sigma:g}",
+        lambda values: gist.extract_finger(values, sigma=sigma),
+        "the paper's extractor (Eq. 1-3), default eps, threshold, window, deadband",
+    )
+
+
+BASELINES: tuple[Method, ...] = (
+    Method("per-frame signs", per_frame_signs, "node signs, no smoothing"),
+    Method("moving average", moving_average, "differences averaged over 11 nodes, then signs"),
+    Method("PELT change points", change_points, "ruptures PELT (l2, pen d log n), majority label"),
+)
+
+
+def default_methods(sigmas: Iterable[float] = SIGMAS) -> tuple[Method, ...]:
+    return tuple(gmrf(s) for s in sigmas) + BASELINES
+
+
+# ---------------------------------------------------------------------------------------------
+# Evaluating demonstrations
+
+
+@dataclass
+class MethodScores:
+    """One method's scores per finger and over all fingers."""
+
+    fingers: dict[str, Scores] = field(default_factory=lambda: {f: Scores() for f in FINGERS})
+
+    def overall(self) -> Scores:
+        total = Scores()
+        for s in self.fingers.values():
+            total.merge(s)
+        return total
+
+    def to_json(self) -> dict:
+        return {
+            "overall": self.overall().summary(),
+            "fingers": {f: s.summary() for f, s in self.fingers.items()},
+        }
+
+
+def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.ndarray]:
+    recording = demonstration.recording
+    return {f: method.label(recording.finger_values(f, glove.CYBERGLOVE_MAP)) for f in FINGERS}
+
+
+def score_methods(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+) -> dict[str, MethodScores]:
+    """Every method on every demonstration against the truth."""
+    out = {m.name: MethodScores() for m in methods}
+    for d in demonstrations:
+        for m in methods:
+            labels = label_demo(d, m)
+            for f in FINGERS:
+                out[m.name].fingers[f].add(labels[f], d.truth.labels[f])
+    return out
+
+
+def load_demos(directory: str | Path) -> list[Demonstration]:
+    """Every demonstration (csv + truth) in `directory`; an error says what is missing."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise GistSimError(f"{directory}: no such folder of demonstrations")
+    paths = demo.bundled_demos(directory)
+    if not paths:
+        raise GistSimError(
+            f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
+            "write them with `python scripts/make_demos.py`"
+        )
+    return [demo.load_demo(p) for p in paths]
+
+
+# ---------------------------------------------------------------------------------------------
+# Consensus (Fig. 5)
+
+
+def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[int, dict[str, list[int]]]:
+    """Per cap, the consensus motion sequence of each finger over its trials' twist phases."""
+    by_cap: dict[int, list[gist.ActionGist]] = {}
+    for d in demonstrations:
+        start, end = d.truth.phase_range("twist")
+        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma).slice(start, end)
+        by_cap.setdefault(int(d.truth.cap or 0), []).append(g)
+    return {
+        cap: {f: list(c.fingers[f].motions) for f in FINGERS}
+        for cap, gists in sorted(by_cap.items())
+        for c in [gist.consensus(gists)]
+    }
+
+
+def kinetic_motions(sequence: Sequence[int]) -> list[int]:
+    """The motion sequence without idle, equal neighbours merged."""
+    out: list[int] = []
+    for m in sequence:
+        if m != IDLE and (not out or out[-1] != m):
+            out.append(m)
+    return out
+
+
+def consensus_summary(demonstrations: Sequence[Demonstration], sigmas: Iterable[float] = SIGMAS) -> dict:
+    """Does the consensus of each cap's trials recover the paper's twist gist, for every sigma?"""
+    per_sigma = {}
+    for sigma in sigmas:
+        caps = twist_consensus(demonstrations, sigma)
+        recovered = {
+            cap: all(kinetic_motions(seq[f]) == [m] for f, m in TWIST_GIST.items())
+            for cap, seq in caps.items()
+        }
+        common = {f: sorted({tuple(kinetic_motions(seq[f])) for seq in caps.values()}) for f in TWIST_GIST}
+        per_sigma[f"{sigma:g}"] = {
+            "caps": {str(c): seq for c, seq in caps.items()},
+            "recovers_paper_gist": recovered,
+            "same_across_caps": all(len(v) == 1 for v in common.values()),
+        }
+    kinetic = [
+        {c: {f: kinetic_motions(s[f]) for f in TWIST_GIST} for c, s in v["caps"].items()}
+        for v in per_sigma.values()
+    ]
+    return {
+        "expected": TWIST_GIST,
+        "sigmas": per_sigma,
+        "same_across_sigmas": all(k == kinetic[0] for k in kinetic),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# Sweeps of the sensor model and of sigma
+
+
+def resense(demonstrations: Sequence[Demonstration], sensor: SensorModel) -> list[Demonstration]:
+    """The same trials (same intended motion and seeds) through another sensor model."""
+    return [
+        demo.generate_trial(int(d.truth.cap), int(d.truth.trial), sensor=sensor, seed=int(d.truth.seed))
+        for d in demonstrations
+    ]
+
+
+def sensor_sweep(
+    demonstrations: Sequence[Demonstration],
+    parameter: str,
+    values: Sequence[float],
+    methods: Sequence[Method],
+    progress: bool = False,
+) -> dict:
+    """Accuracy and edit score of every method as one `SensorModel` parameter varies."""
+    from tqdm import tqdm
+
+    base = demonstrations[0].truth.sensor_model
+    out: dict = {"parameter": parameter, "values": list(values), "default": getattr(base, parameter)}
+    rows = {m.name: {"accuracy": [], "edit": []} for m in methods}
+    for value in tqdm(values, desc=f"sweep {parameter}", disable=not progress):
+        scores = score_methods(resense(demonstrations, replace(base, **{parameter: value})), methods)
+        for name, s in scores.items():
+            summary = s.overall().summary()
+            rows[name]["accuracy"].append(summary["accuracy"])
+            rows[name]["edit"].append(summary["edit"])
+    out["methods"] = rows
+    return out
+
+
+def sigma_sweep(demonstrations: Sequence[Demonstration], sigmas: Sequence[float]) -> dict:
+    """GMRF accuracy, edit score and conciseness against sigma on the given demonstrations."""
+    rows: dict[str, list[float]] = {"accuracy": [], "edit": [], "segments_per_truth_segment": []}
+    for sigma in sigmas:
+        summary = score_methods(demonstrations, [gmrf(sigma)])[gmrf(sigma).name].overall().summary()
+        for key in rows:
+            rows[key].append(summary[key])
+    return {"sigmas": list(sigmas), **rows}
+
+
+def disturbance_ablation(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> dict:
+    """Edit score and accuracy with each nuisance of the paper switched off, one at a time."""
+    base = demonstrations[0].truth.sensor_model
+    variants = {
+        "default": base,
+        "no tremor": replace(base, tremor_deg=0.0),
+        "no contact spikes": replace(base, spike_deg=0.0),
+        "no short movements": replace(base, unnecessary_deg=0.0),
+        "no noise or wander": replace(base, noise_counts=0.0, wander_counts=0.0),
+        "no nuisance at all": replace(
+            base, tremor_deg=0.0, spike_deg=0.0, unnecessary_deg=0.0, noise_counts=0.0, wander_counts=0.0
+        ),
+    }
+    out = {}
+    for name, sensor in variants.items():
+        trials = demonstrations if name == "default" else resense(demonstrations, sensor)
+        scores = score_methods(trials, methods)
+        out[name] = {
+            m: {k: s.overall().summary()[k] for k in ("accuracy", "edit")} for m, s in scores.items()
+        }
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Real recordings (optional: ../shared)
+
+
+def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonstration]) -> dict:
+    """Zero-difference fraction and step histogram: the real DB-KS/CyberGlove III files vs synthetic."""
+
+    def row(stats: demo.SensorStatistics) -> dict:
+        return {
+            "nonzero_fraction": stats.nonzero_fraction,
+            "step_fractions_1_to_9plus": list(stats.step_fractions),
+            "channels": stats.n_channels,
+        }
+
+    out: dict = {}
+    out["synthetic_100hz"] = row(_pooled_statistics([d.recording.values for d in demonstrations]))
+    slow = resense(demonstrations, replace(demonstrations[0].truth.sensor_model, rate_hz=62.5))
+    out["synthetic_62.5hz"] = row(_pooled_statistics([d.recording.values for d in slow]))
+    if shared is None:
+        out["real"] = None
+        return out
+    real = {}
+    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
+    for path in sorted(folder.glob("*-su0*.txt")):
+        if "annot" in path.name:
+            continue
+        real[path.name] = row(demo.sensor_statistics(np.loadtxt(path)[:, 7:]))
+    cg3 = shared / "glove-real" / "cyberglove3_yifeidu" / "Joint_Angle_Data_radian.csv"
+    if cg3.is_file():
+        table = np.loadtxt(cg3, delimiter=",")
+        values, t = table[:15, 1:].T, table[15, 1:] * 86400.0
+        frames = np.searchsorted(t, np.arange(t[0], t[-1], 0.01), side="right") - 1
+        real["cyberglove3 (1 kHz polls resampled to 100 Hz)"] = row(demo.sensor_statistics(values[frames]))
+    out["real"] = real
+    return out
+
+
+def _pooled_statistics(recordings: Sequence[np.ndarray]) -> demo.SensorStatistics:
+    """Statistics over several raw recordings: mean non-zero fraction, pooled step histogram."""
+    stats = [demo.sensor_statistics(v, quantum=1.0) for v in recordings]
+    hist = np.sum([np.array(s.step_fractions) * s.n_steps for s in stats], axis=0)
+    return demo.SensorStatistics(
+        nonzero_fraction=float(np.mean([s.nonzero_fraction for s in stats])),
+        step_fractions=tuple(float(x) for x in hist / hist.sum()),
+        n_channels=int(np.mean([s.n_channels for s in stats])),
+        n_steps=int(hist.sum()),
+    )
+
+
+def _phase_agreement(labels: np.ndarray, expected: str) -> float:
+    ok = {
+        "idle": labels == IDLE,
+        "open": (labels >= 1) & (labels <= 4),
+        "close": (labels >= 5) & (labels <= 8),
+    }
+    return float(np.mean(ok[expected])) if len(labels) else float("nan")
+
+
+def _label_fractions(labels: np.ndarray) -> dict[str, float]:
+    return {k: _phase_agreement(labels, k) for k in ("idle", "open", "close")}
+
+
+def real_data_agreement(shared: Path | None, sigma: float = 5.0) -> dict | None:
+    """Phase-level agreement on the annotated DB-KS trial and the Manus fist-opening recording.
+
+    DB-KS: the annotation's rest and grasp-hold sections should be idle, retract-opening
+    should open (1-4); reach-overopen-closing opens and then closes, so only its fractions are
+    reported. Manus (60 Hz, float degrees, so a 0.5 degree deadband): phases come from the
+    recording itself, the mean finger flexion smoothed over 0.25 s rising (closing, > 20 deg/s),
+    falling (opening) or still (< 5 deg/s); fingers first..little.
+    """
+    if shared is None:
+        return None
+    out: dict = {}
+    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
+    trial = folder / "r_01_11_ex03-rad-004-grasp-su04.txt"
+    annotation = folder / "01_11_ex03-rad-004-grasp-su04_annot-.txt"
+    if trial.is_file() and annotation.is_file():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", glove.GloveDataWarning)
+            recording = glove.load(trial)
+        g = gist.extract(recording, sigma=sigma)
+        expected_of = {".rest": "idle", ".grasp": "idle", "retract-opening": "open"}
+        phases = []
+        for line in annotation.read_text().splitlines():
+            if line.startswith("#") or not line.strip():
+                continue
+            first, last, name = line.split()[:3]
+            start, end = int(first) - 1, int(last)
+            expected = expected_of.get(name)
+            fingers = {}
+            for f in ("first", "middle", "ring"):
+                labels = g.fingers[f].labels[start:end]
+                fingers[f] = _phase_agreement(labels, expected) if expected else _label_fractions(labels)
+            phases.append(
+                {"phase": name, "frames": [start, end], "expected": expected, "first/middle/ring": fingers}
+            )
+        out["dbks_annotated"] = {"file": trial.name, "sigma": sigma, "phases": phases}
+    manus = (
+        shared
+        / "glove-real"
+        / "manus_metaglove_ciirc"
+        / "angles_only"
+        / "fist_opening_10times_CIIRC_L_angles.csv"
+    )
+    if manus.is_file():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", glove.GloveDataWarning)
+            recording = glove.load(manus)
+        g = gist.extract(recording, sigma=sigma, deadband=0.5)
+        flexion = np.mean(
+            [
+                recording.finger_values(f)[:, [1, 3]].sum(axis=1)
+                for f in ("first", "middle", "ring", "little")
+            ],
+            axis=0,
+        )
+        width = max(1, int(round(0.25 * recording.rate_hz)))
+        speed = np.gradient(uniform_filter1d(flexion, width, mode="nearest")) * recording.rate_hz
+        reference = np.where(speed > 20.0, "close", np.where(speed < -20.0, "open", ""))
+        reference = np.where(np.abs(speed) < 5.0, "idle", reference)
+        fingers = {}
+        for f in ("first", "middle", "ring", "little"):
+            labels = g.fingers[f].labels
+            fingers[f] = {
+                kind: _phase_agreement(labels[reference == kind], kind)
+                for kind in ("close", "open", "idle")
+                if np.any(reference == kind)
+            }
+        counts = {kind: int(np.sum(reference == kind)) for kind in ("close", "open", "idle")}
+        out["manus_fist_opening"] = {
+            "file": manus.name,
+            "sigma": sigma,
+            "deadband": 0.5,
+            "frames": counts,
+            "agreement": fingers,
+        }
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# The whole evaluation
+
+
+@dataclass
+class Evaluation:
+    """Everything `gist-sim evaluate` reports; `to_json()` is what `--json` writes."""
+
+    directory: str
+    n_trials: int
+    methods: dict[str, MethodScores]
+    consensus: dict
+    calibration: dict | None = None
+    real_data: dict | None = None
+    sweeps: dict = field(default_factory=dict)
+    ablation: dict | None = None
+
+    def targets(self) -> dict:
+        """The issue's targets at the default sensor model, each with the measured value."""
+        main = self.methods[gmrf(5.0).name].overall().summary()
+        baselines = {
+            name: s.overall().summary()["edit"]
+            for name, s in self.methods.items()
+            if not name.startswith("GMRF")
+        }
+        return {
+            "gmrf5_accuracy_ge_90": {"value": main["accuracy"], "met": main["accuracy"] >= 90.0},
+            "gmrf5_edit_ge_85": {"value": main["edit"], "met": main["edit"] >= 85.0},
+            "gmrf5_beats_every_baseline_on_edit": {
+                "value": main["edit"],
+                "baselines": baselines,
+                "met": all(main["edit"] > v for v in baselines.values()),
+            },
+            "same_consensus_for_sigma_5_10_20": {"met": bool(self.consensus["same_across_sigmas"])},
+            "consensus_recovers_paper_gist_every_cap": {
+                "met": all(all(v["recovers_paper_gist"].values()) for v in self.consensus["sigmas"].values())
+            },
+        }
+
+    def to_json(self) -> dict:
+        return {
+            "directory": self.directory,
+            "n_trials": self.n_trials,
+            "boundary_margin_frames": BOUNDARY_MARGIN,
+            "methods": {name: s.to_json() for name, s in self.methods.items()},
+            "targets": self.targets(),
+            "consensus": self.consensus,
+            "calibration": self.calibration,
+            "real_data": self.real_data,
+            "sweeps": self.sweeps,
+            "ablation": self.ablation,
+        }
+
+    def markdown(self) -> str:
+        """The results table (overall, then per finger for GMRF sigma 5) and the targets."""
+        keys = ["accuracy", "edit", "f1@10", "f1@25", "f1@50", "boundary_precision", "boundary_recall"]
+        head = "| method | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |"
+        lines = [head, "|" + "---|" * 9]
+        for name, s in self.methods.items():
+            summary = s.overall().summary()
+            cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
+            lines.append(f"| {name} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        lines += [
+            "",
+            "| finger (GMRF sigma=5) | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |",
+        ]
+        lines.append("|" + "---|" * 9)
+        for f, s in self.methods[gmrf(5.0).name].fingers.items():
+            summary = s.summary()
+            cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
+            lines.append(f"| {f} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        lines += ["", "| target | measured | met |", "|---|---|---|"]
+        for name, t in self.targets().items():
+            value = f"{t['value']:.1f}" if "value" in t else ""
+            lines.append(f"| {name} | {value} | {'yes' if t['met'] else 'NO'} |")
+        return "\n".join(lines) + "\n"
+
+
+def evaluate(
+    directory: str | Path,
+    sigmas: Sequence[float] = SIGMAS,
+    shared: Path | None = None,
+    sweeps: bool = False,
+    progress: bool = False,
+) -> Evaluation:
+    """Score the methods on the demonstrations in `directory`; optionally sweep the sensor model.
+
+    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data.
+    """
+    demonstrations = load_demos(directory)
+    methods = default_methods(sigmas)
+    result = Evaluation(
+        directory=str(directory),
+        n_trials=len(demonstrations),
+        methods=score_methods(demonstrations, methods),
+        consensus=consensus_summary(demonstrations, sigmas),
+        calibration=calibration_comparison(shared, demonstrations),
+        real_data=real_data_agreement(shared),
+    )
+    if sweeps:
+        result.sweeps = {
+            "noise_counts": sensor_sweep(demonstrations, "noise_counts", NOISE_LEVELS, methods, progress),
+            "tremor_deg": sensor_sweep(demonstrations, "tremor_deg", TREMOR_LEVELS, methods, progress),
+            "wander_counts": sensor_sweep(demonstrations, "wander_counts", WANDER_LEVELS, methods, progress),
+            "sigma": sigma_sweep(demonstrations, SIGMA_SWEEP),
+        }
+        result.ablation = disturbance_ablation(demonstrations, methods)
+    return result
+
+
+NOISE_LEVELS: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0)
+TREMOR_LEVELS: tuple[float, ...] = (0.0, 0.3, 1.0, 2.0, 3.0, 5.0)
+WANDER_LEVELS: tuple[float, ...] = (0.0, 0.85, 1.7, 2.5, 3.4)
+SIGMA_SWEEP: tuple[float, ...] = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0)
+
+
+def save_json(evaluation: Evaluation, path: str | Path) -> Path:
+    """Write the evaluation JSON atomically."""
+    path = Path(path)
+    text = json.dumps(evaluation.to_json(), indent=1, default=_json_default) + "\n"
+    temporary = path.with_name(path.name + ".part")
+    try:
+        temporary.write_text(text, encoding="utf-8")
+        temporary.replace(path)
+    except OSError as error:
+        raise GistSimError(f"{path}: cannot write ({error.strerror})") from None
+    finally:
+        temporary.unlink(missing_ok=True)
+    return path
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Figures
+
+
+def plot_sweeps(evaluation: Evaluation, out_dir: str | Path) -> list[Path]:
+    """PNGs of accuracy and edit score against each swept parameter (`eval_<parameter>.png`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    labels = {
+        "noise_counts": "read noise std (counts)",
+        "tremor_deg": "tremor amplitude (deg)",
+        "wander_counts": "slow wander std (counts)",
+    }
+    for parameter, sweep in evaluation.sweeps.items():
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+        if parameter == "sigma":
+            for ax, key in zip(axes, ("accuracy", "edit"), strict=True):
+                ax.plot(sweep["sigmas"], sweep[key], "o-", color="C0", label="GMRF")
+                ax.set_xscale("log")
+                ax.set_xticks(sweep["sigmas"], [f"{s:g}" for s in sweep["sigmas"]])
+                ax.set_xlabel("sigma (frames)")
+            twin = axes[1].twinx()
+            twin.plot(sweep["sigmas"], sweep["segments_per_truth_segment"], "s--", color="C3")
+            twin.set_ylabel("segments per true segment", color="C3")
+            fig.suptitle("GMRF extractor against sigma (shipped demos, default sensor model)")
+        else:
+            for name, rows in sweep["methods"].items():
+                style = "o-" if name.startswith("GMRF") else "s--"
+                for ax, key in zip(axes, ("accuracy", "edit"), strict=True):
+                    ax.plot(sweep["values"], rows[key], style, label=name)
+            for ax in axes:
+                ax.axvline(sweep["default"], color="grey", lw=0.8, ls=":")
+                ax.set_xlabel(labels.get(parameter, parameter))
+            axes[1].legend(fontsize=8, loc="best")
+            fig.suptitle(f"Sweep of the sensor model: {labels.get(parameter, parameter)} (dotted: default)")
+        axes[0].set_ylabel("frame accuracy (%)")
+        axes[1].set_ylabel("segmental edit score")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        path = out_dir / f"eval_{parameter.removesuffix('_counts').removesuffix('_deg')}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def plot_fig5(demonstrations: Sequence[Demonstration], path: str | Path, sigma: float = 5.0) -> Path:
+    """Fig. 5 reproduction: per cap the twist phase of trial 1 and the cap's consensus, stacked."""
+    from gist_sim import plot
+
+    by_cap: dict[int, list[tuple[Demonstration, gist.ActionGist]]] = {}
+    for d in demonstrations:
+        start, end = d.truth.phase_range("twist")
+        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma).slice(start, end)
+        by_cap.setdefault(int(d.truth.cap or 0), []).append((d, g))
+    gists, titles = [], []
+    for cap, items in sorted(by_cap.items()):
+        first_trial, first_gist = items[0]
+        gists += [first_gist, gist.consensus([g for _, g in items])]
+        diameter = first_trial.truth.cap_diameter_mm
+        titles += [
+            f"cap {cap} ({diameter:g} mm), trial {first_trial.truth.trial}: twist phase",
+            f"cap {cap}: consensus of {len(items)} trials",
+        ]
+    path = Path(path)
+    plot.plot_gists(gists, path, titles=titles)
+    return path

@@ -1,0 +1,35 @@
+"""Full evaluation of the shipped demonstrations: table, JSON, sweep plots and the Fig. 5 picture.
+
+Runs the sensor-model sweeps (a few minutes on one core); `gist-sim evaluate DIR` is the quick
+version without them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from gist_sim import evaluate
+from gist_sim.demo import DEMOS_DIR
+from gist_sim.paths import REPO_ROOT, shared_dir
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
+    parser.add_argument("--out", default=str(REPO_ROOT / "docs"), help="folder for the PNGs")
+    parser.add_argument("--json", default=str(REPO_ROOT / "docs" / "eval_results.json"), help="JSON output")
+    parser.add_argument("--markdown", default=str(REPO_ROOT / "docs" / "eval_results.md"), help="table output")
+    args = parser.parse_args()
+    result = evaluate.evaluate(args.demos, shared=shared_dir(), sweeps=True, progress=True)
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    evaluate.save_json(result, args.json)
+    Path(args.markdown).write_text(result.markdown(), encoding="utf-8")
+    for path in evaluate.plot_sweeps(result, args.out):
+        print(f"wrote {path}")
+    print(f"wrote {evaluate.plot_fig5(evaluate.load_demos(args.demos), Path(args.out) / 'demos_fig5.png')}")
+    print(result.markdown())
+
+
+if __name__ == "__main__":
+    main()
