@@ -12,7 +12,7 @@ What a `RolloutResult` holds and how it is measured:
   `mj_forward`), and `Scene.cap_contacts` says which distal links and other links touch;
 - penetration: the deepest hand-cap contact over the states probed once per control tick
   (`mj_kinematics` + `mj_collision` on the recorded state) and at the end;
-- slip: per grasping digit, how far its fingertip site moved *over the cap's surface*
+- slip: per digit (meaningful for those on the cap), how far its fingertip site moved *over the cap's surface*
   between the start and the end, measured in the cap's own rotating frame in cylindrical
   coordinates: sqrt((r dphi)^2 + dz^2) with r the cap radius, so a tip that turns with the
   cap has zero slip, and pressing into the rim (radial motion) is not counted;
@@ -35,8 +35,9 @@ import mujoco.rollout
 import numpy as np
 
 from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
 from gist_sim.policy import ControlSequence
-from gist_sim.scene import GRASP_FINGERS, CapContacts, Scene
+from gist_sim.scene import CapContacts, Scene
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 
@@ -76,7 +77,7 @@ class RolloutResult:
     states: np.ndarray  # (nstep + 1, nstate) mjSTATE_FULLPHYSICS
     cap_angle_deg: np.ndarray  # (nstep + 1,)
     contacts: CapContacts  # at the end
-    slip_mm: dict[str, float]  # per grasping digit, start to end, over the cap surface
+    slip_mm: dict[str, float]  # per digit, start to end, over the cap surface
     max_penetration_mm: float  # deepest hand-cap contact over the probed states
     clipped: dict[str, dict[str, int]]  # ticks with a clipped target, per digit and group
     warnings: dict[str, int]  # MuJoCo warnings raised by the final forward pass
@@ -220,9 +221,7 @@ class Simulator:
             states=states,
             cap_angle_deg=np.degrees(states[:, layout.qpos][:, scene.cap_qpos_index]),
             contacts=contacts,
-            slip_mm={
-                f: surface_slip_mm(start_tips[f], end_tips[f], scene.cap.radius_m) for f in GRASP_FINGERS
-            },
+            slip_mm={f: surface_slip_mm(start_tips[f], end_tips[f], scene.cap.radius_m) for f in FINGERS},
             max_penetration_mm=max(penetration, contacts.max_penetration_mm),
             clipped=control.clipping_report(),
             warnings=warnings,
@@ -251,7 +250,7 @@ class Simulator:
         mujoco.mj_kinematics(scene.model, data)
         centre = data.xpos[scene.cap_body_id]
         rotation = data.xmat[scene.cap_body_id].reshape(3, 3)
-        return {f: rotation.T @ (data.site_xpos[scene.tip_sites[f]] - centre) for f in GRASP_FINGERS}
+        return {f: rotation.T @ (data.site_xpos[scene.tip_sites[f]] - centre) for f in FINGERS}
 
     def _check_stable(
         self, scene: Scene, control: ControlSequence, states: np.ndarray, warm0: np.ndarray,

@@ -1,0 +1,202 @@
+"""The joint-step policy: signs per meta motion, the convention table, quantisation, clipping, timing."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+
+from gist_sim import demo
+from gist_sim.baseline import SHADOW_GENERIC_MAPPING, SHADOW_JOINTS
+from gist_sim.errors import GistSimError
+from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
+from gist_sim.paths import HAND_XML
+from gist_sim.policy import (
+    DEFAULT_TIMING,
+    GROUPS,
+    JOINT_SIGNS,
+    MOTION_DIRECTIONS,
+    PolicyTiming,
+    StepMagnitudes,
+    build_controls,
+    joints_to_glove,
+    tick_motions,
+)
+
+# A toy actuator layout: digit i, group j drives actuator 3 i + j (the thumb's flexion two).
+NU = 16
+GROUPS_OF = {
+    f: SimpleNamespace(flexion=(0, 15) if i == 0 else (3 * i,), v3=(3 * i + 1,), v4=(3 * i + 2,))
+    for i, f in enumerate(FINGERS)
+}
+WIDE = np.tile([-10.0, 10.0], (NU, 1))
+
+
+def _controls(
+    motions: np.ndarray, magnitudes: StepMagnitudes, ctrlrange=WIDE, initial=None, timing=DEFAULT_TIMING
+):
+    initial = np.zeros(NU) if initial is None else initial
+    return build_controls(motions, magnitudes, GROUPS_OF, initial, ctrlrange, 0.002, timing)
+
+
+@pytest.mark.parametrize("motion", range(1, 10))
+def test_each_motion_moves_every_group_by_its_sign(motion: int) -> None:
+    magnitudes = StepMagnitudes.uniform(4)  # 0.2 deg per tick
+    controls = _controls(np.full((3, len(FINGERS)), motion), magnitudes)
+    final = controls.ctrl[-1]
+    for finger in FINGERS:
+        for j, group in enumerate(GROUPS):
+            expected = MOTION_DIRECTIONS[motion][j] * JOINT_SIGNS[finger][j] * np.deg2rad(0.2) * 3
+            for actuator in getattr(GROUPS_OF[finger], group):
+                assert final[actuator] == pytest.approx(expected, abs=1e-15)
+
+
+def test_open_close_and_quadrants_follow_the_papers_fig3() -> None:
+    for motion in range(1, 9):
+        flexion, v3, v4 = MOTION_DIRECTIONS[motion]
+        assert flexion == (-1 if motion <= 4 else 1)
+        quadrant = (motion - 1) % 4 + 1
+        assert (v3, v4) == {1: (1, 1), 2: (-1, 1), 3: (-1, -1), 4: (1, -1)}[quadrant]
+    assert MOTION_DIRECTIONS[9] == (0, 0, 0)
+
+
+def _calibration_sign(channel: int) -> int:
+    gain, _ = demo.calibration_gain_offset()
+    return int(np.sign(gain[channel]))
+
+
+def test_joint_signs_are_shadows_mapping_in_raw_count_space() -> None:
+    """sign = (Shadow's matrix entry) x (calibration gain of the sensor) x (channel-map sign)."""
+    rows = {"first": "FFJ4", "middle": "MFJ4", "little": "LFJ4"}
+    for finger, joint in rows.items():
+        sensor = CYBERGLOVE_MAP[finger][2]
+        entry = SHADOW_GENERIC_MAPPING[sensor.index, SHADOW_JOINTS.index(joint)]
+        assert JOINT_SIGNS[finger][1] == np.sign(entry) * _calibration_sign(sensor.index) * sensor.sign
+    # RFJ4 is set by Shadow's abduction post-processing, opposite to FF/MF: +RFJ4 = +PinkieRingAb.
+    ring_v3 = CYBERGLOVE_MAP["ring"][2]
+    assert JOINT_SIGNS["ring"][1] == _calibration_sign(ring_v3.index) * ring_v3.sign
+    for joint, slot in (("THJ5", 2), ("THJ4", 3)):
+        sensor = CYBERGLOVE_MAP["thumb"][slot]
+        entry = SHADOW_GENERIC_MAPPING[sensor.index, SHADOW_JOINTS.index(joint)]
+        assert JOINT_SIGNS["thumb"][slot - 1] == np.sign(entry) * _calibration_sign(sensor.index)
+    for finger, (code, mcp) in {"first": ("FF", 4), "middle": ("MF", 7), "ring": ("RF", 11)}.items():
+        assert SHADOW_GENERIC_MAPPING[mcp, SHADOW_JOINTS.index(f"{code}J3")] > 0
+        assert JOINT_SIGNS[finger][0] == JOINT_SIGNS[finger][2] == 1
+    assert JOINT_SIGNS["thumb"][0] == 1
+
+
+def test_generic_mapping_matches_shadows_file(shared: Path) -> None:
+    path = shared / "glove-real" / "shadow_sr_cyberglove_config" / "mappings_GloveToHandMappings_generic"
+    np.testing.assert_array_equal(np.loadtxt(path), SHADOW_GENERIC_MAPPING)
+
+
+def _tip_in_palm(model: mujoco.MjModel, qpos: np.ndarray, site: str) -> np.ndarray:
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    palm = model.body("rh_palm").id
+    return data.xmat[palm].reshape(3, 3).T @ (data.site(site).xpos - data.xpos[palm])
+
+
+@pytest.mark.parametrize("finger,code", [("first", "ff"), ("middle", "mf"), ("ring", "rf"), ("little", "lf")])
+def test_rising_v3_moves_every_fingertip_toward_the_little_finger(finger: str, code: str) -> None:
+    """Raw abduction counts rise as the spread closes, i.e. as each finger moves little-finger-ward
+    (the spread sensors sit between neighbours; the little finger reads its sensor negated)."""
+    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
+    qpos = model.qpos0.copy()
+    joint = model.joint(f"rh_{code.upper()}J4")
+    before = _tip_in_palm(model, qpos, f"rh_{code}tip")
+    qpos[joint.qposadr[0]] += 0.05 * JOINT_SIGNS[finger][1]
+    after = _tip_in_palm(model, qpos, f"rh_{code}tip")
+    assert after[0] < before[0] - 1e-4  # palm -x is the little-finger side
+
+
+def test_rising_thumb_v4_brings_the_thumb_back_toward_the_palm_plane() -> None:
+    """The thumb-abduction sensor's raw count rises as the thumb adducts: THJ4 falls."""
+    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
+    qpos = model.qpos0.copy()
+    qpos[model.joint("rh_THJ4").qposadr[0]] = 0.6
+    before = _tip_in_palm(model, qpos, "rh_thtip")
+    qpos[model.joint("rh_THJ4").qposadr[0]] += 0.05 * JOINT_SIGNS["thumb"][2]
+    after = _tip_in_palm(model, qpos, "rh_thtip")
+    assert after[1] > before[1] + 1e-4  # palm +y: back out of the grasp, toward the palm plane
+
+
+def test_magnitudes_live_on_the_quantised_lattice() -> None:
+    m = StepMagnitudes.from_degrees(np.full((5, 3), 0.123))
+    assert np.all(m.quanta == 2) and np.allclose(m.degrees, 0.10)
+    assert np.all(StepMagnitudes.from_degrees(np.full((5, 3), -1.0)).quanta == 0)
+    coarse = StepMagnitudes.from_degrees(np.full((5, 3), 0.3), quantum_deg=0.25)
+    assert np.allclose(coarse.degrees, 0.25)
+    with pytest.raises(GistSimError, match="whole numbers"):
+        StepMagnitudes(np.full((5, 3), 1.5))
+    with pytest.raises(GistSimError, match="shape"):
+        StepMagnitudes(np.ones((4, 3)))
+
+
+def test_magnitudes_round_trip_and_load_from_a_refiner_file(tmp_path: Path) -> None:
+    quanta = np.arange(15).reshape(5, 3)
+    m = StepMagnitudes(quanta)
+    assert np.array_equal(StepMagnitudes.from_dict(m.to_dict()).quanta, quanta)
+    refined = tmp_path / "cap3.json"
+    refined.write_text(json.dumps({"cap": 3, "magnitudes": m.to_dict()}))
+    assert np.array_equal(StepMagnitudes.load(refined).quanta, quanta)
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(GistSimError, match="degrees_per_tick"):
+        StepMagnitudes.load(tmp_path / "bad.json")
+
+
+def test_zero_magnitude_switches_a_group_off() -> None:
+    quanta = np.full((5, 3), 3)
+    quanta[1, 1] = 0  # first finger v3 off
+    controls = _controls(np.full((5, len(FINGERS)), 5), StepMagnitudes(quanta))
+    assert np.all(controls.ctrl[:, GROUPS_OF["first"].v3[0]] == 0.0)
+    assert np.all(controls.ctrl[-1, GROUPS_OF["first"].v4[0]] != 0.0)
+
+
+def test_clipping_is_counted_per_group_and_tick() -> None:
+    ctrlrange = WIDE.copy()
+    flexion = GROUPS_OF["middle"].flexion[0]
+    ctrlrange[flexion] = (-10.0, np.deg2rad(1.0))  # room for 2 steps of 0.5 deg
+    controls = _controls(np.full((6, len(FINGERS)), 5), StepMagnitudes.uniform(10), ctrlrange=ctrlrange)
+    assert controls.clipped[FINGERS.index("middle"), 0] == 4
+    assert controls.clipped.sum() == 4
+    assert controls.ctrl[-1, flexion] == pytest.approx(np.deg2rad(1.0))
+    assert controls.clipping_report()["middle"]["flexion"] == 4
+
+
+def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:
+    labels = {f: np.r_[np.full(50, 5), np.full(50, 1)] for f in FINGERS}  # 1 s at 100 Hz
+    timing = PolicyTiming(tick_s=0.02, time_scale=1.5, hold_s=0.1)
+    motions = tick_motions(labels, 100.0, timing)
+    assert motions.shape == (75 + 5, len(FINGERS))  # 1.5 s of 20 ms ticks, then 0.1 s of hold
+    assert np.all(motions[:38, 0] == 5) and np.all(motions[38:75, 0] == 1) and np.all(motions[75:] == 9)
+    controls = _controls(motions, StepMagnitudes.uniform(1), timing=timing)
+    assert controls.steps_per_tick == 10 and controls.nstep == 800
+    assert np.all(controls.ctrl[0] == controls.ctrl[9]) and np.any(controls.ctrl[10] != controls.ctrl[9])
+    assert np.all(controls.ctrl[-1] == controls.ctrl[750])  # the hold keeps the last targets
+    with pytest.raises(GistSimError):
+        PolicyTiming(hold_s=-1.0)
+
+
+def test_joints_to_glove_inverts_the_policy_step_signs() -> None:
+    """Moving each joint group by the policy's step for a motion reads back as that motion's signs."""
+    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
+    slots = {
+        "thumb": ("THJ2", "THJ5", "THJ4"),
+        "first": ("FFJ2", "FFJ4", "FFJ3"),
+        "ring": ("RFJ2", "RFJ4", "RFJ3"),
+    }
+    for motion in range(1, 9):
+        for finger, joints in slots.items():
+            qpos = np.tile(model.qpos0, (2, 1))
+            for j, name in enumerate(joints):
+                qpos[1, model.joint(f"rh_{name}").qposadr[0]] += (
+                    0.01 * MOTION_DIRECTIONS[motion][j] * JOINT_SIGNS[finger][j]
+                )
+            change = np.diff(joints_to_glove(model, qpos)[finger], axis=0)[0]
+            assert tuple(np.sign(change[1:])) == MOTION_DIRECTIONS[motion]
