@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import mink
@@ -27,6 +28,33 @@ from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 
 SOLVER = "daqp"
+HAND_PREFIX = "rh_"
+#: Shadow's two-letter code of each digit, in the order of `gist_sim.glove.FINGERS`.
+FINGER_CODES: dict[str, str] = {"thumb": "TH", "first": "FF", "middle": "MF", "ring": "RF", "little": "LF"}
+#: The digits the pre-grasp places on the rim (the little finger stays curled away).
+GRASP_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
+
+
+def tip_site_name(finger: str) -> str:
+    return f"{HAND_PREFIX}{FINGER_CODES[finger].lower()}tip"
+
+
+def distal_body_name(finger: str) -> str:
+    return f"{HAND_PREFIX}{FINGER_CODES[finger].lower()}distal"
+
+
+@dataclass(frozen=True)
+class CapGeometry:
+    """What the pre-grasp needs to know of the cap in a compiled scene."""
+
+    top_centre: np.ndarray  # world position of the centre of the cap's top face
+    radius_m: float
+    geom: int  # the cap's collision geom
+    joint: int  # the cap hinge
+
+
+#: The IK stops when a step moves the joints less than this (a fixed point, reachable or not).
+MIN_STEP_RAD = 1e-4
 #: The gap correction never moves a fingertip target further than this from the rim.
 MAX_CORRECTION_M = 0.015
 
@@ -35,10 +63,10 @@ MAX_CORRECTION_M = 0.015
 class GraspParams:
     """Where the digits go on the rim and how hard they squeeze (the transfer stage tunes these)."""
 
-    middle_angle_deg: float = 0.0  # rim angle of the middle fingertip
+    middle_angle_deg: float = -20.0  # rim angle of the middle fingertip
     finger_spacing_mm: float = 20.0  # arc length between neighbouring fingertips on the rim
-    max_finger_spread_deg: float = 60.0  # cap on the angle between neighbours (small caps)
-    thumb_offset_deg: float = 0.0  # thumb this far past the point opposite the middle finger, ring side
+    max_finger_spread_deg: float = 65.0  # cap on the angle between neighbours (small caps)
+    thumb_offset_deg: float = 30.0  # thumb this far past the point opposite the middle finger, ring side
     tip_gap_mm: float = 1.0  # surface gap between each fingertip and the rim before the squeeze
     tip_depth_mm: float = 7.0  # fingertip site this far below the cap top
     pad_tilt_deg: float = 20.0  # finger pad normals tilted up from horizontal-inward by this angle
@@ -112,7 +140,7 @@ def _rest_posture(model: mujoco.MjModel) -> np.ndarray:
             f"rh_{code}J1": deg(35),
         }
     wanted |= {"rh_LFJ5": 0.0, "rh_LFJ4": 0.0, "rh_LFJ3": deg(60), "rh_LFJ2": deg(80), "rh_LFJ1": deg(80)}
-    wanted |= {"rh_THJ5": deg(20), "rh_THJ4": deg(50), "rh_THJ3": 0.0, "rh_THJ2": 0.0, "rh_THJ1": deg(20)}
+    wanted |= {"rh_THJ5": deg(55), "rh_THJ4": deg(65), "rh_THJ3": 0.0, "rh_THJ2": 0.0, "rh_THJ1": deg(20)}
     for code in ("FF", "MF", "RF", "LF"):
         if model.jnt_stiffness[_jid(model, f"rh_{code}J1")] > 0:  # J2-first coupling: J1 rests on its stop
             wanted[f"rh_{code}J2"] += wanted[f"rh_{code}J1"]
@@ -168,6 +196,28 @@ def _pad_normal_local(model: mujoco.MjModel, data: mujoco.MjData, site: int, dis
     return data.site_xmat[site].reshape(3, 3).T @ normal
 
 
+#: Digit pairs kept apart in the IK (neighbours touch first when the fingers converge on a small cap).
+NEIGHBOURS = (("first", "middle"), ("middle", "ring"), ("ring", "little"), ("thumb", "first"))
+
+
+def _collision_limit(
+    model: mujoco.MjModel, digit_joints: Mapping[str, Sequence[int]], cap_geom: int
+) -> mink.CollisionAvoidanceLimit:
+    """Keep neighbouring digits apart, and the fingers' links other than their tips off the cap."""
+    links: dict[str, list[int]] = {}
+    for finger, joints in digit_joints.items():
+        bodies = {int(model.jnt_bodyid[j]) for j in joints}
+        links[finger] = [g for b in sorted(bodies) for g in _digit_geoms(model, b)]
+    pairs = [(links[a], links[b]) for a, b in NEIGHBOURS]
+    for finger in ("first", "middle", "ring", "little"):  # the thumb may lean on the cap with any link
+        distal = model.body(distal_body_name(finger)).id
+        proximal = [g for g in links[finger] if model.geom_bodyid[g] != distal]
+        pairs.append((proximal, [cap_geom]))
+    return mink.CollisionAvoidanceLimit(
+        model, pairs, minimum_distance_from_collisions=0.001, collision_detection_distance=0.01
+    )
+
+
 def _digit_geoms(model: mujoco.MjModel, body: int) -> list[int]:
     return [
         g
@@ -182,29 +232,33 @@ def _surface_gap(model: mujoco.MjModel, data: mujoco.MjData, geoms: list[int], c
 
 
 def solve_pregrasp(
-    model: mujoco.MjModel, cap, groups, tips: dict[str, int], params: GraspParams | None = None
+    model: mujoco.MjModel,
+    cap: CapGeometry,
+    digit_joints: Mapping[str, Sequence[int]],
+    tips: Mapping[str, int],
+    params: GraspParams | None = None,
 ) -> PregraspResult:
-    """Solve, correct, squeeze and settle the pre-grasp for `cap` in the compiled scene `model`."""
-    from gist_sim.scene import CAP_GEOM, CAP_JOINT, GRASP_FINGERS, distal_body_name
+    """Solve, correct, squeeze and settle the pre-grasp in the compiled scene `model`.
 
+    `digit_joints` maps each digit to its hinge joint ids (proximal first), `tips` to its
+    fingertip site id.
+    """
     params = params or GraspParams()
     start = time.perf_counter()
     data = mujoco.MjData(model)
     q0 = _rest_posture(model)
     data.qpos[:] = q0
     mujoco.mj_kinematics(model, data)
-    cap_body = model.body("cap").id
-    centre = data.xpos[cap_body].copy()
-    top = centre[2] + cap.height_m
+    centre = np.asarray(cap.top_centre, dtype=float)
     radius = cap.radius_m
     angles = rim_angles(params, radius)
-    cap_geom = model.geom(CAP_GEOM).id
+    cap_geom = cap.geom
 
     ik_model = _ik_model(model, np.radians(params.headroom_deg))
     config = mink.Configuration(ik_model, q0)
     frame_tasks: dict[str, mink.FrameTask] = {}
     tasks: list[mink.Task] = []
-    distal_joint = {f: groups[f].joints[-1] for f in FINGERS}
+    distal_joint = {f: digit_joints[f][-1] for f in FINGERS}
     radial = {}
     for finger in GRASP_FINGERS:
         theta = np.radians(angles[finger])
@@ -222,16 +276,18 @@ def solve_pregrasp(
     posture.set_target(q0)
     tasks.append(posture)
 
-    frozen = [model.jnt_dofadr[_jid(model, n)] for n in ("rh_WRJ2", "rh_WRJ1", CAP_JOINT)]
+    frozen = [model.jnt_dofadr[_jid(model, n)] for n in ("rh_WRJ2", "rh_WRJ1")] + [
+        model.jnt_dofadr[cap.joint]
+    ]
     sprung, pairs = _distal_coupling(model)
     frozen += [model.jnt_dofadr[j] for j in sprung]
     constraints = [mink.DofFreezingTask(ik_model, dof_indices=frozen)]
     if pairs:
         constraints.append(JointEqualityTask(ik_model, pairs))
-    limits = [mink.ConfigurationLimit(ik_model)]
+    limits = [mink.ConfigurationLimit(ik_model), _collision_limit(ik_model, digit_joints, cap_geom)]
 
     def target(finger: str, outward_m: float) -> np.ndarray:
-        p = np.array([centre[0], centre[1], top - params.tip_depth_mm / 1000.0])
+        p = centre - [0.0, 0.0, params.tip_depth_mm / 1000.0]
         return p + (radius + outward_m) * radial[finger]
 
     iterations = 0
@@ -249,7 +305,7 @@ def solve_pregrasp(
             config.integrate_inplace(vel, dt)
             iterations += 1
             errors = {f: np.linalg.norm(config.data.site_xpos[tips[f]] - goals[f]) for f in GRASP_FINGERS}
-            if max(errors.values()) < params.tolerance_mm / 1000.0 and np.linalg.norm(vel) < 1e-2:
+            if max(errors.values()) < params.tolerance_mm / 1000.0 or np.linalg.norm(vel) * dt < MIN_STEP_RAD:
                 break
         return {f: 1000.0 * e for f, e in errors.items()}
 
@@ -277,7 +333,7 @@ def solve_pregrasp(
     mujoco.mj_fwdPosition(model, data)
     ctrl = _clip_ctrl(model, data.actuator_length.copy())
 
-    qpos = _settle(model, ik_q, ctrl, params.settle_s, CAP_JOINT)
+    qpos = _settle(model, ik_q, ctrl, params.settle_s, cap.joint)
     elapsed = time.perf_counter() - start
     return PregraspResult(
         qpos=qpos,
@@ -299,7 +355,7 @@ def _clip_ctrl(model: mujoco.MjModel, ctrl: np.ndarray) -> np.ndarray:
 
 
 def _settle(
-    model: mujoco.MjModel, qpos: np.ndarray, ctrl: np.ndarray, duration: float, cap_joint: str
+    model: mujoco.MjModel, qpos: np.ndarray, ctrl: np.ndarray, duration: float, cap_joint: int
 ) -> np.ndarray:
     """Let the hand close on the cap under `ctrl`; the cap angle is zeroed after (it is axisymmetric)."""
     data = mujoco.MjData(model)
@@ -310,5 +366,5 @@ def _settle(
     if not np.all(np.isfinite(data.qpos)):
         raise GistSimError("the pre-grasp went unstable while settling: try a smaller squeeze_mm")
     settled = data.qpos.copy()
-    settled[model.jnt_qposadr[model.joint(cap_joint).id]] = 0.0
+    settled[model.jnt_qposadr[cap_joint]] = 0.0
     return settled

@@ -23,19 +23,19 @@ import numpy as np
 
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
+from gist_sim.grasp import (
+    FINGER_CODES,
+    HAND_PREFIX,
+    CapGeometry,
+    GraspParams,
+    PregraspResult,
+    distal_body_name,
+    solve_pregrasp,
+    tip_site_name,
+)
+from gist_sim.grasp import GRASP_FINGERS as GRASP_FINGERS  # re-exported: the digits the pre-grasp places
 from gist_sim.paths import HAND_XML, shared_dir
 
-HAND_PREFIX = "rh_"
-#: Shadow's two-letter code of each digit, in the order of `gist_sim.glove.FINGERS`.
-FINGER_CODES: dict[str, str] = {
-    "thumb": "TH",
-    "first": "FF",
-    "middle": "MF",
-    "ring": "RF",
-    "little": "LF",
-}
-#: The digits the pre-grasp places on the rim (the little finger stays curled away).
-GRASP_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
 #: Distance from the distal joint to the fingertip, used when a hand model has no tip sites.
 TIP_LENGTH_M: dict[str, float] = {
     "thumb": 0.0275,
@@ -67,6 +67,11 @@ class CapSpec:
     friction: float  # sliding friction coefficient of the cap surface (used for all its contacts)
     thread_friction_nm: float  # dry friction torque of the thread (hinge frictionloss)
     damping_nms: float  # viscous damping of the thread, N m s / rad
+    # Wrist mount: where the palm frame origin (the WRJ1 axis) sits relative to the centre of
+    # the cap's top face, in mm: behind = towards the wrist (-x), lateral = towards the thumb (+y).
+    mount_behind_mm: float = 125.0
+    mount_lateral_mm: float = -25.0
+    mount_above_mm: float = 50.0
     number: int | None = None  # 1..4 for the table caps, None for an interpolated size
 
     @property
@@ -84,10 +89,24 @@ class CapSpec:
 
 #: The single source of truth for the four caps of the study.
 CAPS: dict[int, CapSpec] = {
-    1: CapSpec(30.0, 15.0, 0.003, 1.0, 0.015, 0.001, 1),
-    2: CapSpec(40.0, 16.0, 0.005, 1.0, 0.020, 0.001, 2),
-    3: CapSpec(55.0, 18.0, 0.009, 1.0, 0.025, 0.001, 3),
-    4: CapSpec(70.0, 20.0, 0.014, 1.0, 0.030, 0.001, 4),
+    n: CapSpec(
+        diameter_mm=d,
+        height_mm=h,
+        mass_kg=m,
+        friction=1.0,
+        thread_friction_nm=tf,
+        damping_nms=0.001,
+        mount_behind_mm=behind,
+        mount_lateral_mm=lateral,
+        mount_above_mm=above,
+        number=n,
+    )
+    for n, d, h, m, tf, behind, lateral, above in [
+        (1, 30.0, 15.0, 0.003, 0.015, 125.0, -11.0, 55.0),
+        (2, 40.0, 16.0, 0.005, 0.020, 125.0, -11.0, 50.0),
+        (3, 55.0, 18.0, 0.009, 0.025, 125.0, -18.0, 50.0),
+        (4, 70.0, 20.0, 0.014, 0.030, 125.0, -32.0, 45.0),
+    ]
 }
 
 
@@ -129,11 +148,16 @@ class MountPose:
     behind_m: float  # palm origin (the WRJ1 axis) this far on the wrist side (-x) of the cap axis
     lateral_m: float  # palm origin shift along world y (thumb side positive)
     above_m: float  # palm origin this far above the cap top
+    pitch_deg: float = 0.0  # fingers tilted down by this much about world y (0: palm level)
 
 
 def mount_pose(cap: CapSpec) -> MountPose:
-    """The wrist mount for a cap: one pose relative to the rim serves every size."""
-    return MountPose(behind_m=0.105 + cap.radius_m, lateral_m=-0.011, above_m=0.050)
+    """The wrist mount for a cap, from its row of the `CAPS` table."""
+    return MountPose(
+        behind_m=cap.mount_behind_mm / 1000.0,
+        lateral_m=cap.mount_lateral_mm / 1000.0,
+        above_m=cap.mount_above_mm / 1000.0,
+    )
 
 
 # ---------------------------------------------------------------------------------------------
@@ -189,6 +213,12 @@ def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 #: Palm frame in the world: x (thumb side) -> world +y, y (back of the hand) -> world +z (palm
 #: down), z (towards the fingertips) -> world +x.
 PALM_ROTATION_WORLD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+
+
+def _rotation_y(angle: float) -> np.ndarray:
+    """Rotation about world +y; a positive angle turns +x (the fingers) downwards."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def _place_hand(spec: mujoco.MjSpec, palm_pos: np.ndarray, palm_rot: np.ndarray) -> None:
@@ -251,7 +281,7 @@ def compose_spec(
     cap_top = np.array([0.0, 0.0, BOTTLE_HEIGHT_M + cap.height_m])
     pose = mount_pose(cap)
     palm_pos_w = cap_top + [-pose.behind_m, pose.lateral_m, pose.above_m] + np.asarray(variation.mount_offset)
-    _place_hand(spec, palm_pos_w, PALM_ROTATION_WORLD)
+    _place_hand(spec, palm_pos_w, _rotation_y(np.radians(pose.pitch_deg)) @ PALM_ROTATION_WORLD)
     _add_environment(spec, cap)
 
     for actuator in spec.actuators:
@@ -429,14 +459,6 @@ def finger_groups(model: mujoco.MjModel) -> dict[str, FingerGroups]:
     return groups
 
 
-def tip_site_name(finger: str) -> str:
-    return f"{HAND_PREFIX}{FINGER_CODES[finger].lower()}tip"
-
-
-def distal_body_name(finger: str) -> str:
-    return f"{HAND_PREFIX}{FINGER_CODES[finger].lower()}distal"
-
-
 # ---------------------------------------------------------------------------------------------
 # The scene
 
@@ -469,7 +491,7 @@ class Scene:
     finger_groups: dict[str, FingerGroups]
     hand_xml: Path
     variation: SceneVariation = field(default_factory=SceneVariation)
-    grasp_report: object | None = None  # gist_sim.grasp.PregraspResult of the solve
+    grasp_report: PregraspResult | None = None  # how the pre-grasp solve went
 
     @functools.cached_property
     def cap_qpos_index(self) -> int:
@@ -559,18 +581,25 @@ def build(
     cap: CapSpec,
     hand_xml: str | Path | None = None,
     variation: SceneVariation = SceneVariation(),
-    grasp_params: object | None = None,
+    grasp_params: GraspParams | None = None,
 ) -> Scene:
     """Compile the scene for `cap` and solve its pre-grasp."""
-    from gist_sim import grasp  # grasp needs the scene's names; import here to keep modules acyclic
-
     hand_path = resolve_hand_xml(hand_xml)
     spec = compose_spec(cap, hand_path, variation)
     model = spec.compile()
     data = mujoco.MjData(model)
     groups = finger_groups(model)
     tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f)) for f in FINGERS}
-    result = grasp.solve_pregrasp(model, cap, groups, tips, params=grasp_params)
+    data_top = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data_top)
+    geometry = CapGeometry(
+        top_centre=data_top.xpos[model.body(CAP_BODY).id] + [0.0, 0.0, cap.height_m],
+        radius_m=cap.radius_m,
+        geom=model.geom(CAP_GEOM).id,
+        joint=model.joint(CAP_JOINT).id,
+    )
+    digit_joints = {f: g.joints for f, g in groups.items()}
+    result = solve_pregrasp(model, geometry, digit_joints, tips, params=grasp_params)
     scene = Scene(
         model=model,
         data=data,
@@ -591,7 +620,7 @@ def load(
     cap: int = 3,
     hand_xml: str | Path | None = None,
     cap_diameter: float | None = None,
-    grasp_params: object | None = None,
+    grasp_params: GraspParams | None = None,
     **variation: object,
 ) -> Scene:
     """The scene for table cap `cap` (or a cap of `cap_diameter` mm) at its pre-grasp.
