@@ -1,0 +1,188 @@
+"""Gist-to-robot transfer regressions: the committed magnitudes turn every cap by 90 +- 5 degrees,
+replays are deterministic, the robot's joint motion reads back as the executed gist, the
+Menagerie hand runs the same policy, and the joint-replay baseline and the script behave."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from gist_sim import demo, replay
+from gist_sim import scene as scenes
+from gist_sim.baseline import SHADOW_JOINTS, joint_replay_controls, shadow_joint_angles
+from gist_sim.gist import ActionGist, FingerGist, GistParams, extract_finger, runs
+from gist_sim.glove import FINGERS
+from gist_sim.paths import REPO_ROOT
+from gist_sim.policy import StepMagnitudes, build_controls, joints_to_glove, scene_controls
+from gist_sim.sim import rollout
+
+QUIET = {"progress": False, "notify": lambda message: None}
+
+
+@pytest.mark.parametrize("cap", [1, 2, 3, 4])
+def test_committed_magnitudes_turn_the_cap_by_90_degrees(cap: int) -> None:
+    if not replay.refined_path(cap).is_file():
+        pytest.skip(
+            f"{replay.refined_path(cap).name} is not committed yet (scripts/refine_gist.py writes it)"
+        )
+    result = replay.replay(cap=cap, **QUIET)
+    assert result.magnitudes is not None and result.magnitudes.source.endswith(f"cap{cap}.json")
+    assert abs(result.rotation_deg - replay.TARGET_DEG) <= replay.TOLERANCE_DEG, result.report()
+    assert result.within_tolerance
+    assert len(result.rotation.holding) >= 2, result.report()
+
+
+def test_the_same_inputs_give_the_same_angle() -> None:
+    first = replay.replay(cap=3, **QUIET)
+    second = replay.replay(cap=3, **QUIET)
+    assert abs(first.rotation_deg - second.rotation_deg) <= 1e-9
+    np.testing.assert_array_equal(first.rotation.states, second.rotation.states)
+
+
+# --- the round trip: executed joints -> v1..v4 -> extractor -> the executed gist --------------
+
+#: Per digit two meta motions between idle sections; together they cover motions 1-8.
+ROUND_TRIP_MOTIONS = {"thumb": (7, 1), "first": (5, 3), "middle": (2, 8), "ring": (4, 6), "little": (1, 7)}
+RATE_HZ = 100.0
+SIGMA = 5.0
+
+
+def _round_trip_gist() -> ActionGist:
+    rest, move = np.full(40, 9), 50
+    labels = {
+        f: np.concatenate([rest, np.full(move, a), rest, np.full(move, b), rest])
+        for f, (a, b) in ROUND_TRIP_MOTIONS.items()
+    }
+    return ActionGist(
+        {f: FingerGist(labels[f]) for f in FINGERS}, GistParams(sigma=SIGMA), RATE_HZ, "round trip"
+    )
+
+
+def _contact_free(scene: scenes.Scene) -> scenes.Scene:
+    """The scene with contacts off, settled at the squeeze targets (so it starts at rest).
+
+    In contact the cap and the neighbouring fingers block joints by design (a flexing finger
+    pressed on the rim extends its J2 as its J3 flexes), so the joint trajectory there is not
+    the commanded motion; the round trip checks the policy, servo and inverse chain itself.
+    """
+    model = copy.deepcopy(scene.model)
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    free = dataclasses.replace(scene, model=model)
+    hold = build_controls(
+        np.full((25, len(FINGERS)), 9), StepMagnitudes.default(), scene.finger_groups, scene.pregrasp_ctrl,
+        model.actuator_ctrlrange, model.opt.timestep,
+    )  # fmt: skip
+    return dataclasses.replace(free, pregrasp_qpos=rollout(free, hold).qpos[-1].copy())
+
+
+def _sequence(labels: np.ndarray, min_frames: float) -> list[int]:
+    """The meta-motion sequence, segments shorter than `min_frames` ignored."""
+    out: list[int] = []
+    for s in runs(np.asarray(labels)):
+        if s.end - s.start >= min_frames and (not out or out[-1] != s.motion):
+            out.append(s.motion)
+    return out
+
+
+@pytest.fixture(scope="module")
+def scene3() -> scenes.Scene:
+    return scenes.load(cap=3)
+
+
+def test_round_trip_executed_joints_read_back_as_the_executed_gist(scene3: scenes.Scene) -> None:
+    free = _contact_free(scene3)
+    magnitudes = StepMagnitudes.uniform(5)  # 0.25 deg per tick: no joint reaches its range
+    controls = scene_controls(free, _round_trip_gist(), magnitudes)
+    assert controls.clipped.sum() == 0
+    result = rollout(free, controls)
+    stride = round(1.0 / RATE_HZ / free.model.opt.timestep)  # the robot "recorded" at the glove rate
+    glove = joints_to_glove(free.model, result.qpos[::stride])
+    executed = np.repeat(controls.tick_motions, controls.steps_per_tick // stride, axis=0)
+    # Float radians, not counts: the deadband (idle) and eps (the weight of a kinetic node
+    # beyond its motion, 0.05 of a count in the paper) are set relative to one step per frame.
+    per_frame = np.deg2rad(magnitudes.degrees.min()) * stride / controls.steps_per_tick
+    for i, finger in enumerate(FINGERS):
+        robot = extract_finger(glove[finger], sigma=SIGMA, eps=0.01 * per_frame, deadband=0.05 * per_frame)
+        expected = _sequence(executed[:, i], SIGMA)
+        assert expected == [9, ROUND_TRIP_MOTIONS[finger][0], 9, ROUND_TRIP_MOTIONS[finger][1], 9]
+        assert _sequence(robot, SIGMA) == expected, finger
+
+
+# --- other hands, the baseline, the script ---------------------------------------------------
+
+
+def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
+    hand = shared / "menagerie_shadow_hand" / "right_hand.xml"
+    if not hand.is_file():
+        pytest.skip("the Menagerie Shadow hand is not in ../shared")
+    result = replay.replay(cap=3, hand_xml=hand, **QUIET)
+    assert result.rotation_deg > 1.0, result.report()  # unscrews (positive); exact 90 not required
+    assert result.rotation.steps > 0 and result.rotation.warnings == {}
+
+
+def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> None:
+    demonstration = demo.load_demo(demo.bundled_demo(3))
+    start, end = demonstration.truth.phase_range("twist")
+    controls = joint_replay_controls(scene3, demonstration.recording, (start, end))
+    assert np.array_equal(controls.ctrl[0], np.clip(scene3.pregrasp_ctrl, *scene3.model.actuator_ctrlrange.T))
+    joints = shadow_joint_angles(demonstration.recording)
+    ffj0 = scene3.model.actuator("rh_A_FFJ0").id
+    tick = 25  # 0.5 s into the twist = frame start + 50 at 100 Hz
+    expected = (
+        scene3.pregrasp_ctrl[ffj0]
+        + joints[start + 50, SHADOW_JOINTS.index("FFJ0")]
+        - joints[start, SHADOW_JOINTS.index("FFJ0")]
+    )
+    assert controls.ctrl[tick * controls.steps_per_tick, ffj0] == pytest.approx(expected)
+    assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
+
+
+@pytest.mark.parametrize("cap", [1, 4])
+def test_joint_replay_baseline_runs_on_the_caps(cap: int) -> None:
+    result = replay.replay(cap=cap, baseline="joint-replay", **QUIET)
+    assert result.method == "joint-replay" and result.magnitudes is None
+    assert np.isfinite(result.rotation_deg) and result.rotation.warnings == {}
+
+
+def _script(*args: str, cwd: Path = REPO_ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, str(REPO_ROOT / "scripts" / "replay_gist.py"), *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+    )
+
+
+def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> None:
+    out, video = tmp_path / "r.json", tmp_path / "r.mp4"
+    done = _script("--cap", "2", "--frames", "300:340", "--json", str(out), "--video", str(video), "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert "rotation" in done.stdout and "deg" in done.stdout
+    doc = json.loads(out.read_text())
+    for key in ("cap", "cap_diameter_mm", "rotation_deg", "target_deg", "within_tolerance", "sim_time_s",
+                "wall_time_s", "steps", "magnitudes", "contacts", "video"):  # fmt: skip
+        assert key in doc
+    assert doc["cap"] == 2 and doc["cap_diameter_mm"] == 40.0 and doc["frames"] == [300, 340]
+    assert doc["video"] == str(video) and video.stat().st_size > 1000
+    import imageio.v3 as iio
+
+    frames = iio.imread(video)
+    assert frames.shape[1] > replay.VIDEO_SIZE[1]  # the gist strip sits under the 480-px frames
+    assert frames.shape[0] == pytest.approx(doc["sim_time_s"] * replay.VIDEO_FPS, abs=2)
+
+
+def test_script_errors_are_one_line_and_write_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "r.json"
+    done = _script("--cap", "3", "--frames", "500:10", "--json", str(out))
+    assert done.returncode == 2 and done.stderr.strip().count("\n") == 0
+    assert "--frames" in done.stderr and not out.exists()
+    missing = _script("--cap", "3", "--magnitudes", str(tmp_path / "none.json"), "--json", str(out))
+    assert missing.returncode == 2 and "cannot read step magnitudes" in missing.stderr and not out.exists()
