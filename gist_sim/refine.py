@@ -1,0 +1,779 @@
+"""The iterative refiner: step magnitudes (and, declared, the pre-grasp) that turn a cap by 90 degrees.
+
+The problem is one equation in many unknowns: the final cap rotation must hit the target
+(90 +- 5 deg) with the cap still held (at least two digits in contact, penetration under
+2 mm). Its solutions form a large set, and along any good *direction* of the magnitudes
+(a pattern of per-group ratios) the rotation grows with a common *gain* from about 0 at
+zero steps. The method uses both facts, in batches that keep every rollout thread busy:
+
+1. Screen. The start magnitudes and seeded random ratio patterns around them (log-normal
+   ratios; each group switched off with some probability, since some groups work against
+   unscrewing and must be free to reach zero) are run on every pre-grasp option. The option
+   whose best candidate scores lowest is kept (the declared grasp tunable: placement angles
+   and squeeze come from a small list of `GraspParams`, each needing its own pre-grasp solve).
+2. Search. CMA-ES (`cma`, seeded) over the tuned quanta, started at the best screened
+   candidate. Each batch also holds line-search proposals: the best candidate's direction at
+   the gain a secant (regula falsi once the target is bracketed, through the origin
+   before that) predicts to give the target, and the second-best direction scaled the same
+   way. Every candidate is rounded onto the lattice (whole, non-negative quanta, at most
+   `max_quanta`); signs are never touched: they live in `gist_sim.policy.JOINT_SIGNS`.
+3. Stop at the first batch with a candidate within tolerance and held, or when the budget
+   (rollouts, counted as scene copies x candidates) is spent; report converged or not,
+   the best candidate and the whole history.
+
+The score of a candidate is the mean |rotation - target| over the scene copies it ran on (the
+nominal scene first, optionally perturbed copies for robust optima), plus a penalty when the
+cap is not held and a smaller one when the thumb has left the cap (a turn between thumb and
+fingers is preferred, as a person does it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist, _write_atomically
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GraspParams
+from gist_sim.paths import HAND_XML, REPO_ROOT
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.replay import Trial, load_trial
+from gist_sim.scene import Scene, SceneVariation, build
+from gist_sim.scene import load as load_scene
+from gist_sim.sim import RolloutResult, Simulator, rollout
+
+#: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
+TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
+
+
+@dataclass(frozen=True)
+class RefineSettings:
+    """What the refiner aims for and how much it may spend."""
+
+    target_deg: float = 90.0
+    tolerance_deg: float = 5.0
+    budget: int = 60  # rollouts
+    batch_size: int = 6  # candidates per search batch (a multiple of the rollout threads)
+    line_candidates: int = 2  # line-search proposals in each search batch
+    min_digits: int = 2  # digits that must still touch the cap at the end
+    max_penetration_mm: float = 2.0
+    unheld_penalty_deg: float = 45.0
+    thumb_off_penalty_deg: float = 3.0
+    max_quanta: int = 160  # upper end of the lattice (8 deg per tick at 0.05 deg)
+    screen_tolerance_deg: float = 1.0  # a group whose removal adds more than this works against
+    max_gain_factor: float = 4.0  # the informed directions scale the start's gain by at most this
+    sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
+    tuned_fingers: tuple[str, ...] = TUNED_FINGERS
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.budget < 1:
+            raise GistSimError(f"the refine budget must be at least 1 rollout, got {self.budget}")
+        if self.tolerance_deg <= 0:
+            raise GistSimError(f"the tolerance must be positive, got {self.tolerance_deg}")
+        if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
+            raise GistSimError("the batch size must be positive and the line candidates within it")
+        unknown = sorted(set(self.tuned_fingers) - set(FINGERS))
+        if unknown or not self.tuned_fingers:
+            raise GistSimError(f"tuned fingers must be a non-empty subset of {list(FINGERS)}, got {unknown}")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """Magnitudes to try, on pre-grasp option `grasp` (an index into the evaluator's options)."""
+
+    magnitudes: StepMagnitudes
+    grasp: int = 0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one candidate did: the nominal scene's result and the rotation on every copy."""
+
+    rotation_deg: float  # nominal scene
+    digits: tuple[str, ...]  # digits whose distal link touches the cap at the end (nominal)
+    penetration_mm: float  # deepest hand-cap contact during the rollout (nominal)
+    rotations_deg: tuple[float, ...] = ()  # every scene copy, nominal first (empty: nominal only)
+
+    @property
+    def all_rotations(self) -> tuple[float, ...]:
+        return self.rotations_deg or (self.rotation_deg,)
+
+
+class Evaluator:
+    """Runs a batch of candidates; `rollouts_per_candidate` is what one costs from the budget."""
+
+    rollouts_per_candidate: int = 1
+
+    def __call__(self, candidates: Sequence[Candidate]) -> list[Outcome]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+EvaluateFn = Callable[[Sequence[Candidate]], Sequence[Outcome]]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One entry of the history."""
+
+    index: int
+    batch: int
+    stage: str  # "screen", "line" or "cma"
+    candidate: Candidate
+    outcome: Outcome
+    held: bool
+    within_tolerance: bool
+    score: float
+
+    @property
+    def converged(self) -> bool:
+        return self.held and self.within_tolerance
+
+    def to_dict(self) -> dict:
+        o = self.outcome
+        return {
+            "index": self.index,
+            "batch": self.batch,
+            "stage": self.stage,
+            "grasp": self.candidate.grasp,
+            "quanta": self.candidate.magnitudes.quanta.tolist(),
+            "rotation_deg": o.rotation_deg,
+            "rotations_deg": list(o.all_rotations),
+            "digits": list(o.digits),
+            "penetration_mm": o.penetration_mm,
+            "held": self.held,
+            "within_tolerance": self.within_tolerance,
+            "score": self.score,
+        }
+
+
+@dataclass
+class RefineResult:
+    """The outcome of a refinement: converged or not, the best candidate and the whole history."""
+
+    converged: bool
+    best: Evaluation
+    history: list[Evaluation]
+    rollouts: int
+    settings: RefineSettings
+    notes: list[str] = field(default_factory=list)
+    grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
+    wall_time_s: float = 0.0
+
+    @property
+    def magnitudes(self) -> StepMagnitudes:
+        return self.best.candidate.magnitudes
+
+    @property
+    def grasp(self) -> GraspParams | None:
+        """The pre-grasp the best candidate ran on (None when the evaluator had no named options)."""
+        return self.grasps[self.best.candidate.grasp] if self.grasps else None
+
+    def to_json(self) -> dict:
+        """JSON-ready: converged, rollouts, the best candidate, the grasp and the whole history."""
+        best = self.best.to_dict()
+        return {
+            "converged": self.converged,
+            "rollouts": self.rollouts,
+            "rotation_deg": self.best.outcome.rotation_deg,
+            "magnitudes": self.magnitudes.to_dict(),
+            "grasp": None if self.grasp is None else dataclasses.asdict(self.grasp),
+            "grasp_options": [dataclasses.asdict(g) for g in self.grasps],
+            "best": best,
+            "wall_time_s": self.wall_time_s,
+            "settings": dataclasses.asdict(self.settings),
+            "notes": list(self.notes),
+            "history": [e.to_dict() for e in self.history],
+        }
+
+
+def is_held(outcome: Outcome, settings: RefineSettings) -> bool:
+    """At least `min_digits` digits on the cap and penetration below the limit."""
+    return len(outcome.digits) >= settings.min_digits and outcome.penetration_mm < settings.max_penetration_mm
+
+
+def score(outcome: Outcome, settings: RefineSettings) -> float:
+    """Mean |rotation - target| over the copies, plus the not-held and thumb-off penalties (lower: better)."""
+    error = float(np.mean(np.abs(np.asarray(outcome.all_rotations) - settings.target_deg)))
+    if not np.isfinite(error):
+        return float("inf")
+    if not is_held(outcome, settings):
+        error += settings.unheld_penalty_deg
+    if "thumb" not in outcome.digits:
+        error += settings.thumb_off_penalty_deg
+    return error
+
+
+# ---------------------------------------------------------------------------------------------
+# The lattice
+
+
+def tuned_mask(settings: RefineSettings) -> np.ndarray:
+    """(5, 3) bool: the magnitude entries the refiner changes."""
+    mask = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
+    for finger in settings.tuned_fingers:
+        mask[FINGERS.index(finger)] = True
+    return mask
+
+
+def to_lattice(x: np.ndarray, start: StepMagnitudes, mask: np.ndarray, max_quanta: int) -> StepMagnitudes:
+    """The start magnitudes with the tuned entries set to `x` rounded to whole quanta in [0, max_quanta]."""
+    quanta = start.quanta.copy()
+    quanta[mask] = np.clip(np.round(np.asarray(x, dtype=float)), 0, max_quanta)
+    return StepMagnitudes(quanta, start.quantum_deg)
+
+
+def _effects(x0: np.ndarray, screened: Sequence[Evaluation]) -> np.ndarray:
+    """Per tuned group, the rotation it contributes in the start (start minus start without it)."""
+    effects = np.zeros(x0.size)
+    rotations = iter(e.outcome.rotation_deg for e in screened[1:])
+    for i in range(x0.size):
+        if x0[i] > 0:
+            without = next(rotations, float("nan"))
+            effects[i] = screened[0].outcome.rotation_deg - without
+    return np.nan_to_num(effects)
+
+
+def informed_directions(
+    x0: np.ndarray, rotation: float, effects: np.ndarray, settings: RefineSettings
+) -> list[np.ndarray]:
+    """Two directions from the screen, each at the gain a linear model predicts for the target.
+
+    "helpful": the start with every group that turned the cap backwards (effect below
+    -`screen_tolerance_deg`) switched off; "weighted": each group scaled by 1 + effect / the
+    largest |effect| (0 to 2: the strongest helper doubled, the strongest hinderer off).
+    The model is r(x) = sum_i (effect_i / x0_i) x_i; without a positive prediction the gain
+    stays that of the start.
+    """
+    active = x0 > 0
+    per_quantum = np.where(active, effects / np.where(active, x0, 1.0), 0.0)
+    helpful = np.where(effects < -settings.screen_tolerance_deg, 0.0, x0)
+    largest = float(np.max(np.abs(effects))) or 1.0
+    weighted = x0 * np.clip(1.0 + effects / largest, 0.0, 2.0)
+    directions = []
+    for x in (helpful, weighted):
+        predicted = float(per_quantum @ x)
+        scale = settings.target_deg / predicted if predicted > 0 else 1.0
+        directions.append(x * float(np.clip(scale, 0.5, settings.max_gain_factor)))
+    return directions
+
+
+@dataclass
+class _Line:
+    """A direction in quanta space and the (gain, rotation, held) seen along it (origin included)."""
+
+    direction: np.ndarray  # unit sum
+    points: list[tuple[float, float, bool]]
+
+    @classmethod
+    def through(cls, x: np.ndarray, rotation: float) -> _Line:
+        gain = float(np.sum(x))
+        return cls(x / gain, [(0.0, 0.0, True), (gain, rotation, True)])
+
+    def holds(self, x: np.ndarray) -> bool:
+        """Whether lattice point `x` is this direction at some gain (to within rounding)."""
+        gain = float(np.sum(x))
+        return gain > 0 and bool(np.all(np.abs(np.round(self.direction * gain) - x) <= 1.0))
+
+    def next_gain(self, target: float, best_gain: float) -> float | None:
+        """The gain to try next on this line, or None when the line has nothing new to offer.
+
+        Regula falsi inside the tightest bracket of the target; without a bracket, a secant
+        through the two held points nearest the target, unless a larger gain already turned
+        the cap less (the rotation peaks below it: then half-way there). Only points where the
+        cap stayed held enter the secant; the smallest gain at which it was lost caps the
+        proposal (half-way to it); no step goes beyond x2 or below x0.5 of the best gain.
+        """
+        held = sorted((g, r) for g, r, h in self.points if h)
+        lost = [g for g, _, h in self.points if not h and g > best_gain]
+        below = [p for p in held if p[1] < target]
+        above = [p for p in held if p[1] >= target]
+        peak_g, peak_r = max(held, key=lambda p: p[1])
+        past_peak = [g for g, r in held if g > peak_g]
+        if below and above:
+            (g0, r0), (g1, r1) = max(below, key=lambda p: p[1]), min(above, key=lambda p: p[1])
+            gain = g0 + (target - r0) * (g1 - g0) / (r1 - r0)
+        elif not above and past_peak:
+            gain = 0.5 * (peak_g + min(past_peak))
+        else:
+            (g0, r0), (g1, r1) = sorted(held, key=lambda p: abs(p[1] - target))[:2]
+            if r1 == r0 or (g1 - g0) * (r1 - r0) <= 0:
+                gain = best_gain * (1.3 if peak_r < target else 0.75)
+            else:
+                gain = g0 + (target - r0) * (g1 - g0) / (r1 - r0)
+        gain = float(np.clip(gain, 0.5 * best_gain, 2.0 * best_gain))
+        if lost and gain >= min(lost):
+            gain = 0.5 * (best_gain + min(lost))
+        if any(abs(gain - g) < 1.0 for g, _, _ in self.points):
+            return None
+        return gain
+
+
+def _ranked(history: Sequence[Evaluation]) -> list[Evaluation]:
+    return sorted(history, key=lambda e: (e.score, e.index))
+
+
+# ---------------------------------------------------------------------------------------------
+# The optimiser
+
+
+def optimise(
+    evaluate: EvaluateFn,
+    start: StepMagnitudes,
+    settings: RefineSettings = RefineSettings(),
+    grasp_options: int = 1,
+    on_batch: Callable[[list[Evaluation], int], None] | None = None,
+) -> RefineResult:
+    """Refine `start` until the cap turns by the target (see the module docstring for the method).
+
+    `evaluate` runs a batch of candidates (its `rollouts_per_candidate` attribute, default 1,
+    is what each costs); `grasp_options` is how many pre-grasp options it offers; `on_batch`
+    is called after each batch with the new evaluations and the rollouts spent so far.
+    """
+    cost = int(getattr(evaluate, "rollouts_per_candidate", 1))
+    if cost < 1 or cost > settings.budget:
+        raise GistSimError(f"one candidate costs {cost} rollouts: raise the budget above {settings.budget}")
+    mask = tuned_mask(settings)
+    x0 = start.quanta[mask].astype(float)
+    history: list[Evaluation] = []
+    notes: list[str] = []
+
+    def spent() -> int:
+        return len(history) * cost
+
+    def run(xs: Sequence[np.ndarray], grasps: Sequence[int], stages: Sequence[str]) -> list[Evaluation]:
+        affordable = (settings.budget - spent()) // cost
+        xs, grasps, stages = list(xs)[:affordable], list(grasps)[:affordable], list(stages)[:affordable]
+        if not xs:
+            return []
+        lattice = [to_lattice(x, start, mask, settings.max_quanta) for x in xs]
+        candidates = [Candidate(m, g) for m, g in zip(lattice, grasps, strict=True)]
+        outcomes = list(evaluate(candidates))
+        if len(outcomes) != len(candidates):
+            raise GistSimError(
+                f"the evaluator returned {len(outcomes)} outcomes for {len(candidates)} candidates"
+            )
+        batch = 1 + (history[-1].batch if history else 0)
+        new = []
+        for candidate, outcome, stage in zip(candidates, outcomes, stages, strict=True):
+            held = is_held(outcome, settings)
+            within = abs(outcome.rotation_deg - settings.target_deg) <= settings.tolerance_deg
+            new.append(
+                Evaluation(
+                    len(history) + len(new),
+                    batch,
+                    stage,
+                    candidate,
+                    outcome,
+                    held,
+                    within,
+                    score(outcome, settings),
+                )
+            )
+        history.extend(new)
+        if on_batch is not None:
+            on_batch(new, spent())
+        return new
+
+    def finished() -> bool:
+        return any(e.converged for e in history) or settings.budget - spent() < cost
+
+    # 1. Screen on option 0: the start and the start with each tuned group switched off.
+    n = x0.size
+    screen = [x0] + [np.where(np.arange(n) == i, 0.0, x0) for i in range(n) if x0[i] > 0]
+    screened = run(screen, [0] * len(screen), ["screen"] * len(screen))
+    informed = informed_directions(x0, screened[0].outcome.rotation_deg, _effects(x0, screened), settings)
+    # Each pre-grasp option runs the informed directions (other options also the start).
+    for grasp in range(grasp_options):
+        probes = informed if grasp == 0 else [x0, *informed]
+        if not finished():
+            run(probes, [grasp] * len(probes), ["probe"] * len(probes))
+    grasp = _ranked(history)[0].candidate.grasp
+    if grasp_options > 1:
+        notes.append(f"pre-grasp option {grasp} kept after the screen")
+
+    # 2. Search on the kept option: CMA-ES samples plus line-search proposals.
+    def quanta_of(e: Evaluation) -> np.ndarray:
+        return e.candidate.magnitudes.quanta[mask].astype(float)
+
+    on_grasp = [e for e in history if e.candidate.grasp == grasp]
+    best = _ranked(on_grasp)[0]
+    mean = quanta_of(best)
+    sigma0 = settings.sigma_fraction * max(1.0, float(np.mean(mean)))
+    es = cma.CMAEvolutionStrategy(
+        mean, sigma0,
+        {"popsize": settings.batch_size, "seed": settings.seed + 1, "bounds": [0, settings.max_quanta],
+         "verbose": -9, "CMA_active": False},
+    )  # fmt: skip
+    lines: dict[int, _Line] = {}
+    while not finished():
+        ranked = _ranked([e for e in history if e.candidate.grasp == grasp])
+        proposals, gain = _line_proposals(ranked, lines, quanta_of, settings)
+        for x in proposals:
+            es.inject([x], force=True)
+        xs = es.ask()
+        # CMA-ES searches directions: each sample runs at the gain the best line predicts
+        # for the target, so every sample is a real attempt at it (the objective CMA-ES sees
+        # is scale-free).
+        trials = [np.asarray(x, dtype=float) for x in xs[: len(proposals)]]
+        trials += [_at_gain(np.asarray(x, dtype=float), gain) for x in xs[len(proposals) :]]
+        stages = ["line"] * len(proposals) + ["cma"] * (len(xs) - len(proposals))
+        new = run(trials, [grasp] * len(xs), stages)
+        for e in new:
+            x = quanta_of(e)
+            for line in lines.values():
+                if line.holds(x):
+                    line.points.append((float(np.sum(x)), e.outcome.rotation_deg, e.held))
+        if len(new) == len(xs):
+            es.tell(xs, [min(e.score, 1e6) for e in new])
+
+    converged = [e for e in history if e.converged]
+    best = _ranked(converged)[0] if converged else _ranked(history)[0]
+    if not converged:
+        notes.append(f"not converged in {spent()} rollouts: best {best.outcome.rotation_deg:.1f} deg")
+    return RefineResult(bool(converged), best, history, spent(), settings, notes)
+
+
+def _at_gain(x: np.ndarray, gain: float | None) -> np.ndarray:
+    """`x` scaled to sum `gain` (unchanged when there is no gain to match or `x` is all zero)."""
+    total = float(np.sum(x))
+    return x if gain is None or total <= 0 else x * (gain / total)
+
+
+def _line_proposals(
+    ranked: Sequence[Evaluation],
+    lines: dict[int, _Line],
+    quanta_of: Callable[[Evaluation], np.ndarray],
+    settings: RefineSettings,
+) -> tuple[list[np.ndarray], float | None]:
+    """Gain-corrected copies of the best distinct directions that turned the cap the right way.
+
+    Returns the proposals and the gain predicted for the best direction (None if there is none).
+    """
+    proposals: list[np.ndarray] = []
+    used: list[_Line] = []
+    best_gain = None
+    for e in ranked:
+        if len(proposals) >= settings.line_candidates:
+            break
+        x = quanta_of(e)
+        if np.sum(x) <= 0 or not e.outcome.rotation_deg > 0 or any(line.holds(x) for line in used):
+            continue
+        line = next((line for line in lines.values() if line.holds(x)), None)
+        if line is None:
+            line = lines.setdefault(e.index, _Line.through(x, e.outcome.rotation_deg))
+        gain = line.next_gain(settings.target_deg, float(np.sum(x)))
+        if gain is None:
+            continue
+        best_gain = gain if best_gain is None else best_gain
+        proposal = np.clip(np.round(line.direction * gain), 0, settings.max_quanta)
+        if np.array_equal(proposal, np.round(x)):
+            continue
+        used.append(line)
+        proposals.append(proposal)
+    return proposals, best_gain
+
+
+# ---------------------------------------------------------------------------------------------
+# The physical problem: a gist executed on a cap scene
+
+
+class SceneEvaluator(Evaluator):
+    """Runs candidates as rollouts of one gist on a cap's scenes.
+
+    `options[k]` holds the scenes of pre-grasp option k: the nominal scene first, then any
+    perturbed copies (each candidate runs on all of them, so it costs that many rollouts).
+    """
+
+    def __init__(self, simulator: Simulator, options: Sequence[Sequence[Scene]], gist: ActionGist,
+                 timing: PolicyTiming = DEFAULT_TIMING) -> None:  # fmt: skip
+        sizes = {len(scenes) for scenes in options}
+        if not options or len(sizes) != 1 or 0 in sizes:
+            raise GistSimError("every pre-grasp option needs the same, non-zero number of scenes")
+        self.simulator = simulator
+        self.options = [list(scenes) for scenes in options]
+        self.gist = gist
+        self.timing = timing
+        self.rollouts_per_candidate = sizes.pop()
+
+    def __call__(self, candidates: Sequence[Candidate]) -> list[Outcome]:
+        jobs = [(scene, c.magnitudes) for c in candidates for scene in self.options[c.grasp]]
+        try:
+            results: list[RolloutResult | None] = list(self.run(jobs))
+        except GistSimError:
+            # One unstable candidate must not end the refinement: run them one by one and
+            # score the unstable ones as failures.
+            results = []
+            for job in jobs:
+                try:
+                    results += self.run([job])
+                except GistSimError:
+                    results.append(None)
+        n = self.rollouts_per_candidate
+        return [_outcome(results[k * n : (k + 1) * n]) for k in range(len(candidates))]
+
+    def run(self, jobs: Sequence[tuple[Scene, StepMagnitudes]]) -> list[RolloutResult]:
+        """Roll out (scene, magnitudes) pairs in one batch."""
+        controls = [scene_controls(scene, self.gist, mags, self.timing) for scene, mags in jobs]
+        return self.simulator.run(controls, [scene for scene, _ in jobs])
+
+
+def _outcome(results: Sequence[RolloutResult | None]) -> Outcome:
+    """A candidate's outcome from its rollouts (nominal first); an unstable one counts as lost."""
+    rotations = tuple(float("nan") if r is None else r.rotation_deg for r in results)
+    nominal = results[0]
+    if nominal is None:
+        return Outcome(float("nan"), (), float("inf"), rotations)
+    return Outcome(nominal.rotation_deg, nominal.holding, nominal.max_penetration_mm, rotations)
+
+
+@dataclass(frozen=True)
+class PerturbationRanges:
+    """Half-widths of the uniform perturbations of a scene (the robustness study's defaults)."""
+
+    friction: float = 0.25  # contact friction x (1 +- 0.25)
+    thread_friction: float = 0.5  # thread frictionloss x (1 +- 0.5)
+    kp: float = 0.2  # every hand actuator's gain x (1 +- 0.2)
+    mount_mm: float = 2.0  # wrist mount shifted by +- 2 mm along each world axis
+
+    def sample(self, count: int, seed: int) -> list[SceneVariation]:
+        """`count` seeded variations, uniform within the ranges."""
+        rng = np.random.default_rng(seed)
+        u = rng.uniform(-1.0, 1.0, size=(count, 6))
+        return [
+            SceneVariation(
+                friction_scale=float(1.0 + self.friction * row[0]),
+                thread_friction_scale=float(1.0 + self.thread_friction * row[1]),
+                kp_scale=float(1.0 + self.kp * row[2]),
+                mount_offset=tuple(float(v) for v in self.mount_mm / 1000.0 * row[3:]),
+            )
+            for row in u
+        ]
+
+
+PERTURBATIONS = PerturbationRanges()
+
+
+def grasp_variants(base: GraspParams) -> list[GraspParams]:
+    """The declared pre-grasp tunables: the thumb 15 deg either way along the rim, a deeper squeeze."""
+    return [
+        dataclasses.replace(base, thumb_offset_deg=base.thumb_offset_deg + 15.0),
+        dataclasses.replace(base, thumb_offset_deg=base.thumb_offset_deg - 15.0),
+        dataclasses.replace(base, squeeze_mm=1.5 * base.squeeze_mm),
+    ]
+
+
+def refine(
+    scene: Scene,
+    gist: ActionGist,
+    initial: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    settings: RefineSettings | None = None,
+    grasp: GraspParams | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int = 0,
+    progress: bool = False,
+    nthread: int | None = None,
+) -> RefineResult:
+    """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
+
+    `initial` defaults to `StepMagnitudes.default()`. With `tune_grasp`, the declared
+    `grasp_variants` compete in the screen (each is a new pre-grasp solve). `robust_copies`
+    perturbed copies of the scene (`PERTURBATIONS`, seeded by the settings' seed) join every
+    candidate's score; each copy costs a rollout per candidate. `progress` shows a tqdm bar.
+    """
+    settings = settings or RefineSettings()
+    clock = time.perf_counter()
+    grasp = grasp or GraspParams()
+    grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]
+    variations = PERTURBATIONS.sample(robust_copies, settings.seed) if robust_copies else []
+    options = []
+    for k, params in enumerate(grasps):
+        nominal = scene if k == 0 else build(scene.cap, scene.hand_xml, scene.variation, params)
+        options.append([nominal] + [build(scene.cap, scene.hand_xml, v, params) for v in variations])
+    bar = _progress_bar(settings.budget, scene.cap.name) if progress else None
+
+    def on_batch(new: list[Evaluation], spent: int) -> None:
+        if bar is not None:
+            bar.update(spent - bar.n)
+            bar.set_postfix_str(f"rotation {new[-1].outcome.rotation_deg:+.1f} deg")
+
+    try:
+        with Simulator(scene, nthread=nthread) as simulator:
+            evaluator = SceneEvaluator(simulator, options, gist, timing)
+            result = optimise(evaluator, initial or StepMagnitudes.default(), settings, len(grasps), on_batch)
+    finally:
+        if bar is not None:
+            bar.close()
+    result.grasps = grasps
+    result.wall_time_s = time.perf_counter() - clock
+    return result
+
+
+def _progress_bar(total: int, label: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"refine {label}", unit="rollout", leave=False)
+
+
+# ---------------------------------------------------------------------------------------------
+# One cap end to end, and the refined files (`data/refined/capN.json`)
+
+REFINED_FORMAT = "gist-sim-refined"
+REFINED_VERSION = 1
+
+
+@dataclass
+class CapRefinement:
+    """A refinement of one cap's gist on its scene, with the confirming replay of the best candidate."""
+
+    cap: int
+    scene: Scene
+    trial: Trial
+    result: RefineResult
+    replay: RolloutResult  # the best candidate, simulated again as the replay does it
+    timing: PolicyTiming
+    seed: int
+    wall_time_s: float  # scene load, extraction, refinement and the confirming replay
+
+    @property
+    def within_tolerance(self) -> bool:
+        s = self.result.settings
+        return abs(self.replay.rotation_deg - s.target_deg) <= s.tolerance_deg
+
+    def replay_json(self) -> dict:
+        """The replay's JSON keys for this cap, plus `converged`, `rollouts` and `history`."""
+        r = self.replay
+        return {
+            "cap": self.cap,
+            "cap_diameter_mm": self.scene.cap.diameter_mm,
+            "rotation_deg": r.rotation_deg,
+            "target_deg": self.result.settings.target_deg,
+            "within_tolerance": self.within_tolerance,
+            "sim_time_s": r.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "steps": r.steps,
+            "magnitudes": self.result.magnitudes.to_dict(),
+            "contacts": r.summary()["contacts"],
+            "video": None,
+            "converged": self.result.converged,
+            "rollouts": self.result.rollouts,
+            "history": [e.to_dict() for e in self.result.history],
+        }
+
+    def record(self) -> dict:
+        """The refined file: magnitudes, the pre-grasp they need, how they were found."""
+        result, r = self.result, self.replay
+        return {
+            "format": REFINED_FORMAT,
+            "version": REFINED_VERSION,
+            "cap": self.cap,
+            "cap_diameter_mm": self.scene.cap.diameter_mm,
+            "hand": _repo_relative(self.scene.hand_xml),
+            "gist_source": {
+                "demo": _repo_relative(self.trial.path),
+                "frames": list(self.trial.frames),
+                "window": self.trial.window,
+            },
+            "timing": dataclasses.asdict(self.timing),
+            "magnitudes": result.magnitudes.to_dict(),
+            "grasp": dataclasses.asdict(result.grasp or GraspParams()),
+            "grasp_is_default": (result.grasp or GraspParams()) == GraspParams(),
+            "rotation_deg": r.rotation_deg,
+            "within_tolerance": self.within_tolerance,
+            "converged": result.converged,
+            "holding": list(r.holding),
+            "max_penetration_mm": r.max_penetration_mm,
+            "rollouts": result.rollouts,
+            "budget": result.settings.budget,
+            "wall_time_s": self.wall_time_s,
+            "seed": self.seed,
+            "method": "leave-one-out screen + line search on the gain + CMA-ES (gist_sim.refine)",
+            "notes": list(result.notes),
+            "history": [e.to_dict() for e in result.history],
+        }
+
+
+def _repo_relative(path: Path) -> str:
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def refine_cap(
+    cap: int,
+    hand_xml: str | Path | None = None,
+    cap_diameter: float | None = None,
+    demo: str | Path | None = None,
+    settings: RefineSettings | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int = 0,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    progress: bool = False,
+) -> CapRefinement:
+    """Refine the gist of cap `cap`'s demonstration (the one the replay executes) on its scene."""
+    settings = settings or RefineSettings()
+    clock = time.perf_counter()
+    scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
+    trial = load_trial(cap, demo)
+    result = refine(scene, trial.executed, timing=timing, settings=settings, tune_grasp=tune_grasp,
+                    robust_copies=robust_copies, progress=progress)  # fmt: skip
+    best_scene = (
+        scene
+        if result.best.candidate.grasp == 0
+        else build(scene.cap, scene.hand_xml, grasp_params=result.grasp)
+    )
+    replayed = rollout(best_scene, scene_controls(best_scene, trial.executed, result.magnitudes, timing))
+    return CapRefinement(
+        cap, best_scene, trial, result, replayed, timing, settings.seed, time.perf_counter() - clock
+    )
+
+
+def refined_name(cap: int, hand_xml: str | Path | None = None, cap_diameter: float | None = None) -> str:
+    """`capN.json` for the project hand on a table cap; other hands and sizes get a suffix."""
+    name = f"cap{cap}"
+    if hand_xml is not None and Path(hand_xml).resolve() != HAND_XML.resolve():
+        name += f"_{Path(hand_xml).parent.name}_{Path(hand_xml).stem}"
+    if cap_diameter is not None:
+        name += f"_{cap_diameter:g}mm"
+    return name + ".json"
+
+
+def save_refined(record: dict, path: str | Path) -> Path:
+    """Write a refined record atomically (nothing is left behind on failure)."""
+    path = Path(path)
+    text = json.dumps(record, indent=1) + "\n"
+    _write_atomically(path, lambda p: p.write_text(text))
+    return path
+
+
+@dataclass(frozen=True)
+class RefinedPolicy:
+    """What a refined file says to execute: the magnitudes and the pre-grasp they were refined with."""
+
+    magnitudes: StepMagnitudes
+    grasp: GraspParams
+    record: dict
+
+
+def load_refined(path: str | Path) -> RefinedPolicy:
+    """Read `data/refined/capN.json` (or any refined record)."""
+    try:
+        record = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise GistSimError(f"cannot read refined magnitudes from {path}: {error}") from None
+    if record.get("format") != REFINED_FORMAT:
+        raise GistSimError(f"{path} is not a refined record (format {record.get('format')!r})")
+    known = {f.name for f in dataclasses.fields(GraspParams)}
+    grasp = GraspParams(**{k: v for k, v in record.get("grasp", {}).items() if k in known})
+    return RefinedPolicy(StepMagnitudes.from_dict(record["magnitudes"]), grasp, record)

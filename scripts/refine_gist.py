@@ -1,0 +1,103 @@
+#!/usr/bin/env python
+"""Refine the step magnitudes that make a cap's action gist turn its cap by 90 degrees.
+
+    python scripts/refine_gist.py --cap 3
+    python scripts/refine_gist.py --cap all --json refined.json
+    python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2
+
+Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
+replay executes), starting from the default magnitudes, and writes data/refined/capN.json
+(magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed). Other hands
+(--hand-xml) and sizes (--cap-diameter) get their own file names beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from gist_sim.cli import run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.refine import RefineSettings, refine_cap, refined_name, save_refined
+from gist_sim.replay import REFINED_DIR
+
+
+def cap_list(text: str) -> list[int]:
+    """`all` or a cap number 1-4 -> the caps to refine."""
+    if text == "all":
+        return [1, 2, 3, 4]
+    if text in {"1", "2", "3", "4"}:
+        return [int(text)]
+    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument(
+        "--cap", type=cap_list, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
+    )
+    p.add_argument("--budget", type=int, default=RefineSettings.budget, help="rollouts per cap (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
+    p.add_argument(
+        "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the gist stays cap N's)"
+    )
+    p.add_argument(
+        "--tune-grasp", action="store_true", help="let the thumb placement and squeeze compete too"
+    )
+    p.add_argument("--robust", type=int, default=0, metavar="K",
+                   help="also score each candidate on K perturbed scenes (K+1 rollouts each)")  # fmt: skip
+    p.add_argument(
+        "--out-dir", type=Path, default=REFINED_DIR, help="where the refined files go (default data/refined)"
+    )
+    p.add_argument(
+        "--json", metavar="OUT.json", help="also write the per-cap results (replay keys + history)"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        if args.json is not None and not Path(args.json).parent.is_dir():
+            raise GistSimError(
+                f"{args.json}: folder {Path(args.json).parent} does not exist; create it first"
+            )
+        if not args.out_dir.is_dir():
+            raise GistSimError(f"{args.out_dir} does not exist; create it first or pass --out-dir")
+        settings = RefineSettings(budget=args.budget, seed=args.seed)
+        results, records = [], []
+        for cap in args.cap:
+            refined = refine_cap(cap, args.hand_xml, args.cap_diameter, settings=settings,
+                                 tune_grasp=args.tune_grasp, robust_copies=args.robust,
+                                 progress=not args.quiet)  # fmt: skip
+            records.append((refined_name(cap, args.hand_xml, args.cap_diameter), refined.record()))
+            results.append(refined.replay_json())
+            r, replayed = refined.result, refined.replay
+            print(
+                f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm): "
+                f"rotation {replayed.rotation_deg:+.1f} deg, "
+                f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts, "
+                f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall"
+            )
+        for name, record in records:
+            print(f"wrote {save_refined(record, args.out_dir / name)}")
+        if args.json is not None:
+            Path(args.json).write_text(json.dumps({"caps": results}, indent=1) + "\n")
+            print(f"wrote {args.json}")
+        return 0 if all(r["converged"] for r in results) else 1
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except GistSimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
