@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ from gist_sim import gist as gists
 from gist_sim import glove
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
+from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.sim import RolloutResult, rollout
@@ -45,20 +47,43 @@ def refined_path(cap: int) -> Path:
 
 @dataclass(frozen=True)
 class MagnitudeChoice:
-    """The step magnitudes of a replay and where they came from."""
+    """The step magnitudes of a replay, where they came from, and what they were refined with."""
 
     magnitudes: StepMagnitudes
-    source: str  # a file path, "refined now" or "defaults"
+    source: str  # a file path, "given", "refined now" or "defaults"
     notice: str | None = None  # said to the user when the defaults stand in for a missing file
+    grasp: GraspParams | None = None  # the pre-grasp a refined record was refined with
+    timing: PolicyTiming | None = None  # and its timing
+
+
+def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
+    """Magnitudes from a JSON file: a refined record (with its pre-grasp and timing) or plain."""
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise GistSimError(f"cannot read step magnitudes from {path}: {error}") from None
+    source = source or str(path)
+    if not isinstance(record, dict) or "grasp" not in record:
+        return MagnitudeChoice(StepMagnitudes.load(path), source)
+    from gist_sim.refine import load_refined  # refine builds on this module: import it late
+
+    refined = load_refined(path)
+    timing = record.get("timing")
+    try:
+        timing = PolicyTiming(**timing) if isinstance(timing, dict) else None
+    except TypeError as error:
+        raise GistSimError(f"{path}: bad 'timing' ({error})") from None
+    return MagnitudeChoice(refined.magnitudes, source, grasp=refined.grasp, timing=timing)
 
 
 def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
     """The magnitudes in `path`, else the committed `data/refined/capN.json`, else the defaults."""
     if path is not None:
-        return MagnitudeChoice(StepMagnitudes.load(path), str(path))
+        return read_magnitudes(path)
     committed = refined_path(cap)
     if committed.is_file():
-        return MagnitudeChoice(StepMagnitudes.load(committed), str(committed.relative_to(DATA_DIR.parent)))
+        return read_magnitudes(committed, str(committed.relative_to(DATA_DIR.parent)))
     notice = (
         f"no refined magnitudes for cap {cap} ({committed.relative_to(DATA_DIR.parent)} is absent): "
         f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg per tick for every group; "
@@ -210,14 +235,17 @@ def replay(
     video: str | Path | None = None,
     json_path: str | Path | None = None,
     baseline: str | None = None,
-    timing: PolicyTiming = DEFAULT_TIMING,
+    timing: PolicyTiming | None = None,
     progress: bool = True,
-    notify=None,
+    notify: Callable[[str], None] | None = None,
 ) -> ReplayResult:
     """Extract, (optionally refine), simulate, and write the video and JSON if asked.
 
-    `notify(message)` receives notices (default: print to stderr). Output files are checked
-    before the work starts and written only when everything succeeded.
+    A refined record brings the pre-grasp and the timing it was refined with; `timing`
+    overrides the latter (default: the record's, else `DEFAULT_TIMING`). The joint-replay
+    baseline starts from the same pre-grasp as the gist replay of that cap. `notify(message)`
+    receives notices (default: print to stderr). Output paths are checked before the work
+    starts and written only when everything succeeded.
     """
     notify = notify or (lambda message: print(f"notice: {message}", file=sys.stderr))
     if baseline is not None and baseline not in BASELINES:
@@ -228,26 +256,29 @@ def replay(
     json_out = _checked_output(json_path, ".json")
     wall: dict[str, float] = {}
 
+    if isinstance(magnitudes, StepMagnitudes):
+        choice = MagnitudeChoice(magnitudes, "given")
+    elif refine and magnitudes is None:
+        choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
+    else:
+        choice = choose_magnitudes(cap, magnitudes)
+    timing = timing or choice.timing or DEFAULT_TIMING
+
     clock = time.perf_counter()
-    scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
+    scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)
     wall["load"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
     trial = load_trial(cap, demo, frames)
     wall["extract"] = time.perf_counter() - clock
 
-    choice, refine_report = None, None
-    if baseline is None:
-        if isinstance(magnitudes, StepMagnitudes):
-            choice = MagnitudeChoice(magnitudes, "given")
-        elif refine:
-            clock = time.perf_counter()
-            choice, refine_report = _refine(scene, trial, timing, magnitudes, cap, progress)
-            wall["refine"] = time.perf_counter() - clock
-        else:
-            choice = choose_magnitudes(cap, magnitudes)
-        if choice.notice:
-            notify(choice.notice)
+    refine_report = None
+    if refine:
+        clock = time.perf_counter()
+        scene, choice, refine_report = _refine(scene, trial, timing, choice, progress)
+        wall["refine"] = time.perf_counter() - clock
+    elif baseline is None and choice.notice:
+        notify(choice.notice)
 
     clock = time.perf_counter()
     controls = _controls(scene, trial, choice, timing, baseline)
@@ -259,7 +290,7 @@ def replay(
         cap_diameter_mm=scene.cap.diameter_mm,
         method=baseline or "gist",
         rotation=result,
-        magnitudes=choice,
+        magnitudes=None if baseline else choice,
         trial=trial,
         timing=timing,
         wall_s=wall,
@@ -288,37 +319,28 @@ def _checked_output(path: str | Path | None, suffix: str) -> Path | None:
 
 
 def _controls(
-    scene: scenes.Scene,
-    trial: Trial,
-    choice: MagnitudeChoice | None,
-    timing: PolicyTiming,
-    baseline: str | None,
+    scene: scenes.Scene, trial: Trial, choice: MagnitudeChoice, timing: PolicyTiming, baseline: str | None
 ) -> ControlSequence:
     if baseline == "joint-replay":
         from gist_sim.baseline import joint_replay_controls
 
         return joint_replay_controls(scene, trial.recording, trial.frames, timing, labels=trial.executed)
-    assert choice is not None
     return scene_controls(scene, trial.executed, choice.magnitudes, timing)
 
 
 def _refine(
-    scene: scenes.Scene,
-    trial: Trial,
-    timing: PolicyTiming,
-    start: str | Path | None,
-    cap: int,
-    progress: bool,
-) -> tuple[MagnitudeChoice, dict[str, Any]]:
-    """Run the refiner (`gist_sim.refine`, imported only when asked) on this scene and gist."""
-    try:
-        from gist_sim import refine as refiner
-    except ImportError as error:
-        raise GistSimError(f"--refine needs gist_sim.refine, which is not available ({error})") from None
-    initial = StepMagnitudes.load(start) if start is not None else None
-    outcome = refiner.refine(scene, trial.executed, initial=initial, timing=timing, progress=progress)
-    report = outcome.to_json() if hasattr(outcome, "to_json") else {}
-    return MagnitudeChoice(outcome.magnitudes, "refined now"), report
+    scene: scenes.Scene, trial: Trial, timing: PolicyTiming, start: MagnitudeChoice, progress: bool
+) -> tuple[scenes.Scene, MagnitudeChoice, dict[str, Any]]:
+    """Run the refiner (`gist_sim.refine`, imported only when asked) from `start` on this scene."""
+    from gist_sim import refine as refiner  # refine builds on this module: import it late
+
+    outcome = refiner.refine(
+        scene, trial.executed, initial=start.magnitudes, timing=timing, progress=progress
+    )
+    if outcome.best.candidate.grasp != 0:  # the refiner chose another pre-grasp: replay on it
+        scene = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)
+    choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing)
+    return scene, choice, outcome.to_json()
 
 
 def write_replay_video(

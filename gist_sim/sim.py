@@ -145,7 +145,7 @@ class Simulator:
         self._pool = mujoco.rollout.Rollout(nthread=0 if self.nthread == 1 else self.nthread)
         self._datas = [mujoco.MjData(scene.model) for _ in range(self.nthread)]
         self._probe = mujoco.MjData(scene.model)
-        self._initial: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._initial: dict[int, tuple[Scene, np.ndarray, np.ndarray]] = {}
 
     def __enter__(self) -> Simulator:
         return self
@@ -157,15 +157,17 @@ class Simulator:
         self._pool.close()
 
     def initial_state(self, scene: Scene) -> tuple[np.ndarray, np.ndarray]:
-        """The pre-grasp as (FULLPHYSICS state, qacc warm start) for `scene` (cached)."""
+        """The pre-grasp as (FULLPHYSICS state, qacc warm start) for `scene` (cached per scene)."""
         key = id(scene)
         if key not in self._initial:
             data = mujoco.MjData(scene.model)
             scene.reset(data)
             state = np.empty(mujoco.mj_stateSize(scene.model, FULLPHYSICS))
             mujoco.mj_getState(scene.model, data, state, FULLPHYSICS)
-            self._initial[key] = (state, data.qacc_warmstart.copy())
-        return self._initial[key]
+            # The scene is kept with its state so that its id cannot be reused by another scene.
+            self._initial[key] = (scene, state, data.qacc_warmstart.copy())
+        _, state, warmstart = self._initial[key]
+        return state, warmstart
 
     def run(
         self, controls: Sequence[ControlSequence], scenes: Sequence[Scene] | None = None
@@ -174,6 +176,21 @@ class Simulator:
 
         Sequences of different lengths are padded with their last targets; each result ends
         at its own length. Raises `GistSimError` if any rollout goes unstable.
+        """
+        controls = list(controls)
+        scenes = [self.scene] * len(controls) if scenes is None else list(scenes)
+        trajectories = self.states(controls, scenes)
+        return [
+            self._result(scenes[k], controls[k], trajectories[k], self.initial_state(scenes[k])[1], k)
+            for k in range(len(controls))
+        ]
+
+    def states(
+        self, controls: Sequence[ControlSequence], scenes: Sequence[Scene] | None = None
+    ) -> list[np.ndarray]:
+        """The bare batched rollout: per sequence its (nstep + 1, nstate) states, initial first.
+
+        No measurements and no stability check: `run` adds those.
         """
         controls = list(controls)
         if not controls:
@@ -196,13 +213,8 @@ class Simulator:
         state0 = np.stack([s for s, _ in initial])
         warm0 = np.stack([w for _, w in initial])
         models = [s.model for s in scenes]
-        states, _ = self._pool.rollout(models, self._datas, state0, ctrl, initial_warmstart=warm0)
-        return [
-            self._result(
-                scenes[k], controls[k], np.vstack([state0[k], states[k, : controls[k].nstep]]), warm0[k], k
-            )
-            for k in range(len(controls))
-        ]
+        out, _ = self._pool.rollout(models, self._datas, state0, ctrl, initial_warmstart=warm0)
+        return [np.vstack([state0[k], out[k, : c.nstep]]) for k, c in enumerate(controls)]
 
     def _result(
         self, scene: Scene, control: ControlSequence, states: np.ndarray, warm0: np.ndarray, index: int
