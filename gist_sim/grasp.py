@@ -55,8 +55,10 @@ class CapGeometry:
 
 #: The IK stops when a step moves the joints less than this (a fixed point, reachable or not).
 MIN_STEP_RAD = 1e-4
+#: Re-solves that correct the fingertip surface gap (measured with mj_geomDistance).
+GAP_PASSES = 4
 #: The gap correction never moves a fingertip target further than this from the rim.
-MAX_CORRECTION_M = 0.015
+MAX_CORRECTION_M = 0.025
 
 
 @dataclass(frozen=True)
@@ -314,7 +316,7 @@ def solve_pregrasp(
     offsets = {f: gap for f in GRASP_FINGERS}
     distal_geoms = {f: _digit_geoms(model, model.body(distal_body_name(f)).id) for f in GRASP_FINGERS}
     errors = solve(offsets)
-    for _ in range(3):
+    for _ in range(GAP_PASSES):
         data.qpos[:] = config.q
         mujoco.mj_kinematics(model, data)
         gaps = {f: _surface_gap(model, data, distal_geoms[f], cap_geom) for f in GRASP_FINGERS}
