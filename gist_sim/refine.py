@@ -67,7 +67,8 @@ class RefineSettings:
     max_penetration_mm: float = 2.0
     unheld_penalty_deg: float = 45.0
     thumb_off_penalty_deg: float = 3.0
-    max_quanta: int = 160  # upper end of the lattice (8 deg per tick at 0.05 deg)
+    max_quanta: int = 100  # upper end of the lattice (5 deg per tick at 0.05 deg)
+    sweep_gains: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)  # the start's gain sweep in the screen
     screen_tolerance_deg: float = 1.0  # a group whose removal adds more than this works against
     max_gain_factor: float = 4.0  # the informed directions scale the start's gain by at most this
     sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
@@ -231,20 +232,17 @@ def to_lattice(x: np.ndarray, start: StepMagnitudes, mask: np.ndarray, max_quant
     return StepMagnitudes(quanta, start.quantum_deg)
 
 
-def _effects(x0: np.ndarray, screened: Sequence[Evaluation]) -> np.ndarray:
-    """Per tuned group, the rotation it contributes in the start (start minus start without it)."""
-    effects = np.zeros(x0.size)
-    rotations = iter(e.outcome.rotation_deg for e in screened[1:])
-    for i in range(x0.size):
-        if x0[i] > 0:
-            without = next(rotations, float("nan"))
-            effects[i] = screened[0].outcome.rotation_deg - without
+def _effects(x: np.ndarray, rotation: float, without: Sequence[Evaluation]) -> np.ndarray:
+    """Per tuned group, the rotation it contributes at `x` (rotation minus the rotation without it)."""
+    effects = np.zeros(x.size)
+    rotations = iter(e.outcome.rotation_deg for e in without)
+    for i in range(x.size):
+        if x[i] > 0:
+            effects[i] = rotation - next(rotations)
     return np.nan_to_num(effects)
 
 
-def informed_directions(
-    x0: np.ndarray, rotation: float, effects: np.ndarray, settings: RefineSettings
-) -> list[np.ndarray]:
+def informed_directions(x0: np.ndarray, effects: np.ndarray, settings: RefineSettings) -> list[np.ndarray]:
     """Two directions from the screen, each at the gain a linear model predicts for the target.
 
     "helpful": the start with every group that turned the cap backwards (effect below
@@ -386,11 +384,23 @@ def optimise(
     def finished() -> bool:
         return any(e.converged for e in history) or settings.budget - spent() < cost
 
-    # 1. Screen on option 0: the start and the start with each tuned group switched off.
-    n = x0.size
-    screen = [x0] + [np.where(np.arange(n) == i, 0.0, x0) for i in range(n) if x0[i] > 0]
-    screened = run(screen, [0] * len(screen), ["screen"] * len(screen))
-    informed = informed_directions(x0, screened[0].outcome.rotation_deg, _effects(x0, screened), settings)
+    def quanta_of(e: Evaluation) -> np.ndarray:
+        return e.candidate.magnitudes.quanta[mask].astype(float)
+
+    # 1. Screen on option 0: the start at a few gains; then, at the gain that turned the cap
+    # furthest (held preferred), the start with each tuned group switched off in turn.
+    gains = settings.sweep_gains
+    sweep = run([x0 * g for g in gains], [0] * len(gains), ["sweep"] * len(gains))
+    base = max(sweep, key=lambda e: (e.held, abs(e.outcome.rotation_deg)))
+    xs = quanta_of(base)
+    n = xs.size
+    informed: list[np.ndarray] = []
+    if not finished():
+        screen = [np.where(np.arange(n) == i, 0.0, xs) for i in range(n) if xs[i] > 0]
+        screened = run(screen, [0] * len(screen), ["screen"] * len(screen))
+        if len(screened) == len(screen):
+            effects = _effects(xs, base.outcome.rotation_deg, screened)
+            informed = informed_directions(xs, effects, settings)
     # Each pre-grasp option runs the informed directions (other options also the start).
     for grasp in range(grasp_options):
         probes = informed if grasp == 0 else [x0, *informed]
@@ -401,9 +411,6 @@ def optimise(
         notes.append(f"pre-grasp option {grasp} kept after the screen")
 
     # 2. Search on the kept option: CMA-ES samples plus line-search proposals.
-    def quanta_of(e: Evaluation) -> np.ndarray:
-        return e.candidate.magnitudes.quanta[mask].astype(float)
-
     on_grasp = [e for e in history if e.candidate.grasp == grasp]
     best = _ranked(on_grasp)[0]
     mean = quanta_of(best)
@@ -470,6 +477,11 @@ def _line_proposals(
         line = next((line for line in lines.values() if line.holds(x)), None)
         if line is None:
             line = lines.setdefault(e.index, _Line.through(x, e.outcome.rotation_deg))
+            line.points += [
+                (float(np.sum(quanta_of(o))), o.outcome.rotation_deg, o.held)
+                for o in ranked
+                if o.index != e.index and line.holds(quanta_of(o))
+            ]
         gain = line.next_gain(settings.target_deg, float(np.sum(x)))
         if gain is None:
             continue
@@ -601,10 +613,13 @@ def refine(
         options.append([nominal] + [build(scene.cap, scene.hand_xml, v, params) for v in variations])
     bar = _progress_bar(settings.budget, scene.cap.name) if progress else None
 
+    best: list[Evaluation] = []
+
     def on_batch(new: list[Evaluation], spent: int) -> None:
+        best[:] = _ranked(best + new)[:1]
         if bar is not None:
             bar.update(spent - bar.n)
-            bar.set_postfix_str(f"rotation {new[-1].outcome.rotation_deg:+.1f} deg")
+            bar.set_postfix_str(f"best {best[0].outcome.rotation_deg:+.1f} deg")
 
     try:
         with Simulator(scene, nthread=nthread) as simulator:

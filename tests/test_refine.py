@@ -1,0 +1,186 @@
+"""The refiner: the optimiser on synthetic objectives, then on a real cap scene."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gist_sim import policy
+from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GraspParams
+from gist_sim.paths import REPO_ROOT
+from gist_sim.policy import StepMagnitudes
+from gist_sim.refine import (
+    PERTURBATIONS,
+    Candidate,
+    Outcome,
+    RefineSettings,
+    _Line,
+    load_refined,
+    optimise,
+    refine_cap,
+    save_refined,
+)
+
+#: Per (digit, group), the degrees of cap rotation one quantum adds: some groups work
+#: against unscrewing (negative), as on the real hand.
+WEIGHTS = np.array(
+    [[0.30, -0.20, 0.10], [0.50, 0.10, 0.40], [0.20, -0.30, 0.30], [0.10, 0.60, -0.40], [0.5, 0.5, 0.5]]
+)
+
+
+class SyntheticCap:
+    """A cap whose rotation saturates (120 tanh) and which slips out when a step exceeds 70 quanta."""
+
+    def __init__(self, rollouts_per_candidate: int = 1, reachable: bool = True) -> None:
+        self.rollouts_per_candidate = rollouts_per_candidate
+        self.reachable = reachable
+        self.seen: list[StepMagnitudes] = []
+
+    def rotation(self, quanta: np.ndarray) -> float:
+        if not self.reachable:
+            return 30.0 * np.tanh(float(np.sum(quanta)) / 100.0)
+        return 120.0 * np.tanh(float(np.sum(WEIGHTS * quanta)) / 120.0)
+
+    def __call__(self, candidates: list[Candidate]) -> list[Outcome]:
+        out = []
+        for c in candidates:
+            self.seen.append(c.magnitudes)
+            q = c.magnitudes.quanta
+            digits = ("thumb", "first", "middle") if q.max() <= 70 else ("first",)
+            out.append(Outcome(self.rotation(q), digits, 0.3))
+        return out
+
+
+def test_optimiser_converges_on_a_synthetic_cap_within_budget() -> None:
+    cap = SyntheticCap()
+    result = optimise(cap, StepMagnitudes.default(), RefineSettings(seed=0))
+    assert result.converged
+    assert abs(result.best.outcome.rotation_deg - 90.0) <= 5.0
+    assert result.best.held
+    assert result.rollouts <= 60
+    assert result.rollouts == len(result.history) == len(cap.seen)
+    # The best is the one the evaluator computed for these magnitudes.
+    assert result.best.outcome.rotation_deg == pytest.approx(cap.rotation(result.magnitudes.quanta))
+
+
+def test_candidates_stay_on_the_lattice_and_signs_never_change() -> None:
+    signs = copy.deepcopy(policy.JOINT_SIGNS)
+    start = StepMagnitudes.default()
+    settings = RefineSettings(seed=3, max_quanta=80)
+    cap = SyntheticCap()
+    optimise(cap, start, settings)
+    assert policy.JOINT_SIGNS == signs
+    little = FINGERS.index("little")
+    for m in cap.seen:
+        assert m.quanta.dtype.kind == "i"
+        assert m.quantum_deg == start.quantum_deg
+        assert np.all(m.quanta >= 0) and np.all(m.quanta <= 80)
+        np.testing.assert_array_equal(m.quanta[little], start.quanta[little])  # not tuned
+    assert any(np.any(m.quanta[:little] == 0) for m in cap.seen)  # groups can be switched off
+
+
+def test_optimiser_is_deterministic_under_a_seed() -> None:
+    def run(seed: int) -> list[list[list[int]]]:
+        result = optimise(SyntheticCap(), StepMagnitudes.default(), RefineSettings(seed=seed, budget=40))
+        return [e.candidate.magnitudes.quanta.tolist() for e in result.history]
+
+    assert run(5) == run(5)
+    assert run(5) != run(6)
+
+
+def test_unreachable_target_spends_the_budget_and_says_so() -> None:
+    cap = SyntheticCap(reachable=False)
+    result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=25))
+    assert not result.converged
+    assert result.rollouts == 25 == len(result.history)
+    assert result.best.outcome.rotation_deg < 31.0
+    assert result.best.score == min(e.score for e in result.history)
+    assert any("not converged" in note for note in result.notes)
+
+
+def test_perturbed_copies_count_against_the_budget() -> None:
+    cap = SyntheticCap(rollouts_per_candidate=3)
+    result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=31))
+    assert result.rollouts <= 31 and result.rollouts == 3 * len(result.history)
+    with pytest.raises(GistSimError, match="raise the budget"):
+        optimise(SyntheticCap(rollouts_per_candidate=3), StepMagnitudes.default(), RefineSettings(budget=2))
+
+
+def test_line_search_brackets_and_stays_below_a_lost_grip() -> None:
+    line = _Line.through(np.array([50.0, 50.0]), 60.0)
+    line.points.append((200.0, 120.0, True))
+    assert line.next_gain(90.0, 100.0) == pytest.approx(150.0)  # regula falsi in [100, 200]
+    line.points.append((140.0, 0.0, False))  # the cap slipped out at gain 140
+    assert line.next_gain(90.0, 100.0) == pytest.approx(120.0)
+    peaked = _Line.through(np.array([50.0, 50.0]), 60.0)
+    peaked.points.append((200.0, 40.0, True))  # a larger gain turned less: the peak lies below
+    assert peaked.next_gain(90.0, 100.0) == pytest.approx(150.0)
+
+
+def test_perturbations_are_seeded_and_within_their_ranges() -> None:
+    a, b = PERTURBATIONS.sample(32, seed=1), PERTURBATIONS.sample(32, seed=1)
+    assert a == b and a != PERTURBATIONS.sample(32, seed=2)
+    for v in a:
+        assert 0.75 <= v.friction_scale <= 1.25 and 0.5 <= v.thread_friction_scale <= 1.5
+        assert 0.8 <= v.kp_scale <= 1.2 and max(abs(x) for x in v.mount_offset) <= 0.002
+
+
+# ---------------------------------------------------------------------------------------------
+# On the simulated hand
+
+CAP = 3  # the cheapest cap to refine from the default magnitudes
+
+
+@pytest.fixture(scope="module")
+def refined_cap():
+    return refine_cap(CAP, settings=RefineSettings(seed=0))
+
+
+def test_refiner_converges_from_the_default_magnitudes_on_a_cap(refined_cap) -> None:
+    result, replayed = refined_cap.result, refined_cap.replay
+    assert result.converged, result.notes
+    assert result.rollouts <= 60
+    assert abs(replayed.rotation_deg - 90.0) <= 5.0  # the replay of the best agrees
+    assert replayed.rotation_deg == pytest.approx(result.best.outcome.rotation_deg, abs=1e-9)
+    assert len(replayed.holding) >= 2 and replayed.max_penetration_mm < 2.0
+    keys = refined_cap.replay_json()
+    for key in ("cap", "cap_diameter_mm", "rotation_deg", "target_deg", "within_tolerance", "sim_time_s",
+                "wall_time_s", "steps", "magnitudes", "contacts", "video", "converged", "rollouts", "history"):  # fmt: skip
+        assert key in keys
+    assert keys["within_tolerance"] and len(keys["history"]) == result.rollouts
+
+
+def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
+    path = save_refined(refined_cap.record(), tmp_path / "cap3.json")
+    loaded = load_refined(path)
+    np.testing.assert_array_equal(loaded.magnitudes.quanta, refined_cap.result.magnitudes.quanta)
+    assert loaded.grasp == (refined_cap.result.grasp or GraspParams())
+    assert loaded.record["converged"] and loaded.record["seed"] == 0
+    assert StepMagnitudes.load(path).quanta.tolist() == loaded.magnitudes.quanta.tolist()  # the replay's reader
+
+
+def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -> None:
+    script = str(REPO_ROOT / "scripts" / "refine_gist.py")
+    out = tmp_path / "refined.json"
+    done = subprocess.run(
+        [sys.executable, script, "--cap", str(CAP), "--out-dir", str(tmp_path), "--json", str(out), "--quiet"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "converged" in done.stdout
+    caps = json.loads(out.read_text())["caps"]
+    assert [c["cap"] for c in caps] == [CAP] and caps[0]["within_tolerance"]
+    assert load_refined(tmp_path / f"cap{CAP}.json").record["cap"] == CAP
+    bad = subprocess.run(
+        [sys.executable, script, "--cap", "3", "--out-dir", str(tmp_path / "missing")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert bad.returncode == 2
+    assert bad.stderr.strip().count("\n") == 0 and "does not exist" in bad.stderr
