@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +50,7 @@ CAP_BODY = "cap"
 CAP_GEOM = "cap_shell"
 MOUNT_BODY = "hand_mount"
 CAMERA = "closeup"
+SIDE_CAMERA = "thumb_side"
 DIAMETER_RANGE_MM = (25.0, 80.0)
 TIMESTEP_S = 0.002
 BOTTLE_HEIGHT_M = 0.16
@@ -295,6 +297,11 @@ def compose_spec(
     eye = cap_top + [0.05, -0.20, 0.10]
     target = cap_top + [-0.015, 0.0, 0.01]
     spec.worldbody.add_camera(name=CAMERA, pos=eye, quat=_look_at(eye, target), fovy=40.0)
+    # Low, from the wrist and thumb side: shows the thumb opposing the fingers around the rim.
+    eye = cap_top + [-0.17, 0.2, 0.06]
+    spec.worldbody.add_camera(
+        name=SIDE_CAMERA, pos=eye, quat=_look_at(eye, cap_top + [0.0, 0.0, 0.02]), fovy=40.0
+    )
     return spec
 
 
@@ -658,3 +665,16 @@ def write_scene_files(directory: Path = SCENES_DIR, hand_xml: str | Path | None 
         path.write_text(header + text)
         written.append(path)
     return written
+
+
+def step_rate(s: Scene, steps: int = 5000, repeats: int = 3) -> float:
+    """Raw `mj_step` throughput (steps per second, single thread) from the pre-grasp; best of `repeats`."""
+    data = mujoco.MjData(s.model)
+    best = 0.0
+    for _ in range(repeats):
+        s.reset(data)
+        start = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(s.model, data)
+        best = max(best, steps / (time.perf_counter() - start))
+    return best

@@ -76,6 +76,7 @@
   <worldbody>
     <geom name="floor" size="0.5 0.5 0.01" type="plane" contype="0" conaffinity="0" material="floor"/>
     <camera name="closeup" quat="0.824419 0.543922 0.086169 0.130606" pos="0.05 -0.2 0.28" fovy="40"/>
+    <camera name="thumb_side" quat="-0.261689 -0.224832 0.611659 0.711929" pos="-0.17 0.2 0.24" fovy="40"/>
     <light name="key" pos="0.3 -0.4 0.8" dir="-0.347833 0.496904 -0.795046" diffuse="0.8 0.8 0.8"/>
     <light name="fill" castshadow="false" pos="-0.4 0.3 0.7" dir="0.458088 -0.356291 -0.814379" diffuse="0.35 0.35 0.35"/>
     <body name="rh_forearm" childclass="rh_hand" pos="-0.367 -0.025 0.235" quat="-0.707107 0 -0.707107 0" gravcomp="1">
