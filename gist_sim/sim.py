@@ -10,8 +10,9 @@ What a `RolloutResult` holds and how it is measured:
 - the cap angle after every step (degrees, positive = unscrewing) and the full state;
 - contacts at the end: the final state is replayed into an `MjData` (`mj_setState` +
   `mj_forward`), and `Scene.cap_contacts` says which distal links and other links touch;
-- penetration: the deepest hand-cap contact over the states probed once per control tick
-  (`mj_kinematics` + `mj_collision` on the recorded state) and at the end;
+- penetration: the deepest hand-cap contact over states probed every `probe_every_s`
+  (default 0.1 s: `mj_kinematics` + `mj_collision` on the recorded state, about 25 us
+  each, about 2% of the rollout) and at the end;
 - slip: per digit (meaningful for those on the cap), how far its fingertip site moved *over the cap's surface*
   between the start and the end, measured in the cap's own rotating frame in cylindrical
   coordinates: sqrt((r dphi)^2 + dz^2) with r the cap radius, so a tip that turns with the
@@ -37,9 +38,11 @@ import numpy as np
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import ControlSequence
-from gist_sim.scene import CapContacts, Scene
+from gist_sim.scene import MOUNT_BODY, CapContacts, Scene
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
+#: How often the recorded states are checked for hand-cap penetration (seconds of simulation).
+PROBE_EVERY_S = 0.1
 
 
 def default_threads() -> int:
@@ -78,7 +81,7 @@ class RolloutResult:
     cap_angle_deg: np.ndarray  # (nstep + 1,)
     contacts: CapContacts  # at the end
     slip_mm: dict[str, float]  # per digit, start to end, over the cap surface
-    max_penetration_mm: float  # deepest hand-cap contact over the probed states
+    max_penetration_mm: float  # deepest hand-cap contact over the probed states and the end
     clipped: dict[str, dict[str, int]]  # ticks with a clipped target, per digit and group
     warnings: dict[str, int]  # MuJoCo warnings raised by the final forward pass
     timestep: float
@@ -138,8 +141,11 @@ class Simulator:
     or call `close()`; rollouts of a batch run on `nthread` threads, one `MjData` each.
     """
 
-    def __init__(self, scene: Scene, nthread: int | None = None) -> None:
+    def __init__(
+        self, scene: Scene, nthread: int | None = None, probe_every_s: float = PROBE_EVERY_S
+    ) -> None:
         self.scene = scene
+        self.probe_every_s = probe_every_s
         self.nthread = nthread or default_threads()
         # nthread 0 runs the rollouts on the calling thread: no hand-off for a single thread.
         self._pool = mujoco.rollout.Rollout(nthread=0 if self.nthread == 1 else self.nthread)
@@ -222,12 +228,12 @@ class Simulator:
         model, data = scene.model, self._probe
         layout = StateLayout.of(model)
         self._check_stable(scene, control, states, warm0, layout, index)
-        penetration = 0.0
-        for state in states[:: control.steps_per_tick]:
-            penetration = max(penetration, self._contacts_at(scene, state, forward=False).max_penetration_mm)
+        hand_geoms = model.body_rootid[model.geom_bodyid] == model.body(MOUNT_BODY).id
+        stride = max(1, int(round(self.probe_every_s / model.opt.timestep)))
+        penetration = max(self._penetration_mm(scene, hand_geoms, s) for s in states[::stride])
         start_tips = self._tips_in_cap_frame(scene, states[0])
         end_tips = self._tips_in_cap_frame(scene, states[-1])
-        contacts = self._contacts_at(scene, states[-1], forward=True)
+        contacts = self._contacts_at(scene, states[-1])
         warnings = {mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(data.warning) if w.number}
         return RolloutResult(
             states=states,
@@ -247,15 +253,25 @@ class Simulator:
         mujoco.mj_setState(scene.model, data, state, FULLPHYSICS)
         return data
 
-    def _contacts_at(self, scene: Scene, state: np.ndarray, forward: bool) -> CapContacts:
-        """Hand-cap contacts of a recorded state: a full forward pass, or only collision."""
+    def _contacts_at(self, scene: Scene, state: np.ndarray) -> CapContacts:
+        """Hand-cap contacts of a recorded state after a full forward pass (warnings counted)."""
         data = self._set(scene, state)
-        if forward:
-            mujoco.mj_forward(scene.model, data)
-        else:
-            mujoco.mj_kinematics(scene.model, data)
-            mujoco.mj_collision(scene.model, data)
+        mujoco.mj_forward(scene.model, data)
         return scene.cap_contacts(data)
+
+    def _penetration_mm(self, scene: Scene, hand_geoms: np.ndarray, state: np.ndarray) -> float:
+        """Deepest hand-cap contact of a recorded state, from kinematics and collision only."""
+        model, data = scene.model, self._probe
+        mujoco.mj_setState(model, data, state, FULLPHYSICS)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+        if data.ncon == 0:
+            return 0.0
+        geoms = data.contact.geom
+        on_cap = model.geom_bodyid[geoms] == scene.cap_body_id
+        on_hand = hand_geoms[geoms]
+        pairs = (on_cap[:, 0] & on_hand[:, 1]) | (on_cap[:, 1] & on_hand[:, 0])
+        return float(max(0.0, -1000.0 * data.contact.dist[pairs].min())) if pairs.any() else 0.0
 
     def _tips_in_cap_frame(self, scene: Scene, state: np.ndarray) -> dict[str, np.ndarray]:
         data = self._set(scene, state)
