@@ -149,16 +149,16 @@ class SensorModel:
       at 100 Hz; the CyberGlove III sends up to 100-120 records/s).
     - `update_hz` 60: the glove's own update rate, slower than the host polls, so repeated
       frames fill the gaps. Measured: the CyberGlove III recording in
-      `glove-real/cyberglove3_yifeidu` has 896 distinct updates in 14.25 s (63 Hz) under
-      1 kHz polling; the DB-KS CyberGlove streams run at 62.5 Hz.
+      `glove-real/cyberglove3_yifeidu` has 896 distinct updates in 14.25 s (63 Hz) under ~700 Hz
+      polling; the DB-KS CyberGlove streams run at 62.5 Hz.
     - `hysteresis_counts` 4: a channel reports a new value only once the reading has moved at
       least this many counts from the value last reported. Measured on the DB-KS CyberGlove
-      recordings: 64-74% of all non-zero frame-to-frame changes are exactly 4 quantisation
-      steps, 15-24% are 5 and steps of 1-3 are rare (2-5%); the CyberGlove III file shows the
+      recordings: 63-74% of all non-zero frame-to-frame changes are exactly 4 quantisation
+      steps, 15-25% are 5 and steps of 1-3 are rare (1-6%); the CyberGlove III file shows the
       same floor (mode 4, then 5, 6). The mechanism (a firmware filter) is inferred; the
       numbers are measured (`sensor_statistics`).
     - `noise_counts` 0.5: Gaussian read noise (std, counts) before rounding; the CyberGlove
-      III resolution is "< 1 degree" and one count is 0.4-2.3 degrees here, so the noise is
+      III resolution is "< 1 degree" and one count is 0.4-2.5 degrees here, so the noise is
       below one count.
     - `wander_counts` 1.7: slow wander of every reading (std, counts; low-pass, 0.5 s time
       constant): sensor drift and postural micro-motion. Calibrated on the still sections of

@@ -479,7 +479,7 @@ def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonst
         table = np.loadtxt(cg3, delimiter=",")
         values, t = table[:15, 1:].T, table[15, 1:] * 86400.0
         frames = np.searchsorted(t, np.arange(t[0], t[-1], 0.01), side="right") - 1
-        real["cyberglove3 (1 kHz polls resampled to 100 Hz)"] = row(demo.sensor_statistics(values[frames]))
+        real["cyberglove3 (~700 Hz polls resampled to 100 Hz)"] = row(demo.sensor_statistics(values[frames]))
     out["real"] = real
     return out
 
@@ -662,6 +662,46 @@ class Evaluation:
         for name, t in self.targets().items():
             value = f"{t['value']:.1f}" if "value" in t else ""
             lines.append(f"| {name} | {value} | {'yes' if t['met'] else 'NO'} |")
+        lines += ["", "| twist consensus (kinetic motions) | " + " | ".join(TWIST_GIST) + " |"]
+        lines.append("|" + "---|" * (len(TWIST_GIST) + 1))
+        lines.append("| paper | " + " | ".join(str(m) for m in TWIST_GIST.values()) + " |")
+        for sigma, entry in self.consensus["sigmas"].items():
+            for cap, sequences in entry["caps"].items():
+                cells = [" ".join(map(str, kinetic_motions(sequences[f]))) or "idle" for f in TWIST_GIST]
+                lines.append(f"| sigma={sigma} cap {cap} | " + " | ".join(cells) + " |")
+        if self.calibration is not None:
+            lines += ["", "| sensor statistics | non-zero differences | steps 1-3 | 4 | 5 | >= 6 |"]
+            lines.append("|---|---|---|---|---|---|")
+            rows = dict(self.calibration.get("real") or {})
+            rows.update({k: v for k, v in self.calibration.items() if k.startswith("synthetic")})
+            for name, row in rows.items():
+                f = row["step_fractions_1_to_9plus"]
+                cells = [sum(f[:3]), f[3], f[4], sum(f[5:])]
+                lines.append(
+                    f"| {name} | {100 * row['nonzero_fraction']:.1f}% | "
+                    + " | ".join(f"{100 * c:.0f}%" for c in cells)
+                    + " |"
+                )
+        if self.real_data:
+            lines += [
+                "",
+                "| real recording, phase (expected) | agreement first / middle / ring |",
+                "|---|---|",
+            ]
+            for phase in self.real_data.get("dbks_annotated", {}).get("phases", []):
+                if phase["expected"] is None:
+                    continue
+                values = " / ".join(f"{100 * v:.0f}%" for v in phase["first/middle/ring"].values())
+                lines.append(f"| DB-KS {phase['phase']} {phase['frames']} ({phase['expected']}) | {values} |")
+            manus = self.real_data.get("manus_fist_opening")
+            if manus:
+                for kind in ("close", "open", "idle"):
+                    values = " / ".join(
+                        f"{100 * manus['agreement'][f][kind]:.0f}%" for f in ("first", "middle", "ring")
+                    )
+                    lines.append(
+                        f"| Manus fist opening, {kind} ({manus['frames'][kind]} frames) | {values} |"
+                    )
         return "\n".join(lines) + "\n"
 
 

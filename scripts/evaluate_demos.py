@@ -18,8 +18,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
     parser.add_argument("--out", default=str(REPO_ROOT / "docs"), help="folder for the PNGs")
-    parser.add_argument("--json", default=str(REPO_ROOT / "docs" / "eval_results.json"), help="JSON output")
-    parser.add_argument("--markdown", default=str(REPO_ROOT / "docs" / "eval_results.md"), help="table output")
+    docs = REPO_ROOT / "docs"
+    parser.add_argument("--json", default=str(docs / "eval_results.json"), help="JSON output")
+    parser.add_argument("--markdown", default=str(docs / "eval_results.md"), help="table output")
     args = parser.parse_args()
     result = evaluate.evaluate(args.demos, shared=shared_dir(), sweeps=True, progress=True)
     Path(args.out).mkdir(parents=True, exist_ok=True)
