@@ -76,7 +76,7 @@ def test_candidates_stay_on_the_lattice_and_signs_never_change() -> None:
     settings = RefineSettings(seed=3, max_quanta=80)
     cap = SyntheticCap()
     optimise(cap, start, settings)
-    assert policy.JOINT_SIGNS == signs
+    assert signs == policy.JOINT_SIGNS
     little = FINGERS.index("little")
     for m in cap.seen:
         assert m.quanta.dtype.kind == "i"
@@ -151,8 +151,9 @@ def test_refiner_converges_from_the_default_magnitudes_on_a_cap(refined_cap) -> 
     assert replayed.rotation_deg == pytest.approx(result.best.outcome.rotation_deg, abs=1e-9)
     assert len(replayed.holding) >= 2 and replayed.max_penetration_mm < 2.0
     keys = refined_cap.replay_json()
-    for key in ("cap", "cap_diameter_mm", "rotation_deg", "target_deg", "within_tolerance", "sim_time_s",
-                "wall_time_s", "steps", "magnitudes", "contacts", "video", "converged", "rollouts", "history"):  # fmt: skip
+    replay_keys = ("cap", "cap_diameter_mm", "rotation_deg", "target_deg", "within_tolerance", "sim_time_s",
+                   "wall_time_s", "steps", "magnitudes", "contacts", "video")  # fmt: skip
+    for key in (*replay_keys, "converged", "rollouts", "history"):
         assert key in keys
     assert keys["within_tolerance"] and len(keys["history"]) == result.rollouts
 
@@ -163,16 +164,15 @@ def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
     np.testing.assert_array_equal(loaded.magnitudes.quanta, refined_cap.result.magnitudes.quanta)
     assert loaded.grasp == (refined_cap.result.grasp or GraspParams())
     assert loaded.record["converged"] and loaded.record["seed"] == 0
-    assert StepMagnitudes.load(path).quanta.tolist() == loaded.magnitudes.quanta.tolist()  # the replay's reader
+    # The replay reads the same magnitudes.
+    assert StepMagnitudes.load(path).quanta.tolist() == loaded.magnitudes.quanta.tolist()
 
 
 def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -> None:
     script = str(REPO_ROOT / "scripts" / "refine_gist.py")
     out = tmp_path / "refined.json"
-    done = subprocess.run(
-        [sys.executable, script, "--cap", str(CAP), "--out-dir", str(tmp_path), "--json", str(out), "--quiet"],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+    args = ["--cap", str(CAP), "--out-dir", str(tmp_path), "--json", str(out), "--quiet"]
+    done = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "converged" in done.stdout
     caps = json.loads(out.read_text())["caps"]

@@ -1,0 +1,82 @@
+#!/usr/bin/env python
+"""How robust are the refined policies? Each cap's refined gist on perturbed physics.
+
+    python scripts/robustness.py --cap all
+    python scripts/robustness.py --cap 3 --samples 64 --json robustness.json
+
+For every cap, the committed data/refined/capN.json (or --refined-dir) runs on --samples
+seeded perturbations of its scene (contact friction +-25%, thread friction +-50%, actuator
+kp +-20%, wrist mount +-2 mm per axis); prints the fraction of runs within 90 +- 10 deg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from gist_sim.cli import run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.refine import load_refined, recorded_trial, robustness
+from gist_sim.replay import REFINED_DIR
+
+
+def cap_list(text: str) -> list[int]:
+    if text == "all":
+        return [1, 2, 3, 4]
+    if text in {"1", "2", "3", "4"}:
+        return [int(text)]
+    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--cap", type=cap_list, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)")
+    p.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
+    p.add_argument(
+        "--window", type=float, default=10.0, help="counted within 90 +- this many deg (default 10)"
+    )
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--json", metavar="OUT.json", help="also write every run as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        if args.samples < 1:
+            raise GistSimError(f"--samples must be at least 1, got {args.samples}")
+        reports = []
+        for cap in args.cap:
+            path = args.refined_dir / f"cap{cap}.json"
+            if not path.is_file():
+                raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
+            refined = load_refined(path)
+            report = robustness(cap, refined, recorded_trial(refined.record).executed, samples=args.samples,
+                                seed=args.seed, window_deg=args.window, progress=not args.quiet)  # fmt: skip
+            summary = report.to_json()
+            reports.append(summary)
+            print(
+                f"cap {cap}: {summary['within']}/{summary['samples']} within 90 +- {args.window:g} deg "
+                f"({100 * report.rate:.0f}%), mean {summary['mean_deg']:.1f}, sd {summary['sd_deg']:.1f}, "
+                f"min {summary['min_deg']:.1f} deg ({report.wall_time_s:.1f} s)"
+            )
+        if args.json is not None:
+            Path(args.json).write_text(json.dumps({"caps": reports}, indent=1) + "\n")
+            print(f"wrote {args.json}")
+        return 0
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except GistSimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
