@@ -13,10 +13,10 @@ What a `RolloutResult` holds and how it is measured:
 - penetration: the deepest hand-cap contact over states probed every `probe_every_s`
   (default 0.1 s: `mj_kinematics` + `mj_collision` on the recorded state, about 25 us
   each, about 2% of the rollout) and at the end;
-- slip: per digit (meaningful for those on the cap), how far its fingertip site moved *over the cap's surface*
-  between the start and the end, measured in the cap's own rotating frame in cylindrical
-  coordinates: sqrt((r dphi)^2 + dz^2) with r the cap radius, so a tip that turns with the
-  cap has zero slip, and pressing into the rim (radial motion) is not counted;
+- slip: per digit (meaningful for those on the cap), how far its fingertip site moved *over
+  the cap's surface* between the start and the end, measured in the cap's own rotating frame
+  in cylindrical coordinates: sqrt((r dphi)^2 + dz^2) with r the cap radius, so a tip that
+  turns with the cap has zero slip, and pressing into the rim (radial motion) is not counted;
 - clipping: the ticks on which each group's target hit its control range (from the policy);
 - MuJoCo warnings: `mujoco.rollout` clears the warning counters per rollout and stops a
   rollout at its first warning, filling the remaining states with the last one; a stopped
@@ -309,8 +309,9 @@ def diagnose_instability(
         fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
         if fired or not np.all(np.isfinite(data.qacc)):
             what = ", ".join(fired) or "non-finite accelerations"
+            t = (step + 1) * model.opt.timestep
             return (
-                f"rollout {index} went unstable at t = {step * model.opt.timestep:.3f} s (step {step + 1}, "
+                f"rollout {index} went unstable at t = {t:.3f} s (step {step + 1}, "
                 f"MuJoCo {what}); the targets moved too fast or too far: use smaller step magnitudes "
                 f"or a smaller squeeze"
             )
