@@ -369,3 +369,22 @@ def write_replay_video(
         strip=strip,
         progress=progress,
     )
+
+
+def baseline_table(caps: tuple[int, ...] = (1, 2, 3, 4), trial: int = 1) -> str:
+    """A Markdown table: per cap, the gist policy's rotation (committed magnitudes) beside the
+    joint-replay baseline's, on bundled trial `trial`, both from the same pre-grasp."""
+    lines = [
+        "| cap | gist policy (committed magnitudes) | digits holding | joint replay | digits holding |",
+        "|---|---|---|---|---|",
+    ]
+    for cap in caps:
+        demo = demos.bundled_demo(cap, trial)
+        gist = replay(cap=cap, demo=demo, progress=False, notify=lambda message: None)
+        joints = replay(cap=cap, demo=demo, baseline="joint-replay", progress=False)
+        lines.append(
+            f"| {cap} ({gist.cap_diameter_mm:g} mm) | {gist.rotation_deg:+.1f} deg | "
+            f"{', '.join(gist.rotation.holding) or '-'} | {joints.rotation_deg:+.1f} deg | "
+            f"{', '.join(joints.rotation.holding) or '-'} |"
+        )
+    return "\n".join(lines)
