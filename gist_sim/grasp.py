@@ -55,6 +55,8 @@ class CapGeometry:
 
 #: The IK stops when a step moves the joints less than this (a fixed point, reachable or not).
 MIN_STEP_RAD = 1e-4
+#: Damping of the least-squares squeeze step (m^2).
+SQUEEZE_DAMPING = 1e-6
 #: Re-solves that correct the fingertip surface gap (measured with mj_geomDistance).
 GAP_PASSES = 4
 #: The gap correction never moves a fingertip target further than this from the rim.
@@ -329,9 +331,15 @@ def solve_pregrasp(
         errors = solve(offsets)
     ik_q = config.q.copy()
 
-    squeeze = params.squeeze_mm / 1000.0
-    solve({f: offsets[f] - gap - squeeze for f in GRASP_FINGERS})
-    data.qpos[:] = config.q
+    # The squeeze: each fingertip's target moves radially inward by its remaining gap plus
+    # squeeze_mm, through the digit's own Jacobian (a linear step, so it presses even where the
+    # IK ran out of reach).
+    data.qpos[:] = ik_q
+    mujoco.mj_kinematics(model, data)
+    gaps = {f: _surface_gap(model, data, distal_geoms[f], cap_geom) for f in GRASP_FINGERS}
+    pushes = {f: -(max(gaps[f], 0.0) + params.squeeze_mm / 1000.0) * radial[f] for f in GRASP_FINGERS}
+    squeezed = _squeeze_pose(model, ik_q, tips, pushes, digit_joints, sprung)
+    data.qpos[:] = squeezed
     mujoco.mj_fwdPosition(model, data)
     ctrl = _clip_ctrl(model, data.actuator_length.copy())
 
@@ -347,6 +355,45 @@ def solve_pregrasp(
         solve_time_s=elapsed,
         extra={f"offset_{f}_mm": 1000 * o for f, o in offsets.items()},
     )
+
+
+def _squeeze_pose(
+    model: mujoco.MjModel,
+    qpos: np.ndarray,
+    tips: Mapping[str, int],
+    pushes: Mapping[str, np.ndarray],
+    digit_joints: Mapping[str, Sequence[int]],
+    held: Sequence[int],
+) -> np.ndarray:
+    """`qpos` with each digit moved so its tip goes by `pushes[digit]` (m, world), to first order.
+
+    Damped least squares on the digit's tip Jacobian; a finger's J1 moves with its J2 (J1 = J2)
+    unless it is in `held` (J1 on its stop), matching the IK's coupling.
+    """
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    moved = qpos.copy()
+    for finger, push in pushes.items():
+        jac = np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jac, None, tips[finger])
+        columns: dict[int, list[int]] = {}  # leading joint -> joints that move together
+        for j in digit_joints[finger]:
+            name = model.joint(j).name
+            if finger != "thumb" and name.endswith("J1"):
+                if j not in held:
+                    columns[_jid(model, name[:-1] + "2")].append(j)
+                continue
+            columns[j] = [j]
+        groups = list(columns.values())
+        a = np.column_stack([jac[:, [model.jnt_dofadr[j] for j in g]].sum(axis=1) for g in groups])
+        step = a.T @ np.linalg.solve(a @ a.T + SQUEEZE_DAMPING * np.eye(3), push)
+        for g, delta in zip(groups, step, strict=True):
+            for j in g:
+                adr = model.jnt_qposadr[j]
+                moved[adr] = np.clip(moved[adr] + delta, *model.jnt_range[j])
+    return moved
 
 
 def _clip_ctrl(model: mujoco.MjModel, ctrl: np.ndarray) -> np.ndarray:

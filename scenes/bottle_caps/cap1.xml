@@ -79,7 +79,7 @@
     <camera name="thumb_side" quat="-0.261689 -0.224832 0.611659 0.711929" pos="-0.17 0.2 0.235" fovy="40"/>
     <light name="key" pos="0.3 -0.4 0.8" dir="-0.347833 0.496904 -0.795046" diffuse="0.8 0.8 0.8"/>
     <light name="fill" castshadow="false" pos="-0.4 0.3 0.7" dir="0.458088 -0.356291 -0.814379" diffuse="0.35 0.35 0.35"/>
-    <body name="rh_forearm" childclass="rh_hand" pos="-0.372 -0.011 0.24" quat="-0.707107 0 -0.707107 0" gravcomp="1">
+    <body name="rh_forearm" childclass="rh_hand" pos="-0.365 -0.011 0.235" quat="-0.707107 0 -0.707107 0" gravcomp="1">
       <inertial pos="0 0 0.09" mass="3" diaginertia="0.0138 0.0138 0.0074"/>
       <geom class="rh_vis_grey" size="0.048 0.075" pos="0.003 0 0.085" type="cylinder"/>
       <geom class="rh_vis_metal" size="0.05 0.006" pos="0.003 0 0.006" type="cylinder"/>
@@ -244,7 +244,7 @@
         </body>
       </body>
     </body>
-    <body name="hand_mount" pos="-0.372 -0.011 0.24" quat="0 1 0 0">
+    <body name="hand_mount" pos="-0.365 -0.011 0.235" quat="0 1 0 0">
       <geom name="mount_plate" size="0.045 0.006" type="cylinder" contype="0" conaffinity="0" material="mount"/>
     </body>
     <body name="bottle">
@@ -253,7 +253,7 @@
     </body>
     <body name="cap" pos="0 0 0.16">
       <inertial pos="0 0 0.0075" mass="0.003" diaginertia="2.25e-07 2.25e-07 3.375e-07"/>
-      <joint name="cap_hinge" solimpfriction="0.9999 0.99999" damping="0.001" frictionloss="0.015"/>
+      <joint name="cap_hinge" solimpfriction="0.9999 0.99999" damping="0.001" frictionloss="0.02"/>
       <geom name="cap_shell" size="0.015 0.0075" pos="0 0 0.0075" type="cylinder" priority="1" solref="0.004" solimp="0.95 0.99" material="cap"/>
       <geom name="cap_mark" size="0.012 0.0025 0.0005" pos="0 0 0.0153" type="box" contype="0" conaffinity="0" mass="0" material="mark"/>
     </body>
@@ -330,6 +330,6 @@
   </actuator>
 
   <keyframe>
-    <key name="pregrasp" qpos="-0.00080431 0.00192062 0.106658 0.241216 1.26605 -0.00155918 0.138187 0.228955 1.22743 -0.00169131 -0.0321846 0.275484 1.53646 -0.00249749 1.99284e-06 -1.4043e-07 1.0472 1.56877 -0.00213931 0.907482 1.08219 0.103404 0.0740596 -0.0216537 0" ctrl="0 0 0.907574 1.08207 0.103238 0.0740718 -0.0216645 0.158645 0.24706 1.29279 0.124299 0.246755 1.25039 -0.00669819 0.284368 1.5422 0 0 1.0472 1.5708"/>
+    <key name="pregrasp" qpos="0.00494661 8.95175e-05 0.135346 0.144834 1.56002 -0.00260946 0.143341 0.11518 1.51877 -0.000907735 -0.00518576 0.277175 1.54723 -0.0017251 2.4458e-06 1.22115e-06 1.0472 1.56877 -0.00213932 0.950976 1.11635 0.183213 -0.349509 0.825719 0" ctrl="0 0 0.966468 1.08965 0.147725 -0.345158 0.75879 0.20295 0.142825 1.5632 0.181981 0.138391 1.55355 0.0993419 0.297572 1.5708 0 0 1.0472 1.5708"/>
   </keyframe>
 </mujoco>
