@@ -60,6 +60,7 @@ class RefineSettings:
 
     target_deg: float = 90.0
     tolerance_deg: float = 5.0
+    robust_window_deg: float = 10.0  # with perturbed copies, every copy must end within this
     budget: int = 60  # rollouts
     batch_size: int = 6  # candidates per search batch (a multiple of the rollout threads)
     line_candidates: int = 2  # line-search proposals in each search batch
@@ -110,15 +111,16 @@ class Outcome:
 
 
 class Evaluator:
-    """Runs a batch of candidates; `rollouts_per_candidate` is what one costs from the budget."""
+    """Runs a batch of candidates on the nominal scene, and with `with_copies` also on `copies`
+    perturbed copies of it (a candidate then costs 1 + copies rollouts)."""
 
-    rollouts_per_candidate: int = 1
+    copies: int = 0
 
-    def __call__(self, candidates: Sequence[Candidate]) -> list[Outcome]:  # pragma: no cover - interface
-        raise NotImplementedError
+    def __call__(self, candidates: Sequence[Candidate], with_copies: bool = False) -> list[Outcome]:
+        raise NotImplementedError  # pragma: no cover - interface
 
 
-EvaluateFn = Callable[[Sequence[Candidate]], Sequence[Outcome]]
+EvaluateFn = Callable[..., Sequence[Outcome]]
 
 
 @dataclass(frozen=True)
@@ -133,10 +135,9 @@ class Evaluation:
     held: bool
     within_tolerance: bool
     score: float
-
-    @property
-    def converged(self) -> bool:
-        return self.held and self.within_tolerance
+    rollouts: int  # what it cost: 1, or 1 + copies when run on the perturbed copies too
+    robust: bool | None  # every perturbed copy within the robust window (None: not run on copies)
+    converged: bool  # held, within tolerance, and robust when the refinement has copies
 
     def to_dict(self) -> dict:
         o = self.outcome
@@ -152,6 +153,8 @@ class Evaluation:
             "penetration_mm": o.penetration_mm,
             "held": self.held,
             "within_tolerance": self.within_tolerance,
+            "robust": self.robust,
+            "converged": self.converged,
             "score": self.score,
         }
 
@@ -319,6 +322,25 @@ def _ranked(history: Sequence[Evaluation]) -> list[Evaluation]:
     return sorted(history, key=lambda e: (e.score, e.index))
 
 
+def _same(a: Evaluation, b: Evaluation) -> bool:
+    """The same candidate (grasp option and magnitudes)."""
+    return a.candidate.grasp == b.candidate.grasp and np.array_equal(
+        a.candidate.magnitudes.quanta, b.candidate.magnitudes.quanta
+    )
+
+
+def _current(history: Sequence[Evaluation]) -> list[Evaluation]:
+    """The history without nominal-only evaluations that a later run on the copies superseded."""
+    checked = [e for e in history if e.robust is not None]
+    return [e for e in history if e.robust is not None or not any(_same(e, c) for c in checked)]
+
+
+def _robust(outcome: Outcome, settings: RefineSettings) -> bool:
+    """Every perturbed copy (the rotations after the nominal one) within the robust window."""
+    copies = np.asarray(outcome.all_rotations[1:])
+    return bool(np.all(np.abs(copies - settings.target_deg) <= settings.robust_window_deg))
+
+
 # ---------------------------------------------------------------------------------------------
 # The optimiser
 
@@ -332,29 +354,35 @@ def optimise(
 ) -> RefineResult:
     """Refine `start` until the cap turns by the target (see the module docstring for the method).
 
-    `evaluate` runs a batch of candidates (its `rollouts_per_candidate` attribute, default 1,
-    is what each costs); `grasp_options` is how many pre-grasp options it offers; `on_batch`
-    is called after each batch with the new evaluations and the rollouts spent so far.
+    `evaluate(candidates, with_copies)` runs a batch (see `Evaluator`; its `copies` attribute,
+    default 0, is how many perturbed scene copies the search stage adds to each candidate);
+    `grasp_options` is how many pre-grasp options it offers; `on_batch` is called after each
+    batch with the new evaluations and the rollouts spent so far.
     """
-    cost = int(getattr(evaluate, "rollouts_per_candidate", 1))
-    if cost < 1 or cost > settings.budget:
-        raise GistSimError(f"one candidate costs {cost} rollouts: raise the budget above {settings.budget}")
+    copies = int(getattr(evaluate, "copies", 0))
+    if 1 + copies > settings.budget:
+        raise GistSimError(
+            f"one candidate costs {1 + copies} rollouts: raise the budget above {settings.budget}"
+        )
     mask = tuned_mask(settings)
     x0 = start.quanta[mask].astype(float)
     history: list[Evaluation] = []
     notes: list[str] = []
 
     def spent() -> int:
-        return len(history) * cost
+        return sum(e.rollouts for e in history)
 
-    def run(xs: Sequence[np.ndarray], grasps: Sequence[int], stages: Sequence[str]) -> list[Evaluation]:
+    def run(
+        xs: Sequence[np.ndarray], grasps: Sequence[int], stages: Sequence[str], with_copies: bool = False
+    ) -> list[Evaluation]:
+        cost = 1 + (copies if with_copies else 0)
         affordable = (settings.budget - spent()) // cost
         xs, grasps, stages = list(xs)[:affordable], list(grasps)[:affordable], list(stages)[:affordable]
         if not xs:
             return []
         lattice = [to_lattice(x, start, mask, settings.max_quanta) for x in xs]
         candidates = [Candidate(m, g) for m, g in zip(lattice, grasps, strict=True)]
-        outcomes = list(evaluate(candidates))
+        outcomes = list(evaluate(candidates, with_copies) if copies else evaluate(candidates))
         if len(outcomes) != len(candidates):
             raise GistSimError(
                 f"the evaluator returned {len(outcomes)} outcomes for {len(candidates)} candidates"
@@ -362,18 +390,15 @@ def optimise(
         batch = 1 + (history[-1].batch if history else 0)
         new = []
         for candidate, outcome, stage in zip(candidates, outcomes, stages, strict=True):
-            held = is_held(outcome, settings)
-            within = abs(outcome.rotation_deg - settings.target_deg) <= settings.tolerance_deg
+            held = bool(is_held(outcome, settings))
+            within = bool(abs(outcome.rotation_deg - settings.target_deg) <= settings.tolerance_deg)
+            robust = _robust(outcome, settings) if with_copies else None
+            converged = held and within and (copies == 0 or robust is True)
+            index = len(history) + len(new)
+            scored = score(outcome, settings)
             new.append(
                 Evaluation(
-                    len(history) + len(new),
-                    batch,
-                    stage,
-                    candidate,
-                    outcome,
-                    held,
-                    within,
-                    score(outcome, settings),
+                    index, batch, stage, candidate, outcome, held, within, scored, cost, robust, converged
                 )
             )
         history.extend(new)
@@ -382,7 +407,15 @@ def optimise(
         return new
 
     def finished() -> bool:
-        return any(e.converged for e in history) or settings.budget - spent() < cost
+        return any(e.converged for e in history) or settings.budget - spent() < 1 + copies
+
+    def verify() -> None:
+        """With copies, run every nominally converged screen candidate on them too."""
+        pending = [e for e in history if copies and e.robust is None and e.held and e.within_tolerance]
+        pending = [e for e in pending if not any(o.robust is not None and _same(o, e) for o in history)]
+        if pending and not finished():
+            run([quanta_of(e) for e in pending], [e.candidate.grasp for e in pending],
+                ["verify"] * len(pending), with_copies=True)  # fmt: skip
 
     def quanta_of(e: Evaluation) -> np.ndarray:
         return e.candidate.magnitudes.quanta[mask].astype(float)
@@ -391,6 +424,7 @@ def optimise(
     # furthest (held preferred), the start with each tuned group switched off in turn.
     gains = settings.sweep_gains
     sweep = run([x0 * g for g in gains], [0] * len(gains), ["sweep"] * len(gains))
+    verify()
     base = max(sweep, key=lambda e: (e.held, abs(e.outcome.rotation_deg)))
     xs = quanta_of(base)
     n = xs.size
@@ -401,11 +435,13 @@ def optimise(
         if len(screened) == len(screen):
             effects = _effects(xs, base.outcome.rotation_deg, screened)
             informed = informed_directions(xs, effects, settings)
+        verify()
     # Each pre-grasp option runs the informed directions (other options also the start).
     for grasp in range(grasp_options):
         probes = informed if grasp == 0 else [x0, *informed]
         if not finished():
             run(probes, [grasp] * len(probes), ["probe"] * len(probes))
+            verify()
     grasp = _ranked(history)[0].candidate.grasp
     if grasp_options > 1:
         notes.append(f"pre-grasp option {grasp} kept after the screen")
@@ -422,7 +458,7 @@ def optimise(
     )  # fmt: skip
     lines: dict[int, _Line] = {}
     while not finished():
-        ranked = _ranked([e for e in history if e.candidate.grasp == grasp])
+        ranked = _ranked([e for e in _current(history) if e.candidate.grasp == grasp])
         proposals, gain = _line_proposals(ranked, lines, quanta_of, settings)
         for x in proposals:
             es.inject([x], force=True)
@@ -433,7 +469,7 @@ def optimise(
         trials = [np.asarray(x, dtype=float) for x in xs[: len(proposals)]]
         trials += [_at_gain(np.asarray(x, dtype=float), gain) for x in xs[len(proposals) :]]
         stages = ["line"] * len(proposals) + ["cma"] * (len(xs) - len(proposals))
-        new = run(trials, [grasp] * len(xs), stages)
+        new = run(trials, [grasp] * len(xs), stages, with_copies=True)
         for e in new:
             x = quanta_of(e)
             for line in lines.values():
@@ -443,7 +479,7 @@ def optimise(
             es.tell(xs, [min(e.score, 1e6) for e in new])
 
     converged = [e for e in history if e.converged]
-    best = _ranked(converged)[0] if converged else _ranked(history)[0]
+    best = _ranked(converged)[0] if converged else _ranked(_current(history))[0]
     if not converged:
         notes.append(f"not converged in {spent()} rollouts: best {best.outcome.rotation_deg:.1f} deg")
     return RefineResult(bool(converged), best, history, spent(), settings, notes)
@@ -501,8 +537,8 @@ def _line_proposals(
 class SceneEvaluator(Evaluator):
     """Runs candidates as rollouts of one gist on a cap's scenes.
 
-    `options[k]` holds the scenes of pre-grasp option k: the nominal scene first, then any
-    perturbed copies (each candidate runs on all of them, so it costs that many rollouts).
+    `options[k]` holds the scenes of pre-grasp option k: the nominal scene first, then its
+    perturbed copies (`with_copies` runs a candidate on all of them: 1 + copies rollouts).
     """
 
     def __init__(self, simulator: Simulator, options: Sequence[Sequence[Scene]], gist: ActionGist,
@@ -514,10 +550,11 @@ class SceneEvaluator(Evaluator):
         self.options = [list(scenes) for scenes in options]
         self.gist = gist
         self.timing = timing
-        self.rollouts_per_candidate = sizes.pop()
+        self.copies = sizes.pop() - 1
 
-    def __call__(self, candidates: Sequence[Candidate]) -> list[Outcome]:
-        jobs = [(scene, c.magnitudes) for c in candidates for scene in self.options[c.grasp]]
+    def __call__(self, candidates: Sequence[Candidate], with_copies: bool = False) -> list[Outcome]:
+        n = 1 + (self.copies if with_copies else 0)
+        jobs = [(scene, c.magnitudes) for c in candidates for scene in self.options[c.grasp][:n]]
         try:
             results: list[RolloutResult | None] = list(self.run(jobs))
         except GistSimError:
@@ -529,7 +566,6 @@ class SceneEvaluator(Evaluator):
                     results += self.run([job])
                 except GistSimError:
                     results.append(None)
-        n = self.rollouts_per_candidate
         return [_outcome(results[k * n : (k + 1) * n]) for k in range(len(candidates))]
 
     def run(self, jobs: Sequence[tuple[Scene, StepMagnitudes]]) -> list[RolloutResult]:
@@ -556,10 +592,16 @@ class PerturbationRanges:
     kp: float = 0.2  # every hand actuator's gain x (1 +- 0.2)
     mount_mm: float = 2.0  # wrist mount shifted by +- 2 mm along each world axis
 
-    def sample(self, count: int, seed: int) -> list[SceneVariation]:
-        """`count` seeded variations, uniform within the ranges."""
+    def sample(self, count: int, seed: int, antithetic: bool = False) -> list[SceneVariation]:
+        """`count` seeded variations, uniform within the ranges.
+
+        `antithetic`: in pairs, each draw followed by its mirror image about the nominal scene
+        (a small set of copies then brackets the nominal on every axis).
+        """
         rng = np.random.default_rng(seed)
-        u = rng.uniform(-1.0, 1.0, size=(count, 6))
+        u = rng.uniform(-1.0, 1.0, size=((count + 1) // 2 if antithetic else count, 6))
+        if antithetic:
+            u = np.stack([u, -u], axis=1).reshape(-1, 6)[:count]
         return [
             SceneVariation(
                 friction_scale=float(1.0 + self.friction * row[0]),
@@ -572,6 +614,8 @@ class PerturbationRanges:
 
 
 PERTURBATIONS = PerturbationRanges()
+#: Added to the refinement seed for its perturbed copies (the robustness study uses its own seed).
+COPY_SEED_OFFSET = 1000
 
 
 def grasp_variants(base: GraspParams) -> list[GraspParams]:
@@ -606,7 +650,8 @@ def refine(
     clock = time.perf_counter()
     grasp = grasp or GraspParams()
     grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]
-    variations = PERTURBATIONS.sample(robust_copies, settings.seed) if robust_copies else []
+    # The copies' seed is offset so they are not the robustness study's samples.
+    variations = PERTURBATIONS.sample(robust_copies, COPY_SEED_OFFSET + settings.seed, antithetic=True)
     options = []
     for k, params in enumerate(grasps):
         nominal = scene if k == 0 else build(scene.cap, scene.hand_xml, scene.variation, params)

@@ -36,25 +36,32 @@ WEIGHTS = np.array(
 
 
 class SyntheticCap:
-    """A cap whose rotation saturates (120 tanh) and which slips out when a step exceeds 70 quanta."""
+    """A cap whose rotation saturates (120 tanh) and which slips out when a step exceeds 70 quanta.
 
-    def __init__(self, rollouts_per_candidate: int = 1, reachable: bool = True) -> None:
-        self.rollouts_per_candidate = rollouts_per_candidate
+    Its `copies` perturbed copies turn it by the nominal rotation times 1 -+ 0.05 k (copy k).
+    """
+
+    def __init__(self, copies: int = 0, reachable: bool = True) -> None:
+        self.copies = copies
         self.reachable = reachable
         self.seen: list[StepMagnitudes] = []
+        self.rollouts = 0
 
     def rotation(self, quanta: np.ndarray) -> float:
         if not self.reachable:
             return 30.0 * np.tanh(float(np.sum(quanta)) / 100.0)
         return 120.0 * np.tanh(float(np.sum(WEIGHTS * quanta)) / 120.0)
 
-    def __call__(self, candidates: list[Candidate]) -> list[Outcome]:
+    def __call__(self, candidates: list[Candidate], with_copies: bool = False) -> list[Outcome]:
         out = []
         for c in candidates:
             self.seen.append(c.magnitudes)
             q = c.magnitudes.quanta
             digits = ("thumb", "first", "middle") if q.max() <= 70 else ("first",)
-            out.append(Outcome(self.rotation(q), digits, 0.3))
+            r = self.rotation(q)
+            factors = [1.0 + 0.05 * (k + 1) * (-1) ** k for k in range(self.copies if with_copies else 0)]
+            self.rollouts += 1 + len(factors)
+            out.append(Outcome(r, digits, 0.3, (r, *(r * f for f in factors)) if factors else ()))
         return out
 
 
@@ -105,12 +112,22 @@ def test_unreachable_target_spends_the_budget_and_says_so() -> None:
     assert any("not converged" in note for note in result.notes)
 
 
-def test_perturbed_copies_count_against_the_budget() -> None:
-    cap = SyntheticCap(rollouts_per_candidate=3)
-    result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=31))
-    assert result.rollouts <= 31 and result.rollouts == 3 * len(result.history)
+def test_perturbed_copies_count_against_the_budget_and_must_agree() -> None:
+    cap = SyntheticCap(copies=2)
+    result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=60))
+    assert result.rollouts <= 60 and result.rollouts == cap.rollouts == sum(
+        e.rollouts for e in result.history
+    )
+    assert {e.rollouts for e in result.history} == {1, 3}  # the screen is nominal only, the search not
+    assert result.converged and result.best.robust
+    assert all(abs(r - 90.0) <= 10.0 for r in result.best.outcome.all_rotations)
+    # Copies 5-15% off the nominal never agree within a 1 deg window: not converged.
+    strict = optimise(
+        SyntheticCap(copies=3), StepMagnitudes.default(), RefineSettings(budget=40, robust_window_deg=1.0)
+    )
+    assert not strict.converged and strict.rollouts <= 40
     with pytest.raises(GistSimError, match="raise the budget"):
-        optimise(SyntheticCap(rollouts_per_candidate=3), StepMagnitudes.default(), RefineSettings(budget=2))
+        optimise(SyntheticCap(copies=3), StepMagnitudes.default(), RefineSettings(budget=2))
 
 
 def test_line_search_brackets_and_stays_below_a_lost_grip() -> None:
