@@ -20,7 +20,7 @@ from pathlib import Path
 
 from gist_sim.cli import run_cli
 from gist_sim.errors import GistSimError
-from gist_sim.refine import RefineSettings, refine_cap, refined_name, save_refined
+from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineSettings, refine_cap, refined_name, save_refined
 from gist_sim.replay import REFINED_DIR
 
 
@@ -48,8 +48,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--tune-grasp", action="store_true", help="let the thumb placement and squeeze compete too"
     )
-    p.add_argument("--robust", type=int, default=0, metavar="K",
-                   help="also score each candidate on K perturbed scenes (K+1 rollouts each)")  # fmt: skip
+    p.add_argument("--robust", type=int, default=DEFAULT_ROBUST_COPIES, metavar="K",
+                   help=f"search candidates also run on K perturbed scenes, which must end within 90 +- 10 "
+                        f"(K+1 rollouts each; default {DEFAULT_ROBUST_COPIES}, 0: nominal only)")  # fmt: skip
     p.add_argument(
         "--out-dir", type=Path, default=REFINED_DIR, help="where the refined files go (default data/refined)"
     )

@@ -1,0 +1,54 @@
+#!/usr/bin/env python
+"""Cross-size transfer: the gist of cap k's demonstration executed on cap m (a 4 x 4 table).
+
+    python scripts/transfer_table.py
+    python scripts/transfer_table.py --refined-dir data/refined --json transfer.json
+
+Each cell is the final cap rotation in degrees as "A / B": A with the step magnitudes refined
+on cap k (the gist's own cap), B with those refined on cap m (the cap it runs on). Each scene
+uses the pre-grasp stored in its data/refined/capM.json; the gist is the twist phase of the
+bundled trial that capK.json was refined on. The diagonal is the refined result itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from gist_sim.cli import run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.refine import transfer_markdown, transfer_table
+from gist_sim.replay import REFINED_DIR
+from gist_sim.scene import CAPS
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--json", metavar="OUT.json", help="also write the cells as JSON")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        cells = transfer_table(refined_dir=args.refined_dir)
+        print(transfer_markdown(cells, {cap: spec.diameter_mm for cap, spec in CAPS.items()}))
+        if args.json is not None:
+            Path(args.json).write_text(json.dumps([dataclasses.asdict(c) for c in cells], indent=1) + "\n")
+        return 0
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except GistSimError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
