@@ -151,6 +151,7 @@ class Evaluation:
             "rotations_deg": list(o.all_rotations),
             "digits": list(o.digits),
             "penetration_mm": o.penetration_mm,
+            "rollouts": self.rollouts,
             "held": self.held,
             "within_tolerance": self.within_tolerance,
             "robust": self.robust,

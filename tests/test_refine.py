@@ -172,7 +172,7 @@ def test_refiner_converges_from_the_default_magnitudes_on_a_cap(refined_cap) -> 
                    "wall_time_s", "steps", "magnitudes", "contacts", "video")  # fmt: skip
     for key in (*replay_keys, "converged", "rollouts", "history"):
         assert key in keys
-    assert keys["within_tolerance"] and len(keys["history"]) == result.rollouts
+    assert keys["within_tolerance"] and sum(e["rollouts"] for e in keys["history"]) == result.rollouts
 
 
 def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
