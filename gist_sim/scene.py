@@ -12,10 +12,13 @@ positive = unscrewing = anticlockwise seen from above. The hand's fingers point 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
+import re
 import time
-from collections.abc import Mapping
+import warnings
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -223,40 +226,32 @@ def _rotation_y(angle: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def _place_hand(spec: mujoco.MjSpec, palm_pos: np.ndarray, palm_rot: np.ndarray) -> None:
-    """Move the hand's root bodies so that its palm frame lands at (palm_pos, palm_rot); add the mount."""
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    palm = model.body(HAND_PREFIX + "palm").id
-    rot = palm_rot @ data.xmat[palm].reshape(3, 3).T  # rigid transform: hand-file world -> scene world
-    shift = palm_pos - rot @ data.xpos[palm]
-    rot_quat = _quat_from_matrix(rot)
-    for body in spec.worldbody.bodies:
-        b = model.body(body.name).id
-        quat = np.zeros(4)
-        mujoco.mju_mulQuat(quat, rot_quat, model.body_quat[b])
-        body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
-        body.pos = rot @ model.body_pos[b] + shift
-        body.quat = quat
-    # The fixed mount: a visual bracket where the forearm of the first root body begins.
-    root = model.body(spec.worldbody.bodies[0].name).id
-    mount = spec.worldbody.add_body(name=MOUNT_BODY, pos=rot @ model.body_pos[root] + shift, quat=rot_quat)
-    mount.add_geom(
-        name="mount_plate",
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[0.045, 0.006, 0],
-        material="mount",
-        contype=0,
-        conaffinity=0,
+#: MuJoCo's notes on attaching a hand spec without a name prefix: expected here, because the
+#: hand's names must stay exactly as in its file (the scene's options replace the hand's own).
+_ATTACH_NOTES = ("Attaching a spec with an empty prefix", "Attach conflict when attaching")
+
+
+@contextlib.contextmanager
+def quiet_hand_attach() -> Iterator[None]:
+    """Silence only MuJoCo's expected notes about the prefix-free hand attach (compile, to_xml)."""
+    previous = mujoco.get_mju_user_warning()
+    other: list[str] = []
+    mujoco.set_mju_user_warning(
+        lambda message: None if message.startswith(_ATTACH_NOTES) else other.append(message)
     )
+    try:
+        with warnings.catch_warnings():
+            for note in _ATTACH_NOTES:
+                warnings.filterwarnings("ignore", message=re.escape(note), category=UserWarning)
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    for message in other:
+        warnings.warn(message, stacklevel=3)
 
 
-def compose_spec(
-    cap: CapSpec, hand_xml: str | Path | None = None, variation: SceneVariation = SceneVariation()
-) -> mujoco.MjSpec:
-    """The scene as an MjSpec: floor, lights, bottle, cap on its hinge, hand on its mount, camera."""
-    hand_path = resolve_hand_xml(hand_xml)
+def _hand_spec(hand_path: Path) -> mujoco.MjSpec:
+    """The hand MJCF as a spec, with tip sites where missing and gravity compensation."""
     try:
         hand = mujoco.MjSpec.from_file(str(hand_path))
     except ValueError as exc:
@@ -266,8 +261,35 @@ def compose_spec(
             f"hand model {hand_path} has no body {HAND_PREFIX}palm: is it a right Shadow hand?"
         )
     _add_missing_tip_sites(hand)
-    # The scene is built around the hand's own spec, so every hand name stays exactly as in its file.
-    spec = hand
+    # The real hand's position controllers hold the fingers against gravity; gravity
+    # compensation gives the simulated position servos the same behaviour.
+    for body in hand.bodies:
+        body.gravcomp = 1.0
+    return hand
+
+
+def _palm_pose(hand: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Position and rotation of the palm in the hand file's own world frame, at qpos0."""
+    model = hand.copy().compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    palm = model.body(HAND_PREFIX + "palm").id
+    return data.xpos[palm].copy(), data.xmat[palm].reshape(3, 3).copy()
+
+
+def compose_spec(
+    cap: CapSpec, hand_xml: str | Path | None = None, variation: SceneVariation = SceneVariation()
+) -> mujoco.MjSpec:
+    """The scene as an MjSpec: floor, lights, bottle, cap on its hinge, the hand on its mount, cameras.
+
+    The hand file is attached, names unchanged, to a frame of the fixed body `hand_mount`,
+    placed so that the palm frame lands palm-down at the cap's `mount_pose`. Compile the
+    result inside `quiet_hand_attach()`.
+    """
+    hand = _hand_spec(resolve_hand_xml(hand_xml))
+    palm_pos_h, palm_rot_h = _palm_pose(hand)
+
+    spec = mujoco.MjSpec()
     spec.modelname = f"bottle_{cap.name}"
     spec.option.timestep = TIMESTEP_S
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -275,16 +297,25 @@ def compose_spec(
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
-    # The real hand's position controllers hold the fingers against gravity; gravity
-    # compensation gives the simulated position servos the same behaviour.
-    for body in spec.bodies:
-        body.gravcomp = 1.0
+    _add_environment(spec, cap)
 
     cap_top = np.array([0.0, 0.0, BOTTLE_HEIGHT_M + cap.height_m])
     pose = mount_pose(cap)
     palm_pos_w = cap_top + [-pose.behind_m, pose.lateral_m, pose.above_m] + np.asarray(variation.mount_offset)
-    _place_hand(spec, palm_pos_w, _rotation_y(np.radians(pose.pitch_deg)) @ PALM_ROTATION_WORLD)
-    _add_environment(spec, cap)
+    palm_rot_w = _rotation_y(np.radians(pose.pitch_deg)) @ PALM_ROTATION_WORLD
+    mount_rot = palm_rot_w @ palm_rot_h.T  # rigid transform: hand-file world -> scene world
+    mount_pos = palm_pos_w - mount_rot @ palm_pos_h
+    mount = spec.worldbody.add_body(name=MOUNT_BODY, pos=mount_pos, quat=_quat_from_matrix(mount_rot))
+    mount.add_geom(  # a visual bracket where the hand file's origin (the forearm's base) is
+        name="mount_plate",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.045, 0.006, 0],
+        material="mount",
+        contype=0,
+        conaffinity=0,
+    )
+    with quiet_hand_attach():
+        spec.attach(hand, frame=mount.add_frame(), prefix="")
 
     for actuator in spec.actuators:
         if actuator.name.startswith(HAND_PREFIX) and variation.kp_scale != 1.0:
@@ -593,7 +624,8 @@ def build(
     """Compile the scene for `cap` and solve its pre-grasp."""
     hand_path = resolve_hand_xml(hand_xml)
     spec = compose_spec(cap, hand_path, variation)
-    model = spec.compile()
+    with quiet_hand_attach():
+        model = spec.compile()
     data = mujoco.MjData(model)
     groups = finger_groups(model)
     tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f)) for f in FINGERS}
@@ -647,7 +679,8 @@ def scene_xml(cap: CapSpec, hand_xml: str | Path | None = None) -> str:
     scene = build(cap, hand_xml)
     spec = compose_spec(cap, scene.hand_xml)
     spec.add_key(name=PREGRASP_KEY, qpos=scene.pregrasp_qpos, ctrl=scene.pregrasp_ctrl)
-    return spec.to_xml()
+    with quiet_hand_attach():
+        return spec.to_xml()
 
 
 def write_scene_files(directory: Path = SCENES_DIR, hand_xml: str | Path | None = None) -> list[Path]:

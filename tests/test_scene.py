@@ -97,6 +97,11 @@ def test_scene_compiles_with_hand_and_cap_joint(cap_scene: scene.Scene) -> None:
     assert np.allclose(cap_joint.axis, [0, 0, 1])
     assert m.dof_frictionloss[m.jnt_dofadr[cap_joint.id]] == pytest.approx(cap_scene.cap.thread_friction_nm)
     assert m.camera(scene.CAMERA).id >= 0
+    # The hand hangs from the fixed mount: every hand geom has the mount as its root body.
+    mount = m.body(scene.MOUNT_BODY).id
+    assert m.body_parentid[m.body("rh_forearm").id] == mount
+    hand_geoms = [g for g in range(m.ngeom) if m.body(m.geom_bodyid[g]).name.startswith("rh_")]
+    assert hand_geoms and all(m.body_rootid[m.geom_bodyid[g]] == mount for g in hand_geoms)
 
 
 def test_pregrasp_holds_for_two_seconds(cap_scene: scene.Scene) -> None:
