@@ -77,7 +77,7 @@ class GraspParams:
     thumb_pad_tilt_deg: float = 45.0  # the same for the thumb, whose tip comes in at a flatter angle
     squeeze_mm: float = 3.0  # actuator targets this far further in, along the radial direction
     headroom_deg: float = 8.0  # J3/J4 and THJ4/THJ5 kept this far inside their limits
-    settle_s: float = 0.3  # simulated time the hand settles against the cap under the squeeze
+    settle_s: float = 0.6  # simulated time the hand settles against the cap under the squeeze
     max_iterations: int = 300
     tolerance_mm: float = 0.2
 

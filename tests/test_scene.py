@@ -105,6 +105,7 @@ def test_scene_compiles_with_hand_and_cap_joint(cap_scene: scene.Scene) -> None:
 
 
 def test_pregrasp_holds_for_two_seconds(cap_scene: scene.Scene) -> None:
+    assert all(f in cap_scene.cap_contacts().touching for f in GRASPING)  # in contact from the start
     assert_holds(cap_scene)
 
 
