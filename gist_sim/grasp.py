@@ -28,6 +28,9 @@ from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 
 SOLVER = "daqp"
+#: Weight of the pad-towards-the-axis alignment against the 1.0 of the tip position (in m):
+#: a soft preference, the tip positions win.
+PAD_COST = 0.005
 HAND_PREFIX = "rh_"
 #: Shadow's two-letter code of each digit, in the order of `gist_sim.glove.FINGERS`.
 FINGER_CODES: dict[str, str] = {"thumb": "TH", "first": "FF", "middle": "MF", "ring": "RF", "little": "LF"}
@@ -274,7 +277,7 @@ def solve_pregrasp(
         tilt = np.radians(params.thumb_pad_tilt_deg if finger == "thumb" else params.pad_tilt_deg)
         pad_dir = -np.cos(tilt) * r_hat + np.sin(tilt) * np.array([0.0, 0.0, 1.0])
         local = _pad_normal_local(model, data, tips[finger], distal_joint[finger])
-        tasks += [task, mink.AxisAlignTask(site_name, "site", axis=local, cost=0.005)]
+        tasks += [task, mink.AxisAlignTask(site_name, "site", axis=local, cost=PAD_COST)]
         tasks[-1].set_target(pad_dir)
     posture = mink.PostureTask(ik_model, cost=1e-4)
     posture.set_target(q0)
