@@ -5,12 +5,14 @@ anticlockwise seen from above. The middle finger sits at `middle_angle_deg`, fir
 one spacing either side (first towards the thumb side, +y), and the thumb
 `thumb_offset_deg` past the point opposite the middle finger, on the ring finger's side.
 
-mink knows nothing of the J0 = J1 + J2 tendon (mink issue #98), so the IK holds J1 = J2 with
-an equality constraint and the J0 target is read back from the model's own transmission
-(`actuator_length`), which works for any tendon or joint actuator. The wrist and cap joints
-are frozen. After the IK the fingertip gap to the rim is measured with `mj_geomDistance` and
-corrected, the squeeze pose is solved a few mm further in, and the hand settles against the
-cap under the squeeze for a short time; that settled state is the pre-grasp.
+mink knows nothing of the J0 = J1 + J2 tendon (mink issue #98), so the IK follows the hand's
+own coupling: a J1 with a return spring (the real hand's J2-first mechanism) is held on its
+stop, otherwise an equality constraint keeps J1 = J2; the J0 target is read back from the
+model's transmission (`actuator_length`), which works for any tendon or joint actuator. The
+wrist and cap joints are frozen. After the IK the fingertip surface gap to the rim is
+measured with `mj_geomDistance` and corrected; the squeeze moves every tip a few mm further
+in along the radial direction (a least-squares step on its Jacobian), and the hand settles
+against the cap under that command; the settled state is the pre-grasp.
 """
 
 from __future__ import annotations

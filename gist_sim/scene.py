@@ -153,7 +153,6 @@ class MountPose:
     behind_m: float  # palm origin (the WRJ1 axis) this far on the wrist side (-x) of the cap axis
     lateral_m: float  # palm origin shift along world y (thumb side positive)
     above_m: float  # palm origin this far above the cap top
-    pitch_deg: float = 0.0  # fingers tilted down by this much about world y (0: palm level)
 
 
 def mount_pose(cap: CapSpec) -> MountPose:
@@ -218,12 +217,6 @@ def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 #: Palm frame in the world: x (thumb side) -> world +y, y (back of the hand) -> world +z (palm
 #: down), z (towards the fingertips) -> world +x.
 PALM_ROTATION_WORLD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-
-
-def _rotation_y(angle: float) -> np.ndarray:
-    """Rotation about world +y; a positive angle turns +x (the fingers) downwards."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 #: MuJoCo's notes on attaching a hand spec without a name prefix: expected here, because the
@@ -302,8 +295,7 @@ def compose_spec(
     cap_top = np.array([0.0, 0.0, BOTTLE_HEIGHT_M + cap.height_m])
     pose = mount_pose(cap)
     palm_pos_w = cap_top + [-pose.behind_m, pose.lateral_m, pose.above_m] + np.asarray(variation.mount_offset)
-    palm_rot_w = _rotation_y(np.radians(pose.pitch_deg)) @ PALM_ROTATION_WORLD
-    mount_rot = palm_rot_w @ palm_rot_h.T  # rigid transform: hand-file world -> scene world
+    mount_rot = PALM_ROTATION_WORLD @ palm_rot_h.T  # rigid transform: hand-file world -> scene world
     mount_pos = palm_pos_w - mount_rot @ palm_pos_h
     mount = spec.worldbody.add_body(name=MOUNT_BODY, pos=mount_pos, quat=_quat_from_matrix(mount_rot))
     mount.add_geom(  # a visual bracket where the hand file's origin (the forearm's base) is
