@@ -38,7 +38,7 @@ from gist_sim.grasp import (
     tip_site_name,
 )
 from gist_sim.grasp import GRASP_FINGERS as GRASP_FINGERS  # re-exported: the digits the pre-grasp places
-from gist_sim.paths import HAND_XML, SCENES_DIR, shared_dir
+from gist_sim.paths import HAND_XML, SCENES_DIR
 
 #: Distance from the distal joint to the fingertip, used when a hand model has no tip sites.
 TIP_LENGTH_M: dict[str, float] = {
@@ -169,19 +169,11 @@ def mount_pose(cap: CapSpec) -> MountPose:
 
 
 def resolve_hand_xml(hand_xml: str | Path | None) -> Path:
-    """The hand MJCF to use: the given path, else the project hand (the Menagerie hand as fallback)."""
-    if hand_xml is not None:
-        path = Path(hand_xml)
-        if not path.is_file():
-            raise GistSimError(f"hand model {path} not found: pass an existing MJCF file to --hand-xml")
-        return path
-    if HAND_XML.is_file():
-        return HAND_XML
-    shared = shared_dir()
-    fallback = shared / "menagerie_shadow_hand" / "right_hand.xml" if shared else None
-    if fallback is not None and fallback.is_file():
-        return fallback
-    raise GistSimError(f"the project hand {HAND_XML} is missing: restore it or pass --hand-xml PATH")
+    """The hand MJCF to use: the given path, else the project hand."""
+    path = HAND_XML if hand_xml is None else Path(hand_xml)
+    if not path.is_file():
+        raise GistSimError(f"hand model {path} not found: pass an existing MJCF file to --hand-xml")
+    return path
 
 
 def _add_missing_tip_sites(hand: mujoco.MjSpec) -> None:
