@@ -71,6 +71,7 @@ class RefineSettings:
     max_quanta: int = 100  # upper end of the lattice (5 deg per tick at 0.05 deg)
     sweep_gains: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)  # the start's gain sweep in the screen
     screen_tolerance_deg: float = 1.0  # a group whose removal adds more than this works against
+    grasp_probes: int = 2  # candidates each further pre-grasp option runs in the screen
     max_gain_factor: float = 4.0  # the informed directions scale the start's gain by at most this
     sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
     tuned_fingers: tuple[str, ...] = TUNED_FINGERS
@@ -393,7 +394,7 @@ def optimise(
         for candidate, outcome, stage in zip(candidates, outcomes, stages, strict=True):
             held = bool(is_held(outcome, settings))
             within = bool(abs(outcome.rotation_deg - settings.target_deg) <= settings.tolerance_deg)
-            robust = _robust(outcome, settings) if with_copies else None
+            robust = _robust(outcome, settings) if with_copies and copies else None
             converged = held and within and (copies == 0 or robust is True)
             index = len(history) + len(new)
             scored = score(outcome, settings)
@@ -437,11 +438,15 @@ def optimise(
             effects = _effects(xs, base.outcome.rotation_deg, screened)
             informed = informed_directions(xs, effects, settings)
         verify()
-    # Each pre-grasp option runs the informed directions (other options also the start).
-    for grasp in range(grasp_options):
-        probes = informed if grasp == 0 else [x0, *informed]
+    # The informed directions on option 0; every other pre-grasp option runs option 0's
+    # best candidates so far (a better placement turns the same steps further).
+    if not finished():
+        run(informed, [0] * len(informed), ["probe"] * len(informed))
+        verify()
+    leaders = [quanta_of(e) for e in _ranked(history)[: settings.grasp_probes]]
+    for grasp in range(1, grasp_options):
         if not finished():
-            run(probes, [grasp] * len(probes), ["probe"] * len(probes))
+            run(leaders, [grasp] * len(leaders), ["probe"] * len(leaders))
             verify()
     grasp = _ranked(history)[0].candidate.grasp
     if grasp_options > 1:
@@ -461,6 +466,10 @@ def optimise(
     while not finished():
         ranked = _ranked([e for e in _current(history) if e.candidate.grasp == grasp])
         proposals, gain = _line_proposals(ranked, lines, quanta_of, settings)
+        # A lattice point already run (e.g. a proposal clipped at the top of the lattice) is
+        # not run again: the rollouts are deterministic.
+        seen = {tuple(quanta_of(e)) for e in ranked}
+        proposals = [x for x in proposals if tuple(x) not in seen]
         for x in proposals:
             es.inject([x], force=True)
         xs = es.ask()
@@ -621,12 +630,22 @@ DEFAULT_ROBUST_COPIES = 2
 COPY_SEED_OFFSET = 1000
 
 
+#: The declared pre-grasp tunables: the whole placement turned along the rim, the thumb alone
+#: moved along it, the squeeze (each option is one more pre-grasp solve).
+GRASP_STEPS: tuple[dict[str, float], ...] = (
+    {"middle_angle_deg": +8.0},
+    {"middle_angle_deg": -8.0},
+    {"thumb_offset_deg": +15.0},
+    {"thumb_offset_deg": -15.0},
+    {"squeeze_mm": -1.0},
+)
+
+
 def grasp_variants(base: GraspParams) -> list[GraspParams]:
-    """The declared pre-grasp tunables: the thumb 15 deg either way along the rim, a deeper squeeze."""
+    """`base` moved by each of `GRASP_STEPS`."""
     return [
-        dataclasses.replace(base, thumb_offset_deg=base.thumb_offset_deg + 15.0),
-        dataclasses.replace(base, thumb_offset_deg=base.thumb_offset_deg - 15.0),
-        dataclasses.replace(base, squeeze_mm=1.5 * base.squeeze_mm),
+        dataclasses.replace(base, **{k: getattr(base, k) + v for k, v in step.items()})
+        for step in GRASP_STEPS
     ]
 
 
@@ -994,3 +1013,60 @@ def transfer_markdown(cells: Sequence[TransferCell], diameters: dict[int, float]
         row = [f"{lookup[k, m].rotation_own_deg:.1f} / {lookup[k, m].rotation_scene_deg:.1f}" for m in caps]
         lines.append(f"| cap {k}{size.get(k, '')} | " + " | ".join(row) + " |")
     return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+# A picture of the search
+
+
+STAGE_COLOURS = {"sweep": "#7f7f7f", "screen": "#bcbd22", "probe": "#17becf", "verify": "#9467bd",
+                 "line": "#d62728", "cma": "#1f77b4"}  # fmt: skip
+
+
+def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:
+    """One panel per refinement: each candidate's rotation against the rollouts spent so far.
+
+    Marker colour is the stage, hollow markers lost the cap, the band is target +- tolerance,
+    the star the reported best.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(results)
+    cols = min(n, 2)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(6.0 * cols, 3.6 * rows), squeeze=False)
+    for ax, (label, result) in zip(axes.flat, results.items(), strict=False):
+        s = result.settings
+        ax.axhspan(
+            s.target_deg - s.tolerance_deg, s.target_deg + s.tolerance_deg, color="#2ca02c", alpha=0.15
+        )
+        spent = np.cumsum([e.rollouts for e in result.history])
+        for stage, colour in STAGE_COLOURS.items():
+            for held in (True, False):
+                picked = [(x, e.outcome.rotation_deg) for x, e in zip(spent, result.history, strict=True)
+                          if e.stage == stage and e.held == held]  # fmt: skip
+                if picked:
+                    xs, ys = zip(*picked, strict=True)
+                    ax.scatter(xs, ys, s=22, label=stage if held else None,
+                               facecolors=colour if held else "none", edgecolors=colour)  # fmt: skip
+        best = result.best
+        ax.scatter(
+            [spent[best.index]], [best.outcome.rotation_deg], marker="*", s=160, color="black", zorder=5
+        )
+        state = "converged" if result.converged else "not converged"
+        ax.set_title(f"{label}: {best.outcome.rotation_deg:.1f} deg, {state} in {result.rollouts} rollouts")
+        ax.set_xlabel("rollouts spent")
+        ax.set_ylabel("cap rotation (deg)")
+        ax.set_ylim(min(-30.0, ax.get_ylim()[0]), max(150.0, min(ax.get_ylim()[1], 250.0)))
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(loc="lower right", fontsize=8, ncol=2)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -20,7 +20,14 @@ from pathlib import Path
 
 from gist_sim.cli import run_cli
 from gist_sim.errors import GistSimError
-from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineSettings, refine_cap, refined_name, save_refined
+from gist_sim.refine import (
+    DEFAULT_ROBUST_COPIES,
+    RefineSettings,
+    plot_history,
+    refine_cap,
+    refined_name,
+    save_refined,
+)
 from gist_sim.replay import REFINED_DIR
 
 
@@ -57,6 +64,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--json", metavar="OUT.json", help="also write the per-cap results (replay keys + history)"
     )
+    p.add_argument("--plot", metavar="OUT.png", help="draw every candidate's rotation against the rollouts")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -72,13 +80,14 @@ def main(argv: list[str] | None = None) -> int:
         if not args.out_dir.is_dir():
             raise GistSimError(f"{args.out_dir} does not exist; create it first or pass --out-dir")
         settings = RefineSettings(budget=args.budget, seed=args.seed)
-        results, records = [], []
+        results, records, searches = [], [], {}
         for cap in args.cap:
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust,
                                  progress=not args.quiet)  # fmt: skip
             records.append((refined_name(cap, args.hand_xml, args.cap_diameter), refined.record()))
             results.append(refined.replay_json())
+            searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
             r, replayed = refined.result, refined.replay
             print(
                 f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm): "
@@ -91,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.json is not None:
             Path(args.json).write_text(json.dumps({"caps": results}, indent=1) + "\n")
             print(f"wrote {args.json}")
+        if args.plot is not None:
+            print(f"wrote {plot_history(searches, args.plot)}")
         return 0 if all(r["converged"] for r in results) else 1
 
     return run_cli(run)
