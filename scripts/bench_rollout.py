@@ -3,8 +3,10 @@
 1. One rollout of the cap-3 twist gist (committed or default magnitudes) through
    `Simulator.run`, with all its measurements (contacts, slip, penetration probes, stability
    check), against a Python loop of raw `mj_step` calls over the same controls; the bare
-   `Simulator.states` (mujoco.rollout only) is shown beside it. Target: <= 1.1x.
-2. A batch of rollouts on 1 thread and on 2 threads (persistent pool). Target: >= 1.7x.
+   `Simulator.states` (mujoco.rollout only) is shown beside it. CPU time of the process.
+   Target: <= 1.1x.
+2. A batch of rollouts on 1 thread and on 2 threads (persistent pool), wall time: this needs
+   two idle cores, so the load average is printed first. Target: >= 1.7x.
 3. `gist_sim.replay.replay` per cap without video: scene load with its pre-grasp, gist
    extraction and simulation. Target: <= 1 s.
 
@@ -15,6 +17,7 @@ Each figure is the best of --repeat runs (the machine is shared). Usage:
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from collections.abc import Callable
 
@@ -25,13 +28,13 @@ from gist_sim.policy import scene_controls
 from gist_sim.sim import Simulator
 
 
-def best_of(repeat: int, work: Callable[[], object]) -> float:
-    """Smallest wall time of `repeat` runs of `work`, in seconds."""
+def best_of(repeat: int, work: Callable[[], object], clock: Callable[[], float] = time.perf_counter) -> float:
+    """Smallest time of `repeat` runs of `work`, in seconds, on `clock`."""
     times = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = clock()
         work()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return min(times)
 
 
@@ -55,13 +58,18 @@ def main() -> None:
             mujoco.mj_step(cap3.model, data)
 
     with Simulator(cap3, nthread=1) as single:
-        raw = best_of(args.repeat, raw_steps)
-        bare = best_of(args.repeat, lambda: single.states([controls]))
-        ours = best_of(args.repeat, lambda: single.run([controls]))
+        # One thread: CPU time of this process, which other work on a shared machine does not inflate.
+        cpu = time.process_time
+        raw = best_of(args.repeat, raw_steps, cpu)
+        bare = best_of(args.repeat, lambda: single.states([controls]), cpu)
+        ours = best_of(args.repeat, lambda: single.run([controls]), cpu)
         one_thread = best_of(args.repeat, lambda: single.run([controls] * args.batch))
     with Simulator(cap3, nthread=2) as double:
         two_threads = best_of(args.repeat, lambda: double.run([controls] * args.batch))
     n = controls.nstep
+    print(
+        f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (thread scaling needs idle cores)"
+    )
     print(f"rollout of {n} steps (cap 3, twist gist): raw mj_step {raw * 1e3:.1f} ms "
           f"({raw / n * 1e6:.1f} us/step); gist_sim.sim {ours * 1e3:.1f} ms = {ours / raw:.2f}x raw "
           f"(target <= 1.1x), of which the bare mujoco.rollout {bare * 1e3:.1f} ms and the measurements "
