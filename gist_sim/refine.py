@@ -74,6 +74,7 @@ class RefineSettings:
     grasp_probes: int = 2  # candidates each further pre-grasp option runs in the screen
     max_gain_factor: float = 4.0  # the informed directions scale the start's gain by at most this
     sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
+    centre: bool = True  # after a hit in the outer half of the tolerance, one more step toward the target
     tuned_fingers: tuple[str, ...] = TUNED_FINGERS
     seed: int = 0
 
@@ -488,6 +489,27 @@ def optimise(
         if len(new) == len(xs):
             es.tell(xs, [min(e.score, 1e6) for e in new])
 
+    # 3. Centre: a hit near the edge of the tolerance gets one more secant step on its line,
+    # so the reported rotation keeps a margin (the best converged candidate is kept).
+    hits = _ranked([e for e in history if e.converged])
+    if (
+        settings.centre
+        and hits
+        and abs(hits[0].outcome.rotation_deg - settings.target_deg) > settings.tolerance_deg / 2
+    ):
+        line = next((line for line in lines.values() if line.holds(quanta_of(hits[0]))), None)
+        ranked = [hits[0]] + [e for e in _ranked(_current(history)) if e is not hits[0]]
+        proposals, _ = _line_proposals(ranked, {} if line is None else {hits[0].index: line}, quanta_of,
+                                       dataclasses.replace(settings, line_candidates=1))  # fmt: skip
+        seen = {tuple(quanta_of(e)) for e in history}
+        proposals = [x for x in proposals if tuple(x) not in seen]
+        run(
+            proposals,
+            [hits[0].candidate.grasp] * len(proposals),
+            ["centre"] * len(proposals),
+            with_copies=True,
+        )
+
     converged = [e for e in history if e.converged]
     best = _ranked(converged)[0] if converged else _ranked(_current(history))[0]
     if not converged:
@@ -624,8 +646,10 @@ class PerturbationRanges:
 
 
 PERTURBATIONS = PerturbationRanges()
-#: Perturbed copies each search candidate also runs on by default (an antithetic pair).
-DEFAULT_ROBUST_COPIES = 2
+#: Perturbed copies each search candidate also runs on by default. None: two antithetic copies
+#: (--robust 2) cost 1.5-2x the rollouts and did not raise the 32-sample robustness rate on
+#: this hand (mean over caps and 3 seeds: 60% with, 59% without).
+DEFAULT_ROBUST_COPIES = 0
 #: Added to the refinement seed for its perturbed copies (the robustness study uses its own seed).
 COPY_SEED_OFFSET = 1000
 
@@ -1020,7 +1044,7 @@ def transfer_markdown(cells: Sequence[TransferCell], diameters: dict[int, float]
 
 
 STAGE_COLOURS = {"sweep": "#7f7f7f", "screen": "#bcbd22", "probe": "#17becf", "verify": "#9467bd",
-                 "line": "#d62728", "cma": "#1f77b4"}  # fmt: skip
+                 "line": "#d62728", "cma": "#1f77b4", "centre": "#2ca02c"}  # fmt: skip
 
 
 def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:

@@ -3,7 +3,7 @@
 
     python scripts/refine_gist.py --cap 3
     python scripts/refine_gist.py --cap all --json refined.json
-    python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2
+    python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot refine.png
 
 Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
 replay executes), starting from the default magnitudes, and writes data/refined/capN.json
