@@ -1057,6 +1057,7 @@ def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     n = len(results)
     cols = min(n, 2)
@@ -1082,6 +1083,7 @@ def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:
         )
         state = "converged" if result.converged else "not converged"
         ax.set_title(f"{label}: {best.outcome.rotation_deg:.1f} deg, {state} in {result.rollouts} rollouts")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_xlabel("rollouts spent")
         ax.set_ylabel("cap rotation (deg)")
         ax.set_ylim(min(-30.0, ax.get_ylim()[0]), max(150.0, min(ax.get_ylim()[1], 250.0)))
