@@ -693,6 +693,8 @@ def refine(
     candidate's score; each copy costs a rollout per candidate. `progress` shows a tqdm bar.
     """
     settings = settings or RefineSettings()
+    if robust_copies < 0:
+        raise GistSimError(f"the number of perturbed copies must be >= 0, got {robust_copies}")
     clock = time.perf_counter()
     grasp = grasp or GraspParams()
     grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]

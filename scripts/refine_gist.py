@@ -53,7 +53,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the gist stays cap N's)"
     )
     p.add_argument(
-        "--tune-grasp", action="store_true", help="let the thumb placement and squeeze compete too"
+        "--tune-grasp",
+        action="store_true",
+        help="let the declared pre-grasp options compete (placement, squeeze)",
     )
     p.add_argument("--robust", type=int, default=DEFAULT_ROBUST_COPIES, metavar="K",
                    help=f"search candidates also run on K perturbed scenes, which must end within 90 +- 10 "
