@@ -21,11 +21,15 @@ from gist_sim.refine import (
     Candidate,
     Outcome,
     RefineSettings,
+    TransferCell,
     _Line,
     load_refined,
     optimise,
+    plot_history,
     refine_cap,
+    refined_name,
     save_refined,
+    transfer_markdown,
 )
 
 #: Per (digit, group), the degrees of cap rotation one quantum adds: some groups work
@@ -147,6 +151,22 @@ def test_perturbations_are_seeded_and_within_their_ranges() -> None:
     for v in a:
         assert 0.75 <= v.friction_scale <= 1.25 and 0.5 <= v.thread_friction_scale <= 1.5
         assert 0.8 <= v.kp_scale <= 1.2 and max(abs(x) for x in v.mount_offset) <= 0.002
+
+
+def test_history_plot_and_transfer_table_render(tmp_path) -> None:
+    result = optimise(SyntheticCap(), StepMagnitudes.default(), RefineSettings(seed=0))
+    path = plot_history({"synthetic": result, "again": result}, tmp_path / "history.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+    cells = [TransferCell(k, m, 10.0 * k + m, -1.5) for k in (1, 2) for m in (1, 2)]
+    table = transfer_markdown(cells, {1: 30.0, 2: 40.0}).splitlines()
+    assert table[0] == "| gist of \\ executed on | cap 1 (30 mm) | cap 2 (40 mm) |"
+    assert table[3] == "| cap 2 (40 mm) | 21.0 / -1.5 | 22.0 / -1.5 |"
+
+
+def test_refined_file_names_keep_the_committed_ones_apart() -> None:
+    assert refined_name(3) == "cap3.json"
+    assert refined_name(3, cap_diameter=62.0) == "cap3_62mm.json"
+    assert refined_name(2, hand_xml="/x/menagerie/right_hand.xml") == "cap2_menagerie_right_hand.json"
 
 
 # ---------------------------------------------------------------------------------------------
