@@ -6,25 +6,31 @@ The problem is one equation in many unknowns: the final cap rotation must hit th
 (a pattern of per-group ratios) the rotation grows with a common *gain* from about 0 at
 zero steps. The method uses both facts, in batches that keep every rollout thread busy:
 
-1. Screen. The start magnitudes and seeded random ratio patterns around them (log-normal
-   ratios; each group switched off with some probability, since some groups work against
-   unscrewing and must be free to reach zero) are run on every pre-grasp option. The option
-   whose best candidate scores lowest is kept (the declared grasp tunable: placement angles
-   and squeeze come from a small list of `GraspParams`, each needing its own pre-grasp solve).
-2. Search. CMA-ES (`cma`, seeded) over the tuned quanta, started at the best screened
-   candidate. Each batch also holds line-search proposals: the best candidate's direction at
-   the gain a secant (regula falsi once the target is bracketed, through the origin
-   before that) predicts to give the target, and the second-best direction scaled the same
-   way. Every candidate is rounded onto the lattice (whole, non-negative quanta, at most
-   `max_quanta`); signs are never touched: they live in `gist_sim.policy.JOINT_SIGNS`.
-3. Stop at the first batch with a candidate within tolerance and held, or when the budget
-   (rollouts, counted as scene copies x candidates) is spent; report converged or not,
+1. Screen. The start magnitudes at gains x1..x4; at the gain that turned the cap furthest
+   (held preferred), the start with each tuned group switched off in turn, which measures
+   what every group contributes in context (some work against unscrewing and must be free to
+   reach zero); then two informed directions from those effects, each at the gain a linear
+   model predicts for the target. Further pre-grasp options (the declared grasp tunables:
+   placement angles and squeeze, `grasp_variants`, each its own pre-grasp solve) run the
+   best candidates so far; the option with the best candidate is kept.
+2. Search. CMA-ES (`cma`, seeded) over the tuned quanta, started at the best candidate. Each
+   batch holds line-search proposals (the best directions at the gain a secant predicts:
+   regula falsi once the target is bracketed, below any gain where the cap was lost) and
+   CMA-ES samples run at the gain the best line predicts, so CMA-ES explores directions and
+   every sample is a real attempt. Every candidate is rounded onto the lattice (whole,
+   non-negative quanta, at most `max_quanta`); no lattice point runs twice; signs are never
+   touched: they live in `gist_sim.policy.JOINT_SIGNS`.
+3. Verify (robust optima). With perturbed copies of the scene, every nominal hit (within
+   tolerance, held) is run on the copies too; it is accepted when every copy ends within the
+   robust window (90 +- 10), otherwise the search goes on (its score now includes the copies).
+4. Stop at the first accepted hit, or when the budget (rollouts, every scene copy counted) is
+   spent. A hit in the outer half of the tolerance gets one more secant step (kept if better).
+   The result says converged (the target met nominally) or not, whether the copies agreed,
    the best candidate and the whole history.
 
-The score of a candidate is the mean |rotation - target| over the scene copies it ran on (the
-nominal scene first, optionally perturbed copies for robust optima), plus a penalty when the
-cap is not held and a smaller one when the thumb has left the cap (a turn between thumb and
-fingers is preferred, as a person does it).
+The score of a candidate is the mean |rotation - target| over the scenes it ran on, plus a
+penalty when the cap is not held and a smaller one when the thumb has left the cap (a turn
+between thumb and fingers is preferred, as a person does it).
 """
 
 from __future__ import annotations
@@ -174,6 +180,7 @@ class RefineResult:
     notes: list[str] = field(default_factory=list)
     grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
     wall_time_s: float = 0.0
+    robust: bool | None = None  # the best also ended within the robust window on every copy (None: no copies)
 
     @property
     def magnitudes(self) -> StepMagnitudes:
@@ -189,6 +196,7 @@ class RefineResult:
         best = self.best.to_dict()
         return {
             "converged": self.converged,
+            "robust": self.robust,
             "rollouts": self.rollouts,
             "rotation_deg": self.best.outcome.rotation_deg,
             "magnitudes": self.magnitudes.to_dict(),
@@ -413,7 +421,7 @@ def optimise(
         return any(e.converged for e in history) or settings.budget - spent() < 1 + copies
 
     def verify() -> None:
-        """With copies, run every nominally converged screen candidate on them too."""
+        """With copies, run every nominal hit on them too (it converges if they all agree)."""
         pending = [e for e in history if copies and e.robust is None and e.held and e.within_tolerance]
         pending = [e for e in pending if not any(o.robust is not None and _same(o, e) for o in history)]
         if pending and not finished():
@@ -480,7 +488,7 @@ def optimise(
         trials = [np.asarray(x, dtype=float) for x in xs[: len(proposals)]]
         trials += [_at_gain(np.asarray(x, dtype=float), gain) for x in xs[len(proposals) :]]
         stages = ["line"] * len(proposals) + ["cma"] * (len(xs) - len(proposals))
-        new = run(trials, [grasp] * len(xs), stages, with_copies=True)
+        new = run(trials, [grasp] * len(xs), stages)
         for e in new:
             x = quanta_of(e)
             for line in lines.values():
@@ -488,6 +496,7 @@ def optimise(
                     line.points.append((float(np.sum(x)), e.outcome.rotation_deg, e.held))
         if len(new) == len(xs):
             es.tell(xs, [min(e.score, 1e6) for e in new])
+        verify()
 
     # 3. Centre: a hit near the edge of the tolerance gets one more secant step on its line,
     # so the reported rotation keeps a margin (the best converged candidate is kept).
@@ -510,11 +519,21 @@ def optimise(
             with_copies=True,
         )
 
-    converged = [e for e in history if e.converged]
-    best = _ranked(converged)[0] if converged else _ranked(_current(history))[0]
+    accepted = [e for e in history if e.converged]
+    # With copies and no hit that they all agree on, the nominal hits still meet the target:
+    # the one verified on the copies with the lowest score (their mean error) is reported.
+    nominal = [e for e in _current(history) if e.held and e.within_tolerance]
+    verified = [e for e in nominal if e.robust is not None]
+    best = _ranked(accepted or verified or nominal or _current(history))[0]
+    converged = bool(accepted or nominal)
+    robust = None if not copies else best.robust is True
     if not converged:
         notes.append(f"not converged in {spent()} rollouts: best {best.outcome.rotation_deg:.1f} deg")
-    return RefineResult(bool(converged), best, history, spent(), settings, notes)
+    elif copies and not robust:
+        notes.append(
+            f"no hit agreed on all {copies} perturbed copies within +-{settings.robust_window_deg:g} deg"
+        )
+    return RefineResult(converged, best, history, spent(), settings, notes, robust=robust)
 
 
 def _at_gain(x: np.ndarray, gain: float | None) -> np.ndarray:
@@ -646,10 +665,10 @@ class PerturbationRanges:
 
 
 PERTURBATIONS = PerturbationRanges()
-#: Perturbed copies each search candidate also runs on by default. None: two antithetic copies
-#: (--robust 2) cost 1.5-2x the rollouts and did not raise the 32-sample robustness rate on
-#: this hand (mean over caps and 3 seeds: 60% with, 59% without).
-DEFAULT_ROBUST_COPIES = 0
+#: Perturbed copies every nominal hit is verified on by default (two antithetic pairs). Measured
+#: on caps 1, 3, 4 (32 perturbed samples, two seeds): 4 copies raise the mean rate within
+#: 90 +- 10 from 60% (none) to 68%; 2 copies reach 65%.
+DEFAULT_ROBUST_COPIES = 4
 #: Added to the refinement seed for its perturbed copies (the robustness study uses its own seed).
 COPY_SEED_OFFSET = 1000
 
@@ -688,9 +707,10 @@ def refine(
     """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
 
     `initial` defaults to `StepMagnitudes.default()`. With `tune_grasp`, the declared
-    `grasp_variants` compete in the screen (each is a new pre-grasp solve). `robust_copies`
-    perturbed copies of the scene (`PERTURBATIONS`, seeded by the settings' seed) join every
-    candidate's score; each copy costs a rollout per candidate. `progress` shows a tqdm bar.
+    `grasp_variants` compete in the screen (each is a new pre-grasp solve). Every nominal hit
+    is verified on `robust_copies` perturbed copies of the scene (`PERTURBATIONS`, antithetic,
+    seeded by the settings' seed plus `COPY_SEED_OFFSET`); each copy costs a rollout per
+    verification. `progress` shows a tqdm bar.
     """
     settings = settings or RefineSettings()
     if robust_copies < 0:
@@ -802,6 +822,7 @@ class CapRefinement:
             "rotation_deg": r.rotation_deg,
             "within_tolerance": self.within_tolerance,
             "converged": result.converged,
+            "robust": result.robust,
             "holding": list(r.holding),
             "max_penetration_mm": r.max_penetration_mm,
             "rollouts": result.rollouts,

@@ -4,6 +4,7 @@
     python scripts/refine_gist.py --cap 3
     python scripts/refine_gist.py --cap all --json refined.json
     python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot refine.png
+    python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
 
 Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
 replay executes), starting from the default magnitudes, and writes data/refined/capN.json
@@ -58,8 +59,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="let the declared pre-grasp options compete (placement, squeeze)",
     )
     p.add_argument("--robust", type=int, default=DEFAULT_ROBUST_COPIES, metavar="K",
-                   help=f"search candidates also run on K perturbed scenes, which must end within 90 +- 10 "
-                        f"(K+1 rollouts each; default {DEFAULT_ROBUST_COPIES}, 0: nominal only)")  # fmt: skip
+                   help=f"verify each hit on K perturbed scenes, which must all end within 90 +- 10 "
+                        f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     p.add_argument(
         "--out-dir", type=Path, default=REFINED_DIR, help="where the refined files go (default data/refined)"
     )

@@ -116,20 +116,23 @@ def test_unreachable_target_spends_the_budget_and_says_so() -> None:
     assert any("not converged" in note for note in result.notes)
 
 
-def test_perturbed_copies_count_against_the_budget_and_must_agree() -> None:
+def test_nominal_hits_are_verified_on_perturbed_copies_within_the_budget() -> None:
     cap = SyntheticCap(copies=2)
     result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=60))
-    assert result.rollouts <= 60 and result.rollouts == cap.rollouts == sum(
-        e.rollouts for e in result.history
-    )
-    assert {e.rollouts for e in result.history} == {1, 3}  # the screen is nominal only, the search not
-    assert result.converged and result.best.robust
+    assert result.rollouts <= 60
+    assert result.rollouts == cap.rollouts == sum(e.rollouts for e in result.history)
+    verified = [e for e in result.history if e.rollouts == 3]
+    assert verified and all(e.stage == "verify" and e.held and e.within_tolerance for e in verified)
+    assert all(e.rollouts == 1 for e in result.history if e.stage != "verify")
+    assert result.converged and result.robust and result.best.robust and result.best.stage == "verify"
     assert all(abs(r - 90.0) <= 10.0 for r in result.best.outcome.all_rotations)
-    # Copies 5-15% off the nominal never agree within a 1 deg window: not converged.
-    strict = optimise(
-        SyntheticCap(copies=3), StepMagnitudes.default(), RefineSettings(budget=40, robust_window_deg=1.0)
-    )
-    assert not strict.converged and strict.rollouts <= 40
+    # Copies 5-15% off the nominal never agree within a 1 deg window: the target is still met
+    # nominally (converged), but not robustly, and the budget is spent looking.
+    settings = RefineSettings(budget=40, robust_window_deg=1.0)
+    strict = optimise(SyntheticCap(copies=3), StepMagnitudes.default(), settings)
+    assert strict.converged and strict.robust is False and strict.best.robust is False
+    assert 36 < strict.rollouts <= 40
+    assert any("perturbed copies" in note for note in strict.notes)
     with pytest.raises(GistSimError, match="raise the budget"):
         optimise(SyntheticCap(copies=3), StepMagnitudes.default(), RefineSettings(budget=2))
 
