@@ -44,9 +44,10 @@ def main() -> None:
     total = time.perf_counter() - clock
     for cap, r in refined.items():
         state = "converged" if r.result.converged else "NOT converged"
+        agreed = {True: "copies agreed", False: "copies disagreed", None: "no copies"}[r.result.robust]
         print(
             f"   cap {cap}: rotation {r.replay.rotation_deg:+6.1f} deg, {state} in {r.result.rollouts:2d} "
-            f"rollouts, {r.wall_time_s:4.1f} s, held by {', '.join(r.replay.holding)}"
+            f"rollouts ({agreed}), {r.wall_time_s:4.1f} s, held by {', '.join(r.replay.holding)}"
         )
     converged = all(r.result.converged for r in refined.values())
     most = max(r.result.rollouts for r in refined.values())
