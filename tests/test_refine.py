@@ -28,6 +28,7 @@ from gist_sim.refine import (
     plot_history,
     refine_cap,
     refined_name,
+    robustness,
     save_refined,
     transfer_markdown,
 )
@@ -206,6 +207,18 @@ def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
     assert loaded.record["converged"] and loaded.record["seed"] == 0
     # The replay reads the same magnitudes.
     assert StepMagnitudes.load(path).quanta.tolist() == loaded.magnitudes.quanta.tolist()
+
+
+def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap) -> None:
+    policy, gist = refined_cap.policy(), refined_cap.trial.executed
+    report = robustness(CAP, policy, gist, samples=4, seed=11)
+    again = robustness(CAP, policy, gist, samples=4, seed=11)
+    assert report.rotations_deg == again.rotations_deg
+    assert report.variations == PERTURBATIONS.sample(4, seed=11)
+    assert len(set(report.rotations_deg)) == 4  # the perturbations change the outcome
+    assert report.rate == np.mean([abs(r - 90.0) <= 10.0 for r in report.rotations_deg])
+    summary = report.to_json()
+    assert summary["samples"] == 4 and len(summary["runs"]) == 4 and "kp_scale" in summary["runs"][0]
 
 
 def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -> None:
