@@ -28,7 +28,7 @@ from gist_sim import glove
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.grasp import GraspParams
-from gist_sim.paths import DATA_DIR
+from gist_sim.paths import DATA_DIR, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.sim import RolloutResult, rollout
 
@@ -54,6 +54,7 @@ class MagnitudeChoice:
     notice: str | None = None  # said to the user when the defaults stand in for a missing file
     grasp: GraspParams | None = None  # the pre-grasp a refined record was refined with
     timing: PolicyTiming | None = None  # and its timing
+    demo: Path | None = None  # and the demonstration whose gist it executes
 
 
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
@@ -74,7 +75,9 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
         timing = PolicyTiming(**timing) if isinstance(timing, dict) else None
     except TypeError as error:
         raise GistSimError(f"{path}: bad 'timing' ({error})") from None
-    return MagnitudeChoice(refined.magnitudes, source, grasp=refined.grasp, timing=timing)
+    demo = (record.get("gist_source") or {}).get("demo")
+    demo_path = None if demo is None else REPO_ROOT / demo
+    return MagnitudeChoice(refined.magnitudes, source, grasp=refined.grasp, timing=timing, demo=demo_path)
 
 
 def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
@@ -107,9 +110,16 @@ class Trial:
         return self.gist.slice(*self.frames)
 
 
+#: The bundled trial each cap replays and refines by default. Trial 1 everywhere except cap 2:
+#: the gist of cap 2's trial 1 (thumb 9 7 5, ring 5 9 1 9) tops out at 82-84 deg on this hand
+#: whatever the refiner does (60-200 rollouts, pre-grasp options); its trials 2 and 5 converge
+#: (86.0 and 89.7 deg in 58 and 45 rollouts), trials 3 and 4 do not (100.8, 84.4). See README.
+DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 5, 3: 1, 4: 1}
+
+
 def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None) -> Trial:
-    """The bundled trial 1 of cap `cap` (or the recording `demo`) with its executed window."""
-    path = Path(demo) if demo is not None else demos.bundled_demo(cap)
+    """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window."""
+    path = Path(demo) if demo is not None else demos.bundled_demo(cap, DEFAULT_TRIALS.get(cap, 1))
     if not path.is_file():
         raise GistSimError(f"demonstration {path} not found: pass an existing recording to --demo")
     has_truth = demos.truth_path(path).is_file()
@@ -269,6 +279,8 @@ def replay(
     wall["load"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
+    if demo is None and frames is None:
+        demo = choice.demo  # a refined record replays the gist it was refined on
     trial = load_trial(cap, demo, frames)
     wall["extract"] = time.perf_counter() - clock
 
@@ -371,17 +383,16 @@ def write_replay_video(
     )
 
 
-def baseline_table(caps: tuple[int, ...] = (1, 2, 3, 4), trial: int = 1) -> str:
+def baseline_table(caps: tuple[int, ...] = (1, 2, 3, 4)) -> str:
     """A Markdown table: per cap, the gist policy's rotation (committed magnitudes) beside the
-    joint-replay baseline's, on bundled trial `trial`, both from the same pre-grasp."""
+    joint-replay baseline's, on the trial the cap replays, both from the same pre-grasp."""
     lines = [
         "| cap | gist policy (committed magnitudes) | digits holding | joint replay | digits holding |",
         "|---|---|---|---|---|",
     ]
     for cap in caps:
-        demo = demos.bundled_demo(cap, trial)
-        gist = replay(cap=cap, demo=demo, progress=False, notify=lambda message: None)
-        joints = replay(cap=cap, demo=demo, baseline="joint-replay", progress=False)
+        gist = replay(cap=cap, progress=False, notify=lambda message: None)
+        joints = replay(cap=cap, baseline="joint-replay", progress=False)
         lines.append(
             f"| {cap} ({gist.cap_diameter_mm:g} mm) | {gist.rotation_deg:+.1f} deg | "
             f"{', '.join(gist.rotation.holding) or '-'} | {joints.rotation_deg:+.1f} deg | "

@@ -1,7 +1,10 @@
 #!/usr/bin/env python
 """Print the README's table: per cap, the gist policy's rotation beside the joint-replay baseline's.
 
-python scripts/baseline_table.py [--trial K]
+python scripts/baseline_table.py
+
+Each cap runs the trial its committed refined record was refined on, both methods from the
+same pre-grasp.
 """
 
 from __future__ import annotations
@@ -13,15 +16,8 @@ from gist_sim.replay import baseline_table
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trial", type=int, default=1, help="bundled trial 1-5 of each cap (default 1)")
-    args = parser.parse_args()
-
-    def run() -> int:
-        print(baseline_table(trial=args.trial))
-        return 0
-
-    return run_cli(run)
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    return run_cli(lambda: print(baseline_table()) or 0)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 from gist_sim.cli import run_cli
+from gist_sim.demo import bundled_demo
 from gist_sim.errors import GistSimError
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
@@ -49,6 +50,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--budget", type=int, default=RefineSettings.budget, help="rollouts per cap (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--trial", type=int, choices=range(1, 6), metavar="K",
+                   help="bundled trial 1-5 whose gist to refine (default: the replay's, "
+                        "gist_sim.replay.DEFAULT_TRIALS)")  # fmt: skip
     p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
     p.add_argument(
         "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the gist stays cap N's)"
@@ -85,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         settings = RefineSettings(budget=args.budget, seed=args.seed)
         results, records, searches = [], [], {}
         for cap in args.cap:
-            refined = refine_cap(cap, args.hand_xml, args.cap_diameter, settings=settings,
+            demo = None if args.trial is None else bundled_demo(cap, args.trial)
+            refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust,
                                  progress=not args.quiet)  # fmt: skip
             records.append((refined_name(cap, args.hand_xml, args.cap_diameter), refined.record()))

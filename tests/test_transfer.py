@@ -29,10 +29,7 @@ QUIET = {"progress": False, "notify": lambda message: None}
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
 def test_committed_magnitudes_turn_the_cap_by_90_degrees(cap: int) -> None:
-    if not replay.refined_path(cap).is_file():
-        pytest.skip(
-            f"{replay.refined_path(cap).name} is not committed yet (scripts/refine_gist.py writes it)"
-        )
+    assert replay.refined_path(cap).is_file(), "scripts/refine_gist.py --cap all writes data/refined"
     result = replay.replay(cap=cap, **QUIET)
     assert result.magnitudes is not None and result.magnitudes.source.endswith(f"cap{cap}.json")
     assert abs(result.rotation_deg - replay.TARGET_DEG) <= replay.TOLERANCE_DEG, result.report()
