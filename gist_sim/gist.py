@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -40,6 +39,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
 from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
 
 IDLE = 9
@@ -448,7 +448,7 @@ class ActionGist:
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the JSON document atomically (no partial file on failure)."""
-        _write_atomically(Path(path), lambda p: p.write_text(json.dumps(self.to_dict()) + "\n"))
+        write_atomically(Path(path), lambda p: p.write_text(json.dumps(self.to_dict()) + "\n"))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ActionGist:
@@ -480,23 +480,6 @@ def _checked_segments(segments: Any, n_frames: int, finger: str) -> list[Segment
     if position != n_frames:
         raise ValueError(f"{where}segments end at frame {position}, n_frames is {n_frames}")
     return checked
-
-
-def _write_atomically(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file beside `path`, then rename; GistSimError on failure."""
-    try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    except OSError as error:
-        raise GistSimError(f"cannot write {path}: {error.strerror}") from None
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except OSError as error:
-        raise GistSimError(f"cannot write {path}: {error.strerror}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def extract(

@@ -16,17 +16,16 @@ from __future__ import annotations
 import datetime
 import functools
 import json
-import os
-import tempfile
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import BinaryIO, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
 
 FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring", "little")
 
@@ -523,29 +522,17 @@ def save_csv(recording: GloveRecording, path: str | Path) -> Path:
     lines = ["time_s," + ",".join(CYBERGLOVE_CHANNELS)]
     lines += [f"{t!r},{row}" for t, row in zip(time_s.tolist(), rows, strict=True)]
     text = "\n".join(lines) + "\n"
-    _write_atomically(path, lambda stream: stream.write(text.encode("utf-8")))
+    write_atomically(path, lambda temporary: temporary.write_bytes(text.encode("utf-8")), GloveDataError)
     return path
-
-
-def _write_atomically(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Write through a temporary file beside `path`, then rename: never half a file."""
-    try:
-        fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    except OSError as error:
-        raise GloveDataError(f"cannot write {path}: {error.strerror}") from None
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            write(stream)
-        os.replace(temporary, path)
-    except OSError as error:
-        raise GloveDataError(f"cannot write {path}: {error.strerror}") from None
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
 
 
 # ---------------------------------------------------------------------------------------------
 # npz: values, rate and channel names in a numpy archive
+
+
+def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    with path.open("wb") as stream:  # a stream, so numpy never appends its own suffix
+        np.savez(stream, **arrays)
 
 
 def save_npz(recording: GloveRecording, path: str | Path) -> Path:
@@ -559,7 +546,7 @@ def save_npz(recording: GloveRecording, path: str | Path) -> Path:
     }
     if recording.time_s is not None:
         arrays["time_s"] = recording.time_s
-    _write_atomically(path, lambda stream: np.savez(stream, **arrays))
+    write_atomically(path, lambda temporary: _savez(temporary, arrays), GloveDataError)
     return path
 
 

@@ -14,7 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
 from gist_sim.errors import GistSimError  # noqa: E402
-from gist_sim.gist import IDLE, ActionGist, _write_atomically  # noqa: E402
+from gist_sim.files import write_atomically  # noqa: E402
+from gist_sim.gist import IDLE, ActionGist  # noqa: E402
 
 #: A fixed colour per motion: opening 1-4 cool, closing 5-8 warm, idle 9 grey.
 MOTION_COLOURS: dict[int, str] = {
@@ -92,6 +93,6 @@ def plot_gists(
         legend = [Patch(color=MOTION_COLOURS[m], label=MOTION_NAMES[m]) for m in MOTION_COLOURS]
         fig.legend(handles=legend, loc="lower center", ncol=5, fontsize=8, frameon=False)
         fig.tight_layout(rect=(0, 0.08, 1, 1))
-        _write_atomically(Path(path), lambda p: fig.savefig(p, dpi=120, format="png"))
+        write_atomically(Path(path), lambda p: fig.savefig(p, dpi=120, format="png"))
     finally:
         plt.close(fig)

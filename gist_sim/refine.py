@@ -46,7 +46,8 @@ import cma
 import numpy as np
 
 from gist_sim.errors import GistSimError
-from gist_sim.gist import ActionGist, _write_atomically
+from gist_sim.files import write_atomically
+from gist_sim.gist import ActionGist
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import HAND_XML, REPO_ROOT
@@ -886,7 +887,7 @@ def save_refined(record: dict, path: str | Path) -> Path:
     """Write a refined record atomically (nothing is left behind on failure)."""
     path = Path(path)
     text = json.dumps(record, indent=1) + "\n"
-    _write_atomically(path, lambda p: p.write_text(text))
+    write_atomically(path, lambda p: p.write_text(text))
     return path
 
 

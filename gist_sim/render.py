@@ -38,7 +38,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from gist_sim.errors import GistSimError
-from gist_sim.gist import _write_atomically as write_atomically
+from gist_sim.files import write_atomically
 from gist_sim.glove import FINGERS
 from gist_sim.plot import MOTION_COLOURS
 

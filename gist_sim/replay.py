@@ -27,6 +27,7 @@ from gist_sim import gist as gists
 from gist_sim import glove
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
@@ -315,7 +316,7 @@ def replay(
         replayed.video = video_path
     if json_out is not None:
         text = json.dumps(replayed.to_json(), indent=2) + "\n"
-        gists._write_atomically(json_out, lambda p: p.write_text(text))
+        write_atomically(json_out, lambda p: p.write_text(text))
     return replayed
 
 
