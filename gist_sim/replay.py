@@ -111,11 +111,14 @@ class Trial:
         return self.gist.slice(*self.frames)
 
 
-#: The bundled trial each cap replays and refines by default. Trial 1 everywhere except cap 2:
-#: the gist of cap 2's trial 1 (thumb 9 7 5, ring 5 9 1 9) tops out at 82-84 deg on this hand
-#: whatever the refiner does (60-200 rollouts, pre-grasp options); its trials 2 and 5 converge
-#: (86.0 and 89.7 deg in 58 and 45 rollouts), trials 3 and 4 do not (100.8, 84.4). See README.
-DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 5, 3: 1, 4: 1}
+#: The bundled trial each cap replays and refines by default: the first of trials 1-5 whose
+#: refinement from the default magnitudes converges with its perturbed verification copies
+#: agreeing (the refiner's own acceptance test; the robustness study's samples are seeded apart).
+#: Measured (rotation, rollouts, copies agreed): cap 1 trial 1 86.7 deg, 55, yes. Cap 2 trial 1
+#: 82.5, 60, not converged (its gist tops out at 82-84 deg on this hand); trial 2 86.0, 58, yes.
+#: Cap 3 trial 1 90.3, 14, yes. Cap 4 trial 1 89.7, 56, no; trial 2 86.4, 60, no; trial 3 58.2,
+#: not converged; trial 4 89.4, 41, yes. See the README's transfer section.
+DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 4}
 
 
 def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None) -> Trial:
