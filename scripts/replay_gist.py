@@ -5,8 +5,8 @@
     python scripts/replay_gist.py --cap 3 --video cap3.mp4 --json cap3.json
     python scripts/replay_gist.py --cap 2 --baseline joint-replay
 
-Extracts the gist of the bundled demonstration of cap N (data/demos/capN_trial1.csv, or
---demo), executes its twist phase (or --frames) from the scene's pre-grasp with the committed
+Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
+was refined on, or --demo), executes its twist phase (or --frames) from the scene's pre-grasp with the committed
 refined step magnitudes (data/refined/capN.json, or --magnitudes, or --refine), and prints
 the rotation and timing. All logic lives in gist_sim.replay.
 """
@@ -38,7 +38,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap: 1-4 = 30, 40, 55, 70 mm"
     )
     p.add_argument(
-        "--demo", metavar="PATH", help="a recording to replay (default: the bundled trial 1 of --cap)"
+        "--demo", metavar="PATH", help="a recording to replay (default: the bundled trial the refined record names)"
     )
     p.add_argument(
         "--frames", type=frame_range, metavar="A:B", help="frames to execute (default: the twist phase)"
