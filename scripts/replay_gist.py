@@ -6,9 +6,9 @@
     python scripts/replay_gist.py --cap 2 --baseline joint-replay
 
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
-was refined on, or --demo), executes its twist phase (or --frames) from the scene's pre-grasp with the committed
-refined step magnitudes (data/refined/capN.json, or --magnitudes, or --refine), and prints
-the rotation and timing. All logic lives in gist_sim.replay.
+was refined on, or --demo), executes its twist phase (or --frames) from the scene's
+pre-grasp with the committed refined step magnitudes (data/refined/capN.json, or
+--magnitudes, or --refine), and prints the rotation and timing. All logic lives in gist_sim.replay.
 """
 
 from __future__ import annotations
@@ -38,7 +38,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap: 1-4 = 30, 40, 55, 70 mm"
     )
     p.add_argument(
-        "--demo", metavar="PATH", help="a recording to replay (default: the bundled trial the refined record names)"
+        "--demo",
+        metavar="PATH",
+        help="a recording to replay (default: the bundled trial the refined record names)",
     )
     p.add_argument(
         "--frames", type=frame_range, metavar="A:B", help="frames to execute (default: the twist phase)"
