@@ -33,6 +33,15 @@ def command(name: str, help: str, arguments: Callable[[argparse.ArgumentParser],
     return register
 
 
+def cap_selection(text: str) -> list[int]:
+    """argparse type for `--cap N|all`: `all` or a table cap 1-4 -> the caps to run."""
+    if text == "all":
+        return [1, 2, 3, 4]
+    if text in {"1", "2", "3", "4"}:
+        return [int(text)]
+    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gist-sim",

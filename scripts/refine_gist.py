@@ -19,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import run_cli
+from gist_sim.cli import cap_selection, run_cli
 from gist_sim.demo import bundled_demo
 from gist_sim.errors import GistSimError
 from gist_sim.refine import (
@@ -33,20 +33,11 @@ from gist_sim.refine import (
 from gist_sim.replay import REFINED_DIR
 
 
-def cap_list(text: str) -> list[int]:
-    """`all` or a cap number 1-4 -> the caps to refine."""
-    if text == "all":
-        return [1, 2, 3, 4]
-    if text in {"1", "2", "3", "4"}:
-        return [int(text)]
-    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
-
-
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument(
-        "--cap", type=cap_list, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
+        "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
     p.add_argument("--budget", type=int, default=RefineSettings.budget, help="rollouts per cap (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
@@ -116,8 +107,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except GistSimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
+    sys.exit(main())

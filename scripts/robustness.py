@@ -16,24 +16,18 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import run_cli
+from gist_sim.cli import cap_selection, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.refine import load_refined, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
 
-def cap_list(text: str) -> list[int]:
-    if text == "all":
-        return [1, 2, 3, 4]
-    if text in {"1", "2", "3", "4"}:
-        return [int(text)]
-    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
-
-
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("--cap", type=cap_list, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)")
+    p.add_argument(
+        "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
+    )
     p.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
     p.add_argument(
@@ -75,8 +69,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except GistSimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
+    sys.exit(main())

@@ -19,7 +19,6 @@ import sys
 from pathlib import Path
 
 from gist_sim.cli import run_cli
-from gist_sim.errors import GistSimError
 from gist_sim.refine import transfer_markdown, transfer_table
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
@@ -47,8 +46,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except GistSimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
+    sys.exit(main())
