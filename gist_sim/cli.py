@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from gist_sim.errors import GistSimError
+from gist_sim.files import check_output
 
 if TYPE_CHECKING:
     from gist_sim.gist import ActionGist
@@ -91,7 +92,7 @@ def _add_render_arguments(p: argparse.ArgumentParser) -> None:
 def _run_render(args: argparse.Namespace) -> int:
     from gist_sim import render
 
-    output = render.check_output_path(args.output, ".png")
+    output = check_output(args.output, ".png")
     backend = render.gl_backend()  # before mujoco is imported, so that OSMesa can stand in
     from gist_sim import scene
 
@@ -131,7 +132,7 @@ def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
     from gist_sim.gist import extract
 
-    _check_output(args.output, (".json",))
+    check_output(args.output, (".json",))
     recording = glove.load(
         args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
     )
@@ -171,7 +172,7 @@ def _add_consensus_arguments(p: argparse.ArgumentParser) -> None:
 def _run_consensus(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist, consensus
 
-    _check_output(args.output, (".json",))
+    check_output(args.output, (".json",))
     gists = [ActionGist.load(path) for path in args.gists]
     try:
         popular = consensus(gists)
@@ -196,7 +197,7 @@ def _run_plot(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist
     from gist_sim.plot import plot_gists
 
-    _check_output(args.output, (".png",))
+    check_output(args.output, (".png",))
     if args.title is not None and len(args.title) != len(args.gists):
         raise GistSimError(f"{len(args.title)} --title for {len(args.gists)} gists; give one each")
     gists = [ActionGist.load(path) for path in args.gists]
@@ -228,7 +229,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from gist_sim import evaluate
     from gist_sim.paths import shared_dir
 
-    _check_output(args.json, (".json",))
+    check_output(args.json, (".json",))
     if args.plots is not None and not args.plots.is_dir():
         raise GistSimError(f"{args.plots}: no such folder for the plots")
     result = evaluate.evaluate(
@@ -269,16 +270,6 @@ def _print_agreement(popular: ActionGist) -> None:
     for name, finger in info.fingers.items():
         distances = " ".join(str(d) for d in finger.distances)
         print(f"{name:<7} {finger.agreement:>9.0%}  {distances}")
-
-
-def _check_output(path: Path | None, suffixes: Sequence[str]) -> None:
-    """Fail before any work when the output cannot be written where asked."""
-    if path is None:
-        return
-    if path.suffix.lower() not in suffixes:
-        raise GistSimError(f"{path}: the output must end in {' or '.join(suffixes)}")
-    if not path.parent.is_dir():
-        raise GistSimError(f"{path}: folder {path.parent} does not exist")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

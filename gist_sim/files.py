@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from gist_sim.errors import GistSimError
@@ -35,4 +35,17 @@ def write_atomically(
     finally:
         if os.path.exists(temporary):
             os.unlink(temporary)
+    return path
+
+
+def check_output(path: str | Path | None, suffixes: str | Sequence[str]) -> Path | None:
+    """Fail before any work when an output cannot be written where asked (None passes through)."""
+    if path is None:
+        return None
+    path = Path(path)
+    allowed = (suffixes,) if isinstance(suffixes, str) else tuple(suffixes)
+    if path.suffix.lower() not in allowed:
+        raise GistSimError(f"{path}: the output must end in {' or '.join(allowed)}")
+    if not path.parent.is_dir():
+        raise GistSimError(f"{path}: folder {path.parent} does not exist; create it first")
     return path

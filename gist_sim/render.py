@@ -38,7 +38,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from gist_sim.errors import GistSimError
-from gist_sim.files import write_atomically
+from gist_sim.files import check_output, write_atomically
 from gist_sim.glove import FINGERS
 from gist_sim.plot import MOTION_COLOURS
 
@@ -305,16 +305,6 @@ def _camera(mj: Any, model: mujoco.MjModel, name: str | None) -> mujoco.MjvCamer
 # --------------------------------------------------------------------------- files
 
 
-def check_output_path(path: str | Path, suffix: str) -> Path:
-    """`path` if it ends in `suffix` and its folder exists; else a `GistSimError`."""
-    path = Path(path)
-    if path.suffix.lower() != suffix:
-        raise GistSimError(f"output {path} must end in {suffix}")
-    if not path.parent.is_dir():
-        raise GistSimError(f"folder {path.parent} does not exist; create it first")
-    return path
-
-
 def _check_image(frame: np.ndarray) -> np.ndarray:
     frame = np.asarray(frame)
     if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
@@ -324,7 +314,7 @@ def _check_image(frame: np.ndarray) -> np.ndarray:
 
 def save_png(frame: np.ndarray, path: str | Path) -> Path:
     """Write an RGB frame as PNG."""
-    path = check_output_path(path, ".png")
+    path = check_output(path, ".png")
     image = Image.fromarray(_check_image(frame))
     write_atomically(path, lambda temporary: image.save(temporary, format="PNG"))
     return path
@@ -338,7 +328,7 @@ def even_size(frame: np.ndarray) -> np.ndarray:
 
 def write_video(frames: Iterable[np.ndarray], path: str | Path, fps: float = 30.0) -> int:
     """Encode RGB frames (all one size) as an H.264 yuv420p MP4; returns the frame count."""
-    path = check_output_path(path, ".mp4")
+    path = check_output(path, ".mp4")
     if fps <= 0:
         raise GistSimError(f"fps must be positive, got {fps}")
     counted: list[int] = []

@@ -27,7 +27,7 @@ from gist_sim import gist as gists
 from gist_sim import glove
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
-from gist_sim.files import write_atomically
+from gist_sim.files import check_output, write_atomically
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
@@ -266,8 +266,8 @@ def replay(
         raise GistSimError(f"unknown baseline {baseline!r}: choose {', '.join(BASELINES)}")
     if baseline is not None and (refine or magnitudes is not None):
         raise GistSimError("--baseline replays joint angles: it takes no --magnitudes or --refine")
-    video_path = _checked_output(video, ".mp4")
-    json_out = _checked_output(json_path, ".json")
+    video_path = check_output(video, ".mp4")
+    json_out = check_output(json_path, ".json")
     wall: dict[str, float] = {}
 
     if isinstance(magnitudes, StepMagnitudes):
@@ -321,17 +321,6 @@ def replay(
         text = json.dumps(replayed.to_json(), indent=2) + "\n"
         write_atomically(json_out, lambda p: p.write_text(text))
     return replayed
-
-
-def _checked_output(path: str | Path | None, suffix: str) -> Path | None:
-    if path is None:
-        return None
-    path = Path(path)
-    if path.suffix.lower() != suffix:
-        raise GistSimError(f"{path}: the output must end in {suffix}")
-    if not path.parent.is_dir():
-        raise GistSimError(f"{path}: folder {path.parent} does not exist; create it first")
-    return path
 
 
 def _controls(
