@@ -131,25 +131,58 @@ def select_backend(candidates: Sequence[str], probe: Callable[[str], str | None]
     raise GistSimError(no_backend_message(reasons))
 
 
-def _bound_backend() -> str | None:
-    """The backend PyOpenGL is already bound to in this process (it cannot change), if any."""
+def platform_backends(platform_class: str) -> tuple[str, ...]:
+    """The backends a PyOpenGL platform class (by name) can serve.
+
+    PyOpenGL 3 has one class per platform (`EGLPlatform`, `OSMesaPlatform`, `GLXPlatform`);
+    PyOpenGL 4's `LinuxPlatform` serves EGL and GLX alike, choosing per context at run time.
+    """
+    name = platform_class.lower()
+    if "osmesa" in name:
+        return ("osmesa",)
+    if "egl" in name:
+        return ("egl",)
+    if name == "linuxplatform":
+        return ("egl", "glfw")
+    return ("glfw",)
+
+
+def bound_candidates(
+    candidates: Sequence[str], servable: Sequence[str], imported: Sequence[str] = ()
+) -> tuple[str, ...]:
+    """`candidates` narrowed to what an already loaded PyOpenGL platform can serve.
+
+    A backend whose mujoco context module is already imported comes first; when no candidate
+    can be served, the platform's own backend is the only choice (it cannot change).
+    """
+    usable = [backend for backend in candidates if backend in servable] or [servable[0]]
+    return tuple(sorted(usable, key=lambda backend: backend not in imported))
+
+
+def _bound_candidates(candidates: Sequence[str]) -> tuple[str, ...] | None:
+    """`bound_candidates` for this process, or None while PyOpenGL has no platform yet."""
     platform = getattr(sys.modules.get("OpenGL.platform"), "PLATFORM", None)
     if platform is None:
         return None
-    name = type(platform).__name__.lower()
-    return "egl" if "egl" in name else "osmesa" if "osmesa" in name else "glfw"
+    imported = [name for name, module in _CONTEXT_MODULES.items() if module in sys.modules]
+    return bound_candidates(candidates, platform_backends(type(platform).__name__), imported)
 
 
 def gl_backend() -> str:
     """The backend this process renders with: chosen once from `MUJOCO_GL`, then exported.
 
     Call it before anything imports mujoco with `MUJOCO_GL=egl` to get the OSMesa fallback;
-    with `MUJOCO_GL` unset the order of imports does not matter.
+    with `MUJOCO_GL` unset the order of imports does not matter. Once PyOpenGL has bound a
+    platform, only the backends it serves are tried (one of them is used without a probe).
     """
     global _backend
     if _backend is None:
-        bound = _bound_backend()
-        backend = bound or select_backend(backend_candidates(os.environ.get("MUJOCO_GL")))
+        candidates = backend_candidates(os.environ.get("MUJOCO_GL"))
+        bound = _bound_candidates(candidates)
+        if bound is not None and len(bound) == 1:
+            backend = bound[0]
+        else:
+            backend = select_backend(bound or candidates)
         if bound is None:
             os.environ.update(_gl_environment(backend, os.environ))
         _backend = backend

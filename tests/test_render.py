@@ -23,7 +23,9 @@ from gist_sim.render import (
     TimedSegment,
     TimelineStrip,
     backend_candidates,
+    bound_candidates,
     no_backend_message,
+    platform_backends,
     render_qpos_video,
     save_png,
     select_backend,
@@ -219,6 +221,28 @@ def test_selection_falls_back_and_names_the_packages_when_nothing_works():
     assert message == no_backend_message({"egl": "egl library missing", "osmesa": "osmesa library missing"})
 
 
+@pytest.mark.parametrize(
+    ("platform_class", "servable"),
+    [
+        ("EGLPlatform", ("egl",)),  # PyOpenGL 3
+        ("OSMesaPlatform", ("osmesa",)),  # PyOpenGL 3 and 4
+        ("GLXPlatform", ("glfw",)),  # PyOpenGL 3
+        ("LinuxPlatform", ("egl", "glfw")),  # PyOpenGL 4: GLX and EGL at run time
+    ],
+)
+def test_platform_classes_of_pyopengl_3_and_4(platform_class, servable):
+    assert platform_backends(platform_class) == servable
+
+
+def test_a_bound_platform_narrows_the_candidates():
+    linux = platform_backends("LinuxPlatform")
+    assert bound_candidates(("egl", "osmesa"), linux) == ("egl",)
+    assert bound_candidates(("egl", "osmesa"), ("osmesa",)) == ("osmesa",)
+    assert bound_candidates(("osmesa",), linux) == ("egl",)  # cannot change: the platform's own
+    assert bound_candidates(("glfw",), linux, imported=("egl",)) == ("glfw",)
+    assert bound_candidates(("egl", "glfw"), linux, imported=("glfw",)) == ("glfw", "egl")
+
+
 FALLBACK_SCRIPT = """
 {imports}
 model = mujoco.MjModel.from_xml_string(XML)
@@ -247,6 +271,21 @@ def test_broken_egl_falls_back_to_osmesa_in_a_fresh_process(mujoco_gl):
     backend, std = result.stdout.split()
     assert backend == "osmesa" and int(std) > 20
     assert result.stderr == ""  # the renderer left open was closed cleanly at exit
+
+
+def test_egl_bound_by_mujoco_gl_before_the_choice_renders_through_egl():
+    """`MUJOCO_GL=egl` set by hand and mujoco imported first (PyOpenGL 3 and 4 bind differently)."""
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(REPO_ROOT))
+    env.pop("PYOPENGL_PLATFORM", None)
+    script = f"XML = {BALL_XML!r}\n" + FALLBACK_SCRIPT.format(
+        imports="import mujoco\nimport mujoco.egl\nfrom gist_sim import render"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    backend, std = result.stdout.split()
+    assert backend == "egl" and int(std) > 20
 
 
 def test_egl_bound_before_the_choice_fails_with_advice():
