@@ -179,10 +179,7 @@ def gl_backend() -> str:
     if _backend is None:
         candidates = backend_candidates(os.environ.get("MUJOCO_GL"))
         bound = _bound_candidates(candidates)
-        if bound is not None and len(bound) == 1:
-            backend = bound[0]
-        else:
-            backend = select_backend(bound or candidates)
+        backend = bound[0] if bound is not None and len(bound) == 1 else select_backend(bound or candidates)
         if bound is None:
             os.environ.update(_gl_environment(backend, os.environ))
         _backend = backend
