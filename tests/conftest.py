@@ -17,7 +17,6 @@ from hypothesis.configuration import set_hypothesis_home_dir  # noqa: E402
 
 from gist_sim.paths import shared_dir  # noqa: E402
 
-
 settings.register_profile("gist-sim", database=None)
 settings.load_profile("gist-sim")
 #: hypothesis caches constants under its home folder (default: ./.hypothesis) from collection on
