@@ -52,6 +52,7 @@ from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import HAND_XML, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.provenance import software_versions
 from gist_sim.replay import REFINED_DIR, Trial, load_trial
 from gist_sim.scene import Scene, SceneVariation, build, cap_spec
 from gist_sim.scene import load as load_scene
@@ -830,6 +831,7 @@ class CapRefinement:
             "budget": result.settings.budget,
             "wall_time_s": self.wall_time_s,
             "seed": self.seed,
+            "versions": software_versions(),
             "method": "leave-one-out screen + line search on the gain + CMA-ES (gist_sim.refine)",
             "notes": list(result.notes),
             "history": [e.to_dict() for e in result.history],

@@ -7,9 +7,10 @@
     python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
 
 Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
-replay executes), starting from the default magnitudes, and writes data/refined/capN.json
-(magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed). Other hands
-(--hand-xml) and sizes (--cap-diameter) get their own file names beside it.
+replay executes), starting from the default magnitudes, and writes out/refined/capN.json
+(magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed, versions), or
+into --out-dir. Only --update-committed rewrites the committed data/refined/capN.json that the
+replay reads. Other hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
 """
 
 from __future__ import annotations
@@ -31,6 +32,21 @@ from gist_sim.refine import (
     save_refined,
 )
 from gist_sim.replay import REFINED_DIR
+
+#: where refined files go unless --out-dir or --update-committed says otherwise (git ignores out/)
+DEFAULT_OUT_DIR = Path("out") / "refined"
+
+
+def output_folder(out_dir: Path | None, update_committed: bool) -> Path:
+    """The folder to write: the committed records only on request, else --out-dir or out/refined."""
+    if update_committed:
+        return REFINED_DIR
+    if out_dir is None:
+        DEFAULT_OUT_DIR.mkdir(parents=True, exist_ok=True)
+        return DEFAULT_OUT_DIR
+    if not out_dir.is_dir():
+        raise GistSimError(f"{out_dir} does not exist; create it first or leave out --out-dir")
+    return out_dir
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -56,9 +72,11 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--robust", type=int, default=DEFAULT_ROBUST_COPIES, metavar="K",
                    help=f"verify each hit on K perturbed scenes, which must all end within 90 +- 10 "
                         f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
-    p.add_argument(
-        "--out-dir", type=Path, default=REFINED_DIR, help="where the refined files go (default data/refined)"
-    )
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--out-dir", type=Path, metavar="DIR",
+                       help=f"an existing folder for the refined files (default {DEFAULT_OUT_DIR}, created)")
+    where.add_argument("--update-committed", action="store_true",
+                       help="rewrite the committed data/refined/ (the replay reads it)")  # fmt: skip
     p.add_argument(
         "--json", metavar="OUT.json", help="also write the per-cap results (replay keys + history)"
     )
@@ -75,8 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             raise GistSimError(
                 f"{args.json}: folder {Path(args.json).parent} does not exist; create it first"
             )
-        if not args.out_dir.is_dir():
-            raise GistSimError(f"{args.out_dir} does not exist; create it first or pass --out-dir")
+        out_dir = output_folder(args.out_dir, args.update_committed)
         settings = RefineSettings(budget=args.budget, seed=args.seed)
         results, records, searches = [], [], {}
         for cap in args.cap:
@@ -95,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall"
             )
         for name, record in records:
-            print(f"wrote {save_refined(record, args.out_dir / name)}")
+            print(f"wrote {save_refined(record, out_dir / name)}")
         if args.json is not None:
             Path(args.json).write_text(json.dumps({"caps": results}, indent=1) + "\n")
             print(f"wrote {args.json}")

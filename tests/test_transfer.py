@@ -1,6 +1,7 @@
-"""Gist-to-robot transfer regressions: the committed magnitudes turn every cap by 90 +- 5 degrees,
-replays are deterministic, the robot's joint motion reads back as the executed gist, the
-Menagerie hand runs the same policy, and the joint-replay baseline and the script behave."""
+"""Gist-to-robot transfer regressions: the committed policies reproduce their records and their
+perturbed verification, replays are deterministic, the robot's joint motion reads back as the
+executed gist, the Menagerie hand runs the same policy, and the joint-replay baseline and the
+script behave."""
 
 from __future__ import annotations
 
@@ -21,20 +22,52 @@ from gist_sim.baseline import SHADOW_JOINTS, joint_replay_controls, shadow_joint
 from gist_sim.gist import ActionGist, FingerGist, GistParams, extract_finger, runs
 from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT
-from gist_sim.policy import StepMagnitudes, build_controls, joints_to_glove, scene_controls
+from gist_sim.policy import PolicyTiming, StepMagnitudes, build_controls, joints_to_glove, scene_controls
+from gist_sim.refine import (
+    COPY_SEED_OFFSET,
+    DEFAULT_ROBUST_COPIES,
+    PERTURBATIONS,
+    load_refined,
+    recorded_trial,
+)
 from gist_sim.sim import rollout
 
 QUIET = {"progress": False, "notify": lambda message: None}
 
 
+#: How closely a replay must reproduce the rotation its refined record states. The committed
+#: records moved by at most 8e-4 deg from MuJoCo 3.x to 4.1; a change beyond this band is a
+#: change of the code or of the physics, and the record's `versions` say what it was made with.
+REPRODUCTION_TOLERANCE_DEG = 0.5
+#: The refiner's acceptance band on its perturbed copies (gist_sim.refine, verify step).
+COPY_WINDOW_DEG = 10.0
+
+
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
-def test_committed_magnitudes_turn_the_cap_by_90_degrees(cap: int) -> None:
-    assert replay.refined_path(cap).is_file(), "scripts/refine_gist.py --cap all writes data/refined"
+def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -> None:
+    """The record's claim, checked where it has margin: the nominal replay reproduces the
+    recorded rotation (which met 90 +- 5), and the perturbed copies the refiner accepted it on
+    (friction, thread friction, kp, mount) again all end within 90 +- 10 with the cap held."""
+    path = replay.refined_path(cap)
+    assert path.is_file(), "scripts/refine_gist.py --cap all --update-committed writes data/refined"
+    refined = load_refined(path)
+    record = refined.record
+    assert record["converged"] and record["robust"] and record["within_tolerance"]
+    assert set(record["versions"]) >= {"python", "mujoco", "numpy", "gist-sim"}
     result = replay.replay(cap=cap, **QUIET)
     assert result.magnitudes is not None and result.magnitudes.source.endswith(f"cap{cap}.json")
-    assert abs(result.rotation_deg - replay.TARGET_DEG) <= replay.TOLERANCE_DEG, result.report()
-    assert result.within_tolerance
+    drift = result.rotation_deg - record["rotation_deg"]
+    assert abs(drift) <= REPRODUCTION_TOLERANCE_DEG, f"{drift:+.3f} deg off the record {record['versions']}"
     assert len(result.rotation.holding) >= 2, result.report()
+
+    trial, timing = recorded_trial(record), PolicyTiming(**record["timing"])
+    copies = PERTURBATIONS.sample(DEFAULT_ROBUST_COPIES, COPY_SEED_OFFSET + record["seed"], antithetic=True)
+    for variation in copies:
+        copy_scene = scenes.build(scenes.cap_spec(cap), None, variation, refined.grasp)
+        turned = rollout(copy_scene, scene_controls(copy_scene, trial.executed, refined.magnitudes, timing))
+        error_deg = turned.rotation_deg - replay.TARGET_DEG
+        assert abs(error_deg) <= COPY_WINDOW_DEG, (variation, turned.rotation_deg)
+        assert len(turned.holding) >= 2, (variation, turned.holding)
 
 
 def test_the_same_inputs_give_the_same_angle() -> None:
