@@ -1,13 +1,92 @@
-"""Writing output files so that a failure never leaves half a file behind."""
+"""Writing output files safely: never over an input, never half a file, no litter after a kill.
+
+- `check_outputs(outputs, inputs)` runs before any work: every output must have an allowed
+  suffix, lie in an existing folder, not be a folder itself, not be written twice, and not
+  be one of the command's inputs (the same file by (st_dev, st_ino), so symlinks and hard
+  links are caught too).
+- `write_atomically(path, write)` lets `write` fill a hidden temporary file beside `path`,
+  named `.<name>.gist-sim-tmp-<pid>-<random><suffix>`, then renames it into place. The
+  temporary file is removed on any failure, on Ctrl-C and, under `terminate_cleanly()`
+  (which `gist_sim.cli.run_cli` installs), on SIGTERM; one left by a SIGKILLed run is
+  removed by the next write beside it once its process is gone (`remove_stale_temporaries`).
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
+import signal
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
+from types import FrameType
 
 from gist_sim.errors import GistSimError
+
+#: What every temporary file's name contains, between the target's name and the writer's pid.
+TEMP_MARK = ".gist-sim-tmp-"
+_TEMP_NAME = re.compile(r"^\.(?P<target>.+)" + re.escape(TEMP_MARK) + r"(?P<pid>\d+)-")
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: unwinds like Ctrl-C so that `finally` blocks remove temporary files."""
+
+
+@contextlib.contextmanager
+def terminate_cleanly() -> Iterator[None]:
+    """Within this block SIGTERM raises `Terminated` (main thread only; elsewhere a no-op)."""
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Terminated(signum)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: signals cannot be handled here
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def temporary_name(path: Path) -> str:
+    """The prefix of `path`'s temporary files written by this process."""
+    return f".{path.name}{TEMP_MARK}{os.getpid()}-"
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: str | Path) -> list[Path]:
+    """Delete temporary files of `path` left by writers that no longer run; returns them."""
+    path = Path(path)
+    removed = []
+    try:
+        candidates = list(path.parent.glob(f".{glob_escape(path.name)}{TEMP_MARK}*"))
+    except OSError:
+        return []
+    for candidate in candidates:
+        match = _TEMP_NAME.match(candidate.name)
+        if match is None or match["target"] != path.name or _process_alive(int(match["pid"])):
+            continue
+        with contextlib.suppress(OSError):
+            candidate.unlink()
+            removed.append(candidate)
+    return removed
+
+
+def glob_escape(name: str) -> str:
+    """`name` with glob metacharacters made literal."""
+    return re.sub(r"([*?\[])", r"[\1]", name)
 
 
 def write_atomically(
@@ -16,36 +95,117 @@ def write_atomically(
     """Let `write` fill a temporary file beside `path`, then rename it into place.
 
     The file gets the permissions a plain `open()` would give it (0666 less the umask), and
-    an OSError becomes a one-line `error_type` naming the path.
+    an OSError becomes a one-line `error_type` naming the path. Stale temporaries of `path`
+    from killed runs are removed first.
     """
     path = Path(path)
+    remove_stale_temporaries(path)
+    temporary: str | None = None
     try:
-        fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    except OSError as error:
-        raise error_type(f"cannot write {path}: {error.strerror}") from None
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
+        fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=temporary_name(path), suffix=path.suffix)
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
         write(Path(temporary))
         os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, path)
     except OSError as error:
-        raise error_type(f"cannot write {path}: {error.strerror}") from None
+        raise error_type(f"cannot write {path}: {error.strerror or error}") from None
     finally:
-        if os.path.exists(temporary):
+        if temporary is not None and os.path.lexists(temporary):
             os.unlink(temporary)
     return path
 
 
-def check_output(path: str | Path | None, suffixes: str | Sequence[str]) -> Path | None:
-    """Fail before any work when an output cannot be written where asked (None passes through)."""
-    if path is None:
-        return None
-    path = Path(path)
+def write_text(path: str | Path, text: str) -> Path:
+    """Write `text` (UTF-8) to `path` atomically."""
+    return write_atomically(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+
+
+def folder_files(folder: str | Path) -> list[Path]:
+    """The files directly in `folder` (none if it is not a folder): a folder input's contents."""
+    folder = Path(folder)
+    return sorted(p for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
+
+
+def check_outputs(
+    outputs: Mapping[str, tuple[str | Path | None, str | Sequence[str]]],
+    inputs: Iterable[str | Path | None] = (),
+) -> dict[str, Path | None]:
+    """Fail before any work if an output cannot be written where asked or would replace an input.
+
+    `outputs` maps an option's name (for the message, e.g. "--json") to (path or None, allowed
+    suffixes; "/" for a folder). Returns the same keys with `Path`s (None passes through).
+    """
+    inputs = [Path(p) for p in inputs if p is not None]
+    checked: dict[str, Path | None] = {}
+    seen: dict[tuple[int, int] | str, str] = {}
+    for option, (path, suffixes) in outputs.items():
+        if path is None:
+            checked[option] = None
+            continue
+        path = Path(path)
+        if suffixes == "/":
+            _check_folder(option, path)
+        else:
+            _check_file(option, path, suffixes, inputs)
+        key = _identity(path)
+        if key in seen:
+            raise GistSimError(f"{option} {path} is also {seen[key]}: give each output its own path")
+        seen[key] = option
+        checked[option] = path
+    return checked
+
+
+def check_output(path: str | Path | None, suffixes: str | Sequence[str], *inputs: str | Path) -> Path | None:
+    """`check_outputs` for a single output file (None passes through)."""
+    return check_outputs({"output": (path, suffixes)}, inputs)["output"]
+
+
+def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: list[Path]) -> None:
     allowed = (suffixes,) if isinstance(suffixes, str) else tuple(suffixes)
+    name = "" if option == "output" else f"{option} "
     if path.suffix.lower() not in allowed:
-        raise GistSimError(f"{path}: the output must end in {' or '.join(allowed)}")
+        raise GistSimError(f"{name}{path}: the output must end in {' or '.join(allowed)}")
+    if path.is_dir():
+        raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
     if not path.parent.is_dir():
-        raise GistSimError(f"{path}: folder {path.parent} does not exist; create it first")
-    return path
+        raise GistSimError(f"{name}{path}: folder {path.parent} does not exist; create it first")
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise GistSimError(f"{name}{path}: folder {path.parent} is not writable; choose another output")
+    _refuse_input(f"{name}{path}", path, inputs)
+
+
+def _check_folder(option: str, path: Path) -> None:
+    if not path.is_dir():
+        what = "is a file" if path.exists() else "does not exist"
+        raise GistSimError(f"{option} {path} {what}: give an existing folder (create it first)")
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise GistSimError(f"{option} {path}: folder is not writable; choose another")
+
+
+def _refuse_input(label: str, path: Path, inputs: Sequence[Path]) -> None:
+    if not os.path.lexists(path):
+        return
+    for source in inputs:
+        if _same_file(path, source):
+            raise GistSimError(
+                f"{label} is the input {source}: writing it would destroy the input; choose another output"
+            )
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    """The same file by (st_dev, st_ino) (symlinks followed, hard links caught), or the same path."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one does not exist (or a dangling link): compare the paths
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def _identity(path: Path) -> tuple[int, int] | str:
+    """What makes two outputs the same: the existing file's (st_dev, st_ino), else the real path."""
+    try:
+        st = os.stat(path)
+        return (st.st_dev, st.st_ino)
+    except OSError:
+        return os.path.realpath(path)
