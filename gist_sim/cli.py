@@ -1,20 +1,24 @@
 """`gist-sim`: the command line. Each subcommand parses its arguments and calls the package.
 
-A `GistSimError` (bad input, unstable simulation, missing renderer) is printed as one line
-on stderr with exit status 2; nothing is written on failure.
+Every failure reaches the user as one line on stderr with exit status 2: a bad argument
+(`ArgumentParser`, which the scripts in scripts/ use too), a `GistSimError` (bad input,
+unstable simulation, missing renderer) or an OSError (`run_cli`). Outputs are checked before
+any work (`gist_sim.files.check_outputs`: never over an input) and nothing is written on failure.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import traceback
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_output
+from gist_sim.files import Terminated, check_output, check_outputs, terminate_cleanly
 
 if TYPE_CHECKING:
     from gist_sim.gist import ActionGist
@@ -43,8 +47,19 @@ def cap_selection(text: str) -> list[int]:
     raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors for `gist-sim` and every script; `--help` stays full.
+
+    `prog: error: <argparse's message> (see prog --help)` on stderr, exit status 2. Its
+    subcommand parsers are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
         prog="gist-sim",
         description="Data-glove action gists transferred to a simulated Shadow hand.",
     )
@@ -56,22 +71,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def run_cli(run: Callable[[], int]) -> int:
-    """Run a command body, turning a `GistSimError` into one line on stderr and status 2.
+#: Set this environment variable to get the traceback of an unexpected error (a bug).
+TRACEBACK_VARIABLE = "GIST_SIM_TRACEBACK"
 
-    Warnings (e.g. a glove recording with repeated frames) are printed as one line each.
+
+def run_cli(run: Callable[[], int]) -> int:
+    """Run a command body; every failure becomes one line on stderr and status 2.
+
+    `GistSimError` and OSError are printed as they are; any other exception is a bug, named
+    in one line with the hint to rerun with GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
+    SIGTERM 143, both after the temporary files being written are removed. Warnings (e.g. a
+    glove recording with repeated frames) are printed as one line each.
     """
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), terminate_cleanly():
         warnings.simplefilter("always")
         warnings.showwarning = _print_warning
         try:
             return run()
         except GistSimError as error:
-            print(f"error: {error}", file=sys.stderr)
-            return 2
+            return _fail(str(error))
+        except OSError as error:
+            where = f"{error.filename}: " if error.filename else ""
+            return _fail(f"{where}{error.strerror or error}")
         except KeyboardInterrupt:
             print("interrupted", file=sys.stderr)
             return 130
+        except Terminated:
+            print("terminated", file=sys.stderr)
+            return 143
+        except Exception as error:  # noqa: BLE001 - a bug: still one line, the traceback on request
+            if os.environ.get(TRACEBACK_VARIABLE):
+                traceback.print_exc()
+            return _fail(
+                f"unexpected {type(error).__name__}: {error} (a bug: rerun with {TRACEBACK_VARIABLE}=1 "
+                "and report the traceback)"
+            )
+
+
+def _fail(message: str) -> int:
+    print(f"error: {' '.join(message.split())}", file=sys.stderr)
+    return 2
 
 
 def _print_warning(message: Warning | str, *_: object, **__: object) -> None:
@@ -92,7 +131,7 @@ def _add_render_arguments(p: argparse.ArgumentParser) -> None:
 def _run_render(args: argparse.Namespace) -> int:
     from gist_sim import render
 
-    output = check_output(args.output, ".png")
+    output = check_output(args.output, ".png", *filter(None, [args.hand_xml]))
     backend = render.gl_backend()  # before mujoco is imported, so that OSMesa can stand in
     from gist_sim import scene
 
@@ -132,7 +171,7 @@ def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
     from gist_sim.gist import extract
 
-    check_output(args.output, (".json",))
+    check_outputs({"output": (args.output, ".json")}, [args.file, args.map])
     recording = glove.load(
         args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
     )
@@ -172,7 +211,7 @@ def _add_consensus_arguments(p: argparse.ArgumentParser) -> None:
 def _run_consensus(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist, consensus
 
-    check_output(args.output, (".json",))
+    check_outputs({"output": (args.output, ".json")}, args.gists)
     gists = [ActionGist.load(path) for path in args.gists]
     try:
         popular = consensus(gists)
@@ -197,7 +236,7 @@ def _run_plot(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist
     from gist_sim.plot import plot_gists
 
-    check_output(args.output, (".png",))
+    check_outputs({"output": (args.output, ".png")}, args.gists)
     if args.title is not None and len(args.title) != len(args.gists):
         raise GistSimError(f"{len(args.title)} --title for {len(args.gists)} gists; give one each")
     gists = [ActionGist.load(path) for path in args.gists]
@@ -229,9 +268,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from gist_sim import evaluate
     from gist_sim.paths import shared_dir
 
-    check_output(args.json, (".json",))
-    if args.plots is not None and not args.plots.is_dir():
-        raise GistSimError(f"{args.plots}: no such folder for the plots")
+    read = sorted(args.directory.iterdir()) if args.directory.is_dir() else [args.directory]
+    check_outputs({"--json": (args.json, ".json"), "--plots": (args.plots, "/")}, read)
     result = evaluate.evaluate(
         args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True
     )
@@ -273,6 +311,7 @@ def _print_agreement(popular: ActionGist) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """`gist-sim COMMAND ...`: parse, then run the command under `run_cli`."""
     args = build_parser().parse_args(argv)
     return run_cli(lambda: args.run(args))
 
