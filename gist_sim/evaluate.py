@@ -31,6 +31,7 @@ from scipy.ndimage import uniform_filter1d
 from gist_sim import demo, gist, glove
 from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically, write_text
 
 BOUNDARY_MARGIN = 10
 F1_OVERLAPS: tuple[float, ...] = (0.10, 0.25, 0.50)
@@ -745,17 +746,7 @@ SIGMA_SWEEP: tuple[float, ...] = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.
 
 def save_json(evaluation: Evaluation, path: str | Path) -> Path:
     """Write the evaluation JSON atomically."""
-    path = Path(path)
-    text = json.dumps(evaluation.to_json(), indent=1, default=_json_default) + "\n"
-    temporary = path.with_name(path.name + ".part")
-    try:
-        temporary.write_text(text, encoding="utf-8")
-        temporary.replace(path)
-    except OSError as error:
-        raise GistSimError(f"{path}: cannot write ({error.strerror})") from None
-    finally:
-        temporary.unlink(missing_ok=True)
-    return path
+    return write_text(path, json.dumps(evaluation.to_json(), indent=1, default=_json_default) + "\n")
 
 
 def _json_default(value: object) -> object:
@@ -810,7 +801,7 @@ def plot_sweeps(evaluation: Evaluation, out_dir: str | Path) -> list[Path]:
         for ax in axes:
             ax.grid(alpha=0.3)
         path = out_dir / f"eval_{parameter.removesuffix('_counts').removesuffix('_deg')}.png"
-        fig.savefig(path, dpi=110)
+        write_atomically(path, lambda temporary, fig=fig: fig.savefig(temporary, dpi=110, format="png"))
         plt.close(fig)
         written.append(path)
     return written

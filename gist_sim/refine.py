@@ -1116,7 +1116,6 @@ def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:
         ax.axis("off")
     axes.flat[0].legend(loc="lower right", fontsize=8, ncol=2)
     fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
+    path = write_atomically(path, lambda temporary: fig.savefig(temporary, dpi=110, format="png"))
     plt.close(fig)
     return path

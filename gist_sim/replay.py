@@ -27,7 +27,7 @@ from gist_sim import gist as gists
 from gist_sim import glove
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_output, write_atomically
+from gist_sim.files import check_outputs, write_text
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
@@ -121,9 +121,14 @@ class Trial:
 DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 4}
 
 
+def demo_path(cap: int, demo: str | Path | None = None) -> Path:
+    """The recording `demo`, else cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]`."""
+    return Path(demo) if demo is not None else demos.bundled_demo(cap, DEFAULT_TRIALS.get(cap, 1))
+
+
 def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None) -> Trial:
     """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window."""
-    path = Path(demo) if demo is not None else demos.bundled_demo(cap, DEFAULT_TRIALS.get(cap, 1))
+    path = demo_path(cap, demo)
     if not path.is_file():
         raise GistSimError(f"demonstration {path} not found: pass an existing recording to --demo")
     has_truth = demos.truth_path(path).is_file()
@@ -266,8 +271,6 @@ def replay(
         raise GistSimError(f"unknown baseline {baseline!r}: choose {', '.join(BASELINES)}")
     if baseline is not None and (refine or magnitudes is not None):
         raise GistSimError("--baseline replays joint angles: it takes no --magnitudes or --refine")
-    video_path = check_output(video, ".mp4")
-    json_out = check_output(json_path, ".json")
     wall: dict[str, float] = {}
 
     if isinstance(magnitudes, StepMagnitudes):
@@ -277,6 +280,11 @@ def replay(
     else:
         choice = choose_magnitudes(cap, magnitudes)
     timing = timing or choice.timing or DEFAULT_TIMING
+    played = demo_path(cap, demo if demo is not None else choice.demo)
+    read = [played, demos.truth_path(played), hand_xml, refined_path(cap),
+            None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
+    outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
+    video_path, json_out = outputs["--video"], outputs["--json"]
 
     clock = time.perf_counter()
     scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)
@@ -318,8 +326,7 @@ def replay(
         wall["video"] = time.perf_counter() - clock
         replayed.video = video_path
     if json_out is not None:
-        text = json.dumps(replayed.to_json(), indent=2) + "\n"
-        write_atomically(json_out, lambda p: p.write_text(text))
+        write_text(json_out, json.dumps(replayed.to_json(), indent=2) + "\n")
     return replayed
 
 

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_text
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import (
     FINGER_CODES,
@@ -679,8 +680,7 @@ def write_scene_files(directory: Path = SCENES_DIR, hand_xml: str | Path | None 
             "hand; do not edit.\n     View: python -m mujoco.viewer --mjcf "
             f"scenes/bottle_caps/cap{number}.xml (load key '{PREGRASP_KEY}' for the pre-grasp). -->\n"
         )
-        path.write_text(header + text)
-        written.append(path)
+        written.append(write_text(path, header + text))
     return written
 
 

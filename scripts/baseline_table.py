@@ -9,14 +9,12 @@ same pre-grasp.
 
 from __future__ import annotations
 
-import argparse
-
-from gist_sim.cli import run_cli
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.replay import baseline_table
 
 
-def main() -> int:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+def main(argv: list[str] | None = None) -> int:
+    ArgumentParser(description=__doc__.splitlines()[0]).parse_args(argv)
     return run_cli(lambda: print(baseline_table()) or 0)
 
 

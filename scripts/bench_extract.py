@@ -15,12 +15,12 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 
-import argparse  # noqa: E402
 import time  # noqa: E402
 import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from gist_sim.cli import ArgumentParser, run_cli  # noqa: E402
 from gist_sim.gist import extract, reference_finger  # noqa: E402
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording  # noqa: E402
 
@@ -61,8 +61,8 @@ def peak_bytes(recording: GloveRecording, sigma: float) -> int:
     return peak
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main() -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=540_000, help="frames for the speed test")
     parser.add_argument("--reference-frames", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=0)
@@ -93,7 +93,8 @@ def main() -> None:
     for n, peak in zip(sizes, peaks, strict=True):
         print(f"peak memory, {n} frames, sigma 20: {peak / 2**20:.1f} MiB ({peak / n:.0f} B/frame)")
     print(f"memory ratio for 10x the frames: {peaks[1] / peaks[0]:.2f} (linear: about 10)")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

@@ -7,13 +7,13 @@ Usage: python scripts/bench_hand.py [--steps N] [--seed S]
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.paths import HAND_XML, shared_dir
 
 
@@ -33,8 +33,8 @@ def steps_per_second(model: mujoco.MjModel, steps: int, seed: int | None) -> tup
     return steps / (time.perf_counter() - start), contacts / steps
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main() -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="mj_step calls per workload")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random controls")
     args = parser.parse_args()
@@ -49,7 +49,8 @@ def main() -> None:
         for workload, seed in (("rest", None), ("random controls", args.seed)):
             rate, contacts = steps_per_second(model, args.steps, seed)
             print(f"{name:<10} {workload:<16} {rate:>9.0f} {contacts:>9.2f}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

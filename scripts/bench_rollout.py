@@ -16,7 +16,6 @@ Each figure is the best of --repeat runs (the machine is shared). Usage:
 
 from __future__ import annotations
 
-import argparse
 import os
 import time
 from collections.abc import Callable
@@ -24,6 +23,7 @@ from collections.abc import Callable
 import mujoco
 
 from gist_sim import replay, scene
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.policy import scene_controls
 from gist_sim.sim import Simulator
 
@@ -38,8 +38,8 @@ def best_of(repeat: int, work: Callable[[], object], clock: Callable[[], float] 
     return min(times)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main() -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure; the best counts (default 5)")
     parser.add_argument(
         "--batch", type=int, default=8, help="rollouts per batch for thread scaling (default 8)"
@@ -86,7 +86,8 @@ def main() -> None:
         w = best.wall_s
         row = f"{w['load']:>14.3f}  {w['extract']:>7.3f}  {w['simulate']:>8.3f}  {best.wall_time_s:>5.3f}"
         print(f"{cap:>31}  {row}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

@@ -5,8 +5,7 @@ Target: >= 10,000 steps/s for the project hand and not slower than the Menagerie
 
 from __future__ import annotations
 
-import argparse
-
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.paths import shared_dir
 from gist_sim.scene import CAPS, load, step_rate
 
@@ -14,7 +13,7 @@ TARGET = 10_000.0
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000, help="mj_step calls per timing (default 5000)")
     parser.add_argument("--repeats", type=int, default=3, help="timings per scene; the best counts")
     args = parser.parse_args()
@@ -39,4 +38,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_cli(main))

@@ -15,11 +15,11 @@ Rollout cost against raw mj_step and the thread scaling are in scripts/bench_rol
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineSettings, load_refined, refine_cap, robustness
 from gist_sim.replay import refined_path
 
@@ -30,8 +30,8 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main() -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
     args = parser.parse_args()
@@ -77,7 +77,8 @@ def main() -> None:
         )
         state = "same magnitudes" if same else "DIFFERENT (or missing): re-run scripts/refine_gist.py"
         print(f"   cap {cap}: {state}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

@@ -6,31 +6,41 @@ version without them.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 from gist_sim import evaluate
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMOS_DIR
+from gist_sim.files import check_outputs, folder_files, write_text
 from gist_sim.paths import REPO_ROOT, shared_dir
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__)
     parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
     parser.add_argument("--out", default=str(REPO_ROOT / "docs"), help="folder for the PNGs")
     docs = REPO_ROOT / "docs"
     parser.add_argument("--json", default=str(docs / "eval_results.json"), help="JSON output")
     parser.add_argument("--markdown", default=str(docs / "eval_results.md"), help="table output")
-    args = parser.parse_args()
-    result = evaluate.evaluate(args.demos, shared=shared_dir(), sweeps=True, progress=True)
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    evaluate.save_json(result, args.json)
-    Path(args.markdown).write_text(result.markdown(), encoding="utf-8")
-    for path in evaluate.plot_sweeps(result, args.out):
-        print(f"wrote {path}")
-    print(f"wrote {evaluate.plot_fig5(evaluate.load_demos(args.demos), Path(args.out) / 'demos_fig5.png')}")
-    print(result.markdown())
+    args = parser.parse_args(argv)
+
+    def run() -> int:
+        check_outputs(
+            {"--out": (args.out, "/"), "--json": (args.json, ".json"), "--markdown": (args.markdown, ".md")},
+            folder_files(args.demos),
+        )
+        result = evaluate.evaluate(args.demos, shared=shared_dir(), sweeps=True, progress=True)
+        evaluate.save_json(result, args.json)
+        write_text(args.markdown, result.markdown())
+        for path in evaluate.plot_sweeps(result, args.out):
+            print(f"wrote {path}")
+        figure = evaluate.plot_fig5(evaluate.load_demos(args.demos), Path(args.out) / "demos_fig5.png")
+        print(f"wrote {figure}")
+        print(result.markdown())
+        return 0
+
+    return run_cli(run)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -5,21 +5,27 @@ The files are seeded and reproducible bit for bit; tests/test_demo.py regenerate
 
 from __future__ import annotations
 
-import argparse
-
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMO_SEED, DEMOS_DIR, write_demos
+from gist_sim.files import check_outputs
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__)
     parser.add_argument("--out", default=str(DEMOS_DIR), help="output folder (default: %(default)s)")
     parser.add_argument("--caps", type=int, nargs="+", default=[1, 2, 3, 4], help="caps 1-4")
     parser.add_argument("--trials", type=int, default=5, help="trials per cap (default: %(default)s)")
     parser.add_argument("--seed", type=int, default=DEMO_SEED, help="seed (default: %(default)s)")
-    args = parser.parse_args()
-    written = write_demos(args.out, caps=args.caps, trials=args.trials, seed=args.seed)
-    print(f"wrote {len(written)} files to {args.out}")
+    args = parser.parse_args(argv)
+
+    def run() -> int:
+        check_outputs({"--out": (args.out, "/")})
+        written = write_demos(args.out, caps=args.caps, trials=args.trials, seed=args.seed)
+        print(f"wrote {len(written)} files to {args.out}")
+        return 0
+
+    return run_cli(run)
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

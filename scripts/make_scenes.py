@@ -6,20 +6,27 @@ tests/test_scene.py fails while the committed files are out of date.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
-from gist_sim.paths import SCENES_DIR
-from gist_sim.scene import write_scene_files
+from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.files import check_outputs
+from gist_sim.paths import HAND_XML, SCENES_DIR
+from gist_sim.scene import CAPS, write_scene_files
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out-dir", type=Path, default=SCENES_DIR, help="folder for capN.xml")
-    args = parser.parse_args()
-    for path in write_scene_files(args.out_dir):
-        print(f"wrote {path}")
-    return 0
+    args = parser.parse_args(argv)
+
+    def run() -> int:
+        scenes = {f"scene {n}": (args.out_dir / f"cap{n}.xml", ".xml") for n in CAPS}
+        check_outputs({"--out-dir": (args.out_dir, "/")} | scenes, [HAND_XML])
+        for path in write_scene_files(args.out_dir):
+            print(f"wrote {path}")
+        return 0
+
+    return run_cli(run)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,13 @@ The recording is read from the shared folder (never part of the project); one pa
 
 from __future__ import annotations
 
-import argparse
 import sys
 import warnings
 from pathlib import Path
 
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.errors import GistSimError
+from gist_sim.files import check_outputs
 from gist_sim.gist import extract
 from gist_sim.glove import load
 from gist_sim.paths import REPO_ROOT, shared_dir
@@ -22,39 +23,44 @@ from gist_sim.plot import plot_gists
 DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
 
 
+def annotation_path(recording: Path) -> Path:
+    """The DB-KS `_annot-.txt` file beside `r_*.txt`."""
+    return recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
+
+
 def annotation(recording: Path) -> list[tuple[str, int]]:
-    """DB-KS phases (name, 0-based first frame) from the `_annot-.txt` file beside `r_*.txt`."""
-    path = recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
+    """DB-KS phases (name, 0-based first frame) from the annotation file beside the recording."""
+    path = annotation_path(recording)
     if not path.is_file():
         return []
     rows = [line.split() for line in path.read_text().splitlines()]
     return [(r[2].lstrip("."), int(r[0]) - 1) for r in rows if len(r) == 3 and r[0].isdigit()]
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared")
     parser.add_argument("--format", default="dbks", help="glove format (default: dbks)")
     parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0])
     parser.add_argument("-o", "--output", type=Path, default=REPO_ROOT / "docs" / "gist_dbks.png")
-    args = parser.parse_args()
-    shared = shared_dir()
-    if shared is None:
-        print("error: ../shared is absent; this script draws a recording from it", file=sys.stderr)
-        return 2
-    try:
+    args = parser.parse_args(argv)
+
+    def run() -> int:
+        shared = shared_dir()
+        if shared is None:
+            raise GistSimError("../shared is absent; this script draws a recording from it")
+        source = shared / args.recording
+        check_outputs({"output": (args.output, ".png")}, [source, annotation_path(source)])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            recording = load(shared / args.recording, format=args.format)
+            recording = load(source, format=args.format)
         gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
-        name = Path(args.recording).name
-        titles = [f"{name}, sigma {s:g}" for s in args.sigma]
-        plot_gists(gists, args.output, titles=titles, phases=annotation(shared / args.recording))
-    except GistSimError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    print(f"wrote {args.output}")
-    return 0
+        titles = [f"{source.name}, sigma {s:g}" for s in args.sigma]
+        plot_gists(gists, args.output, titles=titles, phases=annotation(source))
+        print(f"wrote {args.output}")
+        return 0
+
+    return run_cli(run)
 
 
 if __name__ == "__main__":

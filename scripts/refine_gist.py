@@ -19,9 +19,9 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import cap_selection, run_cli
-from gist_sim.demo import bundled_demo
-from gist_sim.errors import GistSimError
+from gist_sim.cli import ArgumentParser, cap_selection, run_cli
+from gist_sim.demo import bundled_demo, truth_path
+from gist_sim.files import check_outputs, write_text
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     RefineSettings,
@@ -30,12 +30,12 @@ from gist_sim.refine import (
     refined_name,
     save_refined,
 )
-from gist_sim.replay import REFINED_DIR
+from gist_sim.replay import REFINED_DIR, demo_path
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument(
         "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
@@ -71,20 +71,21 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        if args.json is not None and not Path(args.json).parent.is_dir():
-            raise GistSimError(
-                f"{args.json}: folder {Path(args.json).parent} does not exist; create it first"
-            )
-        if not args.out_dir.is_dir():
-            raise GistSimError(f"{args.out_dir} does not exist; create it first or pass --out-dir")
+        demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
+        played = [demo_path(cap, demo) for cap, demo in demos.items()]
+        records = {c: args.out_dir / refined_name(c, args.hand_xml, args.cap_diameter) for c in args.cap}
+        check_outputs(
+            {"--out-dir": (args.out_dir, "/"), "--json": (args.json, ".json"), "--plot": (args.plot, ".png")}
+            | {f"the cap {cap} record": (path, ".json") for cap, path in records.items()},
+            [args.hand_xml, *played, *map(truth_path, played)],
+        )
         settings = RefineSettings(budget=args.budget, seed=args.seed)
-        results, records, searches = [], [], {}
-        for cap in args.cap:
-            demo = None if args.trial is None else bundled_demo(cap, args.trial)
+        results, written, searches = [], [], {}
+        for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust,
                                  progress=not args.quiet)  # fmt: skip
-            records.append((refined_name(cap, args.hand_xml, args.cap_diameter), refined.record()))
+            written.append((records[cap], refined.record()))
             results.append(refined.replay_json())
             searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
             r, replayed = refined.result, refined.replay
@@ -94,10 +95,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts, "
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall"
             )
-        for name, record in records:
-            print(f"wrote {save_refined(record, args.out_dir / name)}")
+        for path, record in written:
+            print(f"wrote {save_refined(record, path)}")
         if args.json is not None:
-            Path(args.json).write_text(json.dumps({"caps": results}, indent=1) + "\n")
+            write_text(args.json, json.dumps({"caps": results}, indent=1) + "\n")
             print(f"wrote {args.json}")
         if args.plot is not None:
             print(f"wrote {plot_history(searches, args.plot)}")

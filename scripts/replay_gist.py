@@ -16,8 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from gist_sim.cli import run_cli
-from gist_sim.errors import GistSimError
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.replay import BASELINES, replay
 
 
@@ -33,7 +32,7 @@ def frame_range(text: str) -> tuple[int, int]:
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2])
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2])
     p.add_argument(
         "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap: 1-4 = 30, 40, 55, 70 mm"
     )
@@ -87,8 +86,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except GistSimError as error:  # raised before run_cli takes over (argument checks)
-        print(f"error: {error}", file=sys.stderr)
-        sys.exit(2)
+    sys.exit(main())

@@ -16,15 +16,17 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import cap_selection, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, run_cli
+from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
+from gist_sim.files import check_outputs, folder_files, write_text
 from gist_sim.refine import load_refined, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument(
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
@@ -45,9 +47,10 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         if args.samples < 1:
             raise GistSimError(f"--samples must be at least 1, got {args.samples}")
+        paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
+        check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         reports = []
-        for cap in args.cap:
-            path = args.refined_dir / f"cap{cap}.json"
+        for cap, path in paths.items():
             if not path.is_file():
                 raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
             refined = load_refined(path)
@@ -61,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"min {summary['min_deg']:.1f} deg ({report.wall_time_s:.1f} s)"
             )
         if args.json is not None:
-            Path(args.json).write_text(json.dumps({"caps": reports}, indent=1) + "\n")
+            write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")
             print(f"wrote {args.json}")
         return 0
 

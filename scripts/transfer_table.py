@@ -18,15 +18,17 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import run_cli
+from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.demo import DEMOS_DIR
+from gist_sim.files import check_outputs, folder_files, write_text
 from gist_sim.refine import transfer_markdown, transfer_table
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
     p.add_argument("--json", metavar="OUT.json", help="also write the cells as JSON")
     return p.parse_args(argv)
@@ -36,10 +38,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
+        read = [*(args.refined_dir / f"cap{cap}.json" for cap in CAPS), *folder_files(DEMOS_DIR)]
+        check_outputs({"--json": (args.json, ".json")}, read)
         cells = transfer_table(refined_dir=args.refined_dir)
         print(transfer_markdown(cells, {cap: spec.diameter_mm for cap, spec in CAPS.items()}))
         if args.json is not None:
-            Path(args.json).write_text(json.dumps([dataclasses.asdict(c) for c in cells], indent=1) + "\n")
+            write_text(args.json, json.dumps([dataclasses.asdict(c) for c in cells], indent=1) + "\n")
+            print(f"wrote {args.json}")
         return 0
 
     return run_cli(run)
