@@ -22,7 +22,13 @@ What a `RolloutResult` holds and how it is measured:
   rollout at its first warning, filling the remaining states with the last one; a stopped
   clock, a reset (bad qacc) or a non-finite state is therefore detected from the states and
   raised as `GistSimError` (the failing rollout is re-run step by step to name the warning
-  and its time). Warnings raised by the final `mj_forward` are reported in `warnings`.
+  and its time). Warnings raised by the final `mj_forward` are reported in `warnings`;
+- blow-ups MuJoCo does not warn about (e.g. a far too large timestep, where every step is
+  finite but the cap spins -3000 deg): the recorded states must stay inside `BlowUpBounds`
+  (joint speed, joint motion per step, limited joints within their range, the cap angle),
+  else a one-line `GistSimError` names the quantity, the joint and the time. Healthy rollouts
+  of the four caps stay far inside (at most 7.3 rad/s, 0.015 rad per step, 0.044 rad past a
+  limit, 91 deg); the check is a few vectorised passes over the states.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ import numpy as np
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import ControlSequence
-from gist_sim.scene import MOUNT_BODY, CapContacts, Scene
+from gist_sim.scene import MOUNT_BODY, TIMESTEP_S, CapContacts, Scene
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
 #: How often the recorded states are checked for hand-cap penetration (seconds of simulation).
@@ -71,6 +77,59 @@ class StateLayout:
             qpos=slice(t, t + model.nq),
             qvel=slice(t + model.nq, t + model.nq + model.nv),
         )
+
+
+@dataclass(frozen=True)
+class BlowUpBounds:
+    """Where a rollout is taken to have blown up; generous so that no real motion trips them."""
+
+    speed: float = 500.0  # |qvel| of any joint, rad/s (or m/s)
+    step: float = 1.0  # change of any qpos in one step, rad (or m)
+    overshoot: float = 1.0  # how far a limited hinge or slide may go past its range, rad (or m)
+    cap_deg: float = 3600.0  # |cap angle|: ten turns
+
+
+BLOW_UP = BlowUpBounds()
+
+
+def blow_up(model: mujoco.MjModel, states: np.ndarray, layout: StateLayout, cap_qpos: int,
+            bounds: BlowUpBounds = BLOW_UP) -> str | None:  # fmt: skip
+    """What blew up first in a rollout's finite states and when (None if nothing did)."""
+    qpos, qvel = states[:, layout.qpos], states[:, layout.qvel]
+    moving = np.isin(model.jnt_type, [int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)])
+    limited = np.flatnonzero(model.jnt_limited.astype(bool) & moving)
+    ranged = qpos[:, model.jnt_qposadr[limited]]
+    low, high = model.jnt_range[limited].T
+
+    def joint(index: int) -> str:
+        return f"joint {model.joint(index).name or index}"
+
+    checks = [  # (per state and coordinate: how far out, first state, bound, what, unit, name of a column)
+        (np.abs(qvel), 0, bounds.speed, "speed", "/s", lambda col: joint(model.dof_jntid[col])),
+        (np.abs(np.diff(qpos, axis=0)), 1, bounds.step, "motion in one step", "",
+         lambda col: joint(_joint_of_qpos(model, col))),
+        (np.maximum(ranged - high, low - ranged), 0, bounds.overshoot, "overshoot of its range", "",
+         lambda col: joint(limited[col])),
+        (np.abs(np.degrees(qpos[:, [cap_qpos]])), 0, bounds.cap_deg, "angle", " deg", lambda col: "the cap"),
+    ]  # fmt: skip
+    first: tuple[int, str] | None = None
+    for values, offset, bound, what, unit, name in checks:
+        if values.size == 0 or values.max() <= bound:  # the usual case: one pass, no search
+            continue
+        rows, cols = np.nonzero(values > bound)
+        row, col = int(rows[0]), int(cols[0])
+        if first is None or row + offset < first[0]:
+            first = (row + offset, f"{name(col)} {what} {values[row, col]:.4g}{unit} (bound {bound:g}{unit})")
+    if first is None:
+        return None
+    row, what = first
+    t = states[row, layout.time] - states[0, layout.time]
+    return f"blew up at t = {t:.3f} s (step {row}): {what}"
+
+
+def _joint_of_qpos(model: mujoco.MjModel, index: int) -> int:
+    """The joint whose qpos block holds coordinate `index`."""
+    return int(np.searchsorted(model.jnt_qposadr, index, side="right") - 1)
 
 
 @dataclass(frozen=True)
@@ -284,14 +343,20 @@ class Simulator:
         self, scene: Scene, control: ControlSequence, states: np.ndarray, warm0: np.ndarray,
         layout: StateLayout, index: int,
     ) -> None:  # fmt: skip
-        """Raise `GistSimError` if the rollout stopped early, was reset or went non-finite."""
+        """Raise `GistSimError` if the rollout stopped early, was reset, went non-finite or blew up."""
         dt = scene.model.opt.timestep
         times = states[:, layout.time]
         expected = times[0] + dt * np.arange(len(states))
         finite = np.all(np.isfinite(states))
-        if finite and np.allclose(times, expected, rtol=0.0, atol=0.25 * dt):
-            return
-        raise GistSimError(diagnose_instability(scene, control.ctrl, states[0], warm0, index))
+        if not finite or not np.allclose(times, expected, rtol=0.0, atol=0.25 * dt):
+            raise GistSimError(diagnose_instability(scene, control.ctrl, states[0], warm0, index))
+        blown = blow_up(scene.model, states, layout, scene.cap_qpos_index)
+        if blown is not None:
+            raise GistSimError(
+                f"rollout {index} {blown}, with no MuJoCo warning; the simulation is not trustworthy: "
+                f"check the model's timestep ({dt:g} s; the scenes use {TIMESTEP_S:g}) and its actuator "
+                "gains, or use smaller step magnitudes"
+            )
 
 
 def diagnose_instability(

@@ -1,0 +1,85 @@
+"""Blow-ups MuJoCo does not warn about are errors, and healthy rollouts of all four caps are not."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+
+from gist_sim import replay
+from gist_sim import scene as scenes
+from gist_sim.errors import GistSimError
+from gist_sim.policy import scene_controls
+from gist_sim.sim import BLOW_UP, StateLayout, blow_up, rollout
+
+
+@pytest.fixture(scope="module")
+def cap3() -> scenes.Scene:
+    return scenes.load(cap=3)
+
+
+def _replay_controls(scene: scenes.Scene, cap: int):
+    trial = replay.load_trial(cap)
+    return scene_controls(scene, trial.executed, replay.choose_magnitudes(cap).magnitudes)
+
+
+def test_a_far_too_large_timestep_is_an_error_not_a_rotation(cap3: scenes.Scene) -> None:
+    """The issue's case: opt.timestep = 0.5 s used to return thousands of degrees, no error."""
+    model = copy.deepcopy(cap3.model)
+    model.opt.timestep = 0.5
+    coarse = dataclasses.replace(cap3, model=model)
+    with pytest.raises(GistSimError) as caught:
+        rollout(coarse, _replay_controls(coarse, 3))
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith("rollout 0 blew up at t = ") and "with no MuJoCo warning" in message
+    assert "timestep (0.5 s; the scenes use 0.002)" in message
+
+
+@pytest.mark.parametrize("cap", [1, 2, 3, 4])
+def test_healthy_rollouts_stay_far_inside_the_bounds(cap: int) -> None:
+    scene = scenes.load(cap=cap)
+    result = rollout(scene, _replay_controls(scene, cap))
+    assert 80.0 < result.rotation_deg < 100.0  # the committed refinement, unchanged
+    qvel = result.states[:, result.layout.qvel]
+    assert np.abs(qvel).max() < BLOW_UP.speed / 20  # a twentieth of the bound at most
+    assert np.abs(np.diff(result.qpos, axis=0)).max() < BLOW_UP.step / 20
+
+
+def _states(scene: scenes.Scene, steps: int = 100) -> tuple[np.ndarray, StateLayout]:
+    result = rollout(scene, _replay_controls(scene, 3))
+    return result.states[:steps].copy(), result.layout
+
+
+@pytest.mark.parametrize(
+    ("change", "row", "named"),
+    [
+        ("speed", 6, "speed 600/s (bound 500/s)"),
+        ("step", 6, "motion in one step 2 (bound 1)"),
+        ("overshoot", 4, "overshoot of its range 1.2 (bound 1)"),  # 0.3 a step: no jump
+        ("cap", 73, "the cap angle 3650 deg (bound 3600 deg)"),  # 50 deg a step: no jump
+    ],
+)
+def test_blow_up_names_the_quantity_the_joint_and_the_time(cap3: scenes.Scene, change: str, row: int,
+                                                           named: str) -> None:  # fmt: skip
+    states, layout = _states(cap3)
+    model = cap3.model
+    assert blow_up(model, states, layout, cap3.cap_qpos_index) is None
+    joint = 3  # a limited finger hinge
+    qpos_col = layout.qpos.start + model.jnt_qposadr[joint]
+    ramp = np.arange(len(states), dtype=float)
+    if change == "speed":
+        states[6, layout.qvel.start + model.jnt_dofadr[joint]] = 600.0
+    elif change == "step":
+        states[6:, qpos_col] += 2.0
+    elif change == "overshoot":
+        states[:, qpos_col] = model.jnt_range[joint, 1] + 0.3 * ramp
+    else:
+        states[:, layout.qpos.start + cap3.cap_qpos_index] = np.radians(50.0 * ramp)
+    message = blow_up(model, states, layout, cap3.cap_qpos_index)
+    assert message is not None and named in message, message
+    assert message.startswith(f"blew up at t = {row * model.opt.timestep:.3f} s (step {row}): ")
+    if change != "cap":
+        assert f"joint {model.joint(joint).name} " in message
