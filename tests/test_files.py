@@ -1,0 +1,177 @@
+"""gist_sim.files: outputs are checked against inputs, temporaries never outlive their writer."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from gist_sim.errors import GistSimError
+from gist_sim.files import (
+    TEMP_MARK,
+    check_outputs,
+    remove_stale_temporaries,
+    temporary_name,
+    write_atomically,
+)
+from gist_sim.paths import REPO_ROOT
+
+
+@pytest.fixture
+def files(tmp_path: Path) -> Path:
+    (tmp_path / "in.json").write_text('{"input": true}\n')
+    (tmp_path / "folder.json").mkdir()
+    return tmp_path
+
+
+def refused(outputs: dict, inputs: list, match: str) -> str:
+    with pytest.raises(GistSimError, match=match) as caught:
+        check_outputs(outputs, inputs)
+    message = str(caught.value)
+    assert "\n" not in message
+    return message
+
+
+def test_an_output_that_is_an_input_is_refused_by_path_symlink_and_hard_link(files: Path) -> None:
+    source = files / "in.json"
+    os.symlink(source, files / "link.json")
+    os.link(source, files / "hard.json")
+    (files / "sub").mkdir()
+    for same in (source, files / "link.json", files / "hard.json", files / "sub" / ".." / "in.json"):
+        message = refused({"--json": (same, ".json")}, [source], "would destroy the input")
+        assert message.startswith(f"--json {same} is the input {source}")
+    # and the other way round: the input given through a link
+    refused({"output": (source, ".json")}, [files / "link.json"], "is the input")
+    assert source.read_text() == '{"input": true}\n'
+
+
+def test_outputs_that_are_not_inputs_pass_and_come_back_as_paths(files: Path) -> None:
+    checked = check_outputs(
+        {"--json": (str(files / "new.json"), ".json"), "--video": (None, ".mp4"), "--dir": (files, "/")},
+        [files / "in.json", None],
+    )
+    assert checked == {"--json": files / "new.json", "--video": None, "--dir": files}
+
+
+@pytest.mark.parametrize(
+    ("output", "suffixes", "match"),
+    [
+        ("folder.json", ".json", r"folder\.json is a folder: give a file name ending in \.json"),
+        ("missing/x.json", ".json", r"folder .*missing does not exist; create it first"),
+        ("x.txt", (".json", ".csv"), r"the output must end in \.json or \.csv"),
+        ("in.json", "/", r"in\.json is a file: give an existing folder"),
+        ("missing", "/", r"missing does not exist: give an existing folder"),
+    ],
+)
+def test_unusable_outputs_are_refused_in_one_line(files: Path, output: str, suffixes, match: str) -> None:
+    refused({"--out": (files / output, suffixes)}, [], match)
+
+
+def test_one_path_given_for_two_outputs_is_refused(files: Path) -> None:
+    outputs = {"--json": (files / "a.json", ".json"), "the cap 3 record": (files / "." / "a.json", ".json")}
+    refused(outputs, [], r"the cap 3 record .*a\.json is also --json: give each output its own path")
+
+
+def test_write_atomically_names_its_temporary_and_removes_it_on_failure(tmp_path: Path) -> None:
+    target = tmp_path / "out.json"
+    target.write_text("old\n")
+    seen: list[Path] = []
+
+    def fail(temporary: Path) -> None:
+        seen.append(temporary)
+        temporary.write_text("half")
+        raise GistSimError("boom")
+
+    with pytest.raises(GistSimError, match="boom"):
+        write_atomically(target, fail)
+    assert seen[0].name.startswith(f".out.json{TEMP_MARK}{os.getpid()}-") and seen[0].suffix == ".json"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"] and target.read_text() == "old\n"
+    with pytest.raises(GistSimError, match=r"^cannot write .*: "):
+        write_atomically(tmp_path / "missing" / "x.json", lambda p: p.write_text("x"))
+
+
+def _dead_pid() -> int:
+    """The pid of a process that has exited."""
+    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True)
+    return int(done.stdout)
+
+
+def test_stale_temporaries_of_gone_writers_are_removed_and_live_ones_kept(tmp_path: Path) -> None:
+    target = tmp_path / "v.mp4"
+    stale = tmp_path / f".v.mp4{TEMP_MARK}{_dead_pid()}-abc.mp4"
+    live = tmp_path / f"{temporary_name(target)}def.mp4"
+    other = tmp_path / f".w.mp4{TEMP_MARK}{_dead_pid()}-abc.mp4"  # another output's
+    for p in (stale, live, other):
+        p.write_bytes(b"partial")
+    assert remove_stale_temporaries(target) == [stale]
+    assert not stale.exists() and live.exists() and other.exists()
+
+
+WRITER = textwrap.dedent(
+    """
+    import sys, time
+    from pathlib import Path
+    from gist_sim.cli import run_cli
+    from gist_sim.{module} import {function}
+
+    def frames():
+        import numpy as np
+        for i in range(100000):
+            yield np.full((32, 32, 3), i % 255, dtype=np.uint8)
+            if i == 5:
+                print("writing", flush=True)
+            time.sleep(0.01)
+
+    def slow(temporary):
+        temporary.write_bytes(b"partial")
+        print("writing", flush=True)
+        time.sleep(60)
+
+    sys.exit(run_cli(lambda: {call} and 0))
+    """
+)
+WRITERS = {
+    "json": ("files", "write_atomically", "write_atomically(Path(sys.argv[1]), slow)"),
+    "video": ("render", "write_video", "write_video(frames(), sys.argv[1])"),
+}
+
+
+def _start_writer(kind: str, target: Path) -> subprocess.Popen:
+    module, function, call = WRITERS[kind]
+    code = WRITER.format(module=module, function=function, call=call)
+    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
+    proc = subprocess.Popen([sys.executable, "-c", code, str(target)], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    assert proc.stdout is not None and proc.stdout.readline() == "writing\n", proc.stderr.read()
+    return proc
+
+
+@pytest.mark.parametrize(("kind", "name"), [("json", "out.json"), ("video", "v.mp4")])
+def test_sigterm_while_writing_leaves_the_old_output_and_no_temporary(tmp_path: Path, kind, name) -> None:
+    target = tmp_path / name
+    target.write_bytes(b"old output\n")
+    proc = _start_writer(kind, target)
+    assert any(TEMP_MARK in p.name for p in tmp_path.iterdir())  # the write is under way
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143 and err == "terminated\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [name] and target.read_bytes() == b"old output\n"
+
+
+def test_a_sigkilled_writers_temporary_is_removed_by_the_next_write(tmp_path: Path) -> None:
+    target = tmp_path / "out.json"
+    target.write_bytes(b"old output\n")
+    proc = _start_writer("json", target)
+    proc.kill()
+    proc.wait(timeout=30)
+    left = [p.name for p in tmp_path.iterdir() if p != target]
+    assert len(left) == 1 and left[0].startswith(f".out.json{TEMP_MARK}{proc.pid}-")  # easy to spot
+    assert target.read_bytes() == b"old output\n"
+    write_atomically(target, lambda p: p.write_text("new\n"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.json"] and target.read_text() == "new\n"
