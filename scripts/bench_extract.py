@@ -61,13 +61,13 @@ def peak_bytes(recording: GloveRecording, sigma: float) -> int:
     return peak
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=540_000, help="frames for the speed test")
     parser.add_argument("--reference-frames", type=int, default=10_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     big = synthetic_recording(args.frames, args.seed)
     for sigma, target in ((5.0, 500_000), (20.0, 150_000)):

@@ -33,11 +33,11 @@ def steps_per_second(model: mujoco.MjModel, steps: int, seed: int | None) -> tup
     return steps / (time.perf_counter() - start), contacts / steps
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="mj_step calls per workload")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random controls")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     hands = {"gist-sim": HAND_XML}
     shared = shared_dir()
     menagerie = shared / "menagerie_shadow_hand" / "right_hand.xml" if shared else Path()

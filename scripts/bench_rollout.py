@@ -38,13 +38,13 @@ def best_of(repeat: int, work: Callable[[], object], clock: Callable[[], float] 
     return min(times)
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure; the best counts (default 5)")
     parser.add_argument(
         "--batch", type=int, default=8, help="rollouts per batch for thread scaling (default 8)"
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     cap3 = scene.load(cap=3)
     trial = replay.load_trial(3)

@@ -12,11 +12,11 @@ from gist_sim.scene import CAPS, load, step_rate
 TARGET = 10_000.0
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000, help="mj_step calls per timing (default 5000)")
     parser.add_argument("--repeats", type=int, default=3, help="timings per scene; the best counts")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     shared = shared_dir()
     menagerie = shared / "menagerie_shadow_hand" / "right_hand.xml" if shared else None
     if menagerie is not None and not menagerie.is_file():

@@ -30,11 +30,11 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     settings = RefineSettings()
     copies = DEFAULT_ROBUST_COPIES
