@@ -16,8 +16,9 @@ renderer still open is closed at interpreter exit before EGL tears its display d
 Files. `save_png`, `write_video` (H.264 MP4, yuv420p, via imageio-ffmpeg), and
 `render_video` / `render_qpos_video` for trajectories, with a tqdm progress bar and an
 optional `TimelineStrip` (each finger's meta motions, a cursor and the current motion
-highlighted) under every frame. Outputs are written to a temporary file and renamed (the
-gist module's atomic writer), so a failure never leaves a partial file behind.
+highlighted) under every frame. Outputs are written to a temporary file and renamed
+(`gist_sim.files.write_atomically`), so a failure, Ctrl-C or SIGTERM never leaves a partial
+file behind, and a SIGKILLed run's partial file is removed by the next write of that output.
 """
 
 from __future__ import annotations
@@ -179,10 +180,7 @@ def gl_backend() -> str:
     if _backend is None:
         candidates = backend_candidates(os.environ.get("MUJOCO_GL"))
         bound = _bound_candidates(candidates)
-        if bound is not None and len(bound) == 1:
-            backend = bound[0]
-        else:
-            backend = select_backend(bound or candidates)
+        backend = bound[0] if bound is not None and len(bound) == 1 else select_backend(bound or candidates)
         if bound is None:
             os.environ.update(_gl_environment(backend, os.environ))
         _backend = backend
