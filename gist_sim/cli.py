@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from gist_sim.errors import GistSimError
-from gist_sim.files import Terminated, check_output, check_outputs, terminate_cleanly
+from gist_sim.files import Terminated, check_output, check_outputs, folder_files, terminate_cleanly
 
 if TYPE_CHECKING:
     from gist_sim.gist import ActionGist
@@ -268,7 +268,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from gist_sim import evaluate
     from gist_sim.paths import shared_dir
 
-    read = sorted(args.directory.iterdir()) if args.directory.is_dir() else [args.directory]
+    read = folder_files(args.directory) or [args.directory]
     check_outputs({"--json": (args.json, ".json"), "--plots": (args.plots, "/")}, read)
     result = evaluate.evaluate(
         args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True

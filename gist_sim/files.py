@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import re
 import signal
@@ -71,7 +72,7 @@ def remove_stale_temporaries(path: str | Path) -> list[Path]:
     path = Path(path)
     removed = []
     try:
-        candidates = list(path.parent.glob(f".{glob_escape(path.name)}{TEMP_MARK}*"))
+        candidates = list(path.parent.glob(f".{glob.escape(path.name)}{TEMP_MARK}*"))
     except OSError:
         return []
     for candidate in candidates:
@@ -82,11 +83,6 @@ def remove_stale_temporaries(path: str | Path) -> list[Path]:
             candidate.unlink()
             removed.append(candidate)
     return removed
-
-
-def glob_escape(name: str) -> str:
-    """`name` with glob metacharacters made literal."""
-    return re.sub(r"([*?\[])", r"[\1]", name)
 
 
 def write_atomically(
