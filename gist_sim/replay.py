@@ -264,7 +264,8 @@ def replay(
     overrides the latter (default: the record's, else `DEFAULT_TIMING`). The joint-replay
     baseline starts from the same pre-grasp as the gist replay of that cap. `notify(message)`
     receives notices (default: print to stderr). Output paths are checked before the work
-    starts and written only when everything succeeded.
+    starts (never over an input: the magnitudes, the refined record, the demonstration and
+    its truth, the hand) and written only when everything succeeded.
     """
     notify = notify or (lambda message: print(f"notice: {message}", file=sys.stderr))
     if baseline is not None and baseline not in BASELINES:
@@ -280,7 +281,9 @@ def replay(
     else:
         choice = choose_magnitudes(cap, magnitudes)
     timing = timing or choice.timing or DEFAULT_TIMING
-    played = demo_path(cap, demo if demo is not None else choice.demo)
+    if demo is None and frames is None:
+        demo = choice.demo  # a refined record replays the gist it was refined on
+    played = demo_path(cap, demo)
     read = [played, demos.truth_path(played), hand_xml, refined_path(cap),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
@@ -291,8 +294,6 @@ def replay(
     wall["load"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    if demo is None and frames is None:
-        demo = choice.demo  # a refined record replays the gist it was refined on
     trial = load_trial(cap, demo, frames)
     wall["extract"] = time.perf_counter() - clock
 
