@@ -1,9 +1,9 @@
 """Writing output files safely: never over an input, never half a file, no litter after a kill.
 
 - `check_outputs(outputs, inputs)` runs before any work: every output must have an allowed
-  suffix, lie in an existing folder, not be a folder itself, not be written twice, and not
-  be one of the command's inputs (the same file by (st_dev, st_ino), so symlinks and hard
-  links are caught too).
+  suffix, lie in an existing folder that takes a new file, not be a folder itself, not be
+  written twice, and not be one of the command's inputs (the same file by (st_dev, st_ino),
+  so symlinks and hard links are caught too).
 - `write_atomically(path, write)` lets `write` fill a hidden temporary file beside `path`,
   named `.<name>.gist-sim-tmp-<pid>-<random><suffix>`, then renames it into place. The
   temporary file is removed on any failure, on Ctrl-C and, under `terminate_cleanly()`
@@ -167,8 +167,7 @@ def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: 
         raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
     if not path.parent.is_dir():
         raise GistSimError(f"{name}{path}: folder {path.parent} does not exist; create it first")
-    if not os.access(path.parent, os.W_OK | os.X_OK):
-        raise GistSimError(f"{name}{path}: folder {path.parent} is not writable; choose another output")
+    _probe_writable(f"{name}{path}", path)
     _refuse_input(f"{name}{path}", path, inputs)
 
 
@@ -176,8 +175,20 @@ def _check_folder(option: str, path: Path) -> None:
     if not path.is_dir():
         what = "is a file" if path.exists() else "does not exist"
         raise GistSimError(f"{option} {path} {what}: give an existing folder (create it first)")
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise GistSimError(f"{option} {path}: folder is not writable; choose another")
+    _probe_writable(f"{option} {path}", path / "probe")
+
+
+def _probe_writable(label: str, path: Path) -> None:
+    """Create and remove a temporary beside `path`: the write permission check that holds for root
+    too (os.access says yes to root on read-only mounts such as /proc)."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=path.parent, prefix=temporary_name(path))
+    except OSError as error:
+        raise GistSimError(
+            f"{label}: cannot write in {path.parent} ({error.strerror or error}); choose another output"
+        ) from None
+    os.close(fd)
+    os.unlink(probe)
 
 
 def _refuse_input(label: str, path: Path, inputs: Sequence[Path]) -> None:

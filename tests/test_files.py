@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import subprocess
 import sys
+import tempfile
 import textwrap
 from pathlib import Path
 
@@ -70,6 +72,18 @@ def test_outputs_that_are_not_inputs_pass_and_come_back_as_paths(files: Path) ->
 )
 def test_unusable_outputs_are_refused_in_one_line(files: Path, output: str, suffixes, match: str) -> None:
     refused({"--out": (files / output, suffixes)}, [], match)
+
+
+def test_a_folder_that_takes_no_new_file_is_refused_before_work(files: Path, monkeypatch) -> None:
+    """Checked by creating a file, not with os.access, which says yes to root everywhere."""
+
+    def denied(*args, **kwargs):
+        raise PermissionError(errno.EACCES, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
+    message = r"--json .*new\.json: cannot write in .* \(Permission denied\); choose another output"
+    refused({"--json": (files / "new.json", ".json")}, [], message)
+    refused({"--out": (files, "/")}, [], r"cannot write in")
 
 
 def test_one_path_given_for_two_outputs_is_refused(files: Path) -> None:
