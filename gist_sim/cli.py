@@ -99,7 +99,7 @@ def run_cli(run: Callable[[], int]) -> int:
         except Terminated:
             print("terminated", file=sys.stderr)
             return 143
-        except Exception as error:  # noqa: BLE001 - a bug: still one line, the traceback on request
+        except Exception as error:  # a bug: still one line, the traceback on request
             if os.environ.get(TRACEBACK_VARIABLE):
                 traceback.print_exc()
             return _fail(
