@@ -58,6 +58,15 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
 
+def add_update_committed(parser: argparse.ArgumentParser, committed: str) -> None:
+    """`--update-committed`: write into the checkout's committed `committed` instead of out/."""
+    parser.add_argument(
+        "--update-committed",
+        action="store_true",
+        help=f"rewrite the committed {committed} (default: the same path under out/)",
+    )
+
+
 def build_parser() -> ArgumentParser:
     parser = ArgumentParser(
         prog="gist-sim",

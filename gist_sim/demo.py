@@ -850,7 +850,7 @@ def bundled_demo(cap: int, trial: int = 1) -> Path:
     if not path.is_file():
         raise GistSimError(
             f"no bundled demonstration {path.name} (caps 1-4, trials 1-5); "
-            "run `python scripts/make_demos.py` to write them"
+            "run `python scripts/make_demos.py --update-committed` to write them"
         )
     return path
 

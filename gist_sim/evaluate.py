@@ -322,7 +322,7 @@ def load_demos(directory: str | Path) -> list[Demonstration]:
     if not paths:
         raise GistSimError(
             f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
-            "write them with `python scripts/make_demos.py`"
+            "write them with `python scripts/make_demos.py --update-committed`"
         )
     return [demo.load_demo(p) for p in paths]
 

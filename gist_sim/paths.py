@@ -12,6 +12,23 @@ SCENES_DIR = REPO_ROOT / "scenes" / "bottle_caps"
 DATA_DIR = REPO_ROOT / "data"
 
 
+#: Where the scripts that regenerate committed files write unless told otherwise: the same path
+#: under `out/` in the working directory (git ignores out/), so a documented command never
+#: changes the checkout.
+OUT_DIR = Path("out")
+
+
+def regenerated_path(committed: Path, update_committed: bool) -> Path:
+    """Where to regenerate the committed file or folder `committed` (inside the checkout):
+    `committed` itself with `--update-committed`, else the same path under `OUT_DIR`, whose
+    folders are created (a folder's own, a file's parent)."""
+    if update_committed:
+        return committed
+    target = OUT_DIR / committed.relative_to(REPO_ROOT)
+    (target if committed.is_dir() else target.parent).mkdir(parents=True, exist_ok=True)
+    return target
+
+
 def shared_dir() -> Path | None:
     """The read-only `shared/` folder beside the checkout (or `$GIST_SIM_SHARED`), if present.
 

@@ -1035,7 +1035,9 @@ def transfer_table(
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
         if not path.is_file():
-            raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
+            raise GistSimError(
+                f"{path} is missing: run scripts/refine_gist.py --cap {cap} --update-committed first"
+            )
         refined[cap] = load_refined(path)
     gists = {cap: recorded_trial(r.record).executed for cap, r in refined.items()}
     cells = []

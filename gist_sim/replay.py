@@ -91,7 +91,7 @@ def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoi
     notice = (
         f"no refined magnitudes for cap {cap} ({committed.relative_to(DATA_DIR.parent)} is absent): "
         f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg per tick for every group; "
-        "run scripts/refine_gist.py or pass --refine"
+        "run scripts/refine_gist.py --update-committed or pass --refine"
     )
     return MagnitudeChoice(StepMagnitudes.default(), "defaults", notice)
 

@@ -9,22 +9,26 @@ from __future__ import annotations
 from pathlib import Path
 
 from gist_sim import evaluate
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.files import check_outputs, folder_files, write_text
-from gist_sim.paths import REPO_ROOT, shared_dir
+from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__)
     parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
-    parser.add_argument("--out", default=str(REPO_ROOT / "docs"), help="folder for the PNGs")
-    docs = REPO_ROOT / "docs"
-    parser.add_argument("--json", default=str(docs / "eval_results.json"), help="JSON output")
-    parser.add_argument("--markdown", default=str(docs / "eval_results.md"), help="table output")
+    parser.add_argument("--out", help="folder for the PNGs (default: out/docs)")
+    parser.add_argument("--json", help="JSON output (default: out/docs/eval_results.json)")
+    parser.add_argument("--markdown", help="table output (default: out/docs/eval_results.md)")
+    add_update_committed(parser, "docs/ figures and tables")
     args = parser.parse_args(argv)
 
     def run() -> int:
+        docs = regenerated_path(REPO_ROOT / "docs", args.update_committed)
+        args.out = args.out or str(docs)
+        args.json = args.json or str(docs / "eval_results.json")
+        args.markdown = args.markdown or str(docs / "eval_results.md")
         check_outputs(
             {"--out": (args.out, "/"), "--json": (args.json, ".json"), "--markdown": (args.markdown, ".md")},
             folder_files(args.demos),

@@ -8,18 +8,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
 from gist_sim.files import check_outputs
-from gist_sim.paths import HAND_XML, SCENES_DIR
+from gist_sim.paths import HAND_XML, SCENES_DIR, regenerated_path
 from gist_sim.scene import CAPS, write_scene_files
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out-dir", type=Path, default=SCENES_DIR, help="folder for capN.xml")
+    parser.add_argument("--out-dir", type=Path, help="folder for capN.xml (default: out/scenes/bottle_caps)")
+    add_update_committed(parser, "scenes/bottle_caps/")
     args = parser.parse_args(argv)
 
     def run() -> int:
+        args.out_dir = args.out_dir or regenerated_path(SCENES_DIR, args.update_committed)
         scenes = {f"scene {n}": (args.out_dir / f"cap{n}.xml", ".xml") for n in CAPS}
         check_outputs({"--out-dir": (args.out_dir, "/")} | scenes, [HAND_XML])
         for path in write_scene_files(args.out_dir):

@@ -1,7 +1,7 @@
 """Draw the Fig. 5-style gist of a real recording from ../shared (README picture).
 
     python scripts/plot_real_gist.py [--recording glove-real/...txt] [--format dbks]
-                                     [--sigma 5 10] [-o docs/gist_dbks.png]
+                                     [--sigma 5 10] [-o OUT.png | --update-committed]
 
 The recording is read from the shared folder (never part of the project); one panel per sigma.
 """
@@ -12,12 +12,12 @@ import sys
 import warnings
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs
 from gist_sim.gist import extract
 from gist_sim.glove import load
-from gist_sim.paths import REPO_ROOT, shared_dir
+from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
 from gist_sim.plot import plot_gists
 
 DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
@@ -42,10 +42,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared")
     parser.add_argument("--format", default="dbks", help="glove format (default: dbks)")
     parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0])
-    parser.add_argument("-o", "--output", type=Path, default=REPO_ROOT / "docs" / "gist_dbks.png")
+    parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: out/docs/gist_dbks.png)")
+    add_update_committed(parser, "docs/gist_dbks.png")
     args = parser.parse_args(argv)
 
     def run() -> int:
+        committed = REPO_ROOT / "docs" / "gist_dbks.png"
+        args.output = args.output or regenerated_path(committed, args.update_committed)
         shared = shared_dir()
         if shared is None:
             raise GistSimError("../shared is absent; this script draws a recording from it")

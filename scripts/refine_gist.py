@@ -7,7 +7,7 @@
     python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
 
 Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
-replay executes), starting from the default magnitudes, and writes out/refined/capN.json
+replay executes), starting from the default magnitudes, and writes out/data/refined/capN.json
 (magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed, versions), or
 into --out-dir. Only --update-committed rewrites the committed data/refined/capN.json that the
 replay reads. Other hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
@@ -23,6 +23,7 @@ from pathlib import Path
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.files import check_outputs, write_text
+from gist_sim.paths import regenerated_path
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     RefineSettings,
@@ -32,20 +33,6 @@ from gist_sim.refine import (
     save_refined,
 )
 from gist_sim.replay import REFINED_DIR, demo_path
-
-#: where refined files go unless --out-dir or --update-committed says otherwise (git ignores out/)
-DEFAULT_OUT_DIR = Path("out") / "refined"
-
-
-def output_folder(out_dir: Path | None, update_committed: bool) -> Path:
-    """The folder to write: the committed records only on request, else --out-dir (checked with
-    the other outputs) or out/refined, created."""
-    if update_committed:
-        return REFINED_DIR
-    if out_dir is None:
-        DEFAULT_OUT_DIR.mkdir(parents=True, exist_ok=True)
-        return DEFAULT_OUT_DIR
-    return out_dir
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -73,7 +60,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                         f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument("--out-dir", type=Path, metavar="DIR",
-                       help=f"an existing folder for the refined files (default {DEFAULT_OUT_DIR}, created)")
+                       help="an existing folder for the refined files (default: out/data/refined)")
     where.add_argument("--update-committed", action="store_true",
                        help="rewrite the committed data/refined/ (the replay reads it)")  # fmt: skip
     p.add_argument(
@@ -88,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        out_dir = output_folder(args.out_dir, args.update_committed)
+        out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
         played = [demo_path(cap, demo) for cap, demo in demos.items()]
         records = {c: out_dir / refined_name(c, args.hand_xml, args.cap_diameter) for c in args.cap}

@@ -199,6 +199,6 @@ def test_viewer_scene_files_compile_and_are_up_to_date(number: int) -> None:
     assert model.nbody == fresh.model.nbody and model.ngeom == fresh.model.ngeom
     np.testing.assert_allclose(model.body_pos, fresh.model.body_pos, atol=1e-6)
     np.testing.assert_allclose(model.geom_size, fresh.model.geom_size, atol=1e-6)
-    stale = "out of date: run python scripts/make_scenes.py"
+    stale = "out of date: run python scripts/make_scenes.py --update-committed"
     assert np.allclose(model.key_qpos[key], fresh.pregrasp_qpos, atol=1e-3), stale
     assert np.allclose(model.key_ctrl[key], fresh.pregrasp_ctrl, atol=1e-3), stale
