@@ -186,3 +186,32 @@ def test_a_script_in_a_fresh_process_fails_in_one_line(work: Path) -> None:
     assert done.stderr == "error: --json m.json is the input m.json: writing it would destroy the input; " \
                           "choose another output\n"  # fmt: skip
     assert (work / "m.json").read_bytes() == before
+
+
+# --- regenerating committed files: out/ by default, the checkout only on request --------------
+
+
+def test_regenerated_path_goes_under_out_unless_asked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    from gist_sim.paths import regenerated_path
+
+    monkeypatch.chdir(tmp_path)
+    assert regenerated_path(REFINED_DIR, update_committed=True) == REFINED_DIR
+    assert regenerated_path(REFINED_DIR, update_committed=False) == Path("out/data/refined")
+    assert (tmp_path / "out/data/refined").is_dir()
+    assert regenerated_path(REPO_ROOT / "docs" / "x.png", update_committed=False) == Path("out/docs/x.png")
+    assert (tmp_path / "out/docs").is_dir() and not (tmp_path / "out/docs/x.png").exists()
+
+
+def test_make_scenes_by_default_leaves_the_committed_scenes_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from gist_sim.paths import SCENES_DIR
+
+    committed = {p.name: p.read_bytes() for p in SCENES_DIR.glob("cap*.xml")}
+    stamps = {p.name: p.stat().st_mtime_ns for p in SCENES_DIR.glob("cap*.xml")}
+    monkeypatch.chdir(tmp_path)
+    assert call(script("make_scenes").main, []) == 0
+    written = sorted(p.name for p in (tmp_path / "out/scenes/bottle_caps").iterdir())
+    assert written == sorted(committed) and "wrote out/scenes/bottle_caps/cap1.xml" in capsys.readouterr().out
+    assert {p.name: p.read_bytes() for p in SCENES_DIR.glob("cap*.xml")} == committed
+    assert {p.name: p.stat().st_mtime_ns for p in SCENES_DIR.glob("cap*.xml")} == stamps
