@@ -6,6 +6,8 @@ import json
 
 import numpy as np
 import pytest
+from gist_reference import TIE_RTOL as REFERENCE_TIE_RTOL
+from gist_reference import reference_gist, truncation_radius
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -23,8 +25,6 @@ from gist_sim.gist import (
     kinetic_intensities,
     kinetic_labels,
     node_differences,
-    reference_finger,
-    reference_likelihoods,
 )
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 
@@ -162,35 +162,72 @@ def test_bad_input_is_rejected() -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# The O(N) production path against the direct O(N^2) evaluation of Eq. 2.
+# The O(N) production path against the direct evaluation of Eq. 1-3 in tests/gist_reference.py.
+
+
+def test_kernel_on_a_hand_computed_case() -> None:
+    """Two kinetic nodes, a strong close (5) at node 1 and a weak one (7) at node 9, with only
+    abduction moving in between (neither kinetic nor idle); eps = 1, sigma = 2.
+
+    Eq. 1: I_1^5 = 0 + 5 + 5 + 5 + 1 = 16, I_9^7 = 0 + 0.5 + 0.25 + 0.25 + 1 = 2, all else 0.
+    Eq. 2 with G(d) = exp(-d^2 / 8) / (2 sqrt(2 pi)) = 0.199471 exp(-d^2 / 8):
+      node 6: P^5 = 16 G(5) = 16 * 0.199471 * exp(-25/8) = 16 * 0.199471 * 0.0439369 = 0.140226
+              P^7 =  2 G(3) =  2 * 0.199471 * exp(-9/8)  =  2 * 0.199471 * 0.324652  = 0.129518
+      node 7: P^5 = 16 G(6) = 16 * 0.199471 * 0.0111090 = 0.035455
+              P^7 =  2 G(2) =  2 * 0.199471 * 0.606531  = 0.241971
+    so the label turns from 5 to 7 between nodes 6 and 7. In general 16 G(i - 1) = 2 G(i - 9)
+    at i = 5 + sigma^2 ln(8) / 8: 6.04 for sigma 2, but 9.16 for sigma 4 (a kernel twice as
+    wide lets the strong node win up to node 9).
+    """
+    abduct = (0, 0, 1, 0)
+    values = values_from_steps((1, (0, 5, 5, 5)), (7, abduct), (1, (0, 0.5, -0.25, -0.25)), (3, abduct))
+    p = reference_gist(values, sigma=2.0, eps=1.0).likelihoods
+    np.testing.assert_allclose(p[5, [4, 6]], [0.140226, 0.129518], rtol=1e-5)  # node 6: P^5, P^7
+    np.testing.assert_allclose(p[6, [4, 6]], [0.035455, 0.241971], rtol=1e-5)  # node 7
+    assert not np.delete(p, [4, 6], axis=1).any()
+    assert extract_finger(values, sigma=2.0, eps=1.0).tolist() == [5] * 7 + [7] * 6
+    assert extract_finger(values, sigma=4.0, eps=1.0).tolist() == [5] * 10 + [7] * 3
+
+
+def test_reference_follows_the_documented_conventions() -> None:
+    """The reference itself on cases the module docstring spells out."""
+    assert reference_gist(values_from_steps((30, (1, 1, 0, -1)))).labels.tolist() == [7] * 31  # tie 7/8
+    assert reference_gist(values_from_steps((30, (3, -1, 1, 1)))).labels.tolist() == [1] * 31  # v2 wins
+    assert reference_gist(values_from_steps((30, (0, 0, 1, -1)))).labels.tolist() == [9] * 31  # no kinetic
+    gap = values_from_steps((20, MOTION_STEPS[5]), (400, (0, 0, 1, 0)), (20, MOTION_STEPS[3]))
+    truncated = reference_gist(gap, sigma=2.0, radius=truncation_radius(2.0))
+    assert FingerGist(truncated.labels).segments == (Segment(5, 0, 221), Segment(3, 221, 441))
+    assert truncated.decided_by[100] == 20 + truncation_radius(2.0)  # filled from the last node with evidence
+    moves = values_from_steps((30, MOTION_STEPS[5]), (40, HOLD), (30, MOTION_STEPS[3]))
+    assert FingerGist(reference_gist(moves).labels).motions == (5, 9, 3)
 
 
 def assert_matches_reference(values: np.ndarray, **params: float) -> None:
-    """Same labels on every frame within 6 sigma of a kinetic node.
+    """The fast path against the reference with the same 12-sigma truncation on every frame,
+    and against the paper's full sum on every frame within 6 sigma of a kinetic node.
 
-    Allowed exception: a node where the reference's own likelihoods put both labels within
-    1e-9 of the tie boundary (float rounding differs between the two evaluations).
+    Allowed exception: a frame whose deciding node has both labels within 1e-9 of the tie
+    boundary in the reference's own likelihoods (float rounding differs between the two).
     """
     fast = extract_finger(values, **params)
-    reference = reference_finger(values, **params)
     sigma = params.get("sigma", 5.0)
-    diffs = node_differences(values)
-    intensities = kinetic_intensities(diffs, params.get("eps", 0.05))
-    kinetic = np.flatnonzero(intensities.any(axis=0)) + 1  # frames of kinetic nodes
+    kinetic = np.flatnonzero(np.any(np.diff(values[:, :2], axis=0) != 0, axis=1)) + 1
     frames = np.arange(values.shape[0])
+    near = np.zeros(frames.size, bool)
     if kinetic.size:
         near = np.min(np.abs(frames[:, None] - kinetic[None, :]), axis=1) <= 6 * sigma
-    else:
-        near = np.zeros(frames.size, bool)
     assert set(np.unique(fast)) <= set(range(1, 10))
-    differ = np.flatnonzero(near & (fast != reference))
-    if differ.size:
-        p = reference_likelihoods(intensities, sigma)
-        for frame in differ:
-            column = p[:, max(frame, 1) - 1]
-            floor = column.max() * (1 - TIE_RTOL - 1e-9)
-            assert column[fast[frame] - 1] >= floor and column[reference[frame] - 1] >= floor, (
-                f"frame {frame}: fast {fast[frame]}, reference {reference[frame]}, P {column}"
+    for reference, compared in (
+        (reference_gist(values, radius=truncation_radius(sigma), **params), np.ones(frames.size, bool)),
+        (reference_gist(values, **params), near),
+    ):
+        for frame in np.flatnonzero(compared & (fast != reference.labels)):
+            node = reference.decided_by[frame]
+            assert node > 0 and fast[frame] != 9, f"frame {frame}: fast {fast[frame]}, reference idle"
+            column = reference.likelihoods[node - 1]
+            floor = column.max() * (1 - REFERENCE_TIE_RTOL - 1e-9)
+            assert column[fast[frame] - 1] >= floor and column[reference.labels[frame] - 1] >= floor, (
+                f"frame {frame}: fast {fast[frame]}, reference {reference.labels[frame]}, P {column}"
             )
 
 

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gist_reference import reference_gist, truncation_radius
 
-from gist_sim.gist import extract, extract_finger, reference_finger
+from gist_sim.gist import extract, extract_finger
 from gist_sim.glove import load
 
 DBKS = Path("glove-real") / "dbks_hbrs_grasp2014"
@@ -98,6 +99,6 @@ def test_fast_path_equals_the_reference_on_real_recordings(shared: Path) -> None
             for sigma in (5.0, 20.0):
                 np.testing.assert_array_equal(
                     extract_finger(values, sigma=sigma),
-                    reference_finger(values, sigma=sigma),
+                    reference_gist(values, sigma=sigma, radius=truncation_radius(sigma)).labels,
                     err_msg=f"{path.name} {finger} sigma {sigma}",
                 )
