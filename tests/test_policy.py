@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import mujoco
 import numpy as np
 import pytest
+from hand_kinematics import glove_values, measured_signs
 
 from gist_sim import demo
 from gist_sim.baseline import SHADOW_GENERIC_MAPPING, SHADOW_JOINTS
@@ -26,6 +27,8 @@ from gist_sim.policy import (
     joints_to_glove,
     tick_motions,
 )
+
+HAND_SIGNS = measured_signs(mujoco.MjModel.from_xml_path(str(HAND_XML)))
 
 # A toy actuator layout: digit i, group j drives actuator 3 i + j (the thumb's flexion two).
 NU = 16
@@ -50,7 +53,7 @@ def test_each_motion_moves_every_group_by_its_sign(motion: int) -> None:
     final = controls.ctrl[-1]
     for finger in FINGERS:
         for j, group in enumerate(GROUPS):
-            expected = MOTION_DIRECTIONS[motion][j] * JOINT_SIGNS[finger][j] * np.deg2rad(0.2) * 3
+            expected = MOTION_DIRECTIONS[motion][j] * HAND_SIGNS[finger][j + 1] * np.deg2rad(0.2) * 3
             for actuator in getattr(GROUPS_OF[finger], group):
                 assert final[actuator] == pytest.approx(expected, abs=1e-15)
 
@@ -94,36 +97,19 @@ def test_generic_mapping_matches_shadows_file(shared: Path) -> None:
     np.testing.assert_array_equal(np.loadtxt(path), SHADOW_GENERIC_MAPPING)
 
 
-def _tip_in_palm(model: mujoco.MjModel, qpos: np.ndarray, site: str) -> np.ndarray:
-    data = mujoco.MjData(model)
-    data.qpos[:] = qpos
-    mujoco.mj_kinematics(model, data)
-    palm = model.body("rh_palm").id
-    return data.xmat[palm].reshape(3, 3).T @ (data.site(site).xpos - data.xpos[palm])
-
-
-@pytest.mark.parametrize("finger,code", [("first", "ff"), ("middle", "mf"), ("ring", "rf"), ("little", "lf")])
-def test_rising_v3_moves_every_fingertip_toward_the_little_finger(finger: str, code: str) -> None:
-    """Raw abduction counts rise as the spread closes, i.e. as each finger moves little-finger-ward
-    (the spread sensors sit between neighbours; the little finger reads its sensor negated)."""
-    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
-    qpos = model.qpos0.copy()
-    joint = model.joint(f"rh_{code.upper()}J4")
-    before = _tip_in_palm(model, qpos, f"rh_{code}tip")
-    qpos[joint.qposadr[0]] += 0.05 * JOINT_SIGNS[finger][1]
-    after = _tip_in_palm(model, qpos, f"rh_{code}tip")
-    assert after[0] < before[0] - 1e-4  # palm -x is the little-finger side
-
-
-def test_rising_thumb_v4_brings_the_thumb_back_toward_the_palm_plane() -> None:
-    """The thumb-abduction sensor's raw count rises as the thumb adducts: THJ4 falls."""
-    model = mujoco.MjModel.from_xml_path(str(HAND_XML))
-    qpos = model.qpos0.copy()
-    qpos[model.joint("rh_THJ4").qposadr[0]] = 0.6
-    before = _tip_in_palm(model, qpos, "rh_thtip")
-    qpos[model.joint("rh_THJ4").qposadr[0]] += 0.05 * JOINT_SIGNS["thumb"][2]
-    after = _tip_in_palm(model, qpos, "rh_thtip")
-    assert after[1] > before[1] + 1e-4  # palm +y: back out of the grasp, toward the palm plane
+@pytest.mark.parametrize("hand", ["project", "menagerie"])
+def test_joint_signs_follow_the_hands_kinematics(hand: str, request: pytest.FixtureRequest) -> None:
+    """Each group's sign is the joint direction that raises its glove values on the model
+    (tests/hand_kinematics.py): flexion closes, v3 moves toward the little finger, thumb v4
+    back toward the palm plane, finger v4 flexes the MCP; v1 and v2 of a digit agree."""
+    path = HAND_XML
+    if hand == "menagerie":
+        path = request.getfixturevalue("shared") / "menagerie_shadow_hand" / "right_hand.xml"
+    measured = measured_signs(mujoco.MjModel.from_xml_path(str(path)))
+    for finger in FINGERS:
+        v1, v2, v3, v4 = measured[finger]
+        assert v1 == v2, finger
+        assert JOINT_SIGNS[finger] == (v2, v3, v4), finger
 
 
 def test_magnitudes_live_on_the_quantised_lattice() -> None:
@@ -183,20 +169,10 @@ def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:
         PolicyTiming(hold_s=-1.0)
 
 
-def test_joints_to_glove_inverts_the_policy_step_signs() -> None:
-    """Moving each joint group by the policy's step for a motion reads back as that motion's signs."""
+def test_joints_to_glove_reads_each_joint_with_its_measured_sign() -> None:
+    """v1..v4 are J1, J2, J4, J3 (thumb THJ1, THJ2, THJ5, THJ4) times the kinematic signs."""
     model = mujoco.MjModel.from_xml_path(str(HAND_XML))
-    slots = {
-        "thumb": ("THJ2", "THJ5", "THJ4"),
-        "first": ("FFJ2", "FFJ4", "FFJ3"),
-        "ring": ("RFJ2", "RFJ4", "RFJ3"),
-    }
-    for motion in range(1, 9):
-        for finger, joints in slots.items():
-            qpos = np.tile(model.qpos0, (2, 1))
-            for j, name in enumerate(joints):
-                qpos[1, model.joint(f"rh_{name}").qposadr[0]] += (
-                    0.01 * MOTION_DIRECTIONS[motion][j] * JOINT_SIGNS[finger][j]
-                )
-            change = np.diff(joints_to_glove(model, qpos)[finger], axis=0)[0]
-            assert tuple(np.sign(change[1:])) == MOTION_DIRECTIONS[motion]
+    qpos = model.qpos0 + np.random.default_rng(0).uniform(-0.3, 0.3, size=(3, model.nq))
+    expected = glove_values(model, qpos)
+    for finger, values in joints_to_glove(model, qpos).items():
+        np.testing.assert_array_equal(values, expected[finger], err_msg=finger)

@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from hand_kinematics import glove_values
 
 from gist_sim import demo, replay
 from gist_sim import scene as scenes
@@ -21,7 +22,7 @@ from gist_sim.baseline import SHADOW_JOINTS, joint_replay_controls, shadow_joint
 from gist_sim.gist import ActionGist, FingerGist, GistParams, extract_finger, runs
 from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT
-from gist_sim.policy import StepMagnitudes, build_controls, joints_to_glove, scene_controls
+from gist_sim.policy import StepMagnitudes, build_controls, scene_controls
 from gist_sim.sim import rollout
 
 QUIET = {"progress": False, "notify": lambda message: None}
@@ -45,6 +46,8 @@ def test_the_same_inputs_give_the_same_angle() -> None:
 
 
 # --- the round trip: executed joints -> v1..v4 -> extractor -> the executed gist --------------
+# The joints are read as glove values with the signs measured on the hand's kinematics
+# (tests/hand_kinematics.py), not with the policy's own JOINT_SIGNS, so a wrong sign shows.
 
 #: Per digit two meta motions between idle sections; together they cover motions 1-8.
 ROUND_TRIP_MOTIONS = {"thumb": (7, 1), "first": (5, 3), "middle": (2, 8), "ring": (4, 6), "little": (1, 7)}
@@ -101,7 +104,7 @@ def test_round_trip_executed_joints_read_back_as_the_executed_gist(scene3: scene
     assert controls.clipped.sum() == 0
     result = rollout(free, controls)
     stride = round(1.0 / RATE_HZ / free.model.opt.timestep)  # the robot "recorded" at the glove rate
-    glove = joints_to_glove(free.model, result.qpos[::stride])
+    glove = glove_values(free.model, result.qpos[::stride])
     executed = np.repeat(controls.tick_motions, controls.steps_per_tick // stride, axis=0)
     # Float radians, not counts: the deadband (idle) and eps (the weight of a kinetic node
     # beyond its motion, 0.05 of a count in the paper) are set relative to one step per frame.
