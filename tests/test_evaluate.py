@@ -155,8 +155,17 @@ def test_sensor_sweep_reuses_the_same_motion():
     trials = [demo.load_demo(demo.bundled_demo(3, 1))]
     clean = ev.resense(trials, demo.SensorModel())
     assert np.array_equal(clean[0].recording.values, trials[0].recording.values)
-    sweep = ev.sensor_sweep(trials, "tremor_deg", [0.0, 4.0], [ev.gmrf(5.0)])
-    assert len(sweep["methods"]["GMRF sigma=5"]["edit"]) == 2
+    default = trials[0].truth.sensor_model.tremor_deg
+    sweep = ev.sensor_sweep(trials, "tremor_deg", [default, 4.0], [ev.gmrf(5.0)])
+    assert sweep["values"] == [default, 4.0] and sweep["default"] == default == 0.3
+    figures = sweep["methods"]["GMRF sigma=5"]
+    # At the trial's own tremor the sweep scores the shipped recording itself.
+    shipped = ev.score_methods(trials, [ev.gmrf(5.0)])["GMRF sigma=5"].overall().summary()
+    assert figures["accuracy"][0] == pytest.approx(shipped["accuracy"]) == pytest.approx(68.32, abs=0.01)
+    assert figures["edit"][0] == pytest.approx(shipped["edit"]) == pytest.approx(42.61, abs=0.01)
+    # 4 deg of tremor (measured): accuracy 24.16 %, edit score 19.47.
+    assert figures["accuracy"][1] == pytest.approx(24.16, abs=0.01)
+    assert figures["edit"][1] == pytest.approx(19.47, abs=0.01)
 
 
 def test_real_data_phase_agreement(shared: Path):

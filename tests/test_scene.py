@@ -183,7 +183,17 @@ def test_cap_contacts_names_links_and_depth() -> None:
     s = scene.load(cap=3)
     contacts = s.cap_contacts()
     assert set(contacts.distal) == set(scene.FINGER_CODES)
-    assert contacts.max_penetration_mm >= 0.0
+    m, d = s.model, s.data
+    cap_body = m.body(scene.CAP_BODY).id
+    depths = [
+        -d.contact[i].dist
+        for i in range(d.ncon)
+        if cap_body in (m.geom_bodyid[d.contact[i].geom1], m.geom_bodyid[d.contact[i].geom2])
+    ]
+    # The pre-grasp presses the four tips into the cap by a few hundredths of a millimetre
+    # (measured: the thumb 0.040, the others 0.003-0.010 mm).
+    assert contacts.max_penetration_mm == pytest.approx(1000.0 * max(depths))
+    assert 0.02 < contacts.max_penetration_mm < 0.1
     open_hand = mujoco.MjData(s.model)
     mujoco.mj_forward(s.model, open_hand)
     assert s.cap_contacts(open_hand).touching == ()

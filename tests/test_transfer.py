@@ -124,7 +124,10 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
     if not hand.is_file():
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
-    assert result.rotation_deg > 1.0, result.report()  # unscrews (positive); exact 90 not required
+    # Not refined for this hand, the committed cap-3 magnitudes turn the cap by 58.9 deg
+    # (measured). The outcome is contact-sensitive: 0.1 % more gain or friction, or the mount
+    # 10 um higher, moved it by -4.0 to +1.0 deg, hence the 6-deg tolerance.
+    assert result.rotation_deg == pytest.approx(58.9, abs=6.0), result.report()
     assert result.rotation.steps > 0 and result.rotation.warnings == {}
 
 
@@ -145,11 +148,17 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
     assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
 
 
-@pytest.mark.parametrize("cap", [1, 4])
-def test_joint_replay_baseline_runs_on_the_caps(cap: int) -> None:
+#: The joint-replay baseline's rotation per cap (measured; the README's baseline table).
+JOINT_REPLAY_DEG = {1: 47.0, 2: 33.6, 3: 26.2, 4: 42.9}
+
+
+@pytest.mark.parametrize("cap", sorted(JOINT_REPLAY_DEG))
+def test_joint_replay_baseline_turns_each_cap_part_of_the_way(cap: int) -> None:
+    """Within 2 deg of the measured angle (0.1 % gain or friction changes move cap 1 by 0.5 deg)."""
     result = replay.replay(cap=cap, baseline="joint-replay", **QUIET)
     assert result.method == "joint-replay" and result.magnitudes is None
-    assert np.isfinite(result.rotation_deg) and result.rotation.warnings == {}
+    assert result.rotation_deg == pytest.approx(JOINT_REPLAY_DEG[cap], abs=2.0), result.report()
+    assert result.rotation.warnings == {}
 
 
 def _script(*args: str, cwd: Path = REPO_ROOT) -> subprocess.CompletedProcess:
