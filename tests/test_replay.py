@@ -1,0 +1,114 @@
+"""`gist_sim.replay.replay` paths the transfer regressions do not take: its errors (each before
+any file is written), the defaults' notice when no refined record exists, and the video's gist
+strip under a time scale other than 1."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gist_sim import demo, render, replay
+from gist_sim import scene as scenes
+from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
+from gist_sim.policy import PolicyTiming, StepMagnitudes, tick_motions
+
+QUIET = {"progress": False, "notify": lambda message: None}
+
+
+#: (replay arguments, the error, raised before the scene is loaded); {tmp} is the test's folder,
+#: {copy} a bundled recording copied there without its annotation.
+ERRORS = [
+    ({"baseline": "tendon-replay"}, "unknown baseline 'tendon-replay': choose joint-replay", True),
+    ({"baseline": "joint-replay", "refine": True}, "it takes no --magnitudes or --refine", True),
+    ({"baseline": "joint-replay", "magnitudes": StepMagnitudes.default()}, "it takes no --magnitudes", True),
+    ({"video": "{tmp}/replay.avi"}, "replay.avi: the output must end in .mp4", True),
+    ({"video": "{tmp}/no/replay.mp4"}, "folder {tmp}/no does not exist", True),
+    ({"json_path": "{tmp}/no/replay.json"}, "folder {tmp}/no does not exist", True),
+    ({"magnitudes": "{tmp}/absent.json"}, "cannot read step magnitudes from {tmp}/absent.json", True),
+    ({"demo": "{tmp}/absent.csv"}, "absent.csv not found: pass an existing recording to --demo", False),
+    ({"demo": "{copy}"}, "has no phase annotation (cap3_copy.truth.json): pass --frames START:END", False),
+    ({"frames": (100, 9000)}, "--frames 100:9000 is outside the recording's 673 frames", False),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message", "before_load"), ERRORS)
+def test_replay_errors_name_the_problem_and_write_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, arguments: dict, message: str, before_load: bool
+) -> None:
+    copy = tmp_path / "cap3_copy.csv"
+    shutil.copyfile(demo.bundled_demo(3, 1), copy)
+
+    def fill(value: object) -> object:
+        return value.format(tmp=tmp_path, copy=copy) if isinstance(value, str) else value
+
+    if before_load:
+        monkeypatch.setattr(scenes, "load", lambda *a, **k: pytest.fail("the scene was loaded first"))
+    arguments = {"json_path": tmp_path / "replay.json", **{k: fill(v) for k, v in arguments.items()}}
+    with pytest.raises(GistSimError) as error:
+        replay.replay(cap=3, **arguments, **QUIET)
+    assert fill(message) in str(error.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cap3_copy.csv"]
+
+
+def test_a_refined_record_with_bad_timing_is_refused(tmp_path: Path) -> None:
+    record = json.loads(replay.refined_path(3).read_text())
+    record["timing"] = {"tick_s": 0.02, "speed": 2.0}
+    path = tmp_path / "cap3.json"
+    path.write_text(json.dumps(record))
+    with pytest.raises(GistSimError, match=r"cap3\.json: bad 'timing'"):
+        replay.replay(cap=3, magnitudes=path, **QUIET)
+
+
+def test_without_a_refined_record_the_defaults_run_with_a_notice(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(replay, "DATA_DIR", tmp_path / "data")
+    monkeypatch.setattr(replay, "REFINED_DIR", tmp_path / "data" / "refined")
+    notices: list[str] = []
+    result = replay.replay(cap=3, progress=False, notify=notices.append)
+    assert notices == [
+        "no refined magnitudes for cap 3 (data/refined/cap3.json is absent): using the defaults, "
+        "0.5 deg per tick for every group; run scripts/refine_gist.py or pass --refine"
+    ]
+    assert result.magnitudes.source == "defaults"
+    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, StepMagnitudes.default().quanta)
+    # The defaults barely turn the cap (4.6 deg, measured): what refinement is for.
+    given = replay.replay(cap=3, magnitudes=StepMagnitudes.default(), **QUIET)
+    assert result.rotation_deg == pytest.approx(given.rotation_deg, abs=1e-9)
+    assert result.rotation_deg == pytest.approx(4.6, abs=1.0)
+    baseline: list[str] = []
+    replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
+    assert baseline == []  # the baseline uses no magnitudes: nothing to say
+
+
+def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Frames 300:340 (0.4 s of glove time) run for 0.8 s; the strip must show, in the middle of
+    every tick, the motion the policy executes on that tick. (The encoder is stubbed out: the
+    script test renders a real video.)"""
+    seen: dict = {}
+
+    def capture(model, qpos, path, **options) -> int:
+        seen.update(options, frames=len(qpos))
+        return len(qpos)
+
+    monkeypatch.setattr(render, "render_qpos_video", capture)
+    timing = PolicyTiming(time_scale=2.0)
+    result = replay.replay(cap=2, frames=(300, 340), timing=timing, video=tmp_path / "slow.mp4", **QUIET)
+    strip, executed = seen["strip"], result.trial.executed
+    assert strip.span == pytest.approx((0.0, 0.8), abs=1e-9)
+    ticks = tick_motions({f: executed.fingers[f].labels for f in FINGERS}, executed.rate_hz, timing)
+    assert len(ticks) == 50  # 40 ticks of gist, 10 of hold
+    assert set(ticks[:40].ravel().tolist()) - {9}  # the window holds motion, not only idle
+    for k in range(40):
+        shown = strip.current_motions((k + 0.5) * timing.tick_s)
+        assert shown == dict(zip(FINGERS, ticks[k].tolist(), strict=True)), f"tick {k}"
+    # One video frame per 1/30 s of the whole rollout, the hold included.
+    assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 31
+    assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(1.0)
