@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
 import copy
+import importlib.util
 import json
 import subprocess
 import sys
@@ -10,7 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from gist_sim import policy
+from gist_sim import policy, replay
+from gist_sim.cli import cap_selection
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
@@ -237,3 +240,50 @@ def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -
     )  # fmt: skip
     assert bad.returncode == 2
     assert bad.stderr.strip().count("\n") == 0 and "does not exist" in bad.stderr
+
+
+def test_replay_refine_runs_the_same_search_and_replays_its_best(refined_cap) -> None:
+    """`replay(refine=True)` (the script's --refine) refines from the defaults on the replayed trial."""
+    result = replay.replay(cap=CAP, refine=True, progress=False, notify=pytest.fail)
+    assert result.magnitudes is not None and result.magnitudes.source == "refined now"
+    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, refined_cap.result.magnitudes.quanta)
+    assert result.refine["converged"] and result.refine["rollouts"] == refined_cap.result.rollouts
+    assert result.rotation_deg == pytest.approx(refined_cap.replay.rotation_deg, abs=1e-9)
+    assert result.rotation_deg == pytest.approx(result.refine["rotation_deg"], abs=1e-9)
+    assert result.within_tolerance and result.to_json()["refine"]["converged"]
+
+
+def _script(*args: str) -> subprocess.CompletedProcess:
+    script = str(REPO_ROOT / "scripts" / "refine_gist.py")
+    return subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=300)
+
+
+def test_refine_script_exits_1_when_not_converged_and_names_a_sized_cap_apart(tmp_path) -> None:
+    """Three rollouts cannot reach 90 deg on a 62 mm cap: exit status 1, the record still written."""
+    out = tmp_path / "refined.json"
+    args = ["--cap", "3", "--cap-diameter", "62", "--budget", "3", "--robust", "0"]
+    done = _script(*args, "--out-dir", str(tmp_path), "--json", str(out), "--quiet")
+    assert done.returncode == 1, done.stderr
+    assert "cap 3 (62 mm): rotation " in done.stdout and "NOT converged in 3 rollouts" in done.stdout
+    (result,) = json.loads(out.read_text())["caps"]
+    assert result["cap_diameter_mm"] == 62.0 and result["rollouts"] == 3
+    assert not result["converged"] and not result["within_tolerance"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cap3_62mm.json", "refined.json"]
+    record = load_refined(tmp_path / "cap3_62mm.json").record
+    assert record["cap_diameter_mm"] == 62.0 and record["converged"] is False and record["budget"] == 3
+    assert record["rotation_deg"] == pytest.approx(result["rotation_deg"])
+
+
+def test_cap_selection_takes_1_to_4_or_all_and_the_scripts_say_what_else(capsys) -> None:
+    assert cap_selection("all") == [1, 2, 3, 4] and cap_selection("2") == [2]
+    for text in ("5", "0", "All", "", "3,4"):
+        with pytest.raises(argparse.ArgumentTypeError, match=f"expected 1, 2, 3, 4 or all, got {text!r}"):
+            cap_selection(text)
+    spec = importlib.util.spec_from_file_location("refine_gist", REPO_ROOT / "scripts" / "refine_gist.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    assert script.parse(["--cap", "all"]).cap == [1, 2, 3, 4]
+    with pytest.raises(SystemExit) as exit_:
+        script.parse(["--cap", "five"])
+    assert exit_.value.code == 2
+    assert "argument --cap: expected 1, 2, 3, 4 or all, got 'five'" in capsys.readouterr().err
