@@ -188,6 +188,19 @@ def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> Non
     assert frames.shape[0] == pytest.approx(doc["sim_time_s"] * replay.VIDEO_FPS, abs=2)
 
 
+def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
+    """--cap-diameter 62 runs cap 3's gist and magnitudes on a 62 mm cap: 77.2 deg (measured),
+    the same as the library call, and not the 90.3 deg of the 55 mm cap they were refined on."""
+    out = tmp_path / "r.json"
+    done = _script("--cap", "3", "--cap-diameter", "62", "--json", str(out), "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("cap 3 (62 mm), cap3_trial1.csv")
+    doc = json.loads(out.read_text())
+    assert doc["cap"] == 3 and doc["cap_diameter_mm"] == 62.0
+    assert doc["rotation_deg"] == pytest.approx(replay.replay(cap=3, cap_diameter=62.0, **QUIET).rotation_deg)
+    assert doc["rotation_deg"] == pytest.approx(77.2, abs=5.0)
+
+
 def test_script_errors_are_one_line_and_write_nothing(tmp_path: Path) -> None:
     out = tmp_path / "r.json"
     done = _script("--cap", "3", "--frames", "500:10", "--json", str(out))
