@@ -11,11 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gist_sim import glove
+from gist_sim import gist, glove
 from gist_sim.cli import main
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording
-
-gist = pytest.importorskip("gist_sim.gist", reason="gist_sim.gist is not in the tree yet")
 
 
 def demo_csv(path: Path, seed: int = 0, n: int = 300) -> Path:
@@ -146,8 +144,6 @@ def three_gists(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> list[Path
 
 
 def test_consensus_of_trials(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    if not hasattr(gist, "consensus"):
-        pytest.skip("gist_sim.gist.consensus is not in the tree yet")
     trials = three_gists(tmp_path, capsys)
     output = tmp_path / "consensus.json"
     code, out, err = run(capsys, "consensus", *trials, "-o", output)
@@ -178,7 +174,6 @@ def test_consensus_and_plot_reject_a_bad_gist_file(
 
 
 def test_plot_writes_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    pytest.importorskip("gist_sim.plot", reason="gist_sim.plot is not in the tree yet")
     trials = three_gists(tmp_path, capsys)
     output = tmp_path / "gists.png"
     code, out, err = run(capsys, "plot", *trials, "-o", output)
