@@ -28,6 +28,7 @@ from gist_sim.policy import (
     tick_motions,
 )
 
+#: Per digit the joint signs of v1..v4 measured on the hand's kinematics (tests/hand_kinematics.py).
 HAND_SIGNS = measured_signs(mujoco.MjModel.from_xml_path(str(HAND_XML)))
 
 # A toy actuator layout: digit i, group j drives actuator 3 i + j (the thumb's flexion two).
