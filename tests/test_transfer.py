@@ -15,6 +15,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from hand_kinematics import glove_values
 
 from gist_sim import demo, replay
 from gist_sim import scene as scenes
@@ -22,7 +23,7 @@ from gist_sim.baseline import SHADOW_JOINTS, joint_replay_controls, shadow_joint
 from gist_sim.gist import ActionGist, FingerGist, GistParams, extract_finger, runs
 from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT
-from gist_sim.policy import PolicyTiming, StepMagnitudes, build_controls, joints_to_glove, scene_controls
+from gist_sim.policy import PolicyTiming, StepMagnitudes, build_controls, scene_controls
 from gist_sim.refine import (
     COPY_SEED_OFFSET,
     DEFAULT_ROBUST_COPIES,
@@ -78,6 +79,8 @@ def test_the_same_inputs_give_the_same_angle() -> None:
 
 
 # --- the round trip: executed joints -> v1..v4 -> extractor -> the executed gist --------------
+# The joints are read as glove values with the signs measured on the hand's kinematics
+# (tests/hand_kinematics.py), not with the policy's own JOINT_SIGNS, so a wrong sign shows.
 
 #: Per digit two meta motions between idle sections; together they cover motions 1-8.
 ROUND_TRIP_MOTIONS = {"thumb": (7, 1), "first": (5, 3), "middle": (2, 8), "ring": (4, 6), "little": (1, 7)}
@@ -134,7 +137,7 @@ def test_round_trip_executed_joints_read_back_as_the_executed_gist(scene3: scene
     assert controls.clipped.sum() == 0
     result = rollout(free, controls)
     stride = round(1.0 / RATE_HZ / free.model.opt.timestep)  # the robot "recorded" at the glove rate
-    glove = joints_to_glove(free.model, result.qpos[::stride])
+    glove = glove_values(free.model, result.qpos[::stride])
     executed = np.repeat(controls.tick_motions, controls.steps_per_tick // stride, axis=0)
     # Float radians, not counts: the deadband (idle) and eps (the weight of a kinetic node
     # beyond its motion, 0.05 of a count in the paper) are set relative to one step per frame.
@@ -154,7 +157,10 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
     if not hand.is_file():
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
-    assert result.rotation_deg > 1.0, result.report()  # unscrews (positive); exact 90 not required
+    # Not refined for this hand, the committed cap-3 magnitudes turn the cap by 58.9 deg
+    # (measured). The outcome is contact-sensitive: 0.1 % more gain or friction, or the mount
+    # 10 um higher, moved it by -4.0 to +1.0 deg, hence the 6-deg tolerance.
+    assert result.rotation_deg == pytest.approx(58.9, abs=6.0), result.report()
     assert result.rotation.steps > 0 and result.rotation.warnings == {}
 
 
@@ -175,11 +181,17 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
     assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
 
 
-@pytest.mark.parametrize("cap", [1, 4])
-def test_joint_replay_baseline_runs_on_the_caps(cap: int) -> None:
+#: The joint-replay baseline's rotation per cap (measured; the README's baseline table).
+JOINT_REPLAY_DEG = {1: 47.0, 2: 33.6, 3: 26.2, 4: 42.9}
+
+
+@pytest.mark.parametrize("cap", sorted(JOINT_REPLAY_DEG))
+def test_joint_replay_baseline_turns_each_cap_part_of_the_way(cap: int) -> None:
+    """Within 2 deg of the measured angle (0.1 % gain or friction changes move cap 1 by 0.5 deg)."""
     result = replay.replay(cap=cap, baseline="joint-replay", **QUIET)
     assert result.method == "joint-replay" and result.magnitudes is None
-    assert np.isfinite(result.rotation_deg) and result.rotation.warnings == {}
+    assert result.rotation_deg == pytest.approx(JOINT_REPLAY_DEG[cap], abs=2.0), result.report()
+    assert result.rotation.warnings == {}
 
 
 def _script(*args: str, cwd: Path = REPO_ROOT) -> subprocess.CompletedProcess:
@@ -207,6 +219,19 @@ def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> Non
     frames = iio.imread(video)
     assert frames.shape[1] > replay.VIDEO_SIZE[1]  # the gist strip sits under the 480-px frames
     assert frames.shape[0] == pytest.approx(doc["sim_time_s"] * replay.VIDEO_FPS, abs=2)
+
+
+def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
+    """--cap-diameter 62 runs cap 3's gist and magnitudes on a 62 mm cap: 77.2 deg (measured),
+    the same as the library call, and not the 90.3 deg of the 55 mm cap they were refined on."""
+    out = tmp_path / "r.json"
+    done = _script("--cap", "3", "--cap-diameter", "62", "--json", str(out), "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("cap 3 (62 mm), cap3_trial1.csv")
+    doc = json.loads(out.read_text())
+    assert doc["cap"] == 3 and doc["cap_diameter_mm"] == 62.0
+    assert doc["rotation_deg"] == pytest.approx(replay.replay(cap=3, cap_diameter=62.0, **QUIET).rotation_deg)
+    assert doc["rotation_deg"] == pytest.approx(77.2, abs=5.0)
 
 
 def test_script_errors_are_one_line_and_write_nothing(tmp_path: Path) -> None:
