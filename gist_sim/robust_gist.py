@@ -1,0 +1,491 @@
+"""Robust per-finger action gists: a documented departure from the paper's extractor (Sec. 3-4).
+
+The paper's labelling (`gist_sim.gist`) treats every change of a glove value as motion. Real
+gloves change on a still finger (the DB-KS CyberGlove by one reported step, a raw 8-bit
+CyberGlove by toggling between two adjacent counts), so the paper's idle test fails on most
+rest frames and moving fingers get spurious segments. This module keeps the paper's node
+convention and evidence (Eq. 1-2) and replaces the rest:
+
+1. **Per-channel noise floor** h (`noise_floor="auto"`, or a number in the recording's
+   units used for every channel): `floor_scale` times the still jitter width w, the larger of
+   * the *count step*: the `step_quantile` quantile of the non-zero frame-to-frame changes
+     (on a quantised glove the smallest common change: one count, or one reported step), and
+   * the *still band*: the `band_quantile` quantile of the value ranges of consecutive
+     windows of `floor_window` frames (on a continuous glove the jitter of the stillest
+     windows; on a quantised glove 0 or one step, so the count step decides).
+2. **Dead-zone tracking** (the "play" hysteresis operator): y_0 = x_0 and
+   y_i = min(max(y_(i-1), x_i - h), x_i + h). The tracked value moves only when the raw value
+   leaves [y - h, y + h], and then only by the excess: a jitter of width <= 2h moves it at
+   most once, by its excess, and never again; a real motion of amplitude A moves it by
+   A - h with its sign. With h = 0.6 w a toggle between two adjacent levels is absorbed and
+   a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y = x after a departure
+   > h) it cannot oscillate on a jitter. The open/close sign, the quadrant and the idle test
+   all use the differences u of y, so flicker enters none of them. Clamps compose into
+   clamps, so the operator runs blocked (`play_operator`).
+3. **Evidence** per node (node i = frame i, u_i = y_i - y_(i-1), frame 0 takes node 1's
+   label): Eq. 1 on u divided by each channel's typical tracked step (`motion_scale`, the
+   median non-zero |u|, so one threshold fits counts, radians and degrees), the idle
+   intensity `idle_weight` on nodes where all four u are 0, and Eq. 2's Gaussian spread of
+   all nine (cut at `truncate` sigma). A stretch is idle unless the finger moves more than
+   about `idle_weight` typical steps per frame (summed over v1..v4).
+4. **Chain MRF**: the unary cost of label j at node i is 1 - P_i^j / max_k P_i^k (0 for the
+   best-supported label, 1 for a label without evidence; 0 for all where there is none), a
+   Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
+   (`potts_viterbi`). A cost of 1 is one frame of full evidence, so the penalty is in frames
+   of evidence: a segment must out-evidence its surroundings by twice the penalty to exist.
+5. **Undetermined axes**: a kinetic segment determines v3 (v4) only when the tracked value
+   moved net by at least one floor within it; otherwise `axes_determined` says so and the
+   label is the smallest motion compatible with the determined signs (the paper's tie rule
+   for nodes on an axis), so a policy need not move a joint group the human did not move.
+6. **Confidence**: a segment's margin is (E_label - E_rival) / E_label, E the evidence summed
+   over the segment and the rival the best label that differs in idle, direction or a
+   determined quadrant sign; a finger's confidence is the margin of its dominant kinetic
+   segment (the one with the most evidence), NaN if it never moves.
+
+Calibration on the real recordings (`scripts/robust_figures.py` prints every number): DB-KS
+CyberGlove values (rad) lie on per-sensor lattices of q = 0.014-0.018 rad (thumb abduction
+0.005) and change by at least 4 q (0.058-0.073 rad, 3.3-4.2 deg; the derived abductions by
+0.0045 rad), so the count step is 4 q. Still stretches: on the annotated trial's final rest
+a mapped channel of first/middle/ring changes 0-2.6 times/s, each time by one step; on the
+calibration session's still stretches (1 s windows within one step on every channel, 38-47%
+of the windows) 0-0.2 times/s. The auto floor there is 0.6 steps (first v2 0.035 rad, v3
+0.0027 rad, v4 0.039 rad): one step, or a toggle between two levels, is no motion; two steps
+in one direction are. Manus Metagloves values (deg) lie on no lattice (1e-4 deg resolution)
+and wander 0.05-0.4 deg within 16 frames when the hand pauses; the auto floor there comes
+from the still band, 0.05-0.49 deg.
+
+Defaults (`RobustParams`): sigma 5 and eps 0.05 as the paper; floor_scale 0.6, idle_weight
+0.1 and switch_penalty 2 frames of evidence (0.02 s at 100 Hz, 0.032 s at 62.5 Hz) were
+chosen by a sweep on the shipped demonstrations with and without added flicker
+(`scripts/robust_figures.py --grid`): higher idle weights or penalties drop the short
+strokes of the demonstrator's slow glove, lower ones let still-finger steps through.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.lib.stride_tricks import as_strided
+
+from gist_sim.gist import IDLE, gaussian, idle_indicator, kinetic_intensities
+from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
+
+N_LABELS = IDLE
+#: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
+QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+
+
+class RobustParams(NamedTuple):
+    """Every parameter of the robust labelling, with its default.
+
+    `noise_floor` is "auto" or a floor in the recording's units for every channel (0: no
+    tracking, magnitudes in recording units); `idle_weight` is the idle intensity of a still
+    node in floors; `switch_penalty` is in frames of full evidence; `truncate` cuts the
+    Gaussian at that many sigma; the floor estimate uses `floor_window` frames,
+    `step_quantile` and `band_quantile` (see the module docstring).
+    """
+
+    sigma: float = 5.0
+    eps: float = 0.05
+    noise_floor: float | str = "auto"
+    floor_scale: float = 0.6
+    idle_weight: float = 0.1
+    switch_penalty: float = 2.0
+    truncate: float = 4.0
+    floor_window: int = 16
+    step_quantile: float = 0.1
+    band_quantile: float = 0.25
+
+
+DEFAULT_PARAMS = RobustParams()
+
+
+class RobustSegment(NamedTuple):
+    """A maximal run of one motion over frames [start, end), with what it determines.
+
+    `axes_determined` is (v3, v4): whether the tracked value of that axis moved net by at
+    least one floor in the segment (always (False, False) for idle); `margin` is the
+    segment's evidence margin over the runner-up (see the module docstring).
+    """
+
+    motion: int
+    start: int
+    end: int
+    axes_determined: tuple[bool, bool]
+    margin: float
+
+
+class RobustFingerResult(NamedTuple):
+    """One finger's robust labels (N,) in 1..9, its segments, confidence and noise floors (4,)."""
+
+    labels: np.ndarray
+    segments: tuple[RobustSegment, ...]
+    confidence: float
+    noise_floor: np.ndarray
+
+
+# --------------------------------------------------------------------------------------------
+# Noise floor and dead-zone tracking
+
+
+def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
+    """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant."""
+    x = np.asarray(values, dtype=np.float64)
+    steps = np.abs(np.diff(x, axis=0))
+    step = np.zeros(x.shape[1])
+    for c in range(x.shape[1]):
+        moved = steps[:, c][steps[:, c] > 0]
+        if moved.size:
+            step[c] = np.quantile(moved, params.step_quantile)
+    w = int(params.floor_window)
+    n_windows = x.shape[0] // w
+    if n_windows == 0:
+        return params.floor_scale * step
+    windows = x[: n_windows * w].reshape(n_windows, w, -1)
+    band = np.quantile(np.ptp(windows, axis=1), params.band_quantile, axis=0)
+    return params.floor_scale * np.maximum(step, band)
+
+
+def _block_length(n: int) -> int:
+    """Block length of the blocked sequential passes: about sqrt(n), balancing both loops."""
+    return max(16, int(np.sqrt(n)))
+
+
+def play_operator(values: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_{i-1}, x_i -+ h).
+
+    Blocked: the composition of clamps is a clamp, so each block's map is found in one pass
+    vectorised over blocks, the blocks' entry values by a short sequential pass over blocks,
+    and the outputs by a second pass from those entry values.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    n, c = x.shape
+    b = _block_length(n)
+    nb = -(-n // b)
+    padded = np.empty((nb * b, c))
+    padded[:n] = x
+    padded[n:] = x[-1]
+    blocks = np.ascontiguousarray(padded.reshape(nb, b, c).transpose(1, 0, 2))  # (b, nb, c)
+    lo, hi = blocks - floor, blocks + floor
+    map_lo = np.full((nb, c), -np.inf)
+    map_hi = np.full((nb, c), np.inf)
+    for t in range(b):
+        np.minimum(np.maximum(map_lo, lo[t], out=map_lo), hi[t], out=map_lo)
+        np.minimum(np.maximum(map_hi, lo[t], out=map_hi), hi[t], out=map_hi)
+    entry = np.empty((nb, c))
+    y = x[0].copy()
+    for k in range(nb):
+        entry[k] = y
+        y = np.minimum(np.maximum(y, map_lo[k]), map_hi[k])
+    out = np.empty_like(blocks)
+    y = entry
+    for t in range(b):
+        y = np.minimum(np.maximum(y, lo[t]), hi[t])
+        out[t] = y
+    return out.transpose(1, 0, 2).reshape(nb * b, c)[:n]
+
+
+# --------------------------------------------------------------------------------------------
+# Evidence and unary costs
+
+
+def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
+    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M).
+
+    Each output block of b nodes is one matrix product of its (b + 2R)-node input window
+    (a strided view, no copy) with a fixed (b + 2R, b) Gaussian matrix. Cutting at 4 sigma
+    drops a relative 3e-4 of the kernel, immaterial for costs; float32 halves the work.
+    """
+    channels, m = intensities.shape
+    radius = max(1, int(np.ceil(truncate * sigma)))
+    b = 32
+    nb = -(-m // b)
+    flat = np.zeros((channels, nb * b + 2 * radius), dtype=np.float32)
+    flat[:, radius : radius + m] = intensities
+    offsets = np.arange(b + 2 * radius)[:, None] - radius - np.arange(b)[None, :]
+    kernel = gaussian(offsets.astype(np.float64), sigma).astype(np.float32)
+    windows = as_strided(
+        flat,
+        shape=(channels, nb, b + 2 * radius),
+        strides=(flat.strides[0], b * flat.strides[1], flat.strides[1]),
+        writeable=False,
+    )
+    return (windows @ kernel).reshape(channels, nb * b)[:, :m]
+
+
+def motion_scale(diffs: np.ndarray) -> np.ndarray:
+    """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u| (1 if none)."""
+    flat = np.abs(diffs).reshape(-1, diffs.shape[-1])
+    scale = np.ones(flat.shape[0])
+    for row, u in enumerate(flat):
+        moved = u[u > 0]
+        if moved.size:
+            scale[row] = np.median(moved)
+    return scale.reshape(diffs.shape[:-1])
+
+
+def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
+    """Eq. 1 intensities of the 8 kinetic motions and idle: (4, M) tracked differences -> (9, M).
+
+    Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
+    """
+    kinetic = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
+    still = idle_indicator(tracked_diffs, 0.0) * params.idle_weight
+    return np.vstack((kinetic, still[None, :]))
+
+
+def unary_costs(evidence: np.ndarray) -> np.ndarray:
+    """(..., 9, M) spread evidence -> (..., M, 9) costs 1 - P^j / max_k P^k (0 where no evidence)."""
+    best = evidence.max(axis=-2, keepdims=True)
+    costs = 1.0 - evidence / np.where(best > 0, best, 1.0)
+    costs[np.broadcast_to(best <= 0, costs.shape)] = 0.0
+    return np.swapaxes(costs, -1, -2)
+
+
+# --------------------------------------------------------------------------------------------
+# Exact MAP of the Potts chain
+
+
+def _forward_steps(
+    costs: np.ndarray, state: np.ndarray, penalty: float, stay: np.ndarray, source: np.ndarray, lanes
+) -> np.ndarray:
+    """Advance normalised Viterbi states (lanes, K) through costs (B, lanes, K), recording
+    per step whether each label stays (state <= penalty) and the best label (the switch source)."""
+    for t in range(costs.shape[0]):
+        stay[t, lanes] = state <= penalty
+        source[t, lanes] = np.argmin(state, axis=1)
+        raw = costs[t] + np.minimum(state, penalty)
+        state = raw - raw.min(axis=1, keepdims=True)
+    return state
+
+
+def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
+    """argmin over l of sum_i costs[s, i, l_i] + penalty * #{i: l_i != l_(i-1)} for each sequence s.
+
+    costs (S, N, K) -> labels (S, N), 0-based; exact, O(K N) per sequence. Ties: a label keeps
+    itself rather than switch, and the smaller label wins. The recursion D_i(j) = c_i(j) +
+    min(D_(i-1)(j), min D_(i-1) + penalty) runs normalised (min 0), in the costs' float type,
+    in blocks: all blocks at once from a guessed entry state; then each block again from its
+    predecessor's exit state until the two runs coincide bit for bit (from there on they are
+    identical), repeated until no entry state changes, so the result is exactly that of the
+    sequential recursion. The back-tracking is blocked the same way (`_backtrack`).
+    """
+    costs = np.asarray(costs)
+    if costs.dtype not in (np.float32, np.float64):
+        costs = costs.astype(np.float64)
+    s, n, k = costs.shape
+    if n == 0:
+        return np.zeros((s, 0), dtype=np.int64)
+    b = _block_length(s * n)
+    nb = n // b + 1  # at least one padding frame (zero cost), so every sequence ends in a full block
+    blocks = np.zeros((b, s, nb, k), dtype=costs.dtype)
+    full = n // b
+    by_block = blocks.transpose(1, 2, 0, 3)  # (s, nb, b, k) view
+    by_block[:, :full] = costs[:, : full * b].reshape(s, full, b, k)
+    by_block[:, full, : n - full * b] = costs[:, full * b :]
+    blocks = blocks.reshape(b, s * nb, k)
+    lanes = s * nb
+    stay = np.empty((b, lanes, k), dtype=bool)
+    source = np.empty((b, lanes), dtype=np.int8)
+    entry = np.zeros((lanes, k), dtype=costs.dtype)
+    exit_state = _forward_steps(blocks, entry, penalty, stay, source, slice(None))
+    first = np.arange(lanes) % nb == 0
+    while True:
+        wanted = np.zeros((lanes, k), dtype=costs.dtype)
+        wanted[~first] = exit_state[np.flatnonzero(~first) - 1]
+        todo = np.flatnonzero(np.any(wanted != entry, axis=1))
+        if todo.size == 0:
+            break
+        old, new = entry[todo], wanted[todo]
+        active = np.arange(todo.size)
+        for t in range(b):
+            lane = todo[active]
+            stay[t, lane] = new <= penalty
+            source[t, lane] = np.argmin(new, axis=1)
+            raw_old = blocks[t, lane] + np.minimum(old, penalty)
+            raw_new = blocks[t, lane] + np.minimum(new, penalty)
+            old = raw_old - raw_old.min(axis=1, keepdims=True)
+            new = raw_new - raw_new.min(axis=1, keepdims=True)
+            moving = np.any(old != new, axis=1)
+            active, old, new = active[moving], old[moving], new[moving]
+            if active.size == 0:
+                break
+        else:
+            exit_state[todo[active]] = new
+        entry[todo] = wanted[todo]
+    return _backtrack(stay, source, exit_state, s, nb)[:, :n]
+
+
+def _backtrack(stay: np.ndarray, source: np.ndarray, exit_state: np.ndarray, s: int, nb: int) -> np.ndarray:
+    """Labels (s, nb * b) from the blocked forward pass's stay flags (b, lanes, K) and switch
+    sources (b, lanes): a label at frame i comes from itself if it stays, else from source[i].
+
+    Blocked like the forward pass: each block's map from its last label to its predecessor's
+    last label (all K at once), then the blocks' last labels from the end of each sequence
+    (the best final label), then the labels within every block.
+    """
+    b, lanes, k = stay.shape
+    rows = np.arange(lanes)[:, None]
+    current = np.broadcast_to(np.arange(k), (lanes, k)).copy()
+    for t in range(b - 1, -1, -1):
+        current = np.where(stay[t][rows, current], current, source[t][:, None])
+    ends = np.empty((s, nb), dtype=np.int64)
+    label = np.argmin(exit_state.reshape(s, nb, k)[:, -1], axis=1)
+    maps = current.reshape(s, nb, k)
+    for block in range(nb - 1, -1, -1):
+        ends[:, block] = label
+        label = maps[np.arange(s), block, label]
+    labels = np.empty((b, lanes), dtype=np.int64)
+    current = ends.reshape(lanes)
+    lane = np.arange(lanes)
+    for t in range(b - 1, -1, -1):
+        labels[t] = current
+        current = np.where(stay[t, lane, current], current, source[t])
+    return labels.T.reshape(s, nb * b)
+
+
+# --------------------------------------------------------------------------------------------
+# Segments, axes and confidence
+
+
+def _canonical(motion: int, determined: tuple[bool, bool]) -> int:
+    """The smallest kinetic motion with the same direction and the same signs on determined axes."""
+    base, quadrant = (motion - 1) // 4 * 4, (motion - 1) % 4
+    signs = QUADRANT_SIGNS[quadrant]
+    for q, candidate in enumerate(QUADRANT_SIGNS):
+        if all(not d or c == s for d, c, s in zip(determined, candidate, signs, strict=True)):
+            return base + q + 1
+    return motion
+
+
+def _rivals(motion: int, determined: tuple[bool, bool]) -> np.ndarray:
+    """Mask (9,) of the labels that differ from `motion` in idle, direction or a determined sign."""
+    if motion == IDLE:
+        return np.arange(N_LABELS) != IDLE - 1
+    own = _canonical(motion, determined)
+    return np.array([j == IDLE or _canonical(j, determined) != own for j in range(1, N_LABELS + 1)])
+
+
+_FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
+#: [motion, flags] -> the canonical motion, and the mask of its rivals (row 0 unused).
+_CANONICAL = np.array(
+    [[0] * 4] + [[_canonical(m, f) if m != IDLE else IDLE for f in _FLAGS] for m in range(1, 10)]
+)
+_RIVALS = np.array([[[False] * N_LABELS] * 4] + [[_rivals(m, f) for f in _FLAGS] for m in range(1, 10)])
+
+
+def _node_segments(labels: np.ndarray, diffs: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Runs of node labels (1-based): motions, starts, ends and the flag index 2 * v3 + v4 determined."""
+    starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
+    ends = np.append(starts[1:], labels.size)
+    motions = labels[starts]
+    net = np.abs(np.add.reduceat(diffs[2:], starts, axis=1))
+    determined = (net > 0) & (net >= floor[2:, None]) & (motions != IDLE)
+    return motions, starts, ends, 2 * determined[0] + determined[1]
+
+
+def finger_result(
+    node_labels: np.ndarray, diffs: np.ndarray, evidence: np.ndarray, floor: np.ndarray
+) -> RobustFingerResult:
+    """Frame labels, segments, axes and margins of one finger from its MAP node labels (M,) in 1..9.
+
+    `diffs` (4, M) are the tracked differences, `evidence` (9, M) the spread evidence.
+    Undetermined axes make a segment's label canonical (`_canonical`); equal neighbours merge.
+    """
+    if node_labels.size == 0:
+        only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
+        return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
+    motions, starts, ends, flags = _node_segments(node_labels, diffs, floor)
+    nodes = np.repeat(_CANONICAL[motions, flags], ends - starts)
+    motions, starts, ends, flags = _node_segments(nodes, diffs, floor)
+    totals = np.add.reduceat(evidence.astype(np.float64), starts, axis=1)
+    columns = np.arange(motions.size)
+    own = totals[motions - 1, columns]
+    rival = np.where(_RIVALS[motions, flags].T, totals, -np.inf).max(axis=0)
+    margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
+    kinetic = np.flatnonzero(motions != IDLE)
+    confidence = float(margins[kinetic[np.argmax(own[kinetic])]]) if kinetic.size else float("nan")
+    frame_starts = np.where(starts == 0, 0, starts + 1)
+    segments = tuple(
+        RobustSegment(m, a, e, _FLAGS[f], g)
+        for m, a, e, f, g in zip(
+            motions.tolist(),
+            frame_starts.tolist(),
+            (ends + 1).tolist(),
+            flags.tolist(),
+            margins.tolist(),
+            strict=True,
+        )
+    )
+    labels = np.concatenate((nodes[:1], nodes)).astype(np.int64)
+    return RobustFingerResult(labels, segments, confidence, floor)
+
+
+# --------------------------------------------------------------------------------------------
+# Entry points
+
+
+def check_params(params: RobustParams) -> None:
+    """Raise ValueError naming the first parameter out of its range."""
+    floor = params.noise_floor
+    if not (
+        floor == "auto" or (isinstance(floor, (int, float)) and not isinstance(floor, bool) and floor >= 0)
+    ):
+        raise ValueError(f"noise_floor must be 'auto' or a number >= 0, got {floor!r}")
+    checks = (
+        ("sigma", params.sigma > 0),
+        ("eps", params.eps > 0),
+        ("floor_scale", params.floor_scale > 0),
+        ("idle_weight", params.idle_weight > 0),
+        ("switch_penalty", params.switch_penalty >= 0),
+        ("truncate", params.truncate > 0),
+        ("floor_window", int(params.floor_window) == params.floor_window and params.floor_window >= 1),
+        ("step_quantile", 0 <= params.step_quantile <= 1),
+        ("band_quantile", 0 <= params.band_quantile <= 1),
+    )
+    for name, ok in checks:
+        if not ok:
+            raise ValueError(f"{name} out of range: {getattr(params, name)!r}")
+
+
+def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
+    """Robust labels of several fingers at once: (F, N, 4) v1..v4 source values -> F results.
+
+    All fingers go through each stage together (tracking, evidence, Viterbi), which is what
+    makes the whole glove fast.
+    """
+    check_params(params)
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 3 or x.shape[2] != 4 or x.shape[1] < 1:
+        raise ValueError(f"values must have shape (F, N >= 1, 4), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("values contain NaN or inf")
+    f, n, _ = x.shape
+    columns = x.transpose(1, 0, 2).reshape(n, f * 4)
+    if params.noise_floor == "auto":
+        floors = estimate_noise_floor(columns, params)
+    else:
+        floors = np.full(f * 4, float(params.noise_floor))
+    tracked = play_operator(columns, floors) if np.any(floors > 0) else columns
+    diffs = np.diff(tracked, axis=0).T.reshape(f, 4, n - 1)
+    floors = floors.reshape(f, 4)
+    scales = motion_scale(diffs)
+    intensities = np.concatenate([finger_evidence(diffs[i], scales[i], params) for i in range(f)])
+    evidence = spread(intensities, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
+    nodes = potts_viterbi(unary_costs(evidence), params.switch_penalty) + 1
+    return [finger_result(nodes[i], diffs[i], evidence[i], floors[i]) for i in range(f)]
+
+
+def robust_finger_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> RobustFingerResult:
+    """Robust labels of one finger's (N, 4) v1..v4 source values; one label in 1..9 per frame."""
+    return robust_labels(np.asarray(values)[None], params)[0]
+
+
+def robust_extract(
+    recording: GloveRecording, params: RobustParams = DEFAULT_PARAMS, channel_map: ChannelMap | None = None
+) -> dict[str, RobustFingerResult]:
+    """The robust labelling of every finger of a recording (through its own map by default)."""
+    channel_map = channel_map or recording.channel_map
+    values = np.stack([recording.finger_values(name, channel_map) for name in FINGERS])
+    return dict(zip(FINGERS, robust_labels(values, params), strict=True))

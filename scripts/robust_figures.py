@@ -1,0 +1,192 @@
+"""Figures of the robust labelling (gist_sim.robust_gist) against the paper's extractor.
+
+Prints: the noise-floor calibration on still stretches of the real DB-KS and Manus
+recordings; frame accuracy / edit score on the shipped demonstrations and on the same with
+flicker added (a still channel toggling between two adjacent counts at the rate measured on
+DB-KS); the DB-KS annotated trial's final-rest idle fraction; the Manus fist-opening
+open/close run counts (against the strokes in the file); DB-KS calibration-session segment
+counts. `--grid` adds the idle-weight x switch-penalty sweep the defaults were chosen from.
+
+    python scripts/robust_figures.py [--grid]
+"""
+
+from __future__ import annotations
+
+import argparse
+import warnings
+from dataclasses import replace
+from itertools import product
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim import evaluate, gist, glove
+from gist_sim import robust_gist as rg
+from gist_sim.demo import Demonstration
+from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
+from gist_sim.paths import DATA_DIR, shared_dir
+
+#: Per-channel changes per second on the DB-KS annotated trial's final rest (the highest measured).
+FLICKER_PER_S = 2.6
+FLICKER_SEED = 7
+DBKS_TRIAL = "dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
+DBKS_CALIBRATION = "dbks_hbrs_grasp2014/00_calib-rad-su01.txt"
+DBKS_FINAL_REST = (233, 282)  # annotation frames 234-282 (1-based)
+MANUS_FIST = "manus_metaglove_ciirc/angles_only/fist_opening_10times_CIIRC_L_angles.csv"
+
+
+def load_quietly(path: Path) -> glove.GloveRecording:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", glove.GloveDataWarning)
+        return glove.load(path)
+
+
+def add_flicker(d: Demonstration, per_s: float, rng: np.random.Generator) -> Demonstration:
+    """The demonstration with every raw channel toggling to the next count and back while
+    every finger that uses it is still (truth idle): a two-state Markov chain per channel
+    switching `per_s` times a second on average."""
+    values = d.recording.values.copy()
+    n = values.shape[0]
+    users: dict[int, list[str]] = {}
+    for finger, mapping in CYBERGLOVE_MAP.items():
+        for channel in mapping:
+            users.setdefault(channel.index, []).append(finger)
+    p = per_s / d.recording.rate_hz
+    for channel, fingers in users.items():
+        still = np.all([d.truth.labels[f] == gist.IDLE for f in fingers], axis=0)
+        toggles = np.cumsum(rng.random(n) < p) % 2
+        values[:, channel] += toggles * still
+    return replace(d, recording=replace(d.recording, values=values))
+
+
+def robust_method(params: rg.RobustParams) -> evaluate.Method:
+    return evaluate.Method(
+        "robust", lambda values: rg.robust_finger_labels(values, params).labels, "gist_sim.robust_gist"
+    )
+
+
+def demo_scores(demos: list[Demonstration], methods: list[evaluate.Method]) -> dict[str, dict[str, float]]:
+    scores = evaluate.score_methods(demos, methods)
+    out = {}
+    for name, s in scores.items():
+        summary = s.overall().summary()
+        rest = [
+            float(np.mean(labels[d.truth.labels[f] == gist.IDLE] == gist.IDLE))
+            for d in demos
+            for f, labels in evaluate.label_demo(d, next(m for m in methods if m.name == name)).items()
+        ]
+        out[name] = {
+            "accuracy": summary["accuracy"],
+            "edit": summary["edit"],
+            "rest_idle": 100 * np.mean(rest),
+        }
+    return out
+
+
+def direction_runs(labels: np.ndarray) -> int:
+    """Maximal runs of opening (1-4) or closing (5-8), idle frames left out."""
+    kinetic = labels[labels != gist.IDLE]
+    closing = kinetic >= 5
+    return int(closing.size and 1 + np.count_nonzero(closing[1:] != closing[:-1]))
+
+
+def still_stretch_rates(recording: glove.GloveRecording, window_s: float = 1.0) -> dict[str, list[float]]:
+    """Per finger and channel: changes per second on still stretches (every channel of the
+    finger within one count step over a window), and the fraction of the frames that are still."""
+    w = max(2, int(round(window_s * recording.rate_hz)))
+    out = {}
+    for f in FINGERS:
+        x = recording.finger_values(f)
+        step = rg.estimate_noise_floor(x, rg.RobustParams(floor_scale=1.0))
+        n_windows = x.shape[0] // w
+        windows = x[: n_windows * w].reshape(n_windows, w, 4)
+        still = np.all(np.ptp(windows, axis=1) <= 1.01 * step, axis=1)
+        changes = np.count_nonzero(np.diff(windows[still], axis=1), axis=(0, 1))
+        seconds = still.sum() * (w - 1) / recording.rate_hz
+        out[f] = [100 * still.mean()] + list(changes / max(seconds, 1e-9))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grid", action="store_true", help="sweep idle_weight x switch_penalty")
+    args = parser.parse_args()
+    params = rg.RobustParams()
+    paper = evaluate.gmrf(5.0)
+    demos = evaluate.load_demos(DATA_DIR / "demos")
+    rng = np.random.default_rng(FLICKER_SEED)
+    flickery = [add_flicker(d, FLICKER_PER_S, rng) for d in demos]
+    print(f"robust defaults: {params}")
+    for label, trials in (("shipped demos", demos), (f"demos + flicker {FLICKER_PER_S}/s", flickery)):
+        for name, row in demo_scores(trials, [paper, robust_method(params)]).items():
+            print(
+                f"{label:28s} {name:16s} accuracy {row['accuracy']:5.1f}%  edit {row['edit']:5.1f}  "
+                f"rest frames idle {row['rest_idle']:5.1f}%"
+            )
+    if args.grid:
+        for weight, penalty in product((0.05, 0.1, 0.2), (1.0, 2.0, 4.0, 8.0)):
+            p = params._replace(idle_weight=weight, switch_penalty=penalty)
+            rows = [demo_scores(t, [robust_method(p)])["robust"] for t in (demos, flickery)]
+            cells = "  ".join(f"acc {r['accuracy']:5.1f} edit {r['edit']:5.1f}" for r in rows)
+            print(f"grid idle_weight {weight:4.2f} penalty {penalty:4.1f}: clean {cells} (flicker second)")
+    shared = shared_dir()
+    if shared is None:
+        print("no shared/ folder: real-data figures skipped")
+        return
+    real_data(shared / "glove-real", params)
+
+
+def real_data(real: Path, params: rg.RobustParams) -> None:
+    """Calibration numbers and robust-vs-paper figures on the real DB-KS and Manus recordings."""
+    trial = load_quietly(real / DBKS_TRIAL)
+    a, b = DBKS_FINAL_REST
+    for f in ("first", "middle", "ring"):
+        x = trial.finger_values(f)[a:b]
+        rate = np.count_nonzero(np.diff(x, axis=0), axis=0) / ((b - a - 1) / trial.rate_hz)
+        print(f"DB-KS final rest, {f}: changes/s v1..v4 {np.round(rate, 2)}")
+    for name, recording in (("DB-KS calibration", load_quietly(real / DBKS_CALIBRATION)),):
+        for f, row in still_stretch_rates(recording).items():
+            print(f"{name} {f}: still {row[0]:.0f}% of 1 s windows, changes/s v1..v4 {np.round(row[1:], 2)}")
+    for name in (DBKS_TRIAL, DBKS_CALIBRATION, MANUS_FIST):
+        recording = load_quietly(real / name)
+        floors = {
+            f: np.round(rg.estimate_noise_floor(recording.finger_values(f), params), 4) for f in FINGERS
+        }
+        print(f"auto floors v1..v4 ({recording.units}), {Path(name).name}: {floors}")
+    paper_gist = gist.extract(trial)
+    robust = rg.robust_extract(trial, params)
+    for f in ("first", "middle", "ring"):
+        paper_idle = 100 * np.mean(paper_gist.fingers[f].labels[a:b] == gist.IDLE)
+        robust_idle = 100 * np.mean(robust[f].labels[a:b] == gist.IDLE)
+        print(
+            f"DB-KS final rest idle, {f}: paper {paper_idle:.0f}%, robust {robust_idle:.0f}%; gist robust "
+            f"{[s.motion for s in robust[f].segments]}, paper {list(paper_gist.fingers[f].motions)}"
+        )
+    manus = load_quietly(real / MANUS_FIST)
+    paper_gist = gist.extract(manus)
+    robust = rg.robust_extract(manus, params)
+    for f in ("first", "middle", "ring"):
+        pip = manus.finger_values(f)[:, 1]
+        closed = pip > (pip.min() + pip.max()) / 2
+        strokes = np.count_nonzero(closed[1:] != closed[:-1])
+        paper_runs, robust_runs = (
+            direction_runs(paper_gist.fingers[f].labels),
+            direction_runs(robust[f].labels),
+        )
+        print(
+            f"Manus fist opening, {f}: strokes in the file (PIP crossing mid-range) {strokes}; open/close "
+            f"runs paper {paper_runs}, robust {robust_runs}, confidence {robust[f].confidence:.2f}"
+        )
+    calibration = load_quietly(real / DBKS_CALIBRATION)
+    paper_gist = gist.extract(calibration)
+    robust = rg.robust_extract(calibration, params)
+    print(
+        "DB-KS calibration session segments per finger: paper "
+        + ", ".join(f"{f} {len(paper_gist.fingers[f].segments)}" for f in FINGERS)
+        + "; robust "
+        + ", ".join(f"{f} {len(robust[f].segments)}" for f in FINGERS)
+    )
+
+
+if __name__ == "__main__":
+    main()
