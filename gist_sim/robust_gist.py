@@ -13,21 +13,22 @@ convention and evidence (Eq. 1-2) and replaces the rest:
    * the *still band*: the `band_quantile` quantile of the value ranges of consecutive
      windows of `floor_window` frames (on a continuous glove the jitter of the stillest
      windows; on a quantised glove 0 or one step, so the count step decides).
-2. **Dead-zone tracking** (the "play" hysteresis operator): y_0 = x_0 and
-   y_i = min(max(y_(i-1), x_i - h), x_i + h). The tracked value moves only when the raw value
-   leaves [y - h, y + h], and then only by the excess: a jitter of width <= 2h moves it at
-   most once, by its excess, and never again; a real motion of amplitude A moves it by
-   A - h with its sign. With h = 0.6 w a toggle between two adjacent levels is absorbed and
-   a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y = x after a departure
-   > h) it cannot oscillate on a jitter. The open/close sign, the quadrant and the idle test
-   all use the differences u of y, so flicker enters none of them. Clamps compose into
-   clamps, so the operator runs blocked (`play_operator`).
+2. **Dead-zone tracking** (the "play" hysteresis operator): y_i = min(max(y_(i-1), x_i - h),
+   x_i + h), from the mid-range of the first `floor_window` frames (so a recording that
+   starts on one side of a toggle does not start with a step). The tracked value moves only
+   when the raw value leaves [y - h, y + h], and then only by the excess: a jitter of width
+   <= 2h moves it at most once, by its excess, and then never; a real motion of amplitude A
+   moves it by A - h with its sign. With h = 0.6 w a toggle between two adjacent levels is
+   absorbed and a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y = x
+   after a departure > h) it cannot oscillate on a jitter. The open/close sign, the quadrant
+   and the idle test all use the differences u of y, so flicker enters none of them. Clamps
+   compose into clamps, so the operator runs blocked (`play_operator`).
 3. **Evidence** per node (node i = frame i, u_i = y_i - y_(i-1), frame 0 takes node 1's
-   label): Eq. 1 on u divided by each channel's typical tracked step (`motion_scale`, the
-   median non-zero |u|, so one threshold fits counts, radians and degrees), the idle
-   intensity `idle_weight` on nodes where all four u are 0, and Eq. 2's Gaussian spread of
-   all nine (cut at `truncate` sigma). A stretch is idle unless the finger moves more than
-   about `idle_weight` typical steps per frame (summed over v1..v4).
+   label): Eq. 1 on u divided by each channel's typical tracked step (`motion_scale`: the
+   median non-zero |u|, at least w; one threshold then fits counts, radians and degrees),
+   the idle intensity `idle_weight` on nodes where all four u are 0, and Eq. 2's Gaussian
+   spread of all nine (cut at `truncate` sigma). A stretch is idle unless the finger moves
+   more than about `idle_weight` typical steps per frame (summed over v1..v4).
 4. **Chain MRF**: the unary cost of label j at node i is 1 - P_i^j / max_k P_i^k (0 for the
    best-supported label, 1 for a label without evidence; 0 for all where there is none), a
    Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
@@ -152,8 +153,9 @@ def _block_length(n: int) -> int:
     return max(16, int(np.sqrt(n)))
 
 
-def play_operator(values: np.ndarray, floor: np.ndarray) -> np.ndarray:
-    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_{i-1}, x_i -+ h).
+def play_operator(values: np.ndarray, floor: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
+    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_(i-1), x_i -+ h),
+    from y_(-1) = `initial` (C,) (default: x_0, so that y_0 = x_0).
 
     Blocked: the composition of clamps is a clamp, so each block's map is found in one pass
     vectorised over blocks, the blocks' entry values by a short sequential pass over blocks,
@@ -174,7 +176,7 @@ def play_operator(values: np.ndarray, floor: np.ndarray) -> np.ndarray:
         np.minimum(np.maximum(map_lo, lo[t], out=map_lo), hi[t], out=map_lo)
         np.minimum(np.maximum(map_hi, lo[t], out=map_hi), hi[t], out=map_hi)
     entry = np.empty((nb, c))
-    y = x[0].copy()
+    y = x[0].copy() if initial is None else np.minimum(np.maximum(initial, x[0] - floor), x[0] + floor)
     for k in range(nb):
         entry[k] = y
         y = np.minimum(np.maximum(y, map_lo[k]), map_hi[k])
@@ -214,15 +216,16 @@ def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray
     return (windows @ kernel).reshape(channels, nb * b)[:, :m]
 
 
-def motion_scale(diffs: np.ndarray) -> np.ndarray:
-    """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u| (1 if none)."""
-    flat = np.abs(diffs).reshape(-1, diffs.shape[-1])
-    scale = np.ones(flat.shape[0])
+def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
+    least the jitter width `width` (...,4) (so a lone jitter excess stays small); 1 if neither."""
+    flat = np.abs(diffs).reshape(int(np.prod(diffs.shape[:-1])), diffs.shape[-1])
+    scale = np.asarray(width, dtype=np.float64).reshape(-1).copy()
     for row, u in enumerate(flat):
         moved = u[u > 0]
         if moved.size:
-            scale[row] = np.median(moved)
-    return scale.reshape(diffs.shape[:-1])
+            scale[row] = max(scale[row], np.median(moved))
+    return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
 
 
 def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
@@ -467,10 +470,11 @@ def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> 
         floors = estimate_noise_floor(columns, params)
     else:
         floors = np.full(f * 4, float(params.noise_floor))
-    tracked = play_operator(columns, floors) if np.any(floors > 0) else columns
+    head = columns[: int(params.floor_window)]
+    tracked = play_operator(columns, floors, (head.min(axis=0) + head.max(axis=0)) / 2)
     diffs = np.diff(tracked, axis=0).T.reshape(f, 4, n - 1)
     floors = floors.reshape(f, 4)
-    scales = motion_scale(diffs)
+    scales = motion_scale(diffs, floors / params.floor_scale)
     intensities = np.concatenate([finger_evidence(diffs[i], scales[i], params) for i in range(f)])
     evidence = spread(intensities, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
     nodes = potts_viterbi(unary_costs(evidence), params.switch_penalty) + 1

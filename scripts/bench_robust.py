@@ -1,7 +1,8 @@
-"""Benchmark the robust labelling (gist_sim.robust_gist) on one core: whole-glove frames/s per stage.
+"""Benchmark the robust labelling (gist_sim.robust_gist) on one core: whole-glove frames/s and stages.
 
 Target: >= 500,000 glove frames/s (5 fingers) at sigma 5, on the synthetic raw-count stream
-of `bench_extract.py` (integer random walks with holds).
+of `bench_extract.py` (integer random walks with holds). The stage times come from cProfile
+(cumulative seconds in each stage function during one extra run, with profiling overhead).
 
     python scripts/bench_robust.py [--frames 540000] [--seed 0] [--repeats 3]
 """
@@ -9,49 +10,25 @@ of `bench_extract.py` (integer random walks with holds).
 from __future__ import annotations
 
 import argparse
-import time
+import cProfile
+import pstats
 
-import numpy as np
-from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads it
+from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
 from gist_sim import robust_gist as rg
-from gist_sim.glove import FINGERS
 
 TARGET = 500_000
-
-
-def stage_times(values: np.ndarray, params: rg.RobustParams) -> dict[str, float]:
-    """Seconds spent in each stage of `robust_labels` on (F, N, 4) values (one run)."""
-    f, n, _ = values.shape
-    times: dict[str, float] = {}
-    clock = time.perf_counter()
-
-    def lap(name: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        times[name] = now - clock
-        clock = now
-
-    columns = values.transpose(1, 0, 2).reshape(n, f * 4)
-    floors = rg.estimate_noise_floor(columns, params)
-    lap("noise floor")
-    tracked = rg.play_operator(columns, floors)
-    lap("dead-zone tracking")
-    diffs = np.diff(tracked, axis=0).T.reshape(f, 4, n - 1)
-    floors = floors.reshape(f, 4)
-    scales = rg.motion_scale(diffs)
-    intensities = np.concatenate([rg.finger_evidence(diffs[i], scales[i], params) for i in range(f)])
-    lap("Eq. 1 intensities")
-    evidence = rg.spread(intensities, params.sigma, params.truncate).reshape(f, rg.N_LABELS, n - 1)
-    lap("Eq. 2 spreading")
-    costs = rg.unary_costs(evidence)
-    lap("unary costs")
-    nodes = rg.potts_viterbi(costs, params.switch_penalty) + 1
-    lap("Viterbi")
-    for i in range(f):
-        rg.finger_result(nodes[i], diffs[i], evidence[i], floors[i])
-    lap("segments")
-    return times
+STAGES = (
+    "estimate_noise_floor",
+    "play_operator",
+    "motion_scale",
+    "finger_evidence",
+    "spread",
+    "unary_costs",
+    "potts_viterbi",
+    "_backtrack",
+    "finger_result",
+)
 
 
 def main() -> None:
@@ -63,7 +40,6 @@ def main() -> None:
 
     recording = synthetic_recording(args.frames, args.seed)
     params = rg.RobustParams()
-    values = np.stack([recording.finger_values(f) for f in FINGERS])
     seconds = best_time(lambda: rg.robust_extract(recording, params), args.repeats)
     rate = args.frames / seconds
     verdict = "ok" if rate >= TARGET else "BELOW TARGET"
@@ -71,8 +47,14 @@ def main() -> None:
         f"robust, sigma {params.sigma:g}: {args.frames} frames x 5 fingers in {seconds:.3f} s = "
         f"{rate:,.0f} frames/s (target {TARGET:,}: {verdict})"
     )
-    for name, t in stage_times(values, params).items():
-        print(f"  {name:20s} {t:.3f} s")
+    profile = cProfile.Profile()
+    profile.runcall(rg.robust_extract, recording, params)
+    stats = pstats.Stats(profile).stats  # {(file, line, name): (calls, ..., tottime, cumtime, ...)}
+    for stage in STAGES:
+        cumulative = sum(
+            row[3] for (path, _, name), row in stats.items() if name == stage and "robust" in path
+        )
+        print(f"  {stage:22s} {cumulative:.3f} s")
 
 
 if __name__ == "__main__":

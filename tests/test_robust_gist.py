@@ -1,0 +1,170 @@
+"""The robust labelling (gist_sim.robust_gist): flicker, drift, small motions, exact MAP, axes."""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gist_sim import robust_gist as rg
+from gist_sim.demo import bundled_demo, load_demo
+from gist_sim.gist import IDLE, extract_finger
+from gist_sim.glove import FINGERS, load
+
+#: DB-KS glove frame rate and the highest per-channel change rate on its still stretches (1/s).
+RATE_HZ = 62.5
+FLICKER_PER_S = 2.6
+CLOSING, OPENING = range(5, 9), range(1, 5)
+
+
+def flickering_finger(n: int, per_s: float, rng: np.random.Generator, level: float = 100.0) -> np.ndarray:
+    """(n, 4) raw counts of a still finger: each channel toggles between two adjacent counts,
+    switching `per_s` times a second on average."""
+    toggles = np.cumsum(rng.random((n, 4)) < per_s / RATE_HZ, axis=0) % 2
+    return level + toggles.astype(np.float64)
+
+
+def brute_force(costs: np.ndarray, penalty: float) -> np.ndarray:
+    """The MAP of each sequence by enumerating every label sequence (the first on a tie)."""
+    s, n, k = costs.shape
+    sequences = np.array(list(itertools.product(range(k), repeat=n)))
+    switches = penalty * np.count_nonzero(sequences[:, 1:] != sequences[:, :-1], axis=1)
+    return np.stack([sequences[np.argmin(c[np.arange(n), sequences].sum(axis=1) + switches)] for c in costs])
+
+
+def sequential_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
+    """The textbook O(K N) Potts Viterbi, one frame at a time (the reference for long sequences)."""
+    out = []
+    for c in costs:
+        n, k = c.shape
+        total, back = c[0].copy(), np.zeros((n, k), dtype=np.int64)
+        for i in range(1, n):
+            best = int(np.argmin(total))
+            back[i] = np.where(total <= total[best] + penalty, np.arange(k), best)
+            total = c[i] + np.minimum(total, total[best] + penalty)
+        labels = np.empty(n, dtype=np.int64)
+        labels[-1] = np.argmin(total)
+        for i in range(n - 1, 0, -1):
+            labels[i - 1] = back[i, labels[i]]
+        out.append(labels)
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("per_s", [FLICKER_PER_S, 10 * FLICKER_PER_S])
+def test_flicker_at_rest_is_idle(per_s: float) -> None:
+    values = flickering_finger(3000, per_s, np.random.default_rng(1))
+    result = rg.robust_finger_labels(values)
+    assert np.mean(result.labels == IDLE) >= 0.99
+    assert np.mean(extract_finger(values) == IDLE) < 0.5  # the paper's test is defeated
+    assert np.isnan(result.confidence)
+
+
+def test_still_finger_stays_idle_under_slow_drift_below_the_floor() -> None:
+    """A quantised reading whose duty cycle drifts: the true value wanders 0.25 count over 8 s."""
+    rng = np.random.default_rng(2)
+    t = np.arange(4000) / RATE_HZ
+    true = 100.5 + 0.25 * np.sin(2 * np.pi * t / 8.0)[:, None] + rng.uniform(-0.3, 0.3, (t.size, 4))
+    result = rg.robust_finger_labels(np.round(true))
+    assert np.mean(result.labels == IDLE) >= 0.99
+
+
+def test_continuous_drift_within_an_explicit_floor_is_idle() -> None:
+    t = np.arange(3000) / 60.0
+    wave = 40.0 + 0.3 * np.sin(2 * np.pi * t / 10.0) + 0.05 * np.sin(37.0 * t)
+    values = np.repeat(wave[:, None], 4, axis=1)
+    result = rg.robust_finger_labels(values, rg.RobustParams(noise_floor=0.5))
+    assert np.all(result.labels == IDLE)
+
+
+@pytest.mark.parametrize(("sign", "expected"), [(1.0, CLOSING), (-1.0, OPENING)])
+def test_small_motion_is_found_with_its_sign(sign: float, expected: range) -> None:
+    """Two 4-count steps of the proximal sensor (v2) on a flickering finger."""
+    values = flickering_finger(300, FLICKER_PER_S, np.random.default_rng(3))
+    values[150:, 1] += sign * 4
+    values[160:, 1] += sign * 4
+    result = rg.robust_finger_labels(values)
+    kinetic = [s for s in result.segments if s.motion != IDLE]
+    assert len(kinetic) == 1
+    segment = kinetic[0]
+    assert segment.motion in expected
+    assert segment.start <= 150 and segment.end > 160
+    assert segment.end - segment.start < 60
+    assert 0 < result.confidence <= 1
+
+
+def test_viterbi_equals_brute_force_map() -> None:
+    rng = np.random.default_rng(4)
+    for n in range(1, 6):
+        for _ in range(4):
+            costs, penalty = rng.random((3, n, 9)), 2 * rng.random()
+            assert np.array_equal(rg.potts_viterbi(costs, penalty), brute_force(costs, penalty))
+    costs = rng.random((2, 6, 4))
+    assert np.array_equal(rg.potts_viterbi(costs, 0.7), brute_force(costs, 0.7))
+
+
+@pytest.mark.parametrize("penalty", [0.5, 3.0, 30.0])
+def test_blocked_viterbi_equals_sequential_on_long_sequences(penalty: float) -> None:
+    """Long enough for many blocks, with persistent ties (labels 0 and 1 always cost the same)."""
+    rng = np.random.default_rng(5)
+    costs = rng.random((2, 4000, 9)) ** 3
+    costs[:, :, 1] = costs[:, :, 0]
+    assert np.array_equal(rg.potts_viterbi(costs, penalty), sequential_viterbi(costs, penalty))
+
+
+def test_play_operator_equals_its_definition() -> None:
+    rng = np.random.default_rng(6)
+    x = np.cumsum(rng.normal(size=(3000, 3)), axis=0)
+    floor = np.array([0.0, 1.0, 5.0])
+    expected = np.empty_like(x)
+    y = x[0].copy()
+    for i, row in enumerate(x):
+        y = np.clip(y, row - floor, row + floor)
+        expected[i] = y
+    assert np.array_equal(rg.play_operator(x, floor), expected)
+
+
+def test_deterministic_and_independent_of_batching() -> None:
+    recording = load_demo(bundled_demo(2, 3)).recording
+    first, again = rg.robust_extract(recording), rg.robust_extract(recording)
+    for finger in FINGERS:
+        alone = rg.robust_finger_labels(recording.finger_values(finger))
+        for other in (again[finger], alone):
+            assert np.array_equal(first[finger].labels, other.labels)
+            assert first[finger].segments == other.segments
+
+
+def test_pure_flexion_stroke_leaves_the_quadrant_undetermined() -> None:
+    """Distal and proximal sensors close by 30 counts; abduction (v3) and MCP (v4) stay still."""
+    values = flickering_finger(400, FLICKER_PER_S, np.random.default_rng(7))
+    ramp = np.clip((np.arange(400) - 150) / 60.0, 0.0, 1.0)
+    values[:, :2] += np.round(30 * ramp)[:, None]
+    result = rg.robust_finger_labels(values)
+    (stroke,) = [s for s in result.segments if s.motion != IDLE]
+    assert stroke.axes_determined == (False, False)
+    assert stroke.motion == 5  # the smallest closing motion, the paper's tie rule
+    values[:, 3] += np.round(-20 * ramp)  # the MCP (v4) opens: v4 determined, negative
+    (stroke,) = [s for s in rg.robust_finger_labels(values).segments if s.motion != IDLE]
+    assert stroke.axes_determined == (False, True)
+    assert stroke.motion == 7  # closing with v4 <= 0: 7 and 8 tie on v3, the smaller wins
+
+
+def test_bad_parameters_are_refused() -> None:
+    values = np.zeros((10, 4))
+    for bad in ({"noise_floor": "loud"}, {"noise_floor": -1.0}, {"sigma": 0.0}, {"switch_penalty": -1}):
+        with pytest.raises(ValueError):
+            rg.robust_finger_labels(values, rg.RobustParams()._replace(**bad))
+    assert rg.robust_finger_labels(np.zeros((1, 4))).labels.tolist() == [IDLE]
+
+
+def test_dbks_final_rest_is_idle(shared: Path) -> None:
+    path = shared / "glove-real" / "dbks_hbrs_grasp2014" / "r_01_11_ex03-rad-004-grasp-su04.txt"
+    if not path.is_file():
+        pytest.skip(f"{path} is absent")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = rg.robust_extract(load(path))
+    for finger in ("first", "middle", "ring"):
+        assert np.mean(result[finger].labels[233:282] == IDLE) >= 0.9
