@@ -30,7 +30,7 @@ convention and evidence (Eq. 1-2) and replaces the rest:
    spread of all nine (cut at `truncate` sigma). A stretch is idle unless the finger moves
    more than about `idle_weight` typical steps per frame (summed over v1..v4).
 4. **Chain MRF**: the unary cost of label j at node i is 1 - P_i^j / max_k P_i^k (0 for the
-   best-supported label, 1 for a label without evidence; 0 for all where there is none), a
+   best-supported label, 1 for a label without evidence; 1 for all where there is none), a
    Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
    (`potts_viterbi`). A cost of 1 is one frame of full evidence, so the penalty is in frames
    of evidence: a segment must out-evidence its surroundings by twice the penalty to exist.
@@ -229,38 +229,49 @@ def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
 
 
 def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
-    """Eq. 1 intensities of the 8 kinetic motions and idle: (4, M) tracked differences -> (9, M).
+    """Eq. 1 intensities of the 8 kinetic motions and idle: (4, M) tracked differences -> (9, M) float32.
 
     Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
     """
-    kinetic = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
-    still = idle_indicator(tracked_diffs, 0.0) * params.idle_weight
-    return np.vstack((kinetic, still[None, :]))
+    out = np.empty((N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
+    out[:-1] = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
+    out[-1] = idle_indicator(tracked_diffs, 0.0) * params.idle_weight
+    return out
 
 
 def unary_costs(evidence: np.ndarray) -> np.ndarray:
-    """(..., 9, M) spread evidence -> (..., M, 9) costs 1 - P^j / max_k P^k (0 where no evidence)."""
+    """(..., 9, M) spread evidence -> (..., M, 9) costs 1 - P^j / max_k P^k.
+
+    Where there is no evidence every label costs 1: equal costs, no preference.
+    """
     best = evidence.max(axis=-2, keepdims=True)
-    costs = 1.0 - evidence / np.where(best > 0, best, 1.0)
-    costs[np.broadcast_to(best <= 0, costs.shape)] = 0.0
-    return np.swapaxes(costs, -1, -2)
+    inverse = np.divide(1.0, best, out=np.zeros_like(best), where=best > 0)
+    return np.swapaxes(1.0 - evidence * inverse, -1, -2)
 
 
 # --------------------------------------------------------------------------------------------
 # Exact MAP of the Potts chain
 
 
-def _forward_steps(
-    costs: np.ndarray, state: np.ndarray, penalty: float, stay: np.ndarray, source: np.ndarray, lanes
-) -> np.ndarray:
-    """Advance normalised Viterbi states (lanes, K) through costs (B, lanes, K), recording
-    per step whether each label stays (state <= penalty) and the best label (the switch source)."""
-    for t in range(costs.shape[0]):
-        stay[t, lanes] = state <= penalty
-        source[t, lanes] = np.argmin(state, axis=1)
-        raw = costs[t] + np.minimum(state, penalty)
-        state = raw - raw.min(axis=1, keepdims=True)
-    return state
+def _forward(costs: np.ndarray, state: np.ndarray, penalty: float, states: np.ndarray) -> np.ndarray:
+    """Advance normalised Viterbi states (K, lanes) through costs (B, K, lanes), storing the
+    state before every step in `states` (B, K, lanes); returns the state after the last."""
+    b = costs.shape[0]
+    states[0] = state
+    for t in range(b):
+        raw = np.minimum(states[t], penalty)
+        raw += costs[t]
+        np.subtract(raw, raw.min(axis=0), out=states[t + 1] if t + 1 < b else raw)
+    return raw
+
+
+def _best(states: np.ndarray) -> np.ndarray:
+    """The smallest label whose normalised state is 0 (the argmin): (..., K, lanes) -> (..., lanes)."""
+    best = np.zeros(states.shape[:-2] + states.shape[-1:], dtype=np.int64)
+    for j in range(states.shape[-2] - 1, 0, -1):
+        best[states[..., j, :] == 0] = j
+    best[states[..., 0, :] == 0] = 0
+    return best
 
 
 def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
@@ -270,9 +281,9 @@ def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
     itself rather than switch, and the smaller label wins. The recursion D_i(j) = c_i(j) +
     min(D_(i-1)(j), min D_(i-1) + penalty) runs normalised (min 0), in the costs' float type,
     in blocks: all blocks at once from a guessed entry state; then each block again from its
-    predecessor's exit state until the two runs coincide bit for bit (from there on they are
-    identical), repeated until no entry state changes, so the result is exactly that of the
-    sequential recursion. The back-tracking is blocked the same way (`_backtrack`).
+    predecessor's exit state until the new run meets the stored one bit for bit (from there
+    on they are identical), repeated until no entry state changes, so the result is exactly
+    that of the sequential recursion. The back-tracking is blocked the same way (`_backtrack`).
     """
     costs = np.asarray(costs)
     if costs.dtype not in (np.float32, np.float64):
@@ -282,69 +293,66 @@ def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
         return np.zeros((s, 0), dtype=np.int64)
     b = _block_length(s * n)
     nb = n // b + 1  # at least one padding frame (zero cost), so every sequence ends in a full block
-    blocks = np.zeros((b, s, nb, k), dtype=costs.dtype)
+    blocks = np.zeros((b, k, s, nb), dtype=costs.dtype)
     full = n // b
-    by_block = blocks.transpose(1, 2, 0, 3)  # (s, nb, b, k) view
+    by_block = blocks.transpose(2, 3, 0, 1)  # (s, nb, b, k) view
     by_block[:, :full] = costs[:, : full * b].reshape(s, full, b, k)
     by_block[:, full, : n - full * b] = costs[:, full * b :]
-    blocks = blocks.reshape(b, s * nb, k)
     lanes = s * nb
-    stay = np.empty((b, lanes, k), dtype=bool)
-    source = np.empty((b, lanes), dtype=np.int8)
-    entry = np.zeros((lanes, k), dtype=costs.dtype)
-    exit_state = _forward_steps(blocks, entry, penalty, stay, source, slice(None))
-    first = np.arange(lanes) % nb == 0
+    blocks = blocks.reshape(b, k, lanes)
+    states = np.empty_like(blocks)
+    entry = np.zeros((k, lanes), dtype=costs.dtype)
+    exit_state = _forward(blocks, entry, penalty, states)
+    later = np.flatnonzero(np.arange(lanes) % nb != 0)
     while True:
-        wanted = np.zeros((lanes, k), dtype=costs.dtype)
-        wanted[~first] = exit_state[np.flatnonzero(~first) - 1]
-        todo = np.flatnonzero(np.any(wanted != entry, axis=1))
+        wanted = np.zeros_like(entry)
+        wanted[:, later] = exit_state[:, later - 1]
+        todo = np.flatnonzero(np.any(wanted != entry, axis=0))
         if todo.size == 0:
             break
-        old, new = entry[todo], wanted[todo]
-        active = np.arange(todo.size)
+        active, state = todo, wanted[:, todo]
         for t in range(b):
-            lane = todo[active]
-            stay[t, lane] = new <= penalty
-            source[t, lane] = np.argmin(new, axis=1)
-            raw_old = blocks[t, lane] + np.minimum(old, penalty)
-            raw_new = blocks[t, lane] + np.minimum(new, penalty)
-            old = raw_old - raw_old.min(axis=1, keepdims=True)
-            new = raw_new - raw_new.min(axis=1, keepdims=True)
-            moving = np.any(old != new, axis=1)
-            active, old, new = active[moving], old[moving], new[moving]
+            differs = np.any(state != states[t][:, active], axis=0)
+            active, state = active[differs], state[:, differs]
             if active.size == 0:
                 break
+            states[t][:, active] = state
+            raw = blocks[t][:, active] + np.minimum(state, penalty)
+            state = raw - raw.min(axis=0)
         else:
-            exit_state[todo[active]] = new
-        entry[todo] = wanted[todo]
-    return _backtrack(stay, source, exit_state, s, nb)[:, :n]
+            exit_state[:, active] = state
+        entry[:, todo] = wanted[:, todo]
+    last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
+    return _backtrack(states <= penalty, _best(states), last, s)[:, :n]
 
 
-def _backtrack(stay: np.ndarray, source: np.ndarray, exit_state: np.ndarray, s: int, nb: int) -> np.ndarray:
-    """Labels (s, nb * b) from the blocked forward pass's stay flags (b, lanes, K) and switch
-    sources (b, lanes): a label at frame i comes from itself if it stays, else from source[i].
+def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, s: int) -> np.ndarray:
+    """Labels (s, nb * b) from the blocked forward pass: stay flags (b, K, lanes), switch
+    sources (b, lanes) and each sequence's last label (s,). A label at frame i comes from
+    itself if it stays, else from source[i].
 
     Blocked like the forward pass: each block's map from its last label to its predecessor's
-    last label (all K at once), then the blocks' last labels from the end of each sequence
-    (the best final label), then the labels within every block.
+    last label (all K at once), then the blocks' last labels from the end of each sequence,
+    then the labels within every block.
     """
-    b, lanes, k = stay.shape
-    rows = np.arange(lanes)[:, None]
-    current = np.broadcast_to(np.arange(k), (lanes, k)).copy()
+    b, k, lanes = stay.shape
+    nb = lanes // s
+    flat = stay.reshape(b, k * lanes)  # stay[t, j, lane] at j * lanes + lane
+    columns = np.arange(lanes)
+    current = np.repeat(np.arange(k)[:, None], lanes, axis=1)
     for t in range(b - 1, -1, -1):
-        current = np.where(stay[t][rows, current], current, source[t][:, None])
+        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
+    maps = current.reshape(k, s, nb)
     ends = np.empty((s, nb), dtype=np.int64)
-    label = np.argmin(exit_state.reshape(s, nb, k)[:, -1], axis=1)
-    maps = current.reshape(s, nb, k)
+    label = last
     for block in range(nb - 1, -1, -1):
         ends[:, block] = label
-        label = maps[np.arange(s), block, label]
+        label = maps[label, np.arange(s), block]
     labels = np.empty((b, lanes), dtype=np.int64)
     current = ends.reshape(lanes)
-    lane = np.arange(lanes)
     for t in range(b - 1, -1, -1):
         labels[t] = current
-        current = np.where(stay[t, lane, current], current, source[t])
+        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
     return labels.T.reshape(s, nb * b)
 
 
@@ -402,7 +410,7 @@ def finger_result(
     motions, starts, ends, flags = _node_segments(node_labels, diffs, floor)
     nodes = np.repeat(_CANONICAL[motions, flags], ends - starts)
     motions, starts, ends, flags = _node_segments(nodes, diffs, floor)
-    totals = np.add.reduceat(evidence.astype(np.float64), starts, axis=1)
+    totals = np.add.reduceat(evidence, starts, axis=1, dtype=np.float64)
     columns = np.arange(motions.size)
     own = totals[motions - 1, columns]
     rival = np.where(_RIVALS[motions, flags].T, totals, -np.inf).max(axis=0)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import pstats
+import time
 
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
@@ -41,12 +42,18 @@ def main() -> None:
     recording = synthetic_recording(args.frames, args.seed)
     params = rg.RobustParams()
     seconds = best_time(lambda: rg.robust_extract(recording, params), args.repeats)
-    rate = args.frames / seconds
-    verdict = "ok" if rate >= TARGET else "BELOW TARGET"
-    print(
-        f"robust, sigma {params.sigma:g}: {args.frames} frames x 5 fingers in {seconds:.3f} s = "
-        f"{rate:,.0f} frames/s (target {TARGET:,}: {verdict})"
-    )
+    cpu = []
+    for _ in range(args.repeats):
+        start = time.process_time()
+        rg.robust_extract(recording, params)
+        cpu.append(time.process_time() - start)
+    for clock, t in (("wall clock", seconds), ("CPU time", min(cpu))):
+        rate = args.frames / t
+        verdict = "ok" if rate >= TARGET else "BELOW TARGET"
+        print(
+            f"robust, sigma {params.sigma:g}, {clock}: {args.frames} frames x 5 fingers in {t:.3f} s = "
+            f"{rate:,.0f} frames/s (target {TARGET:,}: {verdict})"
+        )
     profile = cProfile.Profile()
     profile.runcall(rg.robust_extract, recording, params)
     stats = pstats.Stats(profile).stats  # {(file, line, name): (calls, ..., tottime, cumtime, ...)}
