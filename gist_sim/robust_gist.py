@@ -34,10 +34,15 @@ convention and evidence (Eq. 1-2) and replaces the rest:
    Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
    (`potts_viterbi`). A cost of 1 is one frame of full evidence, so the penalty is in frames
    of evidence: a segment must out-evidence its surroundings by twice the penalty to exist.
-5. **Undetermined axes**: a kinetic segment determines v3 (v4) only when the tracked value
-   moved net by at least one floor within it; otherwise `axes_determined` says so and the
-   label is the smallest motion compatible with the determined signs (the paper's tie rule
-   for nodes on an axis), so a policy need not move a joint group the human did not move.
+5. **Quadrant and undetermined axes**: the MAP decides the segments and their open/close
+   direction; a kinetic segment's quadrant is then decided by the net tracked displacement
+   of v3 and v4 over the segment. An axis that moved net by at least one floor is
+   determined and gives its sign; otherwise `axes_determined` says so and the label takes
+   the smallest motion compatible with the determined signs (the paper's tie rule for nodes
+   on an axis), so a policy need not move a joint group the human did not move. (Eq. 1
+   sees v3 only on nodes where v1 or v2 also changes; a glove that updates its channels at
+   different frames seldom puts an abduction step on such a node, and the paper's quadrant
+   then falls to the tie rule even where the axis clearly moved.) Equal neighbours merge.
 6. **Confidence**: a segment's margin is (E_label - E_rival) / E_label, E the evidence summed
    over the segment and the rival the best label that differs in idle, direction or a
    determined quadrant sign; a finger's confidence is the margin of its dominant kinetic
@@ -360,12 +365,13 @@ def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, s: int) -
 # Segments, axes and confidence
 
 
-def _canonical(motion: int, determined: tuple[bool, bool]) -> int:
-    """The smallest kinetic motion with the same direction and the same signs on determined axes."""
-    base, quadrant = (motion - 1) // 4 * 4, (motion - 1) % 4
-    signs = QUADRANT_SIGNS[quadrant]
+def _canonical(motion: int, determined: tuple[bool, bool], signs: tuple[int, int] | None = None) -> int:
+    """The smallest kinetic motion of `motion`'s direction whose quadrant has, on each determined
+    axis, the given sign (default: the sign of `motion`'s own quadrant)."""
+    base = (motion - 1) // 4 * 4
+    wanted = QUADRANT_SIGNS[(motion - 1) % 4] if signs is None else signs
     for q, candidate in enumerate(QUADRANT_SIGNS):
-        if all(not d or c == s for d, c, s in zip(determined, candidate, signs, strict=True)):
+        if all(not d or c == w for d, c, w in zip(determined, candidate, wanted, strict=True)):
             return base + q + 1
     return motion
 
@@ -379,21 +385,27 @@ def _rivals(motion: int, determined: tuple[bool, bool]) -> np.ndarray:
 
 
 _FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
-#: [motion, flags] -> the canonical motion, and the mask of its rivals (row 0 unused).
-_CANONICAL = np.array(
-    [[0] * 4] + [[_canonical(m, f) if m != IDLE else IDLE for f in _FLAGS] for m in range(1, 10)]
+_SIGNS = ((-1, -1), (-1, 1), (1, -1), (1, 1))  # index 2 * (v3 net >= 0) + (v4 net >= 0)
+#: [motion, flags, signs] -> the segment's motion: its direction, the net signs on determined
+#: axes, the tie rule on the others (row 0 unused).
+_SEGMENT_MOTION = np.array(
+    [[[0] * 4] * 4]
+    + [[[_canonical(m, f, g) if m != IDLE else IDLE for g in _SIGNS] for f in _FLAGS] for m in range(1, 10)]
 )
+#: [motion, flags] -> the mask of its rivals (row 0 unused).
 _RIVALS = np.array([[[False] * N_LABELS] * 4] + [[_rivals(m, f) for f in _FLAGS] for m in range(1, 10)])
 
 
 def _node_segments(labels: np.ndarray, diffs: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Runs of node labels (1-based): motions, starts, ends and the flag index 2 * v3 + v4 determined."""
+    """Runs of node labels (1-based): motions, starts, ends, the index 2 * v3 + v4 of the
+    determined flags and the index 2 * (v3 >= 0) + (v4 >= 0) of the net displacement signs."""
     starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
     ends = np.append(starts[1:], labels.size)
     motions = labels[starts]
-    net = np.abs(np.add.reduceat(diffs[2:], starts, axis=1))
-    determined = (net > 0) & (net >= floor[2:, None]) & (motions != IDLE)
-    return motions, starts, ends, 2 * determined[0] + determined[1]
+    net = np.add.reduceat(diffs[2:], starts, axis=1)
+    determined = (net != 0) & (np.abs(net) >= floor[2:, None]) & (motions != IDLE)
+    positive = net >= 0
+    return motions, starts, ends, 2 * determined[0] + determined[1], 2 * positive[0] + positive[1]
 
 
 def finger_result(
@@ -401,15 +413,19 @@ def finger_result(
 ) -> RobustFingerResult:
     """Frame labels, segments, axes and margins of one finger from its MAP node labels (M,) in 1..9.
 
-    `diffs` (4, M) are the tracked differences, `evidence` (9, M) the spread evidence.
-    Undetermined axes make a segment's label canonical (`_canonical`); equal neighbours merge.
+    `diffs` (4, M) are the tracked differences, `evidence` (9, M) the spread evidence. Each
+    kinetic segment's quadrant follows its net displacement (module docstring, item 5).
     """
     if node_labels.size == 0:
         only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
         return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
-    motions, starts, ends, flags = _node_segments(node_labels, diffs, floor)
-    nodes = np.repeat(_CANONICAL[motions, flags], ends - starts)
-    motions, starts, ends, flags = _node_segments(nodes, diffs, floor)
+    nodes = node_labels
+    while True:  # merging equal neighbours can determine an axis: relabel until stable
+        motions, starts, ends, flags, signs = _node_segments(nodes, diffs, floor)
+        relabelled = _SEGMENT_MOTION[motions, flags, signs]
+        if np.array_equal(relabelled, motions):
+            break
+        nodes = np.repeat(relabelled, ends - starts)
     totals = np.add.reduceat(evidence, starts, axis=1, dtype=np.float64)
     columns = np.arange(motions.size)
     own = totals[motions - 1, columns]

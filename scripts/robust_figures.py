@@ -32,6 +32,13 @@ FLICKER_SEED = 7
 DBKS_TRIAL = "dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
 DBKS_CALIBRATION = "dbks_hbrs_grasp2014/00_calib-rad-su01.txt"
 DBKS_FINAL_REST = (233, 282)  # annotation frames 234-282 (1-based)
+#: Annotated phases (0-based frames) and what their labels should be.
+DBKS_PHASES = (
+    ("rest (idle)", (0, 24), lambda labels: labels == gist.IDLE),
+    ("grasp hold (idle)", (81, 164), lambda labels: labels == gist.IDLE),
+    ("retract-opening (open 1-4)", (164, 233), lambda labels: labels <= 4),
+    ("final rest (idle)", DBKS_FINAL_REST, lambda labels: labels == gist.IDLE),
+)
 MANUS_FIST = "manus_metaglove_ciirc/angles_only/fist_opening_10times_CIIRC_L_angles.csv"
 
 
@@ -116,8 +123,14 @@ def main() -> None:
     demos = evaluate.load_demos(DATA_DIR / "demos")
     rng = np.random.default_rng(FLICKER_SEED)
     flickery = [add_flicker(d, FLICKER_PER_S, rng) for d in demos]
+    heavy = [add_flicker(d, 10 * FLICKER_PER_S, rng) for d in demos]
     print(f"robust defaults: {params}")
-    for label, trials in (("shipped demos", demos), (f"demos + flicker {FLICKER_PER_S}/s", flickery)):
+    conditions = (
+        ("shipped demos", demos),
+        (f"demos + flicker {FLICKER_PER_S:g}/s", flickery),
+        (f"demos + flicker {10 * FLICKER_PER_S:g}/s", heavy),
+    )
+    for label, trials in conditions:
         for name, row in demo_scores(trials, [paper, robust_method(params)]).items():
             print(
                 f"{label:28s} {name:16s} accuracy {row['accuracy']:5.1f}%  edit {row['edit']:5.1f}  "
@@ -155,6 +168,14 @@ def real_data(real: Path, params: rg.RobustParams) -> None:
         print(f"auto floors v1..v4 ({recording.units}), {Path(name).name}: {floors}")
     paper_gist = gist.extract(trial)
     robust = rg.robust_extract(trial, params)
+    for phase, (start, end), wanted in DBKS_PHASES:
+        cells = []
+        for f in ("first", "middle", "ring"):
+            paper_labels, robust_labels = paper_gist.fingers[f].labels[start:end], robust[f].labels[start:end]
+            cells.append(
+                f"{f} {100 * np.mean(wanted(paper_labels)):.0f}/{100 * np.mean(wanted(robust_labels)):.0f}%"
+            )
+        print(f"DB-KS annotated {phase} [{start}, {end}), paper/robust: " + ", ".join(cells))
     for f in ("first", "middle", "ring"):
         paper_idle = 100 * np.mean(paper_gist.fingers[f].labels[a:b] == gist.IDLE)
         robust_idle = 100 * np.mean(robust[f].labels[a:b] == gist.IDLE)
