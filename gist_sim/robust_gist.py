@@ -74,12 +74,14 @@ from typing import NamedTuple
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
-from gist_sim.gist import IDLE, gaussian, idle_indicator, kinetic_intensities
+from gist_sim.gist import IDLE, gaussian, kinetic_intensities
 from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
 
 N_LABELS = IDLE
 #: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
 QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+#: Quantiles of a channel's changes are taken over at most this many of them (`nonzero_quantile`).
+QUANTILE_SAMPLE = 1 << 16
 
 
 class RobustParams(NamedTuple):
@@ -135,15 +137,25 @@ class RobustFingerResult(NamedTuple):
 # Noise floor and dead-zone tracking
 
 
+def nonzero_quantile(magnitudes: np.ndarray, q: float, default: float = 0.0) -> np.ndarray:
+    """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (`default` if none).
+
+    Rows with more than `QUANTILE_SAMPLE` non-zero entries use that many, evenly spaced: a
+    quantile of a glove's changes needs no more, and long recordings stay fast.
+    """
+    out = np.full(magnitudes.shape[0], float(default))
+    for row, m in enumerate(magnitudes):
+        moved = m[m > 0]
+        if moved.size:
+            stride = -(-moved.size // QUANTILE_SAMPLE)
+            out[row] = np.quantile(moved[::stride], q)
+    return out
+
+
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
     """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant."""
     x = np.asarray(values, dtype=np.float64)
-    steps = np.abs(np.diff(x, axis=0))
-    step = np.zeros(x.shape[1])
-    for c in range(x.shape[1]):
-        moved = steps[:, c][steps[:, c] > 0]
-        if moved.size:
-            step[c] = np.quantile(moved, params.step_quantile)
+    step = nonzero_quantile(np.abs(np.diff(x, axis=0)).T, params.step_quantile)
     w = int(params.floor_window)
     n_windows = x.shape[0] // w
     if n_windows == 0:
@@ -223,13 +235,10 @@ def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray
 
 def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
     """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
-    least the jitter width `width` (...,4) (so a lone jitter excess stays small); 1 if neither."""
-    flat = np.abs(diffs).reshape(int(np.prod(diffs.shape[:-1])), diffs.shape[-1])
-    scale = np.asarray(width, dtype=np.float64).reshape(-1).copy()
-    for row, u in enumerate(flat):
-        moved = u[u > 0]
-        if moved.size:
-            scale[row] = max(scale[row], np.median(moved))
+    least the jitter width `width` (..., 4) (so a lone jitter excess stays small); 1 if neither."""
+    rows = int(np.prod(diffs.shape[:-1]))
+    median = nonzero_quantile(np.abs(diffs).reshape(rows, diffs.shape[-1]), 0.5)
+    scale = np.maximum(median, np.asarray(width, dtype=np.float64).reshape(rows))
     return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
 
 
@@ -240,7 +249,7 @@ def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: Robust
     """
     out = np.empty((N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
     out[:-1] = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
-    out[-1] = idle_indicator(tracked_diffs, 0.0) * params.idle_weight
+    out[-1] = ~tracked_diffs.any(axis=0) * np.float32(params.idle_weight)  # Eq. 3's I^9, deadband 0
     return out
 
 
@@ -272,11 +281,7 @@ def _forward(costs: np.ndarray, state: np.ndarray, penalty: float, states: np.nd
 
 def _best(states: np.ndarray) -> np.ndarray:
     """The smallest label whose normalised state is 0 (the argmin): (..., K, lanes) -> (..., lanes)."""
-    best = np.zeros(states.shape[:-2] + states.shape[-1:], dtype=np.int64)
-    for j in range(states.shape[-2] - 1, 0, -1):
-        best[states[..., j, :] == 0] = j
-    best[states[..., 0, :] == 0] = 0
-    return best
+    return (states == 0).argmax(axis=-2)
 
 
 def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:

@@ -151,6 +151,20 @@ def test_pure_flexion_stroke_leaves_the_quadrant_undetermined() -> None:
     assert stroke.motion == 7  # closing with v4 <= 0: 7 and 8 tie on v3, the smaller wins
 
 
+def test_quadrant_follows_the_net_displacement_of_a_staggered_axis() -> None:
+    """v3 (abduction) steps down on frames where v2 holds: no node has both, so Eq. 1 alone ties
+    the quadrant; the segment's net displacement determines v3 <= 0 (v4 stays undetermined)."""
+    values = flickering_finger(400, FLICKER_PER_S, np.random.default_rng(8))
+    values[:, 1] += np.round(30 * np.clip((np.arange(400) - 150) / 60.0, 0.0, 1.0))
+    holds = [i for i in range(155, 205) if values[i, 1] == values[i - 1, 1]][::8][:3]
+    assert len(holds) == 3
+    for frame in holds:
+        values[frame:, 2] -= 4
+    (stroke,) = [s for s in rg.robust_finger_labels(values).segments if s.motion != IDLE]
+    assert stroke.axes_determined == (True, False)
+    assert stroke.motion == 6  # closing with v3 <= 0; 6 and 7 tie on v4, the smaller wins
+
+
 def test_bad_parameters_are_refused() -> None:
     values = np.zeros((10, 4))
     for bad in ({"noise_floor": "loud"}, {"noise_floor": -1.0}, {"sigma": 0.0}, {"switch_penalty": -1}):
