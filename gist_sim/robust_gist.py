@@ -80,7 +80,7 @@ from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
 N_LABELS = IDLE
 #: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
 QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-#: Quantiles of a channel's changes are taken over at most this many of them (`nonzero_quantile`).
+#: Quantiles of a channel's changes are taken over at most this many frames (`nonzero_quantile`).
 QUANTILE_SAMPLE = 1 << 16
 
 
@@ -137,25 +137,25 @@ class RobustFingerResult(NamedTuple):
 # Noise floor and dead-zone tracking
 
 
-def nonzero_quantile(magnitudes: np.ndarray, q: float, default: float = 0.0) -> np.ndarray:
-    """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (`default` if none).
+def nonzero_quantile(magnitudes: np.ndarray, q: float) -> np.ndarray:
+    """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (0 if none).
 
-    Rows with more than `QUANTILE_SAMPLE` non-zero entries use that many, evenly spaced: a
-    quantile of a glove's changes needs no more, and long recordings stay fast.
+    Rows longer than `QUANTILE_SAMPLE` use that many evenly spaced entries: a quantile of a
+    glove's changes needs no more, and long recordings stay fast.
     """
-    out = np.full(magnitudes.shape[0], float(default))
-    for row, m in enumerate(magnitudes):
+    sample = np.ascontiguousarray(magnitudes[:, :: -(-magnitudes.shape[1] // QUANTILE_SAMPLE) or 1])
+    out = np.zeros(sample.shape[0])
+    for row, m in enumerate(sample):
         moved = m[m > 0]
         if moved.size:
-            stride = -(-moved.size // QUANTILE_SAMPLE)
-            out[row] = np.quantile(moved[::stride], q)
+            out[row] = np.quantile(moved, q)
     return out
 
 
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
     """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant."""
     x = np.asarray(values, dtype=np.float64)
-    step = nonzero_quantile(np.abs(np.diff(x, axis=0)).T, params.step_quantile)
+    step = nonzero_quantile(np.abs(np.diff(x.T, axis=1)), params.step_quantile)
     w = int(params.floor_window)
     n_windows = x.shape[0] // w
     if n_windows == 0:
