@@ -58,7 +58,8 @@ of the windows) 0-0.2 times/s. The auto floor there is 0.6 steps (first v2 0.035
 0.0027 rad, v4 0.039 rad): one step, or a toggle between two levels, is no motion; two steps
 in one direction are. Manus Metagloves values (deg) lie on no lattice (1e-4 deg resolution)
 and wander 0.05-0.4 deg within 16 frames when the hand pauses; the auto floor there comes
-from the still band, 0.05-0.49 deg.
+from the still band, 0.05-0.49 deg. The still band assumes that at least a quarter of the
+16-frame windows are still; for a recording that moves throughout, give `noise_floor`.
 
 Defaults (`RobustParams`): sigma 5 and eps 0.05 as the paper; floor_scale 0.6, idle_weight
 0.1 and switch_penalty 2 frames of evidence (0.02 s at 100 Hz, 0.032 s at 62.5 Hz) were
@@ -85,13 +86,13 @@ QUANTILE_SAMPLE = 1 << 16
 
 
 class RobustParams(NamedTuple):
-    """Every parameter of the robust labelling, with its default.
+    """Every parameter of the robust labelling, with its default (see the module docstring).
 
-    `noise_floor` is "auto" or a floor in the recording's units for every channel (0: no
-    tracking, magnitudes in recording units); `idle_weight` is the idle intensity of a still
-    node in floors; `switch_penalty` is in frames of full evidence; `truncate` cuts the
-    Gaussian at that many sigma; the floor estimate uses `floor_window` frames,
-    `step_quantile` and `band_quantile` (see the module docstring).
+    `noise_floor` is "auto" (`floor_scale` x the jitter width estimated with `floor_window`,
+    `step_quantile` and `band_quantile`) or the floor h in the recording's units for every
+    channel (0: no tracking); `idle_weight` is the idle intensity of a still node, in typical
+    steps (`motion_scale`); `switch_penalty` is in frames of full evidence; `truncate` cuts
+    the Gaussian at that many sigma.
     """
 
     sigma: float = 5.0
