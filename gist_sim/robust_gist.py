@@ -1,0 +1,525 @@
+"""Robust per-finger action gists: a documented departure from the paper's extractor (Sec. 3-4).
+
+The paper's labelling (`gist_sim.gist`) treats every change of a glove value as motion. Real
+gloves change on a still finger (the DB-KS CyberGlove by one reported step, a raw 8-bit
+CyberGlove by toggling between two adjacent counts), so the paper's idle test fails on most
+rest frames and moving fingers get spurious segments. This module keeps the paper's node
+convention and evidence (Eq. 1-2) and replaces the rest:
+
+1. **Per-channel noise floor** h (`noise_floor="auto"`, or a number in the recording's
+   units used for every channel): `floor_scale` times the still jitter width w, the larger of
+   * the *count step*: the `step_quantile` quantile of the non-zero frame-to-frame changes
+     (on a quantised glove the smallest common change: one count, or one reported step), and
+   * the *still band*: the `band_quantile` quantile of the value ranges of consecutive
+     windows of `floor_window` frames (on a continuous glove the jitter of the stillest
+     windows; on a quantised glove 0 or one step, so the count step decides).
+2. **Dead-zone tracking** (the "play" hysteresis operator): y_i = min(max(y_(i-1), x_i - h),
+   x_i + h), from the mid-range of the first `floor_window` frames (so a recording that
+   starts on one side of a toggle does not start with a step). The tracked value moves only
+   when the raw value leaves [y - h, y + h], and then only by the excess: a jitter of width
+   <= 2h moves it at most once, by its excess, and then never; a real motion of amplitude A
+   moves it by A - h with its sign. With h = 0.6 w a toggle between two adjacent levels is
+   absorbed and a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y = x
+   after a departure > h) it cannot oscillate on a jitter. The open/close sign, the quadrant
+   and the idle test all use the differences u of y, so flicker enters none of them. Clamps
+   compose into clamps, so the operator runs blocked (`play_operator`).
+3. **Evidence** per node (node i = frame i, u_i = y_i - y_(i-1), frame 0 takes node 1's
+   label): Eq. 1 on u divided by each channel's typical tracked step (`motion_scale`: the
+   median non-zero |u|, at least w; one threshold then fits counts, radians and degrees),
+   the idle intensity `idle_weight` on nodes where all four u are 0, and Eq. 2's Gaussian
+   spread of all nine (cut at `truncate` sigma). A stretch is idle unless the finger moves
+   more than about `idle_weight` typical steps per frame (summed over v1..v4).
+4. **Chain MRF**: the unary cost of label j at node i is 1 - P_i^j / max_k P_i^k (0 for the
+   best-supported label, 1 for a label without evidence; 1 for all where there is none), a
+   Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
+   (`potts_viterbi`). A cost of 1 is one frame of full evidence, so the penalty is in frames
+   of evidence: a segment must out-evidence its surroundings by twice the penalty to exist.
+5. **Quadrant and undetermined axes**: the MAP decides the segments and their open/close
+   direction; a kinetic segment's quadrant is then decided by the net tracked displacement
+   of v3 and v4 over the segment. An axis that moved net by at least one floor is
+   determined and gives its sign; otherwise `axes_determined` says so and the label takes
+   the smallest motion compatible with the determined signs (the paper's tie rule for nodes
+   on an axis), so a policy need not move a joint group the human did not move. (Eq. 1
+   sees v3 only on nodes where v1 or v2 also changes; a glove that updates its channels at
+   different frames seldom puts an abduction step on such a node, and the paper's quadrant
+   then falls to the tie rule even where the axis clearly moved.) Equal neighbours merge.
+6. **Confidence**: a segment's margin is (E_label - E_rival) / E_label, E the evidence summed
+   over the segment and the rival the best label that differs in idle, direction or a
+   determined quadrant sign; a finger's confidence is the margin of its dominant kinetic
+   segment (the one with the most evidence), NaN if it never moves.
+
+Calibration on the real recordings (`scripts/robust_figures.py` prints every number): DB-KS
+CyberGlove values (rad) lie on per-sensor lattices of q = 0.014-0.018 rad (thumb abduction
+0.005) and change by at least 4 q (0.058-0.073 rad, 3.3-4.2 deg; the derived abductions by
+0.0045 rad), so the count step is 4 q. Still stretches: on the annotated trial's final rest
+a mapped channel of first/middle/ring changes 0-2.6 times/s, each time by one step; on the
+calibration session's still stretches (1 s windows within one step on every channel, 38-47%
+of the windows) 0-0.2 times/s. The auto floor there is 0.6 steps (first v2 0.035 rad, v3
+0.0027 rad, v4 0.039 rad): one step, or a toggle between two levels, is no motion; two steps
+in one direction are. Manus Metagloves values (deg) lie on no lattice (1e-4 deg resolution)
+and wander 0.05-0.4 deg within 16 frames when the hand pauses; the auto floor there comes
+from the still band, 0.05-0.49 deg. The still band assumes that at least a quarter of the
+16-frame windows are still; for a recording that moves throughout, give `noise_floor`.
+
+Defaults (`RobustParams`): sigma 5 and eps 0.05 as the paper; floor_scale 0.6, idle_weight
+0.1 and switch_penalty 2 frames of evidence (0.02 s at 100 Hz, 0.032 s at 62.5 Hz) were
+chosen by a sweep on the shipped demonstrations with and without added flicker
+(`scripts/robust_figures.py --grid`): higher idle weights or penalties drop the short
+strokes of the demonstrator's slow glove, lower ones let still-finger steps through.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.lib.stride_tricks import as_strided
+
+from gist_sim.gist import IDLE, gaussian, kinetic_intensities
+from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
+
+N_LABELS = IDLE
+#: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
+QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
+#: Quantiles of a channel's changes are taken over at most this many frames (`nonzero_quantile`).
+QUANTILE_SAMPLE = 1 << 16
+
+
+class RobustParams(NamedTuple):
+    """Every parameter of the robust labelling, with its default (see the module docstring).
+
+    `noise_floor` is "auto" (`floor_scale` x the jitter width estimated with `floor_window`,
+    `step_quantile` and `band_quantile`) or the floor h in the recording's units for every
+    channel (0: no tracking); `idle_weight` is the idle intensity of a still node, in typical
+    steps (`motion_scale`); `switch_penalty` is in frames of full evidence; `truncate` cuts
+    the Gaussian at that many sigma.
+    """
+
+    sigma: float = 5.0
+    eps: float = 0.05
+    noise_floor: float | str = "auto"
+    floor_scale: float = 0.6
+    idle_weight: float = 0.1
+    switch_penalty: float = 2.0
+    truncate: float = 4.0
+    floor_window: int = 16
+    step_quantile: float = 0.1
+    band_quantile: float = 0.25
+
+
+DEFAULT_PARAMS = RobustParams()
+
+
+class RobustSegment(NamedTuple):
+    """A maximal run of one motion over frames [start, end), with what it determines.
+
+    `axes_determined` is (v3, v4): whether the tracked value of that axis moved net by at
+    least one floor in the segment (always (False, False) for idle); `margin` is the
+    segment's evidence margin over the runner-up (see the module docstring).
+    """
+
+    motion: int
+    start: int
+    end: int
+    axes_determined: tuple[bool, bool]
+    margin: float
+
+
+class RobustFingerResult(NamedTuple):
+    """One finger's robust labels (N,) in 1..9, its segments, confidence and noise floors (4,)."""
+
+    labels: np.ndarray
+    segments: tuple[RobustSegment, ...]
+    confidence: float
+    noise_floor: np.ndarray
+
+
+# --------------------------------------------------------------------------------------------
+# Noise floor and dead-zone tracking
+
+
+def nonzero_quantile(magnitudes: np.ndarray, q: float) -> np.ndarray:
+    """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (0 if none).
+
+    Rows longer than `QUANTILE_SAMPLE` use that many evenly spaced entries: a quantile of a
+    glove's changes needs no more, and long recordings stay fast.
+    """
+    sample = np.ascontiguousarray(magnitudes[:, :: -(-magnitudes.shape[1] // QUANTILE_SAMPLE) or 1])
+    out = np.zeros(sample.shape[0])
+    for row, m in enumerate(sample):
+        moved = m[m > 0]
+        if moved.size:
+            out[row] = np.quantile(moved, q)
+    return out
+
+
+def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
+    """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant."""
+    x = np.asarray(values, dtype=np.float64)
+    step = nonzero_quantile(np.abs(np.diff(x.T, axis=1)), params.step_quantile)
+    w = int(params.floor_window)
+    n_windows = x.shape[0] // w
+    if n_windows == 0:
+        return params.floor_scale * step
+    windows = x[: n_windows * w].reshape(n_windows, w, -1)
+    band = np.quantile(np.ptp(windows, axis=1), params.band_quantile, axis=0)
+    return params.floor_scale * np.maximum(step, band)
+
+
+def _block_length(n: int) -> int:
+    """Block length of the blocked sequential passes: about sqrt(n), balancing both loops."""
+    return max(16, int(np.sqrt(n)))
+
+
+def play_operator(values: np.ndarray, floor: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
+    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_(i-1), x_i -+ h),
+    from y_(-1) = `initial` (C,) (default: x_0, so that y_0 = x_0).
+
+    Blocked: the composition of clamps is a clamp, so each block's map is found in one pass
+    vectorised over blocks, the blocks' entry values by a short sequential pass over blocks,
+    and the outputs by a second pass from those entry values.
+    """
+    x = np.asarray(values, dtype=np.float64)
+    n, c = x.shape
+    b = _block_length(n)
+    nb = -(-n // b)
+    padded = np.empty((nb * b, c))
+    padded[:n] = x
+    padded[n:] = x[-1]
+    blocks = np.ascontiguousarray(padded.reshape(nb, b, c).transpose(1, 0, 2))  # (b, nb, c)
+    lo, hi = blocks - floor, blocks + floor
+    map_lo = np.full((nb, c), -np.inf)
+    map_hi = np.full((nb, c), np.inf)
+    for t in range(b):
+        np.minimum(np.maximum(map_lo, lo[t], out=map_lo), hi[t], out=map_lo)
+        np.minimum(np.maximum(map_hi, lo[t], out=map_hi), hi[t], out=map_hi)
+    entry = np.empty((nb, c))
+    y = x[0].copy() if initial is None else np.minimum(np.maximum(initial, x[0] - floor), x[0] + floor)
+    for k in range(nb):
+        entry[k] = y
+        y = np.minimum(np.maximum(y, map_lo[k]), map_hi[k])
+    out = np.empty_like(blocks)
+    y = entry
+    for t in range(b):
+        y = np.minimum(np.maximum(y, lo[t]), hi[t])
+        out[t] = y
+    return out.transpose(1, 0, 2).reshape(nb * b, c)[:n]
+
+
+# --------------------------------------------------------------------------------------------
+# Evidence and unary costs
+
+
+def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
+    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M).
+
+    Each output block of b nodes is one matrix product of its (b + 2R)-node input window
+    (a strided view, no copy) with a fixed (b + 2R, b) Gaussian matrix. Cutting at 4 sigma
+    drops a relative 3e-4 of the kernel, immaterial for costs; float32 halves the work.
+    """
+    channels, m = intensities.shape
+    radius = max(1, int(np.ceil(truncate * sigma)))
+    b = 32
+    nb = -(-m // b)
+    flat = np.zeros((channels, nb * b + 2 * radius), dtype=np.float32)
+    flat[:, radius : radius + m] = intensities
+    offsets = np.arange(b + 2 * radius)[:, None] - radius - np.arange(b)[None, :]
+    kernel = gaussian(offsets.astype(np.float64), sigma).astype(np.float32)
+    windows = as_strided(
+        flat,
+        shape=(channels, nb, b + 2 * radius),
+        strides=(flat.strides[0], b * flat.strides[1], flat.strides[1]),
+        writeable=False,
+    )
+    return (windows @ kernel).reshape(channels, nb * b)[:, :m]
+
+
+def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
+    least the jitter width `width` (..., 4) (so a lone jitter excess stays small); 1 if neither."""
+    rows = int(np.prod(diffs.shape[:-1]))
+    median = nonzero_quantile(np.abs(diffs).reshape(rows, diffs.shape[-1]), 0.5)
+    scale = np.maximum(median, np.asarray(width, dtype=np.float64).reshape(rows))
+    return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
+
+
+def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
+    """Eq. 1 intensities of the 8 kinetic motions and idle: (4, M) tracked differences -> (9, M) float32.
+
+    Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
+    """
+    out = np.empty((N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
+    out[:-1] = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
+    out[-1] = ~tracked_diffs.any(axis=0) * np.float32(params.idle_weight)  # Eq. 3's I^9, deadband 0
+    return out
+
+
+def unary_costs(evidence: np.ndarray) -> np.ndarray:
+    """(..., 9, M) spread evidence -> (..., M, 9) costs 1 - P^j / max_k P^k.
+
+    Where there is no evidence every label costs 1: equal costs, no preference.
+    """
+    best = evidence.max(axis=-2, keepdims=True)
+    inverse = np.divide(1.0, best, out=np.zeros_like(best), where=best > 0)
+    return np.swapaxes(1.0 - evidence * inverse, -1, -2)
+
+
+# --------------------------------------------------------------------------------------------
+# Exact MAP of the Potts chain
+
+
+def _forward(costs: np.ndarray, state: np.ndarray, penalty: float, states: np.ndarray) -> np.ndarray:
+    """Advance normalised Viterbi states (K, lanes) through costs (B, K, lanes), storing the
+    state before every step in `states` (B, K, lanes); returns the state after the last."""
+    b = costs.shape[0]
+    states[0] = state
+    for t in range(b):
+        raw = np.minimum(states[t], penalty)
+        raw += costs[t]
+        np.subtract(raw, raw.min(axis=0), out=states[t + 1] if t + 1 < b else raw)
+    return raw
+
+
+def _best(states: np.ndarray) -> np.ndarray:
+    """The smallest label whose normalised state is 0 (the argmin): (..., K, lanes) -> (..., lanes)."""
+    return (states == 0).argmax(axis=-2)
+
+
+def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
+    """argmin over l of sum_i costs[s, i, l_i] + penalty * #{i: l_i != l_(i-1)} for each sequence s.
+
+    costs (S, N, K) -> labels (S, N), 0-based; exact, O(K N) per sequence. Ties: a label keeps
+    itself rather than switch, and the smaller label wins. The recursion D_i(j) = c_i(j) +
+    min(D_(i-1)(j), min D_(i-1) + penalty) runs normalised (min 0), in the costs' float type,
+    in blocks: all blocks at once from a guessed entry state; then each block again from its
+    predecessor's exit state until the new run meets the stored one bit for bit (from there
+    on they are identical), repeated until no entry state changes, so the result is exactly
+    that of the sequential recursion. The back-tracking is blocked the same way (`_backtrack`).
+    """
+    costs = np.asarray(costs)
+    if costs.dtype not in (np.float32, np.float64):
+        costs = costs.astype(np.float64)
+    s, n, k = costs.shape
+    if n == 0:
+        return np.zeros((s, 0), dtype=np.int64)
+    b = _block_length(s * n)
+    nb = n // b + 1  # at least one padding frame (zero cost), so every sequence ends in a full block
+    blocks = np.zeros((b, k, s, nb), dtype=costs.dtype)
+    full = n // b
+    by_block = blocks.transpose(2, 3, 0, 1)  # (s, nb, b, k) view
+    by_block[:, :full] = costs[:, : full * b].reshape(s, full, b, k)
+    by_block[:, full, : n - full * b] = costs[:, full * b :]
+    lanes = s * nb
+    blocks = blocks.reshape(b, k, lanes)
+    states = np.empty_like(blocks)
+    entry = np.zeros((k, lanes), dtype=costs.dtype)
+    exit_state = _forward(blocks, entry, penalty, states)
+    later = np.flatnonzero(np.arange(lanes) % nb != 0)
+    while True:
+        wanted = np.zeros_like(entry)
+        wanted[:, later] = exit_state[:, later - 1]
+        todo = np.flatnonzero(np.any(wanted != entry, axis=0))
+        if todo.size == 0:
+            break
+        active, state = todo, wanted[:, todo]
+        for t in range(b):
+            differs = np.any(state != states[t][:, active], axis=0)
+            active, state = active[differs], state[:, differs]
+            if active.size == 0:
+                break
+            states[t][:, active] = state
+            raw = blocks[t][:, active] + np.minimum(state, penalty)
+            state = raw - raw.min(axis=0)
+        else:
+            exit_state[:, active] = state
+        entry[:, todo] = wanted[:, todo]
+    last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
+    return _backtrack(states <= penalty, _best(states), last, s)[:, :n]
+
+
+def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, s: int) -> np.ndarray:
+    """Labels (s, nb * b) from the blocked forward pass: stay flags (b, K, lanes), switch
+    sources (b, lanes) and each sequence's last label (s,). A label at frame i comes from
+    itself if it stays, else from source[i].
+
+    Blocked like the forward pass: each block's map from its last label to its predecessor's
+    last label (all K at once), then the blocks' last labels from the end of each sequence,
+    then the labels within every block.
+    """
+    b, k, lanes = stay.shape
+    nb = lanes // s
+    flat = stay.reshape(b, k * lanes)  # stay[t, j, lane] at j * lanes + lane
+    columns = np.arange(lanes)
+    current = np.repeat(np.arange(k)[:, None], lanes, axis=1)
+    for t in range(b - 1, -1, -1):
+        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
+    maps = current.reshape(k, s, nb)
+    ends = np.empty((s, nb), dtype=np.int64)
+    label = last
+    for block in range(nb - 1, -1, -1):
+        ends[:, block] = label
+        label = maps[label, np.arange(s), block]
+    labels = np.empty((b, lanes), dtype=np.int64)
+    current = ends.reshape(lanes)
+    for t in range(b - 1, -1, -1):
+        labels[t] = current
+        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
+    return labels.T.reshape(s, nb * b)
+
+
+# --------------------------------------------------------------------------------------------
+# Segments, axes and confidence
+
+
+def _canonical(motion: int, determined: tuple[bool, bool], signs: tuple[int, int] | None = None) -> int:
+    """The smallest kinetic motion of `motion`'s direction whose quadrant has, on each determined
+    axis, the given sign (default: the sign of `motion`'s own quadrant)."""
+    base = (motion - 1) // 4 * 4
+    wanted = QUADRANT_SIGNS[(motion - 1) % 4] if signs is None else signs
+    for q, candidate in enumerate(QUADRANT_SIGNS):
+        if all(not d or c == w for d, c, w in zip(determined, candidate, wanted, strict=True)):
+            return base + q + 1
+    return motion
+
+
+def _rivals(motion: int, determined: tuple[bool, bool]) -> np.ndarray:
+    """Mask (9,) of the labels that differ from `motion` in idle, direction or a determined sign."""
+    if motion == IDLE:
+        return np.arange(N_LABELS) != IDLE - 1
+    own = _canonical(motion, determined)
+    return np.array([j == IDLE or _canonical(j, determined) != own for j in range(1, N_LABELS + 1)])
+
+
+_FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
+_SIGNS = ((-1, -1), (-1, 1), (1, -1), (1, 1))  # index 2 * (v3 net >= 0) + (v4 net >= 0)
+#: [motion, flags, signs] -> the segment's motion: its direction, the net signs on determined
+#: axes, the tie rule on the others (row 0 unused).
+_SEGMENT_MOTION = np.array(
+    [[[0] * 4] * 4]
+    + [[[_canonical(m, f, g) if m != IDLE else IDLE for g in _SIGNS] for f in _FLAGS] for m in range(1, 10)]
+)
+#: [motion, flags] -> the mask of its rivals (row 0 unused).
+_RIVALS = np.array([[[False] * N_LABELS] * 4] + [[_rivals(m, f) for f in _FLAGS] for m in range(1, 10)])
+
+
+def _node_segments(labels: np.ndarray, diffs: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Runs of node labels (1-based): motions, starts, ends, the index 2 * v3 + v4 of the
+    determined flags and the index 2 * (v3 >= 0) + (v4 >= 0) of the net displacement signs."""
+    starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
+    ends = np.append(starts[1:], labels.size)
+    motions = labels[starts]
+    net = np.add.reduceat(diffs[2:], starts, axis=1)
+    determined = (net != 0) & (np.abs(net) >= floor[2:, None]) & (motions != IDLE)
+    positive = net >= 0
+    return motions, starts, ends, 2 * determined[0] + determined[1], 2 * positive[0] + positive[1]
+
+
+def finger_result(
+    node_labels: np.ndarray, diffs: np.ndarray, evidence: np.ndarray, floor: np.ndarray
+) -> RobustFingerResult:
+    """Frame labels, segments, axes and margins of one finger from its MAP node labels (M,) in 1..9.
+
+    `diffs` (4, M) are the tracked differences, `evidence` (9, M) the spread evidence. Each
+    kinetic segment's quadrant follows its net displacement (module docstring, item 5).
+    """
+    if node_labels.size == 0:
+        only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
+        return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
+    nodes = node_labels
+    while True:  # merging equal neighbours can determine an axis: relabel until stable
+        motions, starts, ends, flags, signs = _node_segments(nodes, diffs, floor)
+        relabelled = _SEGMENT_MOTION[motions, flags, signs]
+        if np.array_equal(relabelled, motions):
+            break
+        nodes = np.repeat(relabelled, ends - starts)
+    totals = np.add.reduceat(evidence, starts, axis=1, dtype=np.float64)
+    columns = np.arange(motions.size)
+    own = totals[motions - 1, columns]
+    rival = np.where(_RIVALS[motions, flags].T, totals, -np.inf).max(axis=0)
+    margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
+    kinetic = np.flatnonzero(motions != IDLE)
+    confidence = float(margins[kinetic[np.argmax(own[kinetic])]]) if kinetic.size else float("nan")
+    frame_starts = np.where(starts == 0, 0, starts + 1)
+    segments = tuple(
+        RobustSegment(m, a, e, _FLAGS[f], g)
+        for m, a, e, f, g in zip(
+            motions.tolist(),
+            frame_starts.tolist(),
+            (ends + 1).tolist(),
+            flags.tolist(),
+            margins.tolist(),
+            strict=True,
+        )
+    )
+    labels = np.concatenate((nodes[:1], nodes)).astype(np.int64)
+    return RobustFingerResult(labels, segments, confidence, floor)
+
+
+# --------------------------------------------------------------------------------------------
+# Entry points
+
+
+def check_params(params: RobustParams) -> None:
+    """Raise ValueError naming the first parameter out of its range."""
+    floor = params.noise_floor
+    if not (
+        floor == "auto" or (isinstance(floor, (int, float)) and not isinstance(floor, bool) and floor >= 0)
+    ):
+        raise ValueError(f"noise_floor must be 'auto' or a number >= 0, got {floor!r}")
+    checks = (
+        ("sigma", params.sigma > 0),
+        ("eps", params.eps > 0),
+        ("floor_scale", params.floor_scale > 0),
+        ("idle_weight", params.idle_weight > 0),
+        ("switch_penalty", params.switch_penalty >= 0),
+        ("truncate", params.truncate > 0),
+        ("floor_window", int(params.floor_window) == params.floor_window and params.floor_window >= 1),
+        ("step_quantile", 0 <= params.step_quantile <= 1),
+        ("band_quantile", 0 <= params.band_quantile <= 1),
+    )
+    for name, ok in checks:
+        if not ok:
+            raise ValueError(f"{name} out of range: {getattr(params, name)!r}")
+
+
+def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
+    """Robust labels of several fingers at once: (F, N, 4) v1..v4 source values -> F results.
+
+    All fingers go through each stage together (tracking, evidence, Viterbi), which is what
+    makes the whole glove fast.
+    """
+    check_params(params)
+    x = np.asarray(values, dtype=np.float64)
+    if x.ndim != 3 or x.shape[2] != 4 or x.shape[1] < 1:
+        raise ValueError(f"values must have shape (F, N >= 1, 4), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("values contain NaN or inf")
+    f, n, _ = x.shape
+    columns = x.transpose(1, 0, 2).reshape(n, f * 4)
+    if params.noise_floor == "auto":
+        floors = estimate_noise_floor(columns, params)
+    else:
+        floors = np.full(f * 4, float(params.noise_floor))
+    head = columns[: int(params.floor_window)]
+    tracked = play_operator(columns, floors, (head.min(axis=0) + head.max(axis=0)) / 2)
+    diffs = np.diff(tracked, axis=0).T.reshape(f, 4, n - 1)
+    floors = floors.reshape(f, 4)
+    scales = motion_scale(diffs, floors / params.floor_scale)
+    intensities = np.concatenate([finger_evidence(diffs[i], scales[i], params) for i in range(f)])
+    evidence = spread(intensities, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
+    nodes = potts_viterbi(unary_costs(evidence), params.switch_penalty) + 1
+    return [finger_result(nodes[i], diffs[i], evidence[i], floors[i]) for i in range(f)]
+
+
+def robust_finger_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> RobustFingerResult:
+    """Robust labels of one finger's (N, 4) v1..v4 source values; one label in 1..9 per frame."""
+    return robust_labels(np.asarray(values)[None], params)[0]
+
+
+def robust_extract(
+    recording: GloveRecording, params: RobustParams = DEFAULT_PARAMS, channel_map: ChannelMap | None = None
+) -> dict[str, RobustFingerResult]:
+    """The robust labelling of every finger of a recording (through its own map by default)."""
+    channel_map = channel_map or recording.channel_map
+    values = np.stack([recording.finger_values(name, channel_map) for name in FINGERS])
+    return dict(zip(FINGERS, robust_labels(values, params), strict=True))
