@@ -9,7 +9,6 @@ of `bench_extract.py` (integer random walks with holds). The stage times come fr
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import pstats
 import time
@@ -17,6 +16,7 @@ import time
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
 from gist_sim import robust_gist as rg
+from gist_sim.cli import ArgumentParser, run_cli
 
 TARGET = 500_000
 STAGES = (
@@ -32,12 +32,12 @@ STAGES = (
 )
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=540_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     recording = synthetic_recording(args.frames, args.seed)
     params = rg.RobustParams()
@@ -62,7 +62,8 @@ def main() -> None:
             row[3] for (path, _, name), row in stats.items() if name == stage and "robust" in path
         )
         print(f"  {stage:22s} {cumulative:.3f} s")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))

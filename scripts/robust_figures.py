@@ -12,7 +12,6 @@ counts. `--grid` adds the idle-weight x switch-penalty sweep the defaults were c
 
 from __future__ import annotations
 
-import argparse
 import warnings
 from dataclasses import replace
 from itertools import product
@@ -22,6 +21,7 @@ import numpy as np
 
 from gist_sim import evaluate, gist, glove
 from gist_sim import robust_gist as rg
+from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import Demonstration
 from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
 from gist_sim.paths import DATA_DIR, shared_dir
@@ -114,10 +114,10 @@ def still_stretch_rates(recording: glove.GloveRecording, window_s: float = 1.0) 
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grid", action="store_true", help="sweep idle_weight x switch_penalty")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     params = rg.RobustParams()
     paper = evaluate.gmrf(5.0)
     demos = evaluate.load_demos(DATA_DIR / "demos")
@@ -145,8 +145,9 @@ def main() -> None:
     shared = shared_dir()
     if shared is None:
         print("no shared/ folder: real-data figures skipped")
-        return
+        return 0
     real_data(shared / "glove-real", params)
+    return 0
 
 
 def real_data(real: Path, params: rg.RobustParams) -> None:
@@ -210,4 +211,4 @@ def real_data(real: Path, params: rg.RobustParams) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_cli(main))
