@@ -15,16 +15,17 @@ from __future__ import annotations
 
 import datetime
 import functools
-import json
 import warnings
+import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import IO, NamedTuple
 
 import numpy as np
 
-from gist_sim.errors import GistSimError
+from gist_sim import validate
 from gist_sim.files import write_atomically
 
 FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring", "little")
@@ -47,8 +48,24 @@ CYBERGLOVE_RAW_LIMITS: tuple[float, float] = (0.0, 255.0)
 #: Frame rate assumed for a cyberglove-csv without a `time_s` column (pass `rate_hz=` to change).
 DEFAULT_RATE_HZ = 100.0
 
+#: Frame rates accepted (Hz): gloves stream at 10 Hz to 2 kHz; the range leaves two decades
+#: either side, and keeps frame times and tick counts far from overflow.
+RATE_RANGE_HZ: tuple[float, float] = (0.1, 100_000.0)
+#: Most frames in a recording or gist: 28 h at 100 Hz, 83 min at 2 kHz.
+MAX_FRAMES = 10_000_000
+#: Most values (frames x channels) in one recording: 800 MB as float64.
+MAX_VALUES = 100_000_000
+#: Largest |value| accepted: raw counts reach 1000, angles a few thousand degrees. The bound
+#: keeps every sum and difference in the extractor finite (1e308 would overflow to inf/NaN).
+MAX_ABS_VALUE = 1e9
+#: Longest line of a text recording: a transposed CyberGlove III dump holds one channel of the
+#: whole recording on a line (the bundled 7-minute one: 169 kB).
+MAX_LINE_CHARS = 4 * 2**20
+#: How messages name a recording ("no such file", "give a regular file").
+RECORDING = "file"
 
-class GloveDataError(GistSimError):
+
+class GloveDataError(validate.InputError):
     """A recording that cannot be read; the message names the file, the line and the problem."""
 
 
@@ -100,6 +117,20 @@ class GloveRecording:
     format: str = "cyberglove-csv"
     missing: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        """Refuse what the extractor cannot use: a bad rate, non-finite, complex or huge values."""
+        where = self.source or "recording"
+        validate.number(self.rate_hz, f"{where}: rate_hz", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
+        validate.choice(self.units, f"{where}: units", UNITS, error=GloveDataError)
+        values = self.values
+        if not isinstance(values, np.ndarray) or values.ndim != 2 or values.dtype.kind not in "biuf":
+            raise GloveDataError(f"{where}: values must be a real (frames, channels) array of numbers")
+        if values.shape[1] != len(self.channels):
+            raise GloveDataError(
+                f"{where}: {values.shape[1]} value columns for {len(self.channels)} channels"
+            )
+        _check_values(where, values, None, self.channels)
+
     @property
     def n_frames(self) -> int:
         return int(self.values.shape[0])
@@ -128,13 +159,16 @@ def _split(line: str, delimiter: str | None) -> list[str]:
 
 def _read_lines(path: Path) -> list[tuple[int, str]]:
     """Non-blank lines of a text file with their 1-based numbers; empty file is an error."""
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as error:
-        raise GloveDataError(f"{path}: not a text file ({error.reason}); pass --format") from None
+    text = validate.read_text(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError)
     numbered = [(i + 1, line) for i, line in enumerate(text.splitlines()) if line.strip()]
     if not numbered:
         raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
+    longest = max(numbered, key=lambda item: len(item[1]))
+    if len(longest[1]) > MAX_LINE_CHARS:
+        raise GloveDataError(
+            f"{path}, line {longest[0]}: {len(longest[1])} characters; a recording line may have "
+            f"at most {MAX_LINE_CHARS} (is this a glove recording?)"
+        )
     return numbered
 
 
@@ -220,16 +254,11 @@ def _finish(
     n = values.shape[0]
     if n < 2:
         raise GloveDataError(f"{path}: {n} frame{'' if n == 1 else 's'}; a gist needs at least 2 frames")
-    bad = ~np.isfinite(values)
-    if bad.any():
-        frame, channel = np.argwhere(bad)[0]
-        raise GloveDataError(
-            f"{path}, {locate[frame]}: {values[frame, channel]} in {channels[channel]}; "
-            "fill or cut the gap (NaN and inf are not allowed)"
-        )
+    _check_values(str(path), values, locate, channels)
     if time_s is not None:
         rate_hz = _rate_from_time(path, time_s, locate)
     rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
+    validate.number(rate_hz, f"{path}: the frame rate", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
     mapping = request.channel_map or channel_map
     if isinstance(mapping, Path):
         mapping = load_channel_map(mapping, channels)
@@ -257,6 +286,25 @@ def _finish(
         format=fmt,
         missing=tuple(missing),
     )
+
+
+def _check_values(
+    where: str, values: np.ndarray, locate: Sequence[str] | None, channels: Sequence[str]
+) -> None:
+    """At most MAX_FRAMES frames, every value finite and within +-MAX_ABS_VALUE.
+
+    `locate[i]` says where frame i is in the file (None: "frame i").
+    """
+    if values.shape[0] > MAX_FRAMES:
+        raise GloveDataError(f"{where}: {values.shape[0]} frames; at most {MAX_FRAMES} are supported")
+    bad = ~(np.abs(values) <= MAX_ABS_VALUE)  # NaN compares False
+    if bad.any():
+        frame, channel = np.argwhere(bad)[0]
+        place = f"frame {frame}" if locate is None else locate[frame]
+        raise GloveDataError(
+            f"{where}, {place}: {values[frame, channel]} in {channels[channel]}; fill or cut the gap "
+            f"(values must be finite and within +-{MAX_ABS_VALUE:g})"
+        )
 
 
 def _rate_from_time(path: Path, time_s: np.ndarray, locate: Sequence[str]) -> float:
@@ -399,12 +447,7 @@ def load_channel_map(path: str | Path, channels: Sequence[str] = CYBERGLOVE_CHAN
     or a pair [channel, sign] with sign 1 or -1 (default 1). Errors name the file and key.
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise GloveDataError(f"{path}: no such channel-map file") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise GloveDataError(f"{path}: not valid JSON ({error})") from None
+    data = validate.read_json(path, "channel-map file", GloveDataError)
     if not isinstance(data, dict):
         raise GloveDataError(f"{path}: the map must be a JSON object with one key per finger")
     unknown = sorted(set(data) - set(FINGERS))
@@ -550,32 +593,89 @@ def save_npz(recording: GloveRecording, path: str | Path) -> Path:
     return path
 
 
+#: Per array of a recording .npz: the numpy dtype kinds it may have, its number of dimensions
+#: and how to say both. Object (pickled), complex and structured arrays are refused.
+NPZ_ARRAYS: dict[str, tuple[str, int, str, str]] = {
+    "values": ("biuf", 2, "(N, C)", "real numbers"),
+    "time_s": ("iuf", 1, "(N,)", "real numbers"),
+    "rate_hz": ("iuf", 0, "() (one number)", "a real number"),
+    "channels": ("US", 1, "(C,)", "channel names"),
+    "units": ("US", 0, "() (one name)", "a name"),
+}
+
+#: Failures of numpy's and zipfile's parsers on a damaged archive.
+_ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, ValueError, OSError,
+               RuntimeError, NotImplementedError, KeyError)  # fmt: skip
+
+
+def _npz_headers(path: Path, stream: IO[bytes]) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
+    """Shape and dtype of each known array, from the .npy headers, before any data is read.
+
+    Refuses a dtype or dimension `NPZ_ARRAYS` does not allow and arrays over MAX_VALUES items,
+    so a 1 KB file declaring shape (1e11, 22) costs nothing.
+    """
+    headers = {}
+    with zipfile.ZipFile(stream) as archive:
+        for info in archive.infolist():
+            name = info.filename.removesuffix(".npy")
+            if name not in NPZ_ARRAYS:
+                continue
+            with archive.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                if version not in ((1, 0), (2, 0)):
+                    raise ValueError(f"'{name}' has .npy version {version}; save it with numpy's np.savez")
+                read_header = (
+                    np.lib.format.read_array_header_1_0
+                    if version == (1, 0)
+                    else (np.lib.format.read_array_header_2_0)
+                )
+                shape, _, dtype = read_header(member)
+            kinds, ndim, shape_text, kind_text = NPZ_ARRAYS[name]
+            if dtype.kind not in kinds or dtype.names is not None:
+                raise GloveDataError(f"{path}: '{name}' holds {dtype}; expected {kind_text}")
+            if len(shape) != ndim:
+                raise GloveDataError(f"{path}: '{name}' has shape {shape}; expected {shape_text}")
+            if np.prod(shape, dtype=float) * dtype.itemsize > 8 * MAX_VALUES:
+                raise GloveDataError(
+                    f"{path}: '{name}' declares shape {shape}; at most {MAX_VALUES} values are supported"
+                )
+            headers[name] = (shape, dtype)
+    return headers
+
+
 def _read_npz(path: Path, request: _Request) -> GloveRecording:
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise GloveDataError(f"{path}: not a readable .npz archive ({error})") from None
-    with archive:
-        if "values" not in archive:
-            raise GloveDataError(
-                f"{path}: the archive has no 'values' array (it has {', '.join(archive.files)})"
-            )
-        values = np.asarray(archive["values"], dtype=np.float64)
-        if values.ndim != 2:
-            raise GloveDataError(f"{path}: 'values' has shape {values.shape}; expected (N, C)")
-        if "channels" in archive:
-            channels = tuple(str(c) for c in archive["channels"])
-        elif values.shape[1] == len(CYBERGLOVE_CHANNELS):
-            channels = CYBERGLOVE_CHANNELS
-        else:
-            channels = tuple(f"channel_{c}" for c in range(values.shape[1]))
-        if len(channels) != values.shape[1]:
-            raise GloveDataError(
-                f"{path}: 'values' has {values.shape[1]} columns but 'channels' names {len(channels)}"
-            )
-        stored_units = str(archive["units"]) if "units" in archive else None
-        time_s = np.asarray(archive["time_s"], dtype=np.float64) if "time_s" in archive else None
-        rate_hz = float(archive["rate_hz"]) if "rate_hz" in archive else None
+    with validate.open_regular(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError) as stream:
+        try:
+            headers = _npz_headers(path, stream)
+            stream.seek(0)
+            with np.load(stream, allow_pickle=False) as archive:
+                arrays = {name: archive[name] for name in headers}
+                files = archive.files
+        except GloveDataError:
+            raise
+        except _ZIP_ERRORS as error:
+            raise GloveDataError(f"{path}: not a readable .npz archive ({error})") from None
+    if "values" not in arrays:
+        raise GloveDataError(f"{path}: the archive has no 'values' array (it has {', '.join(files)})")
+    values = arrays["values"].astype(np.float64)
+    if "channels" in arrays:
+        channels = tuple(str(c) for c in arrays["channels"])
+    elif values.shape[1] == len(CYBERGLOVE_CHANNELS):
+        channels = CYBERGLOVE_CHANNELS
+    else:
+        channels = tuple(f"channel_{c}" for c in range(values.shape[1]))
+    if len(channels) != values.shape[1]:
+        raise GloveDataError(
+            f"{path}: 'values' has {values.shape[1]} columns but 'channels' names {len(channels)}"
+        )
+    stored_units = None
+    if "units" in arrays:
+        stored_units = validate.choice(str(arrays["units"]), f"{path}: 'units'", UNITS, error=GloveDataError)
+    time_s = arrays["time_s"].astype(np.float64) if "time_s" in arrays else None
+    rate_hz = None
+    if "rate_hz" in arrays:
+        rate_hz = validate.number(arrays["rate_hz"].item(), f"{path}: 'rate_hz'", *RATE_RANGE_HZ, unit="Hz",
+                                  error=GloveDataError)  # fmt: skip
     if time_s is not None and time_s.shape != (values.shape[0],):
         raise GloveDataError(f"{path}: 'time_s' has {time_s.size} entries for {len(values)} frames")
     units = request.units or stored_units or _guess_units(values)
@@ -727,23 +827,47 @@ def _read_manus_csv(path: Path, request: _Request) -> GloveRecording:
 
 #: NinaPro publishes DB2-DB9 resampled to 2 kHz; DB1 is 100 Hz (pass rate_hz=100).
 NINAPRO_RATE_HZ = 2000.0
+#: MATLAB classes `scipy.io.whosmat` reports for a dense real or complex numeric matrix.
+MAT_NUMERIC_CLASSES = frozenset(
+    {"double", "single", "logical", *(f"{s}int{b}" for s in ("", "u") for b in (8, 16, 32, 64))}
+)
 
 
 def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
     """NinaPro `.mat`: variable `glove`, the 22 raw CyberGlove II channels (read by scipy.io)."""
     import scipy.io
 
-    try:
-        variables = {name for name, _, _ in scipy.io.whosmat(path)}
-        glove = scipy.io.loadmat(path, variable_names=["glove"]).get("glove")
-    except Exception as error:  # scipy's parser fails in many ways on a damaged file
+    with validate.open_regular(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError) as stream:
+        try:
+            variables = {name: (shape, kind) for name, shape, kind in scipy.io.whosmat(stream)}
+            if "glove" not in variables:
+                raise GloveDataError(
+                    f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})"
+                )
+            shape, kind = variables["glove"]
+            if kind not in MAT_NUMERIC_CLASSES or len(shape) != 2:
+                raise GloveDataError(
+                    f"{path}: 'glove' is a {'x'.join(map(str, shape))} {kind}; it must be a dense 2-D "
+                    "numeric matrix (frames x 22)"
+                )
+            if np.prod(shape, dtype=float) > MAX_VALUES:
+                raise GloveDataError(
+                    f"{path}: 'glove' has shape {shape}; at most {MAX_VALUES} values are supported"
+                )
+            stream.seek(0)
+            glove = scipy.io.loadmat(stream, variable_names=["glove"])["glove"]
+        except GloveDataError:
+            raise
+        except Exception as error:  # scipy's parser fails in many ways on a damaged file
+            raise GloveDataError(
+                f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
+                "with save(..., '-v7')"
+            ) from None
+    if not isinstance(glove, np.ndarray) or glove.dtype.kind not in "biuf":
         raise GloveDataError(
-            f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
-            "with save(..., '-v7')"
-        ) from None
-    if glove is None:
-        raise GloveDataError(f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})")
-    values = np.asarray(glove, dtype=np.float64)
+            f"{path}: 'glove' holds {getattr(glove, 'dtype', type(glove))}; it must be real numbers"
+        )
+    values = glove.astype(np.float64)
     if values.ndim != 2 or values.shape[1] != len(CYBERGLOVE_CHANNELS):
         raise GloveDataError(
             f"{path}: 'glove' has shape {values.shape}; expected (frames, 22) CyberGlove channels"
@@ -879,42 +1003,32 @@ FORMATS: tuple[str, ...] = tuple(_READERS)
 def detect_format(path: str | Path) -> str:
     """Tell a recording's format from its content (magic bytes, header row, column count)."""
     path = Path(path)
-    try:
-        with path.open("rb") as stream:
-            head = stream.read(4096)
-            stream.seek(0)
-            first_line = next((line for line in stream if line.strip()), b"")
-    except FileNotFoundError:
-        raise GloveDataError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise GloveDataError(f"{path}: is a folder; give a recording file") from None
-    if not head.strip():
-        raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
-    if head.startswith(b"PK\x03\x04"):
-        return "npz"
-    if head.startswith(b"MATLAB"):
-        return "ninapro-mat"
-    first = first_line.decode("utf-8", errors="replace").lstrip("\ufeff").strip()
-    if "thumb_rotation" in first.lower():
-        return "cyberglove-csv"
-    if "Thumb_CMC_Flex" in first:
-        return "manus-csv"
-    n_comma, n_space = len(first.split(",")), len(first.split())
-    if n_comma == 1 and n_space == 30:
-        return "dbks"
-    if n_comma == VMG30_COLUMNS:
-        return "vmg30"
-    lead = first.split(",")[0].strip()
-    if n_comma > 2 and _is_number(lead) and float(lead) == 0 and _count_lines(path) in (16, 25):
-        return "cyberglove3-csv"
+    with validate.open_regular(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError) as stream:
+        head = stream.read(4096)
+        if not head.strip():
+            raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")
+        if head.startswith(b"PK\x03\x04"):
+            return "npz"
+        if head.startswith(b"MATLAB"):
+            return "ninapro-mat"
+        stream.seek(0)
+        lines = (line for line in iter(lambda: stream.readline(MAX_LINE_CHARS), b"") if line.strip())
+        first = next(lines, b"").decode("utf-8", errors="replace").lstrip("\ufeff").strip()
+        if "thumb_rotation" in first.lower():
+            return "cyberglove-csv"
+        if "Thumb_CMC_Flex" in first:
+            return "manus-csv"
+        n_comma, n_space = len(first.split(",")), len(first.split())
+        if n_comma == 1 and n_space == 30:
+            return "dbks"
+        if n_comma == VMG30_COLUMNS:
+            return "vmg30"
+        lead = first.split(",")[0].strip()
+        if n_comma > 2 and _is_number(lead) and float(lead) == 0 and 1 + sum(1 for _ in lines) in (16, 25):
+            return "cyberglove3-csv"
     raise GloveDataError(
         f"{path}: cannot tell the format from the content; pass --format (one of {', '.join(FORMATS)})"
     )
-
-
-def _count_lines(path: Path) -> int:
-    with path.open("rb") as stream:
-        return sum(1 for line in stream if line.strip())
 
 
 def load(
@@ -939,10 +1053,8 @@ def load(
         raise GloveDataError(f"unknown format {format!r}; use one of {', '.join(FORMATS)}")
     if units is not None and units not in UNITS:
         raise GloveDataError(f"unknown units {units!r}; use one of {', '.join(UNITS)}")
-    if rate_hz is not None and not rate_hz > 0:
-        raise GloveDataError(f"frame rate {rate_hz} Hz; it must be positive")
-    if not path.is_file():
-        raise GloveDataError(f"{path}: no such file")
+    if rate_hz is not None:
+        validate.number(rate_hz, "the frame rate (--rate)", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
     if isinstance(channel_map, str):
         channel_map = Path(channel_map)
     return _READERS[format](path, _Request(units, rate_hz, channel_map))
