@@ -38,9 +38,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically
-from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
+from gist_sim.glove import FINGERS, MAX_ABS_VALUE, MAX_FRAMES, RATE_RANGE_HZ, ChannelMap, GloveRecording
+from gist_sim.validate import InputError
 
 IDLE = 9
 KINETIC_MOTIONS = 8
@@ -51,6 +53,11 @@ TIE_RTOL = 1e-6
 TRUNCATE_SIGMAS = 12.0
 #: Smallest block of the banded evaluation (small blocks make slow matrix products).
 BLOCK_MIN = 256
+#: Gaussian widths accepted (frames): the banded evaluation builds a (24 sigma)^2 float64 kernel
+#: block, 46 MB at the upper end; the paper uses 5.
+SIGMA_RANGE: tuple[float, float] = (1e-3, 100.0)
+#: Largest eps: Eq. 1 adds it to sums of |v| <= 4 x 2 MAX_ABS_VALUE, and beyond this it swamps them.
+MAX_EPS = 1e9
 #: Version of the JSON schema written by `ActionGist.save`.
 SCHEMA = "gist-sim/action-gist"
 SCHEMA_VERSION = 1
@@ -86,8 +93,8 @@ def node_differences(values: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=np.float64)
     if values.ndim != 2 or values.shape[1] != 4 or values.shape[0] < 1:
         raise ValueError(f"values must have shape (N >= 1, 4), got {values.shape}")
-    if not np.all(np.isfinite(values)):
-        raise ValueError("values contain NaN or inf")
+    if not np.all(np.abs(values) <= MAX_ABS_VALUE):
+        raise InputError(f"values contain NaN, inf or magnitudes above {MAX_ABS_VALUE:g}")
     return np.diff(values.T, axis=1)
 
 
@@ -231,7 +238,6 @@ def _finger_labels(
     likelihoods: Callable[[np.ndarray, float], np.ndarray],
 ) -> np.ndarray:
     """The whole per-finger pipeline with a pluggable Eq. 2 evaluator."""
-    _check_params(params)
     diffs = node_differences(values)
     n_nodes = diffs.shape[1]
     if not (diffs[0].any() or diffs[1].any()):
@@ -243,15 +249,15 @@ def _finger_labels(
     return np.concatenate((nodes[:1], nodes))
 
 
-def _check_params(params: GistParams) -> None:
-    if not params.sigma > 0:
-        raise ValueError(f"sigma must be > 0, got {params.sigma}")
-    if not params.eps > 0:
-        raise ValueError(f"eps must be > 0, got {params.eps}")
-    if int(params.window) != params.window or params.window < 1:
-        raise ValueError(f"window must be a positive integer, got {params.window}")
-    if params.deadband < 0:
-        raise ValueError(f"deadband must be >= 0, got {params.deadband}")
+def _check_params(params: GistParams) -> GistParams:
+    """The parameters as floats and an int window, or an InputError naming the bad one."""
+    return GistParams(
+        validate.number(params.sigma, "sigma", *SIGMA_RANGE, unit="frames"),
+        validate.number(params.eps, "eps", 0.0, MAX_EPS, lo_open=True),
+        validate.number(params.threshold, "threshold", 0.0, 1.0, lo_open=True),
+        validate.whole(params.window, "window", 1, MAX_FRAMES),
+        validate.number(params.deadband, "deadband", 0.0),
+    )
 
 
 def extract_finger(
@@ -263,7 +269,7 @@ def extract_finger(
     deadband: float = 0.0,
 ) -> np.ndarray:
     """Labels 1..9 for every frame of one finger's (N, 4) v1..v4 source values; O(N)."""
-    params = GistParams(sigma, eps, threshold, int(window), deadband)
+    params = _check_params(GistParams(sigma, eps, threshold, window, deadband))
     return _finger_labels(values, params, banded_likelihoods)
 
 
@@ -276,7 +282,7 @@ def reference_finger(
     deadband: float = 0.0,
 ) -> np.ndarray:
     """`extract_finger` with Eq. 2 evaluated directly in O(N^2): the reference for tests."""
-    params = GistParams(sigma, eps, threshold, int(window), deadband)
+    params = _check_params(GistParams(sigma, eps, threshold, window, deadband))
     return _finger_labels(values, params, reference_likelihoods)
 
 
@@ -298,9 +304,12 @@ class FingerGist:
 
         `n_frames` defaults to the end of the last segment; `name` goes into the message.
         """
+        where = f"finger {name!r}: " if name else ""
+        segments = validate.sequence(segments, f"{where}segments", max_length=MAX_FRAMES)
         if n_frames is None:
-            n_frames = int(segments[-1][2]) if segments else 0
-        checked = _checked_segments(segments, n_frames, name)
+            n_frames = validate.sequence(segments[-1], f"{where}last segment", 3)[2] if segments else 0
+        n_frames = validate.whole(n_frames, f"{where}n_frames", 0, MAX_FRAMES)
+        checked = _checked_segments(segments, n_frames, where)
         labels = np.empty(n_frames, dtype=np.int64)
         for motion, start, end in checked:
             labels[start:end] = motion
@@ -356,6 +365,7 @@ class ActionGist:
     consensus: ConsensusInfo | None = field(default=None)
 
     def __post_init__(self) -> None:
+        validate.number(self.rate_hz, "rate_hz", *RATE_RANGE_HZ, unit="Hz")
         lengths = {f.labels.size for f in self.fingers.values()}
         if len(lengths) > 1:
             raise ValueError(f"fingers have different lengths: {sorted(lengths)}")
@@ -404,47 +414,27 @@ class ActionGist:
         return doc
 
     @classmethod
-    def from_dict(cls, doc: dict[str, Any]) -> ActionGist:
-        """Inverse of `to_dict`; raises GistSimError on a document that is not a valid gist."""
-        try:
-            if doc.get("schema") != SCHEMA:
-                raise ValueError(f"'schema' is {doc.get('schema')!r}, expected {SCHEMA!r}")
-            if doc.get("version") != SCHEMA_VERSION:
-                raise ValueError(f"unsupported version {doc.get('version')!r}")
-            n_frames = int(doc["n_frames"])
-            fingers = {
-                name: FingerGist.from_segments(f["segments"], n_frames, name)
-                for name, f in doc["fingers"].items()
-            }
-            p = doc["params"]
-            params = GistParams(
-                float(p["sigma"]),
-                float(p["eps"]),
-                float(p["threshold"]),
-                int(p["window"]),
-                float(p["deadband"]),
-            )
-            consensus = None
-            if doc.get("consensus") is not None:
-                c = doc["consensus"]
-                consensus = ConsensusInfo(
-                    trials=tuple(c["trials"]),
-                    fingers={
-                        name: FingerConsensus(
-                            float(fc["agreement"]),
-                            tuple(fc["disagreeing"]),
-                            tuple(int(x) for x in fc["support"]),
-                            tuple(int(x) for x in fc["distances"]),
-                        )
-                        for name, fc in c["fingers"].items()
-                    },
-                    min_fraction=float(c["min_fraction"]),
-                    method=c["method"],
-                )
-            return cls(fingers, params, float(doc["rate_hz"]), doc.get("source"), consensus)
-        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as error:
-            problem = f"missing key {error}" if isinstance(error, KeyError) else str(error)
-            raise GistSimError(f"not a valid gist document: {problem}") from None
+    def from_dict(cls, doc: dict[str, Any], where: str = "gist") -> ActionGist:
+        """Inverse of `to_dict`; raises InputError (a GistSimError) naming the bad field under `where`."""
+        doc = validate.mapping(doc, where, ("schema", "version", "n_frames", "rate_hz", "params", "fingers"))
+        if doc["schema"] != SCHEMA:
+            raise InputError(f"{where}: 'schema' is {doc['schema']!r:.60}, expected {SCHEMA!r}; not a gist")
+        validate.whole(doc["version"], f"{where}: version", SCHEMA_VERSION, SCHEMA_VERSION)
+        n_frames = validate.whole(doc["n_frames"], f"{where}: n_frames", 0, MAX_FRAMES)
+        rate_hz = validate.number(doc["rate_hz"], f"{where}: rate_hz", *RATE_RANGE_HZ, unit="Hz")
+        params = validate.from_fields(GistParams, doc["params"], f"{where}: params", check=_check_params)
+        fingers = {}
+        for name, finger in validate.mapping(doc["fingers"], f"{where}: fingers").items():
+            finger = validate.mapping(finger, f"{where}: fingers.{name}", ("segments",))
+            try:
+                fingers[name] = FingerGist.from_segments(finger["segments"], n_frames, name)
+            except InputError as error:
+                raise InputError(f"{where}: {error}") from None
+        consensus = (
+            None if doc.get("consensus") is None else _consensus_info(doc["consensus"], f"{where}: consensus")
+        )
+        source = validate.text(doc.get("source"), f"{where}: source", optional=True)
+        return cls(fingers, params, rate_hz, source, consensus)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the JSON document atomically (no partial file on failure)."""
@@ -452,33 +442,47 @@ class ActionGist:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ActionGist:
-        """Read a gist JSON file; GistSimError names the file and the problem."""
-        path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except OSError as error:
-            raise GistSimError(f"{path}: cannot read gist file ({error.strerror})") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise GistSimError(f"{path}: not a JSON gist file ({error})") from None
-        if not isinstance(doc, dict):
-            raise GistSimError(f"{path}: not a gist file (top level is not an object)")
-        try:
-            return cls.from_dict(doc)
-        except GistSimError as error:
-            raise GistSimError(f"{path}: {error}") from None
+        """Read a gist JSON file; InputError (a GistSimError) names the file and the problem."""
+        return cls.from_dict(validate.read_json(path, "gist file"), str(path))
 
 
-def _checked_segments(segments: Any, n_frames: int, finger: str) -> list[Segment]:
-    """Segments must be [motion 1..9, start, end] tiling [0, n_frames) in order."""
-    where = f"finger {finger!r}: " if finger else ""
-    checked = [Segment(*(int(x) for x in s)) for s in segments]
+def _consensus_info(data: object, where: str) -> ConsensusInfo:
+    """The `consensus` object of a gist document, every field checked."""
+    data = validate.mapping(data, where, ("trials", "fingers", "min_fraction", "method"))
+    trials = validate.each(validate.text, data["trials"], f"{where}.trials")
+    fingers = {}
+    for name, info in validate.mapping(data["fingers"], f"{where}.fingers").items():
+        at = f"{where}.fingers.{name}"
+        info = validate.mapping(info, at, ("agreement", "disagreeing", "support", "distances"))
+        fingers[name] = FingerConsensus(
+            validate.number(info["agreement"], f"{at}.agreement", 0.0, 1.0),
+            validate.each(validate.text, info["disagreeing"], f"{at}.disagreeing"),
+            validate.each(validate.whole, info["support"], f"{at}.support", 0, len(trials)),
+            validate.each(validate.whole, info["distances"], f"{at}.distances", 0, MAX_FRAMES),
+        )
+    return ConsensusInfo(
+        trials=trials,
+        fingers=fingers,
+        min_fraction=validate.number(data["min_fraction"], f"{where}.min_fraction", 0.0, 1.0, lo_open=True),
+        method=validate.text(data["method"], f"{where}.method"),
+    )
+
+
+def _checked_segments(segments: Sequence[Any], n_frames: int, where: str) -> list[Segment]:
+    """Segments must be [motion 1..9, start, end] of whole numbers tiling [0, n_frames) in order."""
+    checked = []
+    for k, segment in enumerate(segments):
+        at = f"{where}segment {k}"
+        checked.append(
+            Segment(*(validate.whole(x, at, 0, MAX_FRAMES) for x in validate.sequence(segment, at, 3)))
+        )
     position = 0
     for s in checked:
         if not 1 <= s.motion <= IDLE or s.start != position or s.end <= s.start:
-            raise ValueError(f"{where}bad segment {list(s)} at frame {position}")
+            raise InputError(f"{where}bad segment {list(s)} at frame {position}")
         position = s.end
     if position != n_frames:
-        raise ValueError(f"{where}segments end at frame {position}, n_frames is {n_frames}")
+        raise InputError(f"{where}segments end at frame {position}, n_frames is {n_frames}")
     return checked
 
 
@@ -492,7 +496,7 @@ def extract(
     deadband: float = 0.0,
 ) -> ActionGist:
     """The action gist of a recording: `extract_finger` for each of the five fingers."""
-    params = GistParams(float(sigma), float(eps), float(threshold), int(window), float(deadband))
+    params = _check_params(GistParams(sigma, eps, threshold, window, deadband))
     channel_map = channel_map or recording.channel_map
     fingers = {
         name: FingerGist(extract_finger(recording.finger_values(name, channel_map), *params))
