@@ -53,9 +53,12 @@ TIE_RTOL = 1e-6
 TRUNCATE_SIGMAS = 12.0
 #: Smallest block of the banded evaluation (small blocks make slow matrix products).
 BLOCK_MIN = 256
-#: Gaussian widths accepted (frames): the banded evaluation builds a (24 sigma)^2 float64 kernel
-#: block, 46 MB at the upper end; the paper uses 5.
-SIGMA_RANGE: tuple[float, float] = (1e-3, 100.0)
+#: Widest Gaussian accepted (frames): the banded evaluation builds a (24 sigma)^2 float64 kernel
+#: block, 46 MB here; the paper uses 5.
+MAX_SIGMA = 100.0
+#: Narrowest Gaussian: below it the kernel is a delta to float precision (a neighbour weighs
+#: exp(-5e5) = 0), so nothing is lost, and its 1/sigma normalisation cannot overflow.
+MIN_SIGMA = 1e-3
 #: Largest eps: Eq. 1 adds it to sums of |v| <= 4 x 2 MAX_ABS_VALUE, and beyond this it swamps them.
 MAX_EPS = 1e9
 #: Version of the JSON schema written by `ActionGist.save`.
@@ -251,8 +254,11 @@ def _finger_labels(
 
 def _check_params(params: GistParams) -> GistParams:
     """The parameters as floats and an int window, or an InputError naming the bad one."""
+    sigma = validate.number(params.sigma, "sigma", 0.0, MAX_SIGMA, lo_open=True)
+    if sigma < MIN_SIGMA:
+        raise InputError(f"sigma must be >= {MIN_SIGMA:g} frames, got {sigma!r}")
     return GistParams(
-        validate.number(params.sigma, "sigma", *SIGMA_RANGE, unit="frames"),
+        sigma,
         validate.number(params.eps, "eps", 0.0, MAX_EPS, lo_open=True),
         validate.number(params.threshold, "threshold", 0.0, 1.0, lo_open=True),
         validate.whole(params.window, "window", 1, MAX_FRAMES),
@@ -414,26 +420,29 @@ class ActionGist:
         return doc
 
     @classmethod
-    def from_dict(cls, doc: dict[str, Any], where: str = "gist") -> ActionGist:
-        """Inverse of `to_dict`; raises InputError (a GistSimError) naming the bad field under `where`."""
-        doc = validate.mapping(doc, where, ("schema", "version", "n_frames", "rate_hz", "params", "fingers"))
-        if doc["schema"] != SCHEMA:
-            raise InputError(f"{where}: 'schema' is {doc['schema']!r:.60}, expected {SCHEMA!r}; not a gist")
-        validate.whole(doc["version"], f"{where}: version", SCHEMA_VERSION, SCHEMA_VERSION)
-        n_frames = validate.whole(doc["n_frames"], f"{where}: n_frames", 0, MAX_FRAMES)
-        rate_hz = validate.number(doc["rate_hz"], f"{where}: rate_hz", *RATE_RANGE_HZ, unit="Hz")
-        params = validate.from_fields(GistParams, doc["params"], f"{where}: params", check=_check_params)
+    def from_dict(cls, doc: dict[str, Any], where: str | None = None) -> ActionGist:
+        """Inverse of `to_dict`; InputError (a GistSimError) names the bad field (and file `where`)."""
+        try:
+            return cls._from_checked_dict(doc)
+        except InputError as error:
+            raise InputError(f"{where + ': ' if where else ''}not a valid gist document: {error}") from None
+
+    @classmethod
+    def _from_checked_dict(cls, doc: object) -> ActionGist:
+        doc = validate.mapping(doc, "the document")
+        if doc.get("schema") != SCHEMA:
+            raise InputError(f"'schema' is {doc.get('schema')!r:.60}, expected {SCHEMA!r}")
+        doc = validate.mapping(doc, "the document", ("version", "n_frames", "rate_hz", "params", "fingers"))
+        validate.whole(doc["version"], "version", SCHEMA_VERSION, SCHEMA_VERSION)
+        n_frames = validate.whole(doc["n_frames"], "n_frames", 0, MAX_FRAMES)
+        rate_hz = validate.number(doc["rate_hz"], "rate_hz", *RATE_RANGE_HZ, unit="Hz")
+        params = validate.from_fields(GistParams, doc["params"], "params", check=_check_params)
         fingers = {}
-        for name, finger in validate.mapping(doc["fingers"], f"{where}: fingers").items():
-            finger = validate.mapping(finger, f"{where}: fingers.{name}", ("segments",))
-            try:
-                fingers[name] = FingerGist.from_segments(finger["segments"], n_frames, name)
-            except InputError as error:
-                raise InputError(f"{where}: {error}") from None
-        consensus = (
-            None if doc.get("consensus") is None else _consensus_info(doc["consensus"], f"{where}: consensus")
-        )
-        source = validate.text(doc.get("source"), f"{where}: source", optional=True)
+        for name, finger in validate.mapping(doc["fingers"], "fingers").items():
+            finger = validate.mapping(finger, f"fingers.{name}", ("segments",))
+            fingers[name] = FingerGist.from_segments(finger["segments"], n_frames, name)
+        consensus = None if doc.get("consensus") is None else _consensus_info(doc["consensus"], "consensus")
+        source = validate.text(doc.get("source"), "source", optional=True)
         return cls(fingers, params, rate_hz, source, consensus)
 
     def save(self, path: str | os.PathLike[str]) -> None:

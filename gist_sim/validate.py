@@ -66,7 +66,7 @@ def open_regular(
     try:
         fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
-        raise error(f"{path}: cannot read {what}: no such {what}") from None
+        raise error(f"{path}: no such {what}; check the path (cannot read {what})") from None
     except OSError as problem:
         raise error(f"{path}: cannot read {what} ({problem.strerror})") from None
     info = os.fstat(fd)
@@ -145,10 +145,6 @@ def read_json(path: str | os.PathLike[str], what: str, error: type[GistSimError]
 # Field checkers: each returns the checked value (converted to the Python type it stands for).
 
 
-def _interval(lo: float, hi: float, lo_open: bool) -> str:
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-
-
 def number(
     value: object,
     where: str,
@@ -159,31 +155,34 @@ def number(
     unit: str = "",
     error: type[GistSimError] = InputError,
 ) -> float:
-    """A finite real number (not a bool) in [lo, hi], or (lo, hi] with `lo_open`."""
-    allowed = f"it must be a finite number in {_interval(lo, hi, lo_open)}{' ' + unit if unit else ''}"
+    """A finite real number (not a bool) in [lo, hi], or (lo, hi] with `lo_open`.
+
+    The message names the bound that was broken: "sigma must be > 0, got 0.0".
+    """
+    unit = f" {unit}" if unit else ""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise error(f"{where} is {value!r:.60}; {allowed}")
+        raise error(f"{where} must be a finite number{unit}, got {value!r:.60}")
     try:
         result = float(value)
     except OverflowError:  # a Python int beyond float range
         result = math.inf
-    if not (math.isfinite(result) and (lo < result if lo_open else lo <= result) and result <= hi):
-        raise error(f"{where} is {result:g}; {allowed}")
+    if not math.isfinite(result):
+        raise error(f"{where} must be a finite number{unit}, got {result!r}")
+    if result < lo or (lo_open and result == lo):
+        raise error(f"{where} must be {'>' if lo_open else '>='} {lo:g}{unit}, got {result!r}")
+    if result > hi:
+        raise error(f"{where} must be <= {hi:g}{unit}, got {result!r}")
     return result
 
 
 def whole(value: object, where: str, lo: int, hi: int, *, error: type[GistSimError] = InputError) -> int:
     """A whole number in [lo, hi]: an int or an integral float, never a bool (Python's bools are ints)."""
-    allowed = f"it must be a whole number in [{lo}, {hi}]"
     integral = isinstance(value, int | np.integer) or (
         isinstance(value, float | np.floating) and math.isfinite(value) and float(value).is_integer()
     )
-    if isinstance(value, bool) or not integral:
-        raise error(f"{where} is {value!r:.60}; {allowed}")
-    result = int(value)  # type: ignore[call-overload]
-    if not lo <= result <= hi:
-        raise error(f"{where} is {result}; {allowed}")
-    return result
+    if isinstance(value, bool) or not integral or not lo <= value <= hi:  # type: ignore[operator]
+        raise error(f"{where} must be a whole number in [{lo}, {hi}], got {value!r:.60}")
+    return int(value)  # type: ignore[call-overload]
 
 
 def choice(
@@ -191,7 +190,7 @@ def choice(
 ) -> str:
     """One of the strings in `allowed`."""
     if not isinstance(value, str) or value not in allowed:
-        raise error(f"{where} is {value!r:.60}; use one of {', '.join(map(repr, allowed))}")
+        raise error(f"{where} must be one of {', '.join(map(repr, allowed))}, got {value!r:.60}")
     return value
 
 
@@ -200,14 +199,14 @@ def text(value: object, where: str, *, optional: bool = False, error: type[GistS
     if value is None and optional:
         return value  # type: ignore[return-value]
     if not isinstance(value, str):
-        raise error(f"{where} is {value!r:.60}; it must be a string{' or null' if optional else ''}")
+        raise error(f"{where} must be a string{' or null' if optional else ''}, got {value!r:.60}")
     return value
 
 
 def flag(value: object, where: str, *, error: type[GistSimError] = InputError) -> bool:
     """true or false (not 0, 1 or "yes")."""
     if not isinstance(value, bool):
-        raise error(f"{where} is {value!r:.60}; it must be true or false")
+        raise error(f"{where} must be true or false, got {value!r:.60}")
     return value
 
 
@@ -216,7 +215,7 @@ def mapping(
 ) -> dict[str, Any]:
     """A JSON object with string keys that has every key in `required`."""
     if not isinstance(value, Mapping) or not all(isinstance(key, str) for key in value):
-        raise error(f"{where} is {type(value).__name__}; it must be an object with named fields")
+        raise error(f"{where} must be an object with named fields, got {type(value).__name__}")
     missing = [key for key in required if key not in value]
     if missing:
         keys = ", ".join(map(repr, missing))
@@ -234,11 +233,11 @@ def sequence(
 ) -> list[Any]:
     """A JSON array, of exactly `length` or at most `max_length` items when given."""
     if not isinstance(value, list | tuple):
-        raise error(f"{where} is {type(value).__name__}; it must be a list")
+        raise error(f"{where} must be a list, got {type(value).__name__}")
     if length is not None and len(value) != length:
-        raise error(f"{where} has {len(value)} items; it must have {length}")
+        raise error(f"{where} must have {length} items, got {len(value)}")
     if max_length is not None and len(value) > max_length:
-        raise error(f"{where} has {len(value)} items; it may have at most {max_length}")
+        raise error(f"{where} may have at most {max_length} items, got {len(value)}")
     return list(value)
 
 
