@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import mujoco
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 
@@ -75,6 +76,20 @@ DEFAULT_TICK_S = 0.02
 DEFAULT_HOLD_S = 0.2
 IDLE_MOTION = 9
 
+#: Lattice quanta accepted (deg): 1e-4 deg is far below any joint's resolution, 10 deg a coarse step.
+QUANTUM_RANGE_DEG: tuple[float, float] = (1e-4, 10.0)
+#: Largest step per tick and group (deg): a joint range is at most ~180 deg, and the refiner's
+#: lattice tops out at 5 deg; the bound keeps quanta counts far inside int64.
+MAX_STEP_DEG = 45.0
+#: Timing ranges: tick (s), time scale, hold (s). They bound the tick count of any gist.
+TICK_RANGE_S: tuple[float, float] = (1e-4, 1.0)
+TIME_SCALE_RANGE: tuple[float, float] = (1e-2, 100.0)
+MAX_HOLD_S = 60.0
+#: Most control ticks, and simulation steps, one execution may take (about 5.5 h at 20 ms ticks and
+#: 2 ms steps): the control array (steps x actuators, float64) stays under 200 MB.
+MAX_TICKS = 1_000_000
+MAX_SIM_STEPS = 10_000_000
+
 
 @dataclass(frozen=True)
 class StepMagnitudes:
@@ -89,13 +104,20 @@ class StepMagnitudes:
 
     def __post_init__(self) -> None:
         quanta = np.asarray(self.quanta)
-        if quanta.shape != (len(FINGERS), len(GROUPS)):
-            raise GistSimError(f"step magnitudes need shape (5, 3), got {quanta.shape}")
+        if quanta.shape != (len(FINGERS), len(GROUPS)) or quanta.dtype.kind not in "biuf":
+            raise GistSimError(
+                f"step magnitudes need shape (5, 3) of numbers, got {quanta.shape} {quanta.dtype}"
+            )
         if not np.all(np.isfinite(quanta)) or np.any(quanta < 0) or np.any(quanta != np.round(quanta)):
             raise GistSimError("step magnitudes must be non-negative whole numbers of quanta")
-        if not self.quantum_deg > 0:
-            raise GistSimError(f"the step quantum must be positive, got {self.quantum_deg}")
+        quantum = validate.number(self.quantum_deg, "quantum_deg", *QUANTUM_RANGE_DEG, unit="deg")
+        largest = float(quanta.max()) * quantum
+        if largest > MAX_STEP_DEG:
+            raise GistSimError(
+                f"a step of {largest:g} deg per tick; steps may be at most {MAX_STEP_DEG:g} deg per tick"
+            )
         object.__setattr__(self, "quanta", quanta.astype(np.int64))
+        object.__setattr__(self, "quantum_deg", quantum)
 
     @classmethod
     def uniform(cls, quanta: int, quantum_deg: float = DEFAULT_QUANTUM_DEG) -> StepMagnitudes:
@@ -125,16 +147,24 @@ class StepMagnitudes:
         return {"quantum_deg": self.quantum_deg, "degrees_per_tick": per_finger}
 
     @classmethod
-    def from_dict(cls, data: Mapping) -> StepMagnitudes:
-        try:
-            quantum = float(data.get("quantum_deg", DEFAULT_QUANTUM_DEG))
-            table = data["degrees_per_tick"]
-            degrees = np.array([[float(table[f][g]) for g in GROUPS] for f in FINGERS])
-        except (KeyError, TypeError, ValueError) as error:
-            raise GistSimError(
-                f"step magnitudes need 'degrees_per_tick' with {list(GROUPS)} for each of "
-                f"{list(FINGERS)} ({error})"
-            ) from None
+    def from_dict(cls, data: Mapping, where: str = "step magnitudes") -> StepMagnitudes:
+        """Inverse of `to_dict`; every step must be a finite number in [0, MAX_STEP_DEG] deg."""
+        data = validate.mapping(data, where, ("degrees_per_tick",))
+        quantum = validate.number(
+            data.get("quantum_deg", DEFAULT_QUANTUM_DEG),
+            f"{where}: quantum_deg",
+            *QUANTUM_RANGE_DEG,
+            unit="deg",
+        )
+        table = validate.mapping(data["degrees_per_tick"], f"{where}: degrees_per_tick", FINGERS)
+        degrees = np.empty((len(FINGERS), len(GROUPS)))
+        for i, finger in enumerate(FINGERS):
+            at = f"{where}: degrees_per_tick.{finger}"
+            steps = validate.mapping(table[finger], at, GROUPS)
+            for j, group in enumerate(GROUPS):
+                degrees[i, j] = validate.number(
+                    steps[group], f"{at}.{group}", 0.0, MAX_STEP_DEG, unit="deg per tick"
+                )
         return cls.from_degrees(degrees, quantum)
 
     def save(self, path: str | Path) -> None:
@@ -143,11 +173,10 @@ class StepMagnitudes:
     @classmethod
     def load(cls, path: str | Path) -> StepMagnitudes:
         """Read magnitudes from a JSON file: either their own dict or a refiner output holding them."""
-        try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, json.JSONDecodeError) as error:
-            raise GistSimError(f"cannot read step magnitudes from {path}: {error}") from None
-        return cls.from_dict(data.get("magnitudes", data))
+        data = validate.read_json(path, "step magnitudes file")
+        if isinstance(data, dict) and "magnitudes" in data:
+            return cls.from_dict(data["magnitudes"], f"{path}: magnitudes")
+        return cls.from_dict(data, str(path))
 
 
 @dataclass(frozen=True)
@@ -164,10 +193,9 @@ class PolicyTiming:
     hold_s: float = DEFAULT_HOLD_S
 
     def __post_init__(self) -> None:
-        if not (self.tick_s > 0 and self.time_scale > 0):
-            raise GistSimError("tick and time scale must be positive")
-        if not self.hold_s >= 0:
-            raise GistSimError(f"the hold time must be >= 0 s, got {self.hold_s}")
+        validate.number(self.tick_s, "tick_s", *TICK_RANGE_S, unit="s")
+        validate.number(self.time_scale, "time_scale", *TIME_SCALE_RANGE)
+        validate.number(self.hold_s, "hold_s", 0.0, MAX_HOLD_S, unit="s")
 
 
 #: The default timing (20 ms ticks, real time, 0.2 s hold).
@@ -204,7 +232,12 @@ def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: Polic
     """
     n_frames = len(next(iter(labels.values())))
     duration = n_frames / rate_hz * timing.time_scale
-    n_ticks = max(1, int(round(duration / timing.tick_s)))
+    n_ticks = max(1, round(duration / timing.tick_s))
+    if n_ticks > MAX_TICKS:
+        raise GistSimError(
+            f"{duration:g} s of gist at {timing.tick_s:g} s per tick is {n_ticks} ticks; at most "
+            f"{MAX_TICKS} are supported (cut the gist or use longer ticks)"
+        )
     starts = np.arange(n_ticks) * timing.tick_s
     frames = np.minimum((starts / timing.time_scale * rate_hz).astype(np.int64), n_frames - 1)
     motions = np.stack([np.asarray(labels[f])[frames] for f in FINGERS], axis=1)
@@ -235,6 +268,11 @@ def build_controls(
     move at the start of each tick and are held for `tick_s / timestep` simulation steps.
     """
     steps_per_tick = max(1, int(round(timing.tick_s / timestep)))
+    if len(motions) * steps_per_tick > MAX_SIM_STEPS:
+        raise GistSimError(
+            f"{len(motions)} ticks of {steps_per_tick} simulation steps exceed {MAX_SIM_STEPS} steps; "
+            "cut the gist or use shorter ticks"
+        )
     steps = group_steps(motions, magnitudes)
     target = np.array(initial_ctrl, dtype=float)
     lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
