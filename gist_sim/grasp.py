@@ -26,6 +26,7 @@ import mink
 import mujoco
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 
@@ -85,6 +86,33 @@ class GraspParams:
     settle_s: float = 0.6  # simulated time the hand settles against the cap under the squeeze
     max_iterations: int = 300
     tolerance_mm: float = 0.2
+
+    def __post_init__(self) -> None:
+        """Every field within `GRASP_RANGES`: a NaN or huge value would reach MuJoCo's kinematics."""
+        for name, (lo, hi) in GRASP_RANGES.items():
+            if name == "max_iterations":
+                validate.whole(self.max_iterations, name, int(lo), int(hi))
+            else:
+                validate.number(getattr(self, name), name, lo, hi)
+
+
+#: The range of each `GraspParams` field: wide around the defaults, but a fingertip target stays
+#: within a few cm of the rim, angles within one turn, the IK runs at least once and ends.
+GRASP_RANGES: dict[str, tuple[float, float]] = {
+    "middle_angle_deg": (-360.0, 360.0),
+    "finger_spacing_mm": (1.0, 100.0),
+    "max_finger_spread_deg": (1.0, 180.0),
+    "thumb_offset_deg": (-360.0, 360.0),
+    "tip_gap_mm": (-10.0, 25.0),
+    "tip_depth_mm": (-25.0, 50.0),
+    "pad_tilt_deg": (-90.0, 90.0),
+    "thumb_pad_tilt_deg": (-90.0, 90.0),
+    "squeeze_mm": (-10.0, 25.0),
+    "headroom_deg": (0.0, 45.0),
+    "settle_s": (0.0, 10.0),
+    "max_iterations": (1, 10_000),
+    "tolerance_mm": (1e-3, 10.0),
+}
 
 
 @dataclass

@@ -45,10 +45,11 @@ from pathlib import Path
 import cma
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically
 from gist_sim.gist import ActionGist
-from gist_sim.glove import FINGERS
+from gist_sim.glove import FINGERS, MAX_FRAMES
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import HAND_XML, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
@@ -800,7 +801,9 @@ class CapRefinement:
 
     def policy(self) -> RefinedPolicy:
         """The refined policy as a committed file would give it."""
-        return RefinedPolicy(self.result.magnitudes, self.result.grasp or GraspParams(), self.record())
+        return RefinedPolicy(
+            self.result.magnitudes, self.result.grasp or GraspParams(), self.record(), self.timing
+        )
 
     def record(self) -> dict:
         """The refined file: magnitudes, the pre-grasp they need, how they were found."""
@@ -898,6 +901,7 @@ class RefinedPolicy:
     magnitudes: StepMagnitudes
     grasp: GraspParams
     record: dict
+    timing: PolicyTiming = DEFAULT_TIMING
 
 
 def recorded_trial(record: dict) -> Trial:
@@ -910,16 +914,31 @@ def recorded_trial(record: dict) -> Trial:
 
 
 def load_refined(path: str | Path) -> RefinedPolicy:
-    """Read `data/refined/capN.json` (or any refined record)."""
-    try:
-        record = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        raise GistSimError(f"cannot read refined magnitudes from {path}: {error}") from None
-    if record.get("format") != REFINED_FORMAT:
-        raise GistSimError(f"{path} is not a refined record (format {record.get('format')!r})")
-    known = {f.name for f in dataclasses.fields(GraspParams)}
-    grasp = GraspParams(**{k: v for k, v in record.get("grasp", {}).items() if k in known})
-    return RefinedPolicy(StepMagnitudes.from_dict(record["magnitudes"]), grasp, record)
+    """Read `data/refined/capN.json` (or any refined record); see `refined_policy` for the checks."""
+    return refined_policy(validate.read_json(path, "refined record"), str(path))
+
+
+def refined_policy(record: object, where: str = "refined record") -> RefinedPolicy:
+    """The policy a refined record describes, with every field it uses checked (named under `where`).
+
+    Unknown grasp fields are ignored (records may carry more than this version tunes).
+    """
+    record = validate.mapping(record, where, ("format", "magnitudes"))
+    if record["format"] != REFINED_FORMAT:
+        raise GistSimError(f"{where} is not a refined record (format {record['format']!r:.60})")
+    if "cap" in record:
+        validate.whole(record["cap"], f"{where}: cap", 1, 1000)
+    magnitudes = StepMagnitudes.from_dict(record["magnitudes"], f"{where}: magnitudes")
+    grasp = validate.from_fields(GraspParams, record.get("grasp", {}), f"{where}: grasp", ignore_unknown=True)
+    timing = validate.from_fields(PolicyTiming, record.get("timing", {}), f"{where}: timing")
+    source = validate.mapping(record.get("gist_source") or {}, f"{where}: gist_source")
+    validate.text(source.get("demo"), f"{where}: gist_source.demo", optional=True)
+    if "frames" in source:
+        validate.sequence(source["frames"], f"{where}: gist_source.frames", 2)
+        validate.each(validate.whole, source["frames"], f"{where}: gist_source.frames", 0, MAX_FRAMES)
+    if "window" in source:
+        validate.choice(source["window"], f"{where}: gist_source.window", ("twist", "frames"))
+    return RefinedPolicy(magnitudes, grasp, record, timing)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -24,7 +24,7 @@ import numpy as np
 
 from gist_sim import demo as demos
 from gist_sim import gist as gists
-from gist_sim import glove
+from gist_sim import glove, validate
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_output, write_atomically
@@ -61,24 +61,20 @@ class MagnitudeChoice:
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
     """Magnitudes from a JSON file: a refined record (with its pre-grasp and timing) or plain."""
     path = Path(path)
-    try:
-        record = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as error:
-        raise GistSimError(f"cannot read step magnitudes from {path}: {error}") from None
+    record = validate.read_json(path, "step magnitudes file")
     source = source or str(path)
     if not isinstance(record, dict) or "grasp" not in record:
-        return MagnitudeChoice(StepMagnitudes.load(path), source)
-    from gist_sim.refine import load_refined  # refine builds on this module: import it late
+        where = f"{path}: magnitudes" if isinstance(record, dict) and "magnitudes" in record else str(path)
+        data = record.get("magnitudes", record) if isinstance(record, dict) else record
+        return MagnitudeChoice(StepMagnitudes.from_dict(data, where), source)
+    from gist_sim.refine import refined_policy  # refine builds on this module: import it late
 
-    refined = load_refined(path)
-    timing = record.get("timing")
-    try:
-        timing = PolicyTiming(**timing) if isinstance(timing, dict) else None
-    except TypeError as error:
-        raise GistSimError(f"{path}: bad 'timing' ({error})") from None
+    refined = refined_policy(record, str(path))
     demo = (record.get("gist_source") or {}).get("demo")
     demo_path = None if demo is None else REPO_ROOT / demo
-    return MagnitudeChoice(refined.magnitudes, source, grasp=refined.grasp, timing=timing, demo=demo_path)
+    return MagnitudeChoice(
+        refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing, demo=demo_path
+    )
 
 
 def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
