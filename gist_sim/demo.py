@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gist_sim import gist, glove
+from gist_sim import gist, glove, validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 from gist_sim.paths import DATA_DIR
@@ -186,6 +186,17 @@ class SensorModel:
     spike_deg: float = 6.0
     unnecessary_deg: float = 5.0
 
+    def __post_init__(self) -> None:
+        """Rates in `glove.RATE_RANGE_HZ`, hysteresis a whole count of the 8-bit range, the rest >= 0."""
+        validate.number(self.rate_hz, "rate_hz", *glove.RATE_RANGE_HZ, unit="Hz")
+        validate.number(self.update_hz, "update_hz", *glove.RATE_RANGE_HZ, unit="Hz")
+        validate.whole(self.hysteresis_counts, "hysteresis_counts", 0, 255)
+        for name in ("noise_counts", "wander_counts", "tremor_deg", "spike_deg", "unnecessary_deg"):
+            validate.number(getattr(self, name), name, 0.0, MAX_SENSOR_SCALE)
+
+
+#: Largest noise, wander, tremor, spike or nuisance scale of a `SensorModel` (counts or deg).
+MAX_SENSOR_SCALE = 1000.0
 
 DEFAULT_SENSOR = SensorModel()
 
@@ -666,30 +677,39 @@ class GroundTruth:
 
     @classmethod
     def from_json(cls, data: dict, source: str = "truth") -> GroundTruth:
+        """Inverse of `to_json`; every field is checked and a bad one named (InputError)."""
+        data = validate.mapping(data, source, ("n_frames", "fingers", "phases", "rate_hz", "cap_diameter_mm"))
+        n = validate.whole(data["n_frames"], f"{source}: n_frames", 1, glove.MAX_FRAMES)
+        fingers = validate.mapping(data["fingers"], f"{source}: fingers", FINGERS)
         try:
-            n = int(data["n_frames"])
-            labels = {}
-            for finger in FINGERS:
-                row = np.zeros(n, dtype=np.int64)
-                for motion, start, end in data["fingers"][finger]:
-                    row[start:end] = motion
-                if np.any(row == 0):
-                    raise ValueError(f"the segments of {finger} do not cover all {n} frames")
-                labels[finger] = row
-            return cls(
-                labels=labels,
-                phases=tuple((str(p), int(a), int(b)) for p, a, b in data["phases"]),
-                rate_hz=float(data["rate_hz"]),
-                cap=data.get("cap"),
-                trial=data.get("trial"),
-                cap_diameter_mm=float(data["cap_diameter_mm"]),
-                seed=data.get("seed"),
-                n_strokes=int(data.get("n_strokes", 1)),
-                little_drifts=bool(data.get("little_drifts", False)),
-                sensor_model=SensorModel(**data.get("sensor_model", {})),
+            labels = {f: gist.FingerGist.from_segments(fingers[f], n, f).labels for f in FINGERS}
+        except validate.InputError as error:
+            raise validate.InputError(f"{source}: {error}") from None
+        phases = []
+        for k, phase in enumerate(validate.sequence(data["phases"], f"{source}: phases", max_length=n)):
+            at = f"{source}: phases[{k}]"
+            name, start, end = validate.sequence(phase, at, 3)
+            phases.append(
+                (validate.text(name, at), validate.whole(start, at, 0, n), validate.whole(end, at, 0, n))
             )
-        except (KeyError, TypeError, ValueError) as error:
-            raise GistSimError(f"{source}: not a demonstration truth file ({error})") from None
+        optional = {key: data.get(key) for key in ("cap", "trial", "seed")}
+        for key, value in optional.items():
+            if value is not None:
+                validate.whole(value, f"{source}: {key}", 0, 2**63 - 1)
+        return cls(
+            labels=labels,
+            phases=tuple(phases),
+            rate_hz=validate.number(data["rate_hz"], f"{source}: rate_hz", *glove.RATE_RANGE_HZ, unit="Hz"),
+            cap_diameter_mm=validate.number(
+                data["cap_diameter_mm"], f"{source}: cap_diameter_mm", 1.0, 1000.0
+            ),
+            n_strokes=validate.whole(data.get("n_strokes", 1), f"{source}: n_strokes", 0, n),
+            little_drifts=validate.flag(data.get("little_drifts", False), f"{source}: little_drifts"),
+            sensor_model=validate.from_fields(
+                SensorModel, data.get("sensor_model", {}), f"{source}: sensor_model"
+            ),
+            **optional,
+        )
 
 
 @dataclass(frozen=True)
@@ -832,11 +852,7 @@ def load_demo(path: str | Path) -> Demonstration:
         # Repeated frames are the over-polling the demonstrator models on purpose.
         warnings.simplefilter("ignore", glove.GloveDataWarning)
         recording = glove.load(csv_path, format="cyberglove-csv", units="raw")
-    try:
-        data = json.loads(truth_file.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise GistSimError(f"{truth_file}: not valid JSON ({error})") from None
-    truth = GroundTruth.from_json(data, source=str(truth_file))
+    truth = GroundTruth.from_json(validate.read_json(truth_file, "demonstration truth file"), str(truth_file))
     if truth.n_frames != recording.n_frames:
         raise GistSimError(
             f"{truth_file}: {truth.n_frames} frames of truth for {recording.n_frames} recorded"
