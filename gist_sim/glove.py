@@ -847,7 +847,7 @@ def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
             shape, kind = variables["glove"]
             if kind not in MAT_NUMERIC_CLASSES or len(shape) != 2:
                 raise GloveDataError(
-                    f"{path}: 'glove' is a {'x'.join(map(str, shape))} {kind}; it must be a dense 2-D "
+                    f"{path}: 'glove' is a MATLAB {kind} of shape {shape}; it must be a dense 2-D "
                     "numeric matrix (frames x 22)"
                 )
             if np.prod(shape, dtype=float) > MAX_VALUES:

@@ -159,15 +159,16 @@ def number(
 
     The message names the bound that was broken: "sigma must be > 0, got 0.0".
     """
+    finite = f"a finite number{f' ({unit})' if unit else ''}"
     unit = f" {unit}" if unit else ""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise error(f"{where} must be a finite number{unit}, got {value!r:.60}")
+        raise error(f"{where} must be {finite}, got {value!r:.60}")
     try:
         result = float(value)
     except OverflowError:  # a Python int beyond float range
         result = math.inf
     if not math.isfinite(result):
-        raise error(f"{where} must be a finite number{unit}, got {result!r}")
+        raise error(f"{where} must be {finite}, got {result!r}")
     if result < lo or (lo_open and result == lo):
         raise error(f"{where} must be {'>' if lo_open else '>='} {lo:g}{unit}, got {result!r}")
     if result > hi:
