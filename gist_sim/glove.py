@@ -15,6 +15,11 @@ from __future__ import annotations
 
 import datetime
 import functools
+import io
+import os
+import subprocess
+import sys
+import tokenize
 import warnings
 import zipfile
 import zlib
@@ -27,6 +32,7 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.files import write_atomically
+from gist_sim.paths import REPO_ROOT
 
 FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring", "little")
 
@@ -490,7 +496,8 @@ def _guess_units(values: np.ndarray) -> str:
     """Whole numbers are raw counts; otherwise radians, or degrees beyond one turn."""
     if values.size == 0 or np.all(values == np.round(values)):
         return "raw"
-    return "deg" if np.max(np.abs(values[np.isfinite(values)])) > 2 * np.pi else "rad"
+    finite = np.abs(values[np.isfinite(values)])  # NaN and inf are refused later, naming the frame
+    return "deg" if finite.size and finite.max() > 2 * np.pi else "rad"
 
 
 def _read_cyberglove_csv(path: Path, request: _Request) -> GloveRecording:
@@ -603,9 +610,11 @@ NPZ_ARRAYS: dict[str, tuple[str, int, str, str]] = {
     "units": ("US", 0, "() (one name)", "a name"),
 }
 
-#: Failures of numpy's and zipfile's parsers on a damaged archive.
+#: Failures of numpy's and zipfile's parsers on a damaged archive (numpy parses a .npy header
+#: with tokenize and ast.literal_eval, hence the syntax errors).
 _ZIP_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, EOFError, ValueError, OSError,
-               RuntimeError, NotImplementedError, KeyError)  # fmt: skip
+               RuntimeError, NotImplementedError, KeyError, SyntaxError, tokenize.TokenError,
+               MemoryError)  # fmt: skip
 
 
 def _npz_headers(path: Path, stream: IO[bytes]) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
@@ -748,8 +757,9 @@ def _read_dbks(path: Path, request: _Request) -> GloveRecording:
     table = _parse_rows(path, numbered, None, 30)
     locate = [f"line {number}" for number, _ in numbered]
     try:
-        time_s = _wall_clock_seconds(table)
-    except ValueError as error:
+        with np.errstate(invalid="ignore"):  # a NaN or huge date cell fails in datetime.date below
+            time_s = _wall_clock_seconds(table)
+    except (ValueError, OverflowError) as error:
         raise GloveDataError(f"{path}: the date columns are not a valid date ({error})") from None
     values = -table[:, 7:]
     for name in DBKS_ABSENT:
@@ -827,46 +837,88 @@ def _read_manus_csv(path: Path, request: _Request) -> GloveRecording:
 
 #: NinaPro publishes DB2-DB9 resampled to 2 kHz; DB1 is 100 Hz (pass rate_hz=100).
 NINAPRO_RATE_HZ = 2000.0
+#: Seconds the isolated MATLAB reader may take (scipy parses a 512 MB file in well under a minute).
+MAT_READ_TIMEOUT_S = 300.0
 #: MATLAB classes `scipy.io.whosmat` reports for a dense real or complex numeric matrix.
 MAT_NUMERIC_CLASSES = frozenset(
     {"double", "single", "logical", *(f"{s}int{b}" for s in ("", "u") for b in (8, 16, 32, 64))}
 )
 
 
-def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
-    """NinaPro `.mat`: variable `glove`, the 22 raw CyberGlove II channels (read by scipy.io)."""
+def _read_mat_glove(path: Path, data: bytes) -> np.ndarray:
+    """The 'glove' variable of a MATLAB file's bytes, its class and size checked before it is read."""
     import scipy.io
 
-    with validate.open_regular(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError) as stream:
-        try:
-            variables = {name: (shape, kind) for name, shape, kind in scipy.io.whosmat(stream)}
-            if "glove" not in variables:
-                raise GloveDataError(
-                    f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})"
-                )
-            shape, kind = variables["glove"]
-            if kind not in MAT_NUMERIC_CLASSES or len(shape) != 2:
-                raise GloveDataError(
-                    f"{path}: 'glove' is a MATLAB {kind} of shape {shape}; it must be a dense 2-D "
-                    "numeric matrix (frames x 22)"
-                )
-            if np.prod(shape, dtype=float) > MAX_VALUES:
-                raise GloveDataError(
-                    f"{path}: 'glove' has shape {shape}; at most {MAX_VALUES} values are supported"
-                )
-            stream.seek(0)
-            glove = scipy.io.loadmat(stream, variable_names=["glove"])["glove"]
-        except GloveDataError:
-            raise
-        except Exception as error:  # scipy's parser fails in many ways on a damaged file
+    stream = io.BytesIO(data)
+    try:
+        variables = {name: (shape, kind) for name, shape, kind in scipy.io.whosmat(stream)}
+        if "glove" not in variables:
             raise GloveDataError(
-                f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
-                "with save(..., '-v7')"
-            ) from None
+                f"{path}: no variable 'glove' (it has {', '.join(sorted(variables)) or 'none'})"
+            )
+        shape, kind = variables["glove"]
+        if kind not in MAT_NUMERIC_CLASSES or len(shape) != 2:
+            raise GloveDataError(
+                f"{path}: 'glove' is a MATLAB {kind} of shape {shape}; it must be a dense 2-D "
+                "numeric matrix (frames x 22)"
+            )
+        if np.prod(shape, dtype=float) > MAX_VALUES:
+            raise GloveDataError(
+                f"{path}: 'glove' has shape {shape}; at most {MAX_VALUES} values are supported"
+            )
+        stream.seek(0)
+        glove = scipy.io.loadmat(stream, variable_names=["glove"])["glove"]
+    except GloveDataError:
+        raise
+    except Exception as error:  # scipy's parser fails in many ways on a damaged file
+        raise GloveDataError(
+            f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
+            "with save(..., '-v7')"
+        ) from None
     if not isinstance(glove, np.ndarray) or glove.dtype.kind not in "biuf":
         raise GloveDataError(
             f"{path}: 'glove' holds {getattr(glove, 'dtype', type(glove))}; it must be real numbers"
         )
+    return glove
+
+
+def _mat_child() -> None:
+    """The isolated MATLAB reader: file bytes on stdin, 'glove' (.npy) on stdout, an error on stderr."""
+    warnings.simplefilter("ignore")
+    try:
+        glove = _read_mat_glove(Path(sys.argv[1]), sys.stdin.buffer.read())
+    except GloveDataError as error:
+        sys.stderr.write(str(error))
+        sys.exit(2)
+    np.save(sys.stdout.buffer, glove, allow_pickle=False)
+
+
+def _load_mat_isolated(path: Path) -> np.ndarray:
+    """`_read_mat_glove` in a child process: scipy's compiled MATLAB parser crashes the process
+    (SIGSEGV) on some damaged files (e.g. an invalid data-type tag), which must be a one-line error."""
+    data = validate.read_bytes(path, RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError)
+    search = [str(REPO_ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]
+    command = [sys.executable, "-c", "from gist_sim.glove import _mat_child; _mat_child()", str(path)]
+    try:
+        done = subprocess.run(
+            command, input=data, capture_output=True, timeout=MAT_READ_TIMEOUT_S, check=False,
+            env={**os.environ, "PYTHONPATH": os.pathsep.join(search)},
+        )  # fmt: skip
+    except subprocess.TimeoutExpired:
+        raise GloveDataError(f"{path}: reading the MATLAB file took over {MAT_READ_TIMEOUT_S:g} s") from None
+    if done.returncode == 2:
+        raise GloveDataError(done.stderr.decode("utf-8", errors="replace").strip())
+    if done.returncode != 0:
+        raise GloveDataError(
+            f"{path}: not a readable MATLAB file (scipy's reader died with status {done.returncode}); "
+            "re-save it with save(..., '-v7')"
+        )
+    return np.load(io.BytesIO(done.stdout), allow_pickle=False)
+
+
+def _read_ninapro_mat(path: Path, request: _Request) -> GloveRecording:
+    """NinaPro `.mat`: variable `glove`, the 22 raw CyberGlove II channels (read by scipy.io)."""
+    glove = _load_mat_isolated(path)
     values = glove.astype(np.float64)
     if values.ndim != 2 or values.shape[1] != len(CYBERGLOVE_CHANNELS):
         raise GloveDataError(
