@@ -262,7 +262,7 @@ def npz_fields(draw: st.DrawFn) -> bytes:
     for name, strategy in (
         ("rate_hz", HOSTILE.filter(lambda v: not isinstance(v, dict))),
         ("units", st.one_of(st.sampled_from(glove.UNITS), st.text(max_size=10), HOSTILE.filter(np.isscalar))),
-        ("channels", st.one_of(st.just(list(CYBERGLOVE_CHANNELS)), st.lists(st.text(max_size=5), max_size=9))),
+        ("channels", st.one_of(st.just(list(CYBERGLOVE_CHANNELS)), st.lists(st.text(max_size=5)))),
         ("time_s", st.sampled_from([np.arange(N_FRAMES) / 100.0, np.arange(N_FRAMES)[::-1] * 1.0,
                                     np.full(N_FRAMES, np.inf), np.zeros(N_FRAMES), np.arange(3.0)])),
     ):  # fmt: skip

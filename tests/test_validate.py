@@ -137,6 +137,15 @@ def loading(path: Path, **options: object) -> Callable[[], object]:
     return lambda: glove.load(path, **options)
 
 
+def mat_bad_type_tag(tmp: Path) -> Callable[[], object]:
+    """A .mat whose 'glove' data element has type tag 8 (unassigned): scipy's parser segfaults on it."""
+    stream = io.BytesIO()
+    scipy.io.savemat(stream, {"glove": ramp()})
+    data_tag = (9).to_bytes(4, "little") + (ramp().size * 8).to_bytes(4, "little")  # miDOUBLE, nbytes
+    (tmp / "g.mat").write_bytes(stream.getvalue().replace(data_tag, b"\x08" + data_tag[1:], 1))
+    return lambda: glove.load(tmp / "g.mat")
+
+
 def extract_with(**params: object) -> Callable[[Path], Callable[[], object]]:
     return lambda tmp: lambda: extract(good_recording(), **params)
 
@@ -188,6 +197,7 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
     ("mat-cell", lambda tmp: mat(tmp, np.array([[np.zeros(3), "x"]], dtype=object)), "cell"),
     ("mat-struct", lambda tmp: mat(tmp, {"a": np.zeros((3, 22))}), "struct"),
     ("mat-sparse", lambda tmp: mat(tmp, scipy.sparse.csr_matrix(np.ones((5, 22)))), "sparse"),
+    ("mat-invalid-type-tag", mat_bad_type_tag, "not a readable MATLAB file (scipy's reader died"),
     ("csv-1e308", lambda tmp: loading(csv(tmp / "r.csv", extreme())),
      "values must be finite and within +-1e+09"),
     ("rate-inf", lambda tmp: loading(csv(tmp / "r.csv", ramp()), rate_hz=float("inf")),
