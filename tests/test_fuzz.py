@@ -224,8 +224,8 @@ def mutated_json(draw: st.DrawFn, seed: object) -> object:
             del parent[path[-1]]
         elif kind == "wrap":
             parent[path[-1]] = [parent[path[-1]]]
-        else:
-            parent[path[-1]] = draw(HOSTILE)
+        else:  # a copy: HOSTILE's lists and dicts are shared between examples
+            parent[path[-1]] = copy.deepcopy(draw(HOSTILE))
     return doc
 
 
