@@ -64,9 +64,7 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
     record = validate.read_json(path, "step magnitudes file")
     source = source or str(path)
     if not isinstance(record, dict) or "grasp" not in record:
-        where = f"{path}: magnitudes" if isinstance(record, dict) and "magnitudes" in record else str(path)
-        data = record.get("magnitudes", record) if isinstance(record, dict) else record
-        return MagnitudeChoice(StepMagnitudes.from_dict(data, where), source)
+        return MagnitudeChoice(StepMagnitudes.load(path), source)
     from gist_sim.refine import refined_policy  # refine builds on this module: import it late
 
     refined = refined_policy(record, str(path))
