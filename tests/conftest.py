@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import os
+import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# Hypothesis caches (constants, unicode data) even with database=None: keep them out of the checkout.
+_HYPOTHESIS_HOME = tempfile.TemporaryDirectory(prefix="gist-sim-hypothesis-")
+os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", _HYPOTHESIS_HOME.name)
 
 from pathlib import Path  # noqa: E402
 
