@@ -4,7 +4,6 @@ writes nothing into the checkout (no hypothesis database, MuJoCo's log in a temp
 from __future__ import annotations
 
 import os
-import shutil
 import tempfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -19,13 +18,10 @@ from gist_sim.paths import shared_dir  # noqa: E402
 
 settings.register_profile("gist-sim", database=None)
 settings.load_profile("gist-sim")
-#: hypothesis caches constants under its home folder (default: ./.hypothesis) from collection on
-_HYPOTHESIS_HOME = Path(tempfile.mkdtemp(prefix="gist-sim-hypothesis-"))
-set_hypothesis_home_dir(_HYPOTHESIS_HOME)
-
-
-def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    shutil.rmtree(_HYPOTHESIS_HOME, ignore_errors=True)
+#: Hypothesis caches constants and unicode data under its home folder (default ./.hypothesis)
+#: even without a database: a temporary folder, removed at exit.
+_HYPOTHESIS_HOME = tempfile.TemporaryDirectory(prefix="gist-sim-hypothesis-")
+set_hypothesis_home_dir(_HYPOTHESIS_HOME.name)
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -320,7 +320,7 @@ def test_invalid_gist_files_name_the_file_and_problem(tmp_path) -> None:
     path.write_text("{not json")
     with pytest.raises(GistSimError, match="not a JSON gist file"):
         ActionGist.load(path)
-    with pytest.raises(GistSimError, match="cannot read"):
+    with pytest.raises(GistSimError, match=r"missing\.json: no such gist file; check the path"):
         ActionGist.load(tmp_path / "missing.json")
     doc = extract(random_recording()).to_dict()
     del doc["params"]

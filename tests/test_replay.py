@@ -29,7 +29,7 @@ ERRORS = [
     ({"video": "{tmp}/replay.avi"}, "replay.avi: the output must end in .mp4", True),
     ({"video": "{tmp}/no/replay.mp4"}, "folder {tmp}/no does not exist", True),
     ({"json_path": "{tmp}/no/replay.json"}, "folder {tmp}/no does not exist", True),
-    ({"magnitudes": "{tmp}/absent.json"}, "cannot read step magnitudes from {tmp}/absent.json", True),
+    ({"magnitudes": "{tmp}/absent.json"}, "{tmp}/absent.json: no such step magnitudes file; check the path", True),
     ({"demo": "{tmp}/absent.csv"}, "absent.csv not found: pass an existing recording to --demo", False),
     ({"demo": "{copy}"}, "has no phase annotation (cap3_copy.truth.json): pass --frames START:END", False),
     ({"frames": (100, 9000)}, "--frames 100:9000 is outside the recording's 673 frames", False),
@@ -60,7 +60,7 @@ def test_a_refined_record_with_bad_timing_is_refused(tmp_path: Path) -> None:
     record["timing"] = {"tick_s": 0.02, "speed": 2.0}
     path = tmp_path / "cap3.json"
     path.write_text(json.dumps(record))
-    with pytest.raises(GistSimError, match=r"cap3\.json: bad 'timing'"):
+    with pytest.raises(GistSimError, match=r"cap3\.json: timing has unknown field 'speed'"):
         replay.replay(cap=3, magnitudes=path, **QUIET)
 
 

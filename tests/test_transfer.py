@@ -240,4 +240,4 @@ def test_script_errors_are_one_line_and_write_nothing(tmp_path: Path) -> None:
     assert done.returncode == 2 and done.stderr.strip().count("\n") == 0
     assert "--frames" in done.stderr and not out.exists()
     missing = _script("--cap", "3", "--magnitudes", str(tmp_path / "none.json"), "--json", str(out))
-    assert missing.returncode == 2 and "cannot read step magnitudes" in missing.stderr and not out.exists()
+    assert missing.returncode == 2 and "no such step magnitudes file" in missing.stderr and not out.exists()
