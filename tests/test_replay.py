@@ -29,7 +29,7 @@ ERRORS = [
     ({"video": "{tmp}/replay.avi"}, "replay.avi: the output must end in .mp4", True),
     ({"video": "{tmp}/no/replay.mp4"}, "folder {tmp}/no does not exist", True),
     ({"json_path": "{tmp}/no/replay.json"}, "folder {tmp}/no does not exist", True),
-    ({"magnitudes": "{tmp}/absent.json"}, "{tmp}/absent.json: no such step magnitudes file; check the path", True),
+    ({"magnitudes": "{tmp}/absent.json"}, "{tmp}/absent.json: no such step magnitudes file", True),
     ({"demo": "{tmp}/absent.csv"}, "absent.csv not found: pass an existing recording to --demo", False),
     ({"demo": "{copy}"}, "has no phase annotation (cap3_copy.truth.json): pass --frames START:END", False),
     ({"frames": (100, 9000)}, "--frames 100:9000 is outside the recording's 673 frames", False),
