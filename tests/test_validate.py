@@ -341,7 +341,7 @@ def test_unreadable_file_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyP
 
 def test_recording_line_length_is_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     path = csv(tmp_path / "r.csv", ramp())
-    monkeypatch.setattr(glove, "MAX_LINE_CHARS", 100)
+    monkeypatch.setattr(glove.text, "MAX_LINE_CHARS", 100)
     with pytest.raises(GloveDataError, match="line 1: .* characters; a recording line may have at most 100"):
         glove.load(path)
 

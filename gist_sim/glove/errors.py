@@ -1,0 +1,13 @@
+"""The glove readers' error and warning: one-line messages that name the file and the problem."""
+
+from __future__ import annotations
+
+from gist_sim import validate
+
+
+class GloveDataError(validate.InputError):
+    """A recording that cannot be read; the message names the file, the line and the problem."""
+
+
+class GloveDataWarning(UserWarning):
+    """A recording that loads but looks suspicious: repeated frames, saturated or absent sensors."""
