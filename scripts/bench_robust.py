@@ -1,4 +1,4 @@
-"""Benchmark the robust labelling (gist_sim.robust_gist) on one core: whole-glove frames/s and stages.
+"""Benchmark the robust labelling (gist_sim.gist.robust) on one core: whole-glove frames/s and stages.
 
 Target: >= 500,000 glove frames/s (5 fingers) at sigma 5, on the synthetic raw-count stream
 of `bench_extract.py` (integer random walks with holds). The stage times come from cProfile
@@ -15,8 +15,8 @@ import time
 
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
-from gist_sim import robust_gist as rg
 from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.gist import robust as rg
 
 TARGET = 500_000
 STAGES = (

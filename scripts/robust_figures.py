@@ -1,4 +1,4 @@
-"""Figures of the robust labelling (gist_sim.robust_gist) against the paper's extractor.
+"""Figures of the robust labelling (gist_sim.gist.robust) against the paper's extractor.
 
 Prints: the noise-floor calibration on still stretches of the real DB-KS and Manus
 recordings; frame accuracy / edit score on the shipped demonstrations and on the same with
@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from gist_sim import evaluate, gist, glove
-from gist_sim import robust_gist as rg
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import Demonstration
+from gist_sim.gist import robust as rg
 from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
 from gist_sim.paths import DATA_DIR, shared_dir
 
@@ -68,7 +68,7 @@ def add_flicker(d: Demonstration, per_s: float, rng: np.random.Generator) -> Dem
 
 def robust_method(params: rg.RobustParams) -> evaluate.Method:
     return evaluate.Method(
-        "robust", lambda values: rg.robust_finger_labels(values, params).labels, "gist_sim.robust_gist"
+        "robust", lambda values: rg.robust_finger_labels(values, params).labels, "gist_sim.gist.robust"
     )
 
 

@@ -304,7 +304,7 @@ def test_json_round_trip_is_lossless(tmp_path) -> None:
     assert loaded == gist
     assert loaded.params == gist.params and loaded.rate_hz == gist.rate_hz
     doc = json.loads(path.read_text())
-    assert set(doc) == {"schema", "version", "source", "rate_hz", "n_frames", "params", "fingers",
+    assert set(doc) == {"schema", "version", "preset", "source", "rate_hz", "n_frames", "params", "fingers",
                         "consensus"}  # fmt: skip
     assert doc["fingers"]["thumb"]["segments"][0][1] == 0
     assert [tuple(s) for s in doc["fingers"]["ring"]["segments"]] == list(gist.fingers["ring"].segments)

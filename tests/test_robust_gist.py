@@ -1,4 +1,4 @@
-"""The robust labelling (gist_sim.robust_gist): flicker, drift, small motions, exact MAP, axes."""
+"""The robust labelling (gist_sim.gist.robust): flicker, drift, small motions, exact MAP, axes."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gist_sim import robust_gist as rg
 from gist_sim.demo import bundled_demo, load_demo
 from gist_sim.gist import IDLE, extract_finger
+from gist_sim.gist import robust as rg
 from gist_sim.glove import FINGERS, load
 
 #: DB-KS glove frame rate and the highest per-channel change rate on its still stretches (1/s).

@@ -75,7 +75,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
-from gist_sim.gist import IDLE, gaussian, kinetic_intensities
+from gist_sim.gist.paper import IDLE, gaussian, kinetic_intensities
 from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
 
 N_LABELS = IDLE
