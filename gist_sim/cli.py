@@ -159,7 +159,18 @@ def _run_render(args: argparse.Namespace) -> int:
 # --- extract / consensus / plot: glove recordings to action gists --------------------------
 
 
+def _noise_floor(text: str) -> str | float:
+    """--noise-floor: "auto" or a number."""
+    if text == "auto":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is neither 'auto' nor a number") from None
+
+
 def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
+    from gist_sim.gist import PRESETS
     from gist_sim.glove import FORMATS, UNITS
 
     p.add_argument("file", type=Path, metavar="FILE", help="glove recording")
@@ -167,11 +178,16 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--units", choices=UNITS, help="units of a csv, npz or mat (default: guessed)")
     p.add_argument("--map", type=Path, metavar="JSON", help="per-finger channel map (README)")
     p.add_argument("--rate", type=float, metavar="HZ", help="frame rate of files without time")
-    p.add_argument("--sigma", type=float, default=5.0, help="Gaussian width, frames (default 5)")
-    p.add_argument("--deadband", type=float, default=0.0, help="idle if all |v| <= this (default 0)")
-    p.add_argument("--eps", type=float, default=0.05, help="Eq. 1 epsilon (default 0.05)")
-    p.add_argument("--threshold", type=float, default=0.9, help="idle fraction (default 0.9)")
-    p.add_argument("--window", type=int, default=20, help="idle window, frames (default 20)")
+    p.add_argument("--preset", choices=tuple(PRESETS), default="paper", help="extractor (default: paper)")
+    p.add_argument("--sigma", type=float, help="Gaussian width, frames (default 5)")
+    p.add_argument("--eps", type=float, help="Eq. 1 epsilon (default 0.05)")
+    p.add_argument("--deadband", type=float, help="paper: idle if all |v| <= this (default 0)")
+    p.add_argument("--threshold", type=float, help="paper: idle fraction (default 0.9)")
+    p.add_argument("--window", type=int, help="paper: idle window, frames (default 20)")
+    p.add_argument(
+        "--noise-floor", type=_noise_floor, metavar="auto|H", help="robust: per-channel floor (default auto)"
+    )
+    p.add_argument("--switch-penalty", type=float, metavar="FRAMES", help="robust: Potts penalty (default 2)")
     p.add_argument("-o", "--output", type=Path, metavar="JSON", help="gist to write (else print)")
 
 
@@ -184,21 +200,16 @@ def _run_extract(args: argparse.Namespace) -> int:
     recording = glove.load(
         args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
     )
+    names = ("sigma", "eps", "deadband", "threshold", "window", "noise_floor", "switch_penalty")
+    overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
     try:
-        gist = extract(
-            recording,
-            sigma=args.sigma,
-            eps=args.eps,
-            threshold=args.threshold,
-            window=args.window,
-            deadband=args.deadband,
-        )
+        gist = extract(recording, args.preset, **overrides)
     except ValueError as error:
         raise GistSimError(f"{error}; see gist-sim extract --help") from None
     print(
         f"{args.file}: {recording.format}, {recording.n_frames} frames at "
         f"{recording.rate_hz:.4g} Hz ({recording.duration_s:.1f} s, {recording.units}), "
-        f"sigma {args.sigma:g}"
+        f"sigma {gist.params.sigma:g}, preset {gist.preset}"
     )
     _print_summary(gist)
     if args.output is not None:
@@ -259,7 +270,12 @@ def _run_plot(args: argparse.Namespace) -> int:
 
 def _add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("directory", type=Path, metavar="DIR", help="demonstrations (csv + .truth.json)")
+    from gist_sim.gist import PRESETS
+
     p.add_argument("--json", type=Path, metavar="OUT", help="write every figure as JSON")
+    p.add_argument(
+        "--preset", choices=tuple(PRESETS), default="paper", help="also score this preset (default: paper)"
+    )
     p.add_argument(
         "--plots",
         type=Path,
@@ -280,7 +296,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     read = folder_files(args.directory) or [args.directory]
     check_outputs({"--json": (args.json, ".json"), "--plots": (args.plots, "/")}, read)
     result = evaluate.evaluate(
-        args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True
+        args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True, preset=args.preset
     )
     print(result.markdown(), end="")
     if args.json is not None:

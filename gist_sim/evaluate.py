@@ -268,6 +268,14 @@ BASELINES: tuple[Method, ...] = (
 )
 
 
+def preset_method(preset: str) -> Method:
+    """A `gist_sim.gist` preset's per-finger labelling at its defaults (InputError if unknown)."""
+    gist.preset_params(preset)
+    return Method(
+        f"{preset} preset", lambda values: gist.label_finger(values, preset), f"preset {preset!r}, defaults"
+    )
+
+
 def default_methods(sigmas: Iterable[float] = SIGMAS) -> tuple[Method, ...]:
     return tuple(gmrf(s) for s in sigmas) + BASELINES
 
@@ -611,7 +619,7 @@ class Evaluation:
         baselines = {
             name: s.overall().summary()["edit"]
             for name, s in self.methods.items()
-            if not name.startswith("GMRF")
+            if name in {b.name for b in BASELINES}
         }
         return {
             "gmrf5_accuracy_ge_90": {"value": main["accuracy"], "met": main["accuracy"] >= 90.0},
@@ -712,13 +720,16 @@ def evaluate(
     shared: Path | None = None,
     sweeps: bool = False,
     progress: bool = False,
+    preset: str = "paper",
 ) -> Evaluation:
     """Score the methods on the demonstrations in `directory`; optionally sweep the sensor model.
 
-    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data.
+    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data;
+    a `preset` other than "paper" (whose rows are the GMRF ones) adds its row (`preset_method`).
     """
+    extra = () if preset == "paper" else (preset_method(preset),)
     demonstrations = load_demos(directory)
-    methods = default_methods(sigmas)
+    methods = default_methods(sigmas) + extra
     result = Evaluation(
         directory=str(directory),
         n_trials=len(demonstrations),

@@ -48,7 +48,7 @@ import numpy as np
 from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically
-from gist_sim.gist import ActionGist
+from gist_sim.gist import PRESETS, ActionGist
 from gist_sim.glove import FINGERS, MAX_FRAMES
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import HAND_XML, REPO_ROOT
@@ -795,6 +795,7 @@ class CapRefinement:
             "magnitudes": self.result.magnitudes.to_dict(),
             "contacts": r.summary()["contacts"],
             "video": None,
+            "preset": self.trial.gist.preset,
             "converged": self.result.converged,
             "rollouts": self.result.rollouts,
             "history": [e.to_dict() for e in self.result.history],
@@ -819,6 +820,7 @@ class CapRefinement:
                 "demo": _repo_relative(self.trial.path),
                 "frames": list(self.trial.frames),
                 "window": self.trial.window,
+                "preset": self.trial.gist.preset,
             },
             "timing": dataclasses.asdict(self.timing),
             "magnitudes": result.magnitudes.to_dict(),
@@ -859,12 +861,14 @@ def refine_cap(
     robust_copies: int = DEFAULT_ROBUST_COPIES,
     timing: PolicyTiming = DEFAULT_TIMING,
     progress: bool = False,
+    preset: str = "paper",
 ) -> CapRefinement:
-    """Refine the gist of cap `cap`'s demonstration (the one the replay executes) on its scene."""
+    """Refine the gist (extracted with `preset`) of cap `cap`'s demonstration (the one the replay
+    executes) on its scene."""
     settings = settings or RefineSettings()
     clock = time.perf_counter()
     scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
-    trial = load_trial(cap, demo)
+    trial = load_trial(cap, demo, preset=preset)
     result = refine(scene, trial.executed, timing=timing, settings=settings, tune_grasp=tune_grasp,
                     robust_copies=robust_copies, progress=progress)  # fmt: skip
     best_scene = (
@@ -912,7 +916,8 @@ def recorded_trial(record: dict) -> Trial:
     demo = source.get("demo")
     path = None if demo is None else (REPO_ROOT / demo if not Path(demo).is_absolute() else Path(demo))
     frames = tuple(source["frames"]) if source.get("window") == "frames" else None
-    return load_trial(int(record["cap"]), path, frames)  # type: ignore[arg-type]
+    preset = source.get("preset", "paper")  # records before presets were refined on the paper's gist
+    return load_trial(int(record["cap"]), path, frames, preset)  # type: ignore[arg-type]
 
 
 def load_refined(path: str | Path) -> RefinedPolicy:
@@ -940,6 +945,8 @@ def refined_policy(record: object, where: str = "refined record") -> RefinedPoli
         validate.each(validate.whole, source["frames"], f"{where}: gist_source.frames", 0, MAX_FRAMES)
     if "window" in source:
         validate.choice(source["window"], f"{where}: gist_source.window", ("twist", "frames"))
+    if "preset" in source:
+        validate.choice(source["preset"], f"{where}: gist_source.preset", tuple(PRESETS))
     return RefinedPolicy(magnitudes, grasp, record, timing)
 
 

@@ -120,8 +120,11 @@ def demo_path(cap: int, demo: str | Path | None = None) -> Path:
     return Path(demo) if demo is not None else demos.bundled_demo(cap, DEFAULT_TRIALS.get(cap, 1))
 
 
-def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None) -> Trial:
-    """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window."""
+def load_trial(
+    cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None, preset: str = "paper"
+) -> Trial:
+    """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window,
+    its gist extracted with `preset` ("paper" or "robust")."""
     path = demo_path(cap, demo)
     if not path.is_file():
         raise GistSimError(f"demonstration {path} not found: pass an existing recording to --demo")
@@ -144,7 +147,11 @@ def load_trial(cap: int, demo: str | Path | None = None, frames: tuple[int, int]
             f"choose 0 <= START < END <= {recording.n_frames}"
         )
     return Trial(
-        recording, gists.extract(recording), (start, end), path, "frames" if frames is not None else "twist"
+        recording,
+        gists.extract(recording, preset),
+        (start, end),
+        path,
+        "frames" if frames is not None else "twist",
     )
 
 
@@ -200,6 +207,7 @@ class ReplayResult:
             "demo": str(self.trial.path),
             "frames": list(self.trial.frames),
             "window": self.trial.window,
+            "preset": self.trial.gist.preset,
             "timing": {
                 "tick_s": self.timing.tick_s,
                 "time_scale": self.timing.time_scale,
@@ -219,7 +227,8 @@ class ReplayResult:
         other = [f"{f} ({', '.join(links)})" for f, links in c.other_links.items() if links]
         lines = [
             f"cap {self.cap} ({self.cap_diameter_mm:g} mm), {trial.path.name} "
-            f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), {self.method}"
+            f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), "
+            f"{trial.gist.preset} gist, {self.method}"
             + ("" if self.magnitudes is None else f", magnitudes: {self.magnitudes.source}"),
             f"rotation {self.rotation_deg:+.1f} deg (target {TARGET_DEG:g} +- {TOLERANCE_DEG:g}: "
             f"{'within' if self.within_tolerance else 'outside'})",
@@ -251,6 +260,7 @@ def replay(
     timing: PolicyTiming | None = None,
     progress: bool = True,
     notify: Callable[[str], None] | None = None,
+    preset: str = "paper",
 ) -> ReplayResult:
     """Extract, (optionally refine), simulate, and write the video and JSON if asked.
 
@@ -288,7 +298,7 @@ def replay(
     wall["load"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    trial = load_trial(cap, demo, frames)
+    trial = load_trial(cap, demo, frames, preset)
     wall["extract"] = time.perf_counter() - clock
 
     refine_report = None

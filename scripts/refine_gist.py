@@ -23,6 +23,7 @@ from pathlib import Path
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.files import check_outputs, write_text
+from gist_sim.gist import PRESETS
 from gist_sim.paths import regenerated_path
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
@@ -67,6 +68,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--json", metavar="OUT.json", help="also write the per-cap results (replay keys + history)"
     )
     p.add_argument("--plot", metavar="OUT.png", help="draw every candidate's rotation against the rollouts")
+    p.add_argument(
+        "--preset", choices=tuple(PRESETS), default="paper", help="gist extractor (default: paper)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -89,13 +93,13 @@ def main(argv: list[str] | None = None) -> int:
         for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust,
-                                 progress=not args.quiet)  # fmt: skip
+                                 progress=not args.quiet, preset=args.preset)  # fmt: skip
             written.append((records[cap], refined.record()))
             results.append(refined.replay_json())
             searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
             r, replayed = refined.result, refined.replay
             print(
-                f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm): "
+                f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm, {args.preset} gist): "
                 f"rotation {replayed.rotation_deg:+.1f} deg, "
                 f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts, "
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall"

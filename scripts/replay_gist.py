@@ -17,6 +17,7 @@ import argparse
 import sys
 
 from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.gist import PRESETS
 from gist_sim.replay import BASELINES, replay
 
 
@@ -57,6 +58,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
     )
+    p.add_argument(
+        "--preset", choices=tuple(PRESETS), default="paper", help="gist extractor (default: paper)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bars or notices")
     return p.parse_args(argv)
 
@@ -78,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
             baseline=args.baseline,
             progress=not args.quiet,
             notify=(lambda message: None) if args.quiet else None,
+            preset=args.preset,
         )
         print(result.report())
         return 0
