@@ -228,7 +228,7 @@ class ReplayResult:
         lines = [
             f"cap {self.cap} ({self.cap_diameter_mm:g} mm), {trial.path.name} "
             f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), "
-            f"{trial.gist.preset} gist, {self.method}"
+            f"{self.method} ({trial.gist.preset} preset)"
             + ("" if self.magnitudes is None else f", magnitudes: {self.magnitudes.source}"),
             f"rotation {self.rotation_deg:+.1f} deg (target {TARGET_DEG:g} +- {TOLERANCE_DEG:g}: "
             f"{'within' if self.within_tolerance else 'outside'})",

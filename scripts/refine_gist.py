@@ -99,10 +99,11 @@ def main(argv: list[str] | None = None) -> int:
             searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
             r, replayed = refined.result, refined.replay
             print(
-                f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm, {args.preset} gist): "
+                f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm): "
                 f"rotation {replayed.rotation_deg:+.1f} deg, "
                 f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts, "
-                f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall"
+                f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall, "
+                f"{args.preset} gist"
             )
         for path, record in written:
             print(f"wrote {save_refined(record, path)}")

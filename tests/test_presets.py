@@ -182,7 +182,7 @@ def test_replay_executes_the_preset_gist(tmp_path: Path) -> None:
     args = ["--cap", "3", "--preset", "robust", "--json", str(out), "--quiet"]
     done = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert "robust gist" in done.stdout.splitlines()[0]
+    assert "(twist), gist (robust preset)" in done.stdout.splitlines()[0]
     assert json.loads(out.read_text())["preset"] == "robust"
 
 
