@@ -29,7 +29,7 @@ def _paper_fingers(
     }
 
 
-def robust_finger(result: RobustFingerResult) -> FingerGist:
+def _robust_finger(result: RobustFingerResult) -> FingerGist:
     """A robust labelling as a `FingerGist` with its extras."""
     return FingerGist(
         result.labels,
@@ -43,7 +43,7 @@ def robust_finger(result: RobustFingerResult) -> FingerGist:
 def _robust_fingers(
     recording: GloveRecording, params: RobustParams, channel_map: ChannelMap
 ) -> dict[str, FingerGist]:
-    return {name: robust_finger(r) for name, r in robust_extract(recording, params, channel_map).items()}
+    return {name: _robust_finger(r) for name, r in robust_extract(recording, params, channel_map).items()}
 
 
 #: Per preset: the per-finger gists of a recording.
@@ -75,4 +75,5 @@ def extract(
 
 def label_finger(values: np.ndarray, preset: str = "paper", **overrides: Any) -> np.ndarray:
     """Labels 1..9 for every frame of one finger's (N, 4) v1..v4 values with a preset."""
-    return _LABELLERS[preset](values, preset_params(preset, **overrides))
+    params = preset_params(preset, **overrides)
+    return _LABELLERS[preset](values, params)

@@ -133,12 +133,10 @@ class FingerGist:
             extras["margins"] = validate.each(
                 validate.number, data["margins"], f"{at}.margins", -math.inf, 1.0
             )
-        if "confidence" in data:
-            confidence = data["confidence"]
+        if "confidence" in data:  # null is NaN: a finger that never moves
+            value = data["confidence"]
             extras["confidence"] = (
-                math.nan
-                if confidence is None
-                else validate.number(confidence, f"{at}.confidence", -math.inf, 1.0)
+                math.nan if value is None else validate.number(value, f"{at}.confidence", hi=1.0)
             )
         if "noise_floor" in data:
             floors = validate.sequence(data["noise_floor"], f"{at}.noise_floor", 4)
