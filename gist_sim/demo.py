@@ -20,6 +20,40 @@ Two stages, each with its own random stream so that a sensor sweep re-senses the
 The ground truth is the meta motion (1-9) that the *intended* motion has on every frame, found
 with the extractor's own sign conventions (issue 2, Sec. 3) on the noise-free channel values
 through the default `CYBERGLOVE_MAP`: it is what the gist should be, not what a method finds.
+
+**Variants** (`VARIANTS`, `generate_trial(..., variant=)`): twists whose gist is not the
+paper's, drawn with the same random streams as the paper twist up to the twist: the middle and
+ring fingers held still through it (`still_middle_ring`: thumb 7, first 5, middle, ring and
+little idle), the first finger held still (`still_first`) and the reversed, tightening turn
+(`tighten`: every twist joint moves the other way, so each motion is mirrored: thumb 1, first
+3, middle 8, ring 7).
+
+**Rest flicker and read noise, calibrated on still stretches of real gloves** (numbers from
+the files in `shared/glove-real`, by the measurements `tests/test_demo.py` repeats where the
+folder exists; 0-based frames):
+
+- DB-KS (CyberGlove, rad, 62.5 Hz): every sensor's values lie on a lattice of q = 0.014-0.018
+  rad (thumb abduction 0.005; `channel_quantum`) and change by >= 4 q (63-74% of the changes
+  exactly 4 q). On the annotated trial's final rest (frames 233-282, 0.77 s) a mapped channel
+  changes 0-2.6 times/s, every change one reported step (4-5 q), each channel on at most 3
+  levels. In the calibration session (111 s), 38-47% of the 1 s windows are still (every
+  channel of the finger within one step) and their channels change 0-0.2 times/s. Whole
+  grasp trials have 5.1-9.9% non-zero frame differences (the calibration session 2.7%).
+- Manus Metagloves (deg, 60 Hz, no lattice): in the stillest quarter of 16-frame windows the
+  values wander by sd 0.003-0.1 deg (median 0.03), i.e. <= 0.4 counts at the CyberGlove's
+  0.4-4.4 counts/deg: read noise far below the 4-count hysteresis step.
+
+So the model keeps the read noise `noise_counts` 0.5 (the upper end of the Manus figure; it
+shows only where it carries the reading across the hysteresis) and adds **rest flicker**
+(`SensorModel.flicker_per_s`, `flicker_counts`): a still channel toggles between its level
+and the level one reported step (4 counts, as DB-KS's rest changes are single 4-5 q steps;
+a 1-count toggle would put steps of 1 into a histogram where DB-KS has 1-6% of steps of
+1-3 q) away, at a seeded Poisson-like rate. Matched: `FLICKER_PER_S` = 2.6 changes/s, the
+highest rate measured at rest, which takes the demonstrator at 62.5 Hz from 4.9-6.6%
+non-zero differences (20 trials, no flicker) to 6.8-8.8%, inside DB-KS's 5.1-9.9%, with
+4-count steps the mode (81%, DB-KS 63-74%). The calibration session's 0.2/s is the quiet end.
+Flicker is off by default, so the shipped demonstrations are unchanged; `DEMO_SETS` names
+the committed sets with it (`demos_flicker`, `demos_variants`).
 """
 
 from __future__ import annotations
@@ -53,6 +87,36 @@ PHASES: tuple[str, ...] = ("rest", "reach", "grasp", "twist", "release", "relax"
 TWIST_GIST: dict[str, int] = {"thumb": 7, "first": 5, "middle": 2, "ring": 1}
 
 IDLE = 9
+
+#: Rest flicker of the noisier demonstrator (`SensorModel.flicker_per_s`, changes per second of a
+#: still channel): the highest rate measured on the DB-KS annotated trial's final rest, which
+#: also brings the frame-difference statistics into DB-KS's range (module docstring).
+FLICKER_PER_S = 2.6
+
+#: The default variant: the paper's unscrewing twist (`TWIST_GIST`).
+PAPER = "paper"
+
+
+@dataclass(frozen=True)
+class TwistVariant:
+    """A twist whose gist differs from the paper's: `still` fingers held through it, and
+    `direction` 1 (unscrew, anticlockwise) or -1 (tighten: every twist joint moves the other way)."""
+
+    name: str
+    still: tuple[str, ...] = ()
+    direction: int = 1
+
+
+#: Twist variants by name; `PAPER` is the shipped demonstrations' twist.
+VARIANTS: dict[str, TwistVariant] = {
+    v.name: v
+    for v in (
+        TwistVariant(PAPER),
+        TwistVariant("still_middle_ring", still=("middle", "ring")),
+        TwistVariant("still_first", still=("first",)),
+        TwistVariant("tighten", direction=-1),
+    )
+}
 
 #: Joint angles of the hand model (degrees, Shadow's calibrated frame). Finger abduction is
 #: absolute, from the palm's midline, positive towards the thumb; the glove only sees the
@@ -174,6 +238,12 @@ class SensorModel:
       order of the glove's 3-degree repeatability, amplitude drawn in 0.5-1.5 x this.
     - `unnecessary_deg` 5: scale of the short out-and-back movements (0-2 per trial,
       0.12-0.25 s) that the paper lists as a nuisance; an assumption.
+    - `flicker_per_s` 0 (off): rest flicker, the changes per second of a channel whose intended
+      value is still: the reported value toggles between its level and the level
+      `flicker_counts` away (4: one reported step), a two-state Markov chain per channel (sign
+      drawn per channel) that switches with probability `flicker_per_s / update_hz` at each
+      update while the channel is still and holds its state while it moves. Off for the
+      shipped demonstrations; `FLICKER_PER_S` is the calibrated value (module docstring).
     Raw counts are 8-bit (0-255) through Shadow's per-sensor calibration (`SHADOW_CALIBRATION`).
     """
 
@@ -185,14 +255,27 @@ class SensorModel:
     tremor_deg: float = 0.3
     spike_deg: float = 6.0
     unnecessary_deg: float = 5.0
+    flicker_per_s: float = 0.0
+    flicker_counts: int = 4
 
     def __post_init__(self) -> None:
-        """Rates in `glove.RATE_RANGE_HZ`, hysteresis a whole count of the 8-bit range, the rest >= 0."""
+        """Rates in `glove.RATE_RANGE_HZ`, hysteresis and flicker amplitude whole counts of the
+        8-bit range, the flicker at most one toggle per update, the rest >= 0."""
         validate.number(self.rate_hz, "rate_hz", *glove.RATE_RANGE_HZ, unit="Hz")
         validate.number(self.update_hz, "update_hz", *glove.RATE_RANGE_HZ, unit="Hz")
         validate.whole(self.hysteresis_counts, "hysteresis_counts", 0, 255)
+        validate.whole(self.flicker_counts, "flicker_counts", 1, 255)
+        validate.number(self.flicker_per_s, "flicker_per_s", 0.0, self.update_hz, unit="1/s")
         for name in ("noise_counts", "wander_counts", "tremor_deg", "spike_deg", "unnecessary_deg"):
             validate.number(getattr(self, name), name, 0.0, MAX_SENSOR_SCALE)
+
+    def to_json(self) -> dict:
+        """Every field; the flicker fields only when flicker is on (so the shipped truth files,
+        written before flicker existed, stay byte for byte the same)."""
+        fields = asdict(self)
+        if self.flicker_per_s == 0:
+            del fields["flicker_per_s"], fields["flicker_counts"]
+        return fields
 
 
 #: Largest noise, wander, tremor, spike or nuisance scale of a `SensorModel` (counts or deg).
@@ -389,8 +472,11 @@ class _Timeline:
         return arrivals
 
 
-def plan_trial(cap_diameter_mm: float, rng: np.random.Generator) -> TrialPlan:
+def plan_trial(cap_diameter_mm: float, rng: np.random.Generator, variant: str = PAPER) -> TrialPlan:
     """Draw one trial's intended motion and disturbance timing for a cap of this diameter.
+
+    `variant` (a `VARIANTS` name) holds fingers still through the twist or reverses it; the
+    draws before the twist are the same for every variant.
 
     Timing (seconds, uniform ranges): rest 0.5-1.0; reach 0.5-0.8 (x1-1.2 for larger caps)
     then 0.15-0.4 transport pause; grasp 0.35-0.6 then 0.2-0.5 hold; twist: one stroke, or
@@ -425,8 +511,11 @@ def plan_trial(cap_diameter_mm: float, rng: np.random.Generator) -> TrialPlan:
     drift = u(0.2, 0.4)
     stroke_start = closing + u(0.2, 0.5)
     twist_start, twist_end = np.inf, 0.0
+    twist = VARIANTS[variant]
     for k, w in enumerate(weights):
-        delta = twist_delta(amplitude * w)
+        delta = twist.direction * twist_delta(amplitude * w)
+        for finger in twist.still:
+            delta[list(JOINT_GROUPS[finger])] = 0.0
         if little_drifts:
             for joint in ("mcp", "pip", "dip"):
                 delta[_J[f"little_{joint}"]] = drift * delta[_J[f"ring_{joint}"]]
@@ -543,8 +632,21 @@ def sense(plan: TrialPlan, model: SensorModel, rng: np.random.Generator) -> np.n
     counts = counts_of_joints(q) + model.noise_counts * noise + model.wander_counts * wander
     reading = np.clip(np.round(counts), 0, 255)
     reported = _hysteresis(reading, model.hysteresis_counts)
+    if model.flicker_per_s > 0:
+        intended = counts_of_joints(plan.joints(update_t))
+        still = np.concatenate([np.zeros((1, intended.shape[1]), bool), np.diff(intended, axis=0) == 0])
+        reported = np.clip(reported + _flicker(rng, still, model), 0, 255)
     latest = np.floor((frame_t - update_t[0]) * model.update_hz + 1e-9).astype(int)
     return reported[np.clip(latest, 0, n_updates - 1)]
+
+
+def _flicker(rng: np.random.Generator, still: np.ndarray, model: SensorModel) -> np.ndarray:
+    """(updates, 22) rest-flicker offsets (counts): per channel a two-state chain between 0 and
+    +-`flicker_counts` that switches with probability `flicker_per_s / update_hz` at each still
+    update (`still` (updates, 22) bool) and holds otherwise."""
+    switch = still & (rng.random(still.shape) < model.flicker_per_s / model.update_hz)
+    sign = rng.choice(np.array([-1.0, 1.0]), size=still.shape[1])
+    return (np.cumsum(switch, axis=0) % 2) * sign * model.flicker_counts
 
 
 def _low_pass_noise(rng: np.random.Generator, n: int, rate_hz: float, time_constant_s: float) -> np.ndarray:
@@ -621,6 +723,15 @@ def segments_of(labels: np.ndarray) -> list[tuple[int, int, int]]:
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
 
 
+def kinetic_motions(sequence: Iterable[int]) -> list[int]:
+    """A motion (or frame label) sequence without idle, equal neighbours merged."""
+    out: list[int] = []
+    for m in sequence:
+        if m != IDLE and (not out or out[-1] != m):
+            out.append(int(m))
+    return out
+
+
 @dataclass(frozen=True)
 class GroundTruth:
     """What a trial should be labelled: per finger the intended meta motion of every frame, and
@@ -636,6 +747,7 @@ class GroundTruth:
     n_strokes: int
     little_drifts: bool
     sensor_model: SensorModel = field(default_factory=SensorModel)
+    variant: str = PAPER
 
     @property
     def n_frames(self) -> int:
@@ -658,7 +770,15 @@ class GroundTruth:
             names[start:end] = phase
         return names
 
+    def twist_motions(self, finger: str) -> list[int]:
+        """The demonstrated twist of `finger`: its truth's kinetic motions in the twist phase
+        (equal neighbours merged; empty for a finger held still)."""
+        start, end = self.phase_range("twist")
+        return kinetic_motions(self.labels[finger][start:end])
+
     def to_json(self) -> dict:
+        """The `.truth.json` document; `variant` only for a twist other than the paper's."""
+        variant = {} if self.variant == PAPER else {"variant": self.variant}
         return {
             "format": "gist-sim-demo-truth",
             "version": 1,
@@ -670,7 +790,8 @@ class GroundTruth:
             "n_frames": self.n_frames,
             "n_strokes": self.n_strokes,
             "little_drifts": self.little_drifts,
-            "sensor_model": asdict(self.sensor_model),
+            **variant,
+            "sensor_model": self.sensor_model.to_json(),
             "phases": [list(p) for p in self.phases],
             "fingers": {f: [list(s) for s in self.segments(f)] for f in FINGERS},
         }
@@ -708,6 +829,7 @@ class GroundTruth:
             sensor_model=validate.from_fields(
                 SensorModel, data.get("sensor_model", {}), f"{source}: sensor_model"
             ),
+            variant=validate.choice(data.get("variant", PAPER), f"{source}: variant", tuple(VARIANTS)),
             **optional,
         )
 
@@ -753,15 +875,18 @@ def generate_trial(
     sensor: SensorModel = DEFAULT_SENSOR,
     seed: int = DEMO_SEED,
     cap_diameter_mm: float | None = None,
+    variant: str = PAPER,
 ) -> Demonstration:
-    """One seeded trial of unscrewing cap `cap` (1-4, or any `cap_diameter_mm`): bit-for-bit
-    reproducible for the same arguments."""
+    """One seeded trial of unscrewing cap `cap` (1-4, or any `cap_diameter_mm`) with the twist
+    `variant`: bit-for-bit reproducible for the same arguments."""
+    if variant not in VARIANTS:
+        raise GistSimError(f"unknown twist variant {variant!r}; the variants are {', '.join(VARIANTS)}")
     if cap_diameter_mm is None:
         if cap not in CAP_DIAMETERS_MM:
             raise GistSimError(f"cap must be one of {sorted(CAP_DIAMETERS_MM)} (or give a diameter)")
         cap_diameter_mm = CAP_DIAMETERS_MM[cap]
     motion_rng, sensor_rng = trial_rngs(seed, cap, trial)
-    plan = plan_trial(cap_diameter_mm, motion_rng)
+    plan = plan_trial(cap_diameter_mm, motion_rng, variant)
     raw = sense(plan, sensor, sensor_rng)
     n = raw.shape[0]
     frame_t = np.arange(n) / sensor.rate_hz
@@ -771,7 +896,7 @@ def generate_trial(
         rate_hz=sensor.rate_hz,
         channels=CYBERGLOVE_CHANNELS,
         units="raw",
-        source=f"demo cap{cap} trial{trial}",
+        source=f"demo {demo_name(cap, trial, variant)}".replace("_", " "),
         time_s=frame_t,
     )
     intended_recording = replace(recording, values=intended)
@@ -788,6 +913,7 @@ def generate_trial(
         n_strokes=plan.n_strokes,
         little_drifts=plan.little_drifts,
         sensor_model=sensor,
+        variant=variant,
     )
     return Demonstration(recording, truth)
 
@@ -796,8 +922,10 @@ def generate_trial(
 # Files
 
 
-def demo_name(cap: int, trial: int) -> str:
-    return f"cap{cap}_trial{trial}"
+def demo_name(cap: int, trial: int, variant: str = PAPER) -> str:
+    """`capN_trialK`, prefixed by the variant's name for a twist other than the paper's."""
+    name = f"cap{cap}_trial{trial}"
+    return name if variant == PAPER else f"{variant}_{name}"
 
 
 def truth_path(csv_path: Path) -> Path:
@@ -825,16 +953,47 @@ def write_demos(
     trials: int = 5,
     seed: int = DEMO_SEED,
     sensor: SensorModel = DEFAULT_SENSOR,
+    variants: Iterable[str] = (PAPER,),
 ) -> list[Path]:
-    """Generate and write `capN_trialK.csv` + `.truth.json` for every cap and trial."""
+    """Generate and write `[variant_]capN_trialK.csv` + `.truth.json` for every variant, cap and trial."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    for cap in caps:
-        for trial in range(1, trials + 1):
-            demo = generate_trial(cap, trial, sensor=sensor, seed=seed)
-            written += save_demo(demo, out_dir / f"{demo_name(cap, trial)}.csv")
+    for variant in variants:
+        for cap in caps:
+            for trial in range(1, trials + 1):
+                demo = generate_trial(cap, trial, sensor=sensor, seed=seed, variant=variant)
+                written += save_demo(demo, out_dir / f"{demo_name(cap, trial, variant)}.csv")
     return written
+
+
+@dataclass(frozen=True)
+class DemoSet:
+    """A committed folder of demonstrations and how `write_demos` makes it."""
+
+    folder: Path
+    caps: tuple[int, ...]
+    trials: int
+    sensor: SensorModel
+    variants: tuple[str, ...] = (PAPER,)
+
+    def write(self, out_dir: str | Path | None = None, seed: int = DEMO_SEED) -> list[Path]:
+        """Write the set into `out_dir` (default: its committed folder)."""
+        folder = self.folder if out_dir is None else out_dir
+        return write_demos(folder, self.caps, self.trials, seed, self.sensor, self.variants)
+
+
+FLICKER_SENSOR = SensorModel(flicker_per_s=FLICKER_PER_S)
+
+#: The committed demonstration sets (`scripts/make_demos.py --set NAME`): the shipped paper
+#: twists, the same trials with rest flicker, and the twist variants (with flicker) on cap 3.
+DEMO_SETS: dict[str, DemoSet] = {
+    "demos": DemoSet(DEMOS_DIR, (1, 2, 3, 4), 5, DEFAULT_SENSOR),
+    "demos_flicker": DemoSet(DATA_DIR / "demos_flicker", (1, 2, 3, 4), 5, FLICKER_SENSOR),
+    "demos_variants": DemoSet(
+        DATA_DIR / "demos_variants", (3,), 4, FLICKER_SENSOR, tuple(v for v in VARIANTS if v != PAPER)
+    ),
+}
 
 
 def load_demo(path: str | Path) -> Demonstration:

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from gist_sim import demo, gist, glove
-from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel
+from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel, kinetic_motions
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically, write_text
 
@@ -343,15 +343,6 @@ def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> di
         for cap, gists in sorted(by_cap.items())
         for c in [gist.consensus(gists)]
     }
-
-
-def kinetic_motions(sequence: Sequence[int]) -> list[int]:
-    """The motion sequence without idle, equal neighbours merged."""
-    out: list[int] = []
-    for m in sequence:
-        if m != IDLE and (not out or out[-1] != m):
-            out.append(m)
-    return out
 
 
 def consensus_summary(demonstrations: Sequence[Demonstration], sigmas: Iterable[float] = SIGMAS) -> dict:

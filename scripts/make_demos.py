@@ -1,29 +1,50 @@
-"""Write the shipped demonstrations: data/demos/capN_trialK.csv + .truth.json (4 caps x 5 trials).
+"""Write a committed demonstration set (`--set`, default data/demos: 4 caps x 5 trials, csv + .truth.json).
 
-The files are seeded and reproducible bit for bit; tests/test_demo.py regenerates and compares.
+The sets (`gist_sim.demo.DEMO_SETS`): `demos`, the shipped paper twists; `demos_flicker`, the
+same trials with the calibrated rest flicker; `demos_variants`, twists whose gist is not the
+paper's (still fingers, tightening), with flicker. The files are seeded and reproducible bit
+for bit; tests/test_demo.py regenerates and compares.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
-from gist_sim.demo import DEMO_SEED, DEMOS_DIR, write_demos
+from gist_sim.demo import DEMO_SEED, DEMO_SETS
 from gist_sim.files import check_outputs
 from gist_sim.paths import regenerated_path
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__)
-    parser.add_argument("--out", help="an existing output folder (default: out/data/demos)")
-    parser.add_argument("--caps", type=int, nargs="+", default=[1, 2, 3, 4], help="caps 1-4")
-    parser.add_argument("--trials", type=int, default=5, help="trials per cap (default: %(default)s)")
+    parser.add_argument("--set", choices=sorted(DEMO_SETS), default="demos", help="default: %(default)s")
+    parser.add_argument("--out", help="an existing output folder (default: out/data/<set>)")
+    parser.add_argument("--caps", type=int, nargs="+", help="caps 1-4 (default: the set's)")
+    parser.add_argument("--trials", type=int, help="trials per cap (default: the set's)")
     parser.add_argument("--seed", type=int, default=DEMO_SEED, help="seed (default: %(default)s)")
-    add_update_committed(parser, "data/demos/")
+    parser.add_argument(
+        "--flicker",
+        type=float,
+        metavar="PER_S",
+        help="rest flicker, changes/s of a still channel (default: the set's)",
+    )
+    add_update_committed(parser, "data/<set>/")
     args = parser.parse_args(argv)
 
     def run() -> int:
-        args.out = args.out or str(regenerated_path(DEMOS_DIR, args.update_committed))
+        chosen = DEMO_SETS[args.set]
+        if args.caps is not None:
+            chosen = replace(chosen, caps=tuple(args.caps))
+        if args.trials is not None:
+            chosen = replace(chosen, trials=args.trials)
+        if args.flicker is not None:
+            chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=args.flicker))
+        if args.update_committed:
+            chosen.folder.mkdir(exist_ok=True)
+        args.out = args.out or str(regenerated_path(chosen.folder, args.update_committed))
         check_outputs({"--out": (args.out, "/")})
-        written = write_demos(args.out, caps=args.caps, trials=args.trials, seed=args.seed)
+        written = chosen.write(args.out, seed=args.seed)
         print(f"wrote {len(written)} files to {args.out}")
         return 0
 

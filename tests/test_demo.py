@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from gist_sim import demo
+from gist_sim import demo, validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS
 
@@ -26,13 +27,95 @@ def test_same_seed_same_bits_other_seed_other_trial():
     )
 
 
-def test_shipped_demos_regenerate_byte_for_byte(tmp_path: Path):
-    shipped = sorted(p.name for p in demo.DEMOS_DIR.iterdir())
-    assert len(shipped) == 40  # 4 caps x 5 trials x (csv, truth)
-    demo.write_demos(tmp_path)
+@pytest.mark.parametrize(("name", "n_files"), [("demos", 40), ("demos_flicker", 40), ("demos_variants", 24)])
+def test_committed_demo_sets_regenerate_byte_for_byte(tmp_path: Path, name: str, n_files: int):
+    """4 caps x 5 trials x (csv, truth); the variants: 3 variants x 4 trials of cap 3."""
+    folder = demo.DEMO_SETS[name].folder
+    shipped = sorted(p.name for p in folder.iterdir())
+    assert len(shipped) == n_files
+    demo.DEMO_SETS[name].write(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == shipped
-    for name in shipped:
-        assert (tmp_path / name).read_bytes() == (demo.DEMOS_DIR / name).read_bytes(), name
+    for file in shipped:
+        assert (tmp_path / file).read_bytes() == (folder / file).read_bytes(), file
+
+
+def test_shipped_truth_files_carry_no_flicker_fields():
+    text = (demo.DEMOS_DIR / "cap1_trial1.truth.json").read_text()
+    assert "flicker" not in text and "variant" not in text
+    assert demo.load_demo(demo.bundled_demo(1, 1)).truth.sensor_model == demo.DEFAULT_SENSOR
+
+
+def _still_hand(flicker_per_s: float, seconds: float = 100.0) -> np.ndarray:
+    """Raw frames of a hand that never moves, every other nuisance off: only flicker changes them."""
+    plan = demo.plan_trial(55.0, np.random.default_rng(0))
+    plan = replace(plan, primitives=(), duration_s=seconds)
+    quiet = demo.SensorModel(
+        noise_counts=0.0, wander_counts=0.0, tremor_deg=0.0, spike_deg=0.0, unnecessary_deg=0.0,
+        flicker_per_s=flicker_per_s,
+    )  # fmt: skip
+    return demo.sense(plan, quiet, np.random.default_rng(1))
+
+
+@pytest.mark.parametrize("rate", [0.2, demo.FLICKER_PER_S, 10.0])
+def test_flicker_rate_and_amplitude_on_a_still_hand(rate: float):
+    raw = _still_hand(rate)
+    steps = np.diff(raw, axis=0)
+    changes = np.count_nonzero(steps, axis=0)
+    seconds = (len(raw) - 1) / 100.0
+    # 22 channels x 100 s: the measured rate within 4 Poisson standard deviations
+    expected = rate * seconds * raw.shape[1]
+    assert abs(changes.sum() - expected) < 4 * np.sqrt(expected)
+    # every change is one toggle of exactly flicker_counts between two levels per channel
+    assert set(np.abs(steps[steps != 0]).tolist()) == {4.0}
+    assert all(len(np.unique(column)) <= 2 for column in raw.T)
+    signs = [np.sign(column[column != 0]) for column in steps.T]
+    assert all(np.all(s[1:] != s[:-1]) for s in signs)  # up, down, up...
+
+
+def test_flicker_off_leaves_the_stream_and_only_still_channels_flicker():
+    assert np.count_nonzero(np.diff(_still_hand(0.0), axis=0)) == 0
+    shipped = demo.load_demo(demo.bundled_demo(3, 2))
+    flickery = demo.load_demo(demo.DEMO_SETS["demos_flicker"].folder / "cap3_trial2.csv")
+    assert all(np.array_equal(shipped.truth.labels[f], flickery.truth.labels[f]) for f in FINGERS)
+    offset = flickery.recording.values - shipped.recording.values
+    assert set(np.unique(np.abs(offset)).tolist()) <= {0.0, 4.0} and np.any(offset)
+
+
+def test_flicker_brings_frame_differences_into_the_dbks_range():
+    """DB-KS grasp trials: 5.1-9.9% non-zero frame differences (62.5 Hz); the demonstrator
+    without flicker 4.9-6.6%, with FLICKER_PER_S 6.8-8.8% (all 20 trials, measured)."""
+    fractions = {}
+    for rate in (0.0, demo.FLICKER_PER_S):
+        model = demo.SensorModel(rate_hz=62.5, flicker_per_s=rate)
+        trials = [demo.generate_trial(cap, 1, sensor=model).recording.values for cap in (1, 4)]
+        fractions[rate] = np.mean([demo.sensor_statistics(v, 1.0).nonzero_fraction for v in trials])
+    assert fractions[demo.FLICKER_PER_S] - fractions[0.0] > 0.01
+    assert 0.051 <= fractions[demo.FLICKER_PER_S] <= 0.099
+
+
+def test_variant_truth_still_fingers_idle_and_tightening_mirrored():
+    folder = demo.DEMO_SETS["demos_variants"].folder
+    #: a mirrored motion closes where the original opens, on the opposite (v3, v4) quadrant
+    mirror = {7: 1, 5: 3, 2: 8, 1: 7}
+    for trial in range(1, 5):
+        held = demo.load_demo(folder / f"still_middle_ring_cap3_trial{trial}.csv").truth
+        start, end = held.phase_range("twist")
+        for finger in ("middle", "ring", "little"):
+            assert np.all(held.labels[finger][start:end] == demo.IDLE), (trial, finger)
+        assert held.twist_motions("thumb") == [7] and held.twist_motions("first") == [5]
+        lone = demo.load_demo(folder / f"still_first_cap3_trial{trial}.csv").truth
+        assert lone.twist_motions("first") == [] and lone.twist_motions("ring") == [1]
+        tight = demo.load_demo(folder / f"tighten_cap3_trial{trial}.csv").truth
+        assert tight.variant == "tighten"
+        for finger, motion in demo.TWIST_GIST.items():
+            assert tight.twist_motions(finger) == [mirror[motion]], (trial, finger)
+
+
+def test_unknown_variant_is_refused():
+    with pytest.raises(GistSimError, match="unknown twist variant"):
+        demo.generate_trial(3, 1, variant="wiggle")
+    with pytest.raises(validate.InputError, match="flicker_per_s"):
+        demo.SensorModel(flicker_per_s=100.0)
 
 
 def test_recording_is_raw_8bit_cyberglove_stream():
