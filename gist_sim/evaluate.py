@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -28,10 +29,11 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from gist_sim import demo, gist, glove
+from gist_sim import demo, gist, glove, robust_gist
 from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel, kinetic_motions
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically, write_text
+from gist_sim.glove import GloveRecording
 
 BOUNDARY_MARGIN = 10
 F1_OVERLAPS: tuple[float, ...] = (0.10, 0.25, 0.50)
@@ -141,6 +143,26 @@ def boundary_counts(predicted: np.ndarray, truth: np.ndarray, margin: int = BOUN
     return Counts(tp, len(pred) - tp, len(true) - tp)
 
 
+#: Kinds of wrong frames: motion where the truth is idle, idle where it moves, the wrong
+#: open/close direction, the right direction in the wrong (v3, v4) quadrant.
+ERROR_KINDS: tuple[str, ...] = ("false_motion", "missed_motion", "wrong_direction", "wrong_quadrant")
+
+
+def error_counts(predicted: np.ndarray, truth: np.ndarray) -> dict[str, int]:
+    """How many frames are wrong in each of the `ERROR_KINDS` (they partition the wrong frames)."""
+    predicted, truth = np.asarray(predicted), np.asarray(truth)
+    wrong = predicted != truth
+    moving, still = truth != IDLE, predicted == IDLE
+    same_direction = (predicted - 1) // 4 == (truth - 1) // 4
+    kinds = (
+        wrong & ~moving,
+        wrong & moving & still,
+        wrong & moving & ~still & ~same_direction,
+        wrong & moving & ~still & same_direction,
+    )
+    return {kind: int(np.sum(mask)) for kind, mask in zip(ERROR_KINDS, kinds, strict=True)}
+
+
 @dataclass
 class Scores:
     """Accumulated scores of one method on one finger (or all fingers)."""
@@ -152,8 +174,30 @@ class Scores:
     boundary: Counts = field(default_factory=Counts)
     n_segments: int = 0
     n_true_segments: int = 0
+    idle_correct: int = 0
+    idle_frames: int = 0
+    still_idle: list[float] = field(default_factory=list)
+    confidences: list[float] = field(default_factory=list)
+    errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERROR_KINDS, 0))
 
-    def add(self, predicted: np.ndarray, truth: np.ndarray) -> None:
+    def add(
+        self,
+        predicted: np.ndarray,
+        truth: np.ndarray,
+        twist: tuple[int, int] | None = None,
+        confidence: float | None = None,
+    ) -> None:
+        """Score one finger-trial; `twist` (its twist frames) scores a finger the truth holds
+        still through the twist, `confidence` is the method's own (NaN: never moves)."""
+        resting = truth == IDLE
+        self.idle_correct += int(np.sum(predicted[resting] == IDLE))
+        self.idle_frames += int(np.sum(resting))
+        if twist is not None and np.all(resting[twist[0] : twist[1]]):
+            self.still_idle.append(float(np.mean(predicted[twist[0] : twist[1]] == IDLE)))
+        if confidence is not None and np.isfinite(confidence):
+            self.confidences.append(float(confidence))
+        for kind, n in error_counts(predicted, truth).items():
+            self.errors[kind] += n
         self.correct += int(np.sum(predicted == truth))
         self.frames += len(truth)
         self.edits.append(edit_score(predicted, truth))
@@ -172,9 +216,19 @@ class Scores:
         self.boundary = self.boundary + other.boundary
         self.n_segments += other.n_segments
         self.n_true_segments += other.n_true_segments
+        self.idle_correct += other.idle_correct
+        self.idle_frames += other.idle_frames
+        self.still_idle += other.still_idle
+        self.confidences += other.confidences
+        for kind, n in other.errors.items():
+            self.errors[kind] += n
 
     def summary(self) -> dict[str, float]:
-        """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)."""
+        """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)
+        and per finger-trial; `rest_pause_idle`: % of the truth's idle frames labelled idle;
+        `still_finger_idle` (mean) and `_min` (worst finger-trial): % of the twist labelled idle
+        on fingers the truth holds still through it (NaN without any); `confidence`: the mean
+        of the method's per-finger confidences (NaN if it reports none)."""
         out = {
             "accuracy": 100.0 * self.correct / max(self.frames, 1),
             "edit": float(np.mean(self.edits)) if self.edits else 0.0,
@@ -184,6 +238,17 @@ class Scores:
         out["boundary_precision"] = 100.0 * self.boundary.precision
         out["boundary_recall"] = 100.0 * self.boundary.recall
         out["segments_per_truth_segment"] = self.n_segments / max(self.n_true_segments, 1)
+        trials = max(len(self.edits), 1)
+        out["segments_per_finger_trial"] = self.n_segments / trials
+        out["true_segments_per_finger_trial"] = self.n_true_segments / trials
+        out["rest_pause_idle"] = 100.0 * self.idle_correct / max(self.idle_frames, 1)
+        still = np.array(self.still_idle)
+        out["still_finger_idle"] = 100.0 * float(still.mean()) if still.size else float("nan")
+        out["still_finger_idle_min"] = 100.0 * float(still.min()) if still.size else float("nan")
+        out["still_finger_trials"] = float(still.size)
+        out["confidence"] = float(np.mean(self.confidences)) if self.confidences else float("nan")
+        for kind, n in self.errors.items():
+            out[f"error_{kind}"] = 100.0 * n / max(self.frames, 1)
         return out
 
 
@@ -195,12 +260,32 @@ FingerLabeller = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
+class Labelling:
+    """A method's frame labels per finger and, if it has them, its per-finger confidences."""
+
+    labels: dict[str, np.ndarray]
+    confidence: dict[str, float] | None = None
+
+
+RecordingLabeller = Callable[[GloveRecording], Labelling]
+
+
+@dataclass(frozen=True)
 class Method:
-    """A way to label every frame of one finger from its (N, 4) v1..v4 values."""
+    """A way to label every frame of a recording: `label` one finger's (N, 4) v1..v4 values at a
+    time (through the default channel map), or `recording` the whole recording at once."""
 
     name: str
-    label: FingerLabeller
+    label: FingerLabeller | None
     description: str
+    recording: RecordingLabeller | None = None
+
+    def run(self, recording: GloveRecording) -> Labelling:
+        if self.recording is not None:
+            return self.recording(recording)
+        if self.label is None:
+            raise GistSimError(f"method {self.name!r} has no labeller")
+        return Labelling({f: self.label(recording.finger_values(f, glove.CYBERGLOVE_MAP)) for f in FINGERS})
 
 
 def _frames_from_nodes(nodes: np.ndarray) -> np.ndarray:
@@ -268,8 +353,26 @@ BASELINES: tuple[Method, ...] = (
 )
 
 
-def default_methods(sigmas: Iterable[float] = SIGMAS) -> tuple[Method, ...]:
-    return tuple(gmrf(s) for s in sigmas) + BASELINES
+ROBUST = "robust"
+
+
+def robust_method(params: robust_gist.RobustParams | None = None) -> Method:
+    """The robust labeller on the whole recording (through its own channel map), with confidences.
+
+    The only call of `gist_sim.robust_gist` here: to be pointed at `gist.extract(preset="robust")`.
+    """
+
+    def run(recording: GloveRecording) -> Labelling:
+        result = robust_gist.robust_extract(recording, params or robust_gist.RobustParams())
+        confidence = {f: r.confidence for f, r in result.items()}
+        return Labelling({f: r.labels for f, r in result.items()}, confidence)
+
+    return Method(ROBUST, None, "gist_sim.robust_gist.robust_extract, default RobustParams", run)
+
+
+def default_methods(sigmas: Iterable[float] = SIGMAS, robust: bool = True) -> tuple[Method, ...]:
+    """GMRF at each sigma, the robust labeller (unless `robust` is False), the baselines."""
+    return tuple(gmrf(s) for s in sigmas) + ((robust_method(),) if robust else ()) + BASELINES
 
 
 # ---------------------------------------------------------------------------------------------
@@ -296,21 +399,35 @@ class MethodScores:
 
 
 def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.ndarray]:
-    recording = demonstration.recording
-    return {f: method.label(recording.finger_values(f, glove.CYBERGLOVE_MAP)) for f in FINGERS}
+    return method.run(demonstration.recording).labels
+
+
+def label_all(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+) -> dict[str, list[Labelling]]:
+    """Every method's labelling of every demonstration, in order."""
+    return {m.name: [m.run(d.recording) for d in demonstrations] for m in methods}
+
+
+def score_labellings(
+    demonstrations: Sequence[Demonstration], labellings: dict[str, list[Labelling]]
+) -> dict[str, MethodScores]:
+    """Each method's labellings (`label_all`) against the truth."""
+    out = {name: MethodScores() for name in labellings}
+    for name, results in labellings.items():
+        for d, result in zip(demonstrations, results, strict=True):
+            twist = d.truth.phase_range("twist")
+            for f in FINGERS:
+                confidence = None if result.confidence is None else result.confidence[f]
+                out[name].fingers[f].add(result.labels[f], d.truth.labels[f], twist, confidence)
+    return out
 
 
 def score_methods(
     demonstrations: Sequence[Demonstration], methods: Sequence[Method]
 ) -> dict[str, MethodScores]:
     """Every method on every demonstration against the truth."""
-    out = {m.name: MethodScores() for m in methods}
-    for d in demonstrations:
-        for m in methods:
-            labels = label_demo(d, m)
-            for f in FINGERS:
-                out[m.name].fingers[f].add(labels[f], d.truth.labels[f])
-    return out
+    return score_labellings(demonstrations, label_all(demonstrations, methods))
 
 
 def load_demos(directory: str | Path) -> list[Demonstration]:
@@ -331,18 +448,73 @@ def load_demos(directory: str | Path) -> list[Demonstration]:
 # Consensus (Fig. 5)
 
 
-def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[int, dict[str, list[int]]]:
-    """Per cap, the consensus motion sequence of each finger over its trials' twist phases."""
-    by_cap: dict[int, list[gist.ActionGist]] = {}
-    for d in demonstrations:
+def consensus_group(d: Demonstration) -> str:
+    """The trials that share one demonstrated gist: the cap ("3"), prefixed by a twist variant
+    other than the paper's ("tighten cap 3")."""
+    cap = str(int(d.truth.cap or 0))
+    return cap if d.truth.variant == demo.PAPER else f"{d.truth.variant} cap {cap}"
+
+
+def _twist_consensus_of(
+    demonstrations: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]]
+) -> dict[str, dict[str, list[int]]]:
+    """Per consensus group, each finger's consensus motion sequence over the trials' twist phases."""
+    groups: dict[str, list[gist.ActionGist]] = {}
+    for d, fingers in zip(demonstrations, labels, strict=True):
         start, end = d.truth.phase_range("twist")
-        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma).slice(start, end)
-        by_cap.setdefault(int(d.truth.cap or 0), []).append(g)
+        g = gist.ActionGist(
+            {f: gist.FingerGist(np.asarray(fingers[f])) for f in FINGERS}, gist.GistParams(), d.truth.rate_hz
+        )
+        groups.setdefault(consensus_group(d), []).append(g.slice(start, end))
     return {
-        cap: {f: list(c.fingers[f].motions) for f in FINGERS}
-        for cap, gists in sorted(by_cap.items())
+        group: {f: list(c.fingers[f].motions) for f in FINGERS}
+        for group, gists in sorted(groups.items())
         for c in [gist.consensus(gists)]
     }
+
+
+def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[str, dict[str, list[int]]]:
+    """Per consensus group (`consensus_group`), the GMRF consensus motion sequence of each finger
+    over its trials' twist phases."""
+    extracted = [
+        {
+            f: g.labels
+            for f, g in gist.extract(
+                d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma
+            ).fingers.items()
+        }
+        for d in demonstrations
+    ]
+    return _twist_consensus_of(demonstrations, extracted)
+
+
+def twist_fidelity(
+    demonstrations: Sequence[Demonstration], labellings: dict[str, list[Labelling]]
+) -> dict[str, dict]:
+    """Per method and consensus group: each finger's consensus twist motions (idle dropped)
+    against the demonstrated ones, the commonest `GroundTruth.twist_motions` of the group's
+    trials (empty for a still finger). The truth is not put through `gist.consensus`: trials
+    whose twist is [2, idle] and [idle, 2] align on idle there and can lose the 2."""
+    demonstrated: dict[str, dict[str, list[int]]] = {}
+    for group in {consensus_group(d) for d in demonstrations}:
+        truths = [d.truth for d in demonstrations if consensus_group(d) == group]
+        demonstrated[group] = {
+            f: list(Counter(tuple(t.twist_motions(f)) for t in truths).most_common(1)[0][0]) for f in FINGERS
+        }
+    out: dict[str, dict] = {}
+    for name, results in labellings.items():
+        found = _twist_consensus_of(demonstrations, [r.labels for r in results])
+        groups = {}
+        for group, truth in sorted(demonstrated.items()):
+            fingers = {
+                f: {"demonstrated": truth[f], "found": kinetic_motions(found[group][f])} for f in FINGERS
+            }
+            for row in fingers.values():
+                row["right"] = row["demonstrated"] == row["found"]
+            groups[group] = fingers
+        right = [row["right"] for fingers in groups.values() for row in fingers.values()]
+        out[name] = {"groups": groups, "right": int(sum(right)), "of": len(right)}
+    return out
 
 
 def consensus_summary(demonstrations: Sequence[Demonstration], sigmas: Iterable[float] = SIGMAS) -> dict:
@@ -378,9 +550,58 @@ def consensus_summary(demonstrations: Sequence[Demonstration], sigmas: Iterable[
 def resense(demonstrations: Sequence[Demonstration], sensor: SensorModel) -> list[Demonstration]:
     """The same trials (same intended motion and seeds) through another sensor model."""
     return [
-        demo.generate_trial(int(d.truth.cap), int(d.truth.trial), sensor=sensor, seed=int(d.truth.seed))
+        demo.generate_trial(
+            int(d.truth.cap),
+            int(d.truth.trial),
+            sensor=sensor,
+            seed=int(d.truth.seed),
+            variant=d.truth.variant,
+        )
         for d in demonstrations
     ]
+
+
+#: Rest-flicker rates (changes/s of a still channel) of `flicker_evaluation`: the DB-KS
+#: calibration session's quiet 0.2, half and all of the calibrated `demo.FLICKER_PER_S` (2.6,
+#: the annotated final rest), then 2x and 10x beyond anything measured.
+FLICKER_LEVELS: tuple[float, ...] = (0.0, 0.2, 1.3, 2.6, 5.2, 26.0)
+
+
+@dataclass
+class SetResult:
+    """Every method's scores and twist fidelity (`twist_fidelity`) on one set of demonstrations."""
+
+    n_trials: int
+    methods: dict[str, MethodScores]
+    twist: dict[str, dict]
+
+    def to_json(self) -> dict:
+        return {
+            "n_trials": self.n_trials,
+            "methods": {name: s.to_json() for name, s in self.methods.items()},
+            "twist_consensus": self.twist,
+        }
+
+
+def evaluate_set(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> SetResult:
+    """Label once, then score and check the twist consensus."""
+    labellings = label_all(demonstrations, methods)
+    return SetResult(
+        len(demonstrations),
+        score_labellings(demonstrations, labellings),
+        twist_fidelity(demonstrations, labellings),
+    )
+
+
+def flicker_evaluation(
+    demonstrations: Sequence[Demonstration], levels: Sequence[float], methods: Sequence[Method]
+) -> dict[str, SetResult]:
+    """The same trials re-sensed at each rest-flicker rate (other sensor settings kept)."""
+    base = demonstrations[0].truth.sensor_model
+    return {
+        f"{level:g}": evaluate_set(resense(demonstrations, replace(base, flicker_per_s=level)), methods)
+        for level in levels
+    }
 
 
 def sensor_sweep(
@@ -595,6 +816,8 @@ class Evaluation:
     real_data: dict | None = None
     sweeps: dict = field(default_factory=dict)
     ablation: dict | None = None
+    twist: dict = field(default_factory=dict)
+    flicker: dict[str, SetResult] = field(default_factory=dict)
 
     def targets(self) -> dict:
         """The issue's targets at the default sensor model, each with the measured value."""
@@ -630,6 +853,8 @@ class Evaluation:
             "real_data": self.real_data,
             "sweeps": self.sweeps,
             "ablation": self.ablation,
+            "twist_consensus": self.twist,
+            "flicker": {level: r.to_json() for level, r in self.flicker.items()},
         }
 
     def markdown(self) -> str:
@@ -650,6 +875,10 @@ class Evaluation:
             summary = s.summary()
             cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
             lines.append(f"| {f} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        lines += ["", *fidelity_table(self.methods, self.twist)]
+        for level, r in self.flicker.items():
+            lines += ["", f"Re-sensed with rest flicker {level}/s ({r.n_trials} trials):", ""]
+            lines += fidelity_table(r.methods, r.twist)
         lines += ["", "| target | measured | met |", "|---|---|---|"]
         for name, t in self.targets().items():
             value = f"{t['value']:.1f}" if "value" in t else ""
@@ -697,26 +926,56 @@ class Evaluation:
         return "\n".join(lines) + "\n"
 
 
+def fidelity_table(methods: dict[str, MethodScores], twist: dict[str, dict]) -> list[str]:
+    """Markdown rows: the scores the gist-fidelity targets name, per method."""
+    lines = [
+        "| method | acc % | edit | F1@25 | rest/pause idle % | still finger idle % (min) | "
+        "twist consensus right | segs per finger-trial (truth) | confidence |",
+        "|" + "---|" * 9,
+    ]
+    for name, scores in methods.items():
+        m = scores.overall().summary()
+        still = (
+            "n/a"
+            if m["still_finger_trials"] == 0
+            else f"{m['still_finger_idle']:.1f} ({m['still_finger_idle_min']:.1f})"
+        )
+        right = f"{twist[name]['right']}/{twist[name]['of']}" if name in twist else ""
+        confidence = "" if np.isnan(m["confidence"]) else f"{m['confidence']:.2f}"
+        scores = " | ".join(f"{m[k]:.1f}" for k in ("accuracy", "edit", "f1@25", "rest_pause_idle"))
+        segments = f"{m['segments_per_finger_trial']:.1f} ({m['true_segments_per_finger_trial']:.1f})"
+        lines.append(f"| {name} | {scores} | {still} | {right} | {segments} | {confidence} |")
+    return lines
+
+
 def evaluate(
     directory: str | Path,
     sigmas: Sequence[float] = SIGMAS,
     shared: Path | None = None,
     sweeps: bool = False,
     progress: bool = False,
+    *,
+    methods: Sequence[Method] | None = None,
+    flicker_levels: Sequence[float] = (),
 ) -> Evaluation:
     """Score the methods on the demonstrations in `directory`; optionally sweep the sensor model.
 
-    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data.
+    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data;
+    `methods` defaults to `default_methods(sigmas)` (GMRF, robust, baselines); each of
+    `flicker_levels` re-senses the trials with that rest flicker (`flicker_evaluation`).
     """
     demonstrations = load_demos(directory)
-    methods = default_methods(sigmas)
+    methods = default_methods(sigmas) if methods is None else tuple(methods)
+    own = evaluate_set(demonstrations, methods)
     result = Evaluation(
         directory=str(directory),
         n_trials=len(demonstrations),
-        methods=score_methods(demonstrations, methods),
+        methods=own.methods,
         consensus=consensus_summary(demonstrations, sigmas),
         calibration=calibration_comparison(shared, demonstrations),
         real_data=real_data_agreement(shared),
+        twist=own.twist,
+        flicker=flicker_evaluation(demonstrations, flicker_levels, methods) if flicker_levels else {},
     )
     if sweeps:
         result.sweeps = {

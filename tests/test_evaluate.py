@@ -97,7 +97,8 @@ def result() -> ev.Evaluation:
 def test_evaluation_covers_the_shipped_demos(result: ev.Evaluation):
     assert result.n_trials == 20
     names = list(result.methods)
-    assert names[:3] == ["GMRF sigma=5", "GMRF sigma=10", "GMRF sigma=20"] and len(names) == 6
+    assert names[:4] == ["GMRF sigma=5", "GMRF sigma=10", "GMRF sigma=20", "robust"] and len(names) == 7
+    assert "| robust |" in result.markdown() and "still finger idle" in result.markdown()
     table = result.markdown()
     assert "| GMRF sigma=5 |" in table and "PELT change points" in table
     summary = result.methods["GMRF sigma=5"].overall().summary()
@@ -175,3 +176,74 @@ def test_real_data_phase_agreement(shared: Path):
     manus = real["manus_fist_opening"]["agreement"]
     for finger in ("first", "middle", "ring"):
         assert manus[finger]["close"] > 0.8 and manus[finger]["open"] > 0.8
+
+
+# --- gist fidelity: flicker, still fingers, variants ------------------------------------------
+
+
+def test_error_kinds_partition_the_wrong_frames():
+    truth = np.array([9, 9, 5, 5, 5, 1, 1])
+    predicted = np.array([9, 5, 9, 1, 6, 1, 9])
+    counts = ev.error_counts(predicted, truth)
+    assert counts == {"false_motion": 1, "missed_motion": 2, "wrong_direction": 1, "wrong_quadrant": 1}
+    assert sum(counts.values()) == np.sum(predicted != truth)
+
+
+def test_still_finger_and_rest_idle_scores():
+    scores = ev.Scores()
+    truth = np.array([9] * 10 + [5] * 10)
+    predicted = np.array([9] * 8 + [5] * 12)
+    scores.add(predicted, truth, twist=(0, 10), confidence=0.5)  # still through frames 0-10
+    scores.add(truth, truth, twist=(10, 20), confidence=float("nan"))  # moves: not a still finger
+    summary = scores.summary()
+    assert summary["rest_pause_idle"] == pytest.approx(90.0)
+    assert summary["still_finger_idle"] == summary["still_finger_idle_min"] == pytest.approx(80.0)
+    assert summary["still_finger_trials"] == 1 and summary["confidence"] == pytest.approx(0.5)
+    assert summary["segments_per_finger_trial"] == pytest.approx(2.0)
+
+
+@pytest.fixture(scope="module")
+def flickery() -> dict[str, ev.SetResult]:
+    methods = [ev.gmrf(5.0), ev.robust_method()]
+    return {name: ev.evaluate_set(ev.load_demos(demo.DEMO_SETS[name].folder), methods)
+            for name in ("demos_flicker", "demos_variants")}  # fmt: skip
+
+
+def test_flicker_breaks_the_papers_idle_and_not_the_robust_ones(flickery: dict[str, ev.SetResult]):
+    """Measured (20 flickery trials / 12 variants): paper sigma 5 rest/pause idle 24 / 21 %, still
+    fingers 33 / 22 % (worst 0); robust 96 / 96 % and 100 % on every still finger-trial."""
+    for result in flickery.values():
+        paper = result.methods["GMRF sigma=5"].overall().summary()
+        robust = result.methods["robust"].overall().summary()
+        assert paper["rest_pause_idle"] < 35.0 and paper["still_finger_idle"] < 45.0
+        assert robust["rest_pause_idle"] > 93.0 and robust["still_finger_idle_min"] >= 99.0
+        assert robust["still_finger_trials"] >= 10 and 0.0 < robust["confidence"] < 1.0
+        assert np.isnan(paper["confidence"])
+        # the robust labeller's errors are missed motion, not motion on rest or the wrong direction
+        assert robust["error_missed_motion"] > 5 * robust["error_false_motion"]
+        assert robust["error_wrong_direction"] < 0.5
+
+
+def test_variant_consensus_keeps_still_fingers_idle_and_mirrors_the_tightening(
+    flickery: dict[str, ev.SetResult],
+):
+    groups = flickery["demos_variants"].twist["robust"]["groups"]
+    assert set(groups) == {"still_first cap 3", "still_middle_ring cap 3", "tighten cap 3"}
+    held = groups["still_middle_ring cap 3"]
+    assert all(row["right"] for row in held.values())
+    assert held["middle"]["found"] == held["ring"]["found"] == []
+    assert groups["still_first cap 3"]["first"] == {"demonstrated": [], "found": [], "right": True}
+    tight = groups["tighten cap 3"]
+    assert tight["thumb"]["found"] == [1] and tight["first"]["found"] == [3]
+    # the paper's extractor, on the same trials, finds motion in still fingers
+    paper = flickery["demos_variants"].twist["GMRF sigma=5"]
+    assert paper["right"] < flickery["demos_variants"].twist["robust"]["right"]
+
+
+def test_flicker_levels_resense_the_committed_set():
+    trials = [demo.load_demo(demo.DEMO_SETS["demos"].folder / "cap3_trial1.csv")]
+    levels = ev.flicker_evaluation(trials, [demo.FLICKER_PER_S], [ev.robust_method()])
+    again = ev.evaluate_set([demo.load_demo(demo.DEMO_SETS["demos_flicker"].folder / "cap3_trial1.csv")],
+                            [ev.robust_method()])  # fmt: skip
+    ours = levels[f"{demo.FLICKER_PER_S:g}"].methods["robust"].overall().summary()
+    assert ours == again.methods["robust"].overall().summary()
