@@ -1,11 +1,12 @@
 """Figures of the robust labelling (gist_sim.robust_gist) against the paper's extractor.
 
 Prints: the noise-floor calibration on still stretches of the real DB-KS and Manus
-recordings; frame accuracy / edit score on the shipped demonstrations and on the same with
-flicker added (a still channel toggling between two adjacent counts at the rate measured on
-DB-KS); the DB-KS annotated trial's final-rest idle fraction; the Manus fist-opening
-open/close run counts (against the strokes in the file); DB-KS calibration-session segment
-counts. `--grid` adds the idle-weight x switch-penalty sweep the defaults were chosen from.
+recordings; frame accuracy / edit score on the shipped demonstrations and on the same trials
+re-sensed with the demonstrator's rest flicker (`SensorModel.flicker_per_s`: a still channel
+toggling by one reported step, at the rate measured on DB-KS, and at 10x); the DB-KS
+annotated trial's final-rest idle fraction; the Manus fist-opening open/close run counts
+(against the strokes in the file); DB-KS calibration-session segment counts. `--grid` adds
+the idle-weight x switch-penalty sweep the defaults were chosen from.
 
     python scripts/robust_figures.py [--grid]
 """
@@ -22,13 +23,10 @@ import numpy as np
 from gist_sim import evaluate, gist, glove
 from gist_sim import robust_gist as rg
 from gist_sim.cli import ArgumentParser, run_cli
-from gist_sim.demo import Demonstration
-from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
-from gist_sim.paths import DATA_DIR, shared_dir
+from gist_sim.demo import DEMO_SETS, FLICKER_PER_S, Demonstration
+from gist_sim.glove import FINGERS
+from gist_sim.paths import shared_dir
 
-#: Per-channel changes per second on the DB-KS annotated trial's final rest (the highest measured).
-FLICKER_PER_S = 2.6
-FLICKER_SEED = 7
 DBKS_TRIAL = "dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
 DBKS_CALIBRATION = "dbks_hbrs_grasp2014/00_calib-rad-su01.txt"
 DBKS_FINAL_REST = (233, 282)  # annotation frames 234-282 (1-based)
@@ -48,46 +46,11 @@ def load_quietly(path: Path) -> glove.GloveRecording:
         return glove.load(path)
 
 
-def add_flicker(d: Demonstration, per_s: float, rng: np.random.Generator) -> Demonstration:
-    """The demonstration with every raw channel toggling to the next count and back while
-    every finger that uses it is still (truth idle): a two-state Markov chain per channel
-    switching `per_s` times a second on average."""
-    values = d.recording.values.copy()
-    n = values.shape[0]
-    users: dict[int, list[str]] = {}
-    for finger, mapping in CYBERGLOVE_MAP.items():
-        for channel in mapping:
-            users.setdefault(channel.index, []).append(finger)
-    p = per_s / d.recording.rate_hz
-    for channel, fingers in users.items():
-        still = np.all([d.truth.labels[f] == gist.IDLE for f in fingers], axis=0)
-        toggles = np.cumsum(rng.random(n) < p) % 2
-        values[:, channel] += toggles * still
-    return replace(d, recording=replace(d.recording, values=values))
-
-
-def robust_method(params: rg.RobustParams) -> evaluate.Method:
-    return evaluate.Method(
-        "robust", lambda values: rg.robust_finger_labels(values, params).labels, "gist_sim.robust_gist"
-    )
-
-
 def demo_scores(demos: list[Demonstration], methods: list[evaluate.Method]) -> dict[str, dict[str, float]]:
+    """Accuracy, edit score and % of the truth's idle frames labelled idle, per method."""
     scores = evaluate.score_methods(demos, methods)
-    out = {}
-    for name, s in scores.items():
-        summary = s.overall().summary()
-        rest = [
-            float(np.mean(labels[d.truth.labels[f] == gist.IDLE] == gist.IDLE))
-            for d in demos
-            for f, labels in evaluate.label_demo(d, next(m for m in methods if m.name == name)).items()
-        ]
-        out[name] = {
-            "accuracy": summary["accuracy"],
-            "edit": summary["edit"],
-            "rest_idle": 100 * np.mean(rest),
-        }
-    return out
+    keys = ("accuracy", "edit", "rest_pause_idle")
+    return {name: {k: s.overall().summary()[k] for k in keys} for name, s in scores.items()}
 
 
 def direction_runs(labels: np.ndarray) -> int:
@@ -120,10 +83,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     params = rg.RobustParams()
     paper = evaluate.gmrf(5.0)
-    demos = evaluate.load_demos(DATA_DIR / "demos")
-    rng = np.random.default_rng(FLICKER_SEED)
-    flickery = [add_flicker(d, FLICKER_PER_S, rng) for d in demos]
-    heavy = [add_flicker(d, 10 * FLICKER_PER_S, rng) for d in demos]
+    demos = evaluate.load_demos(DEMO_SETS["demos"].folder)
+    sensor = demos[0].truth.sensor_model
+    flickery, heavy = (
+        evaluate.resense(demos, replace(sensor, flicker_per_s=rate))
+        for rate in (FLICKER_PER_S, 10 * FLICKER_PER_S)
+    )
     print(f"robust defaults: {params}")
     conditions = (
         ("shipped demos", demos),
@@ -131,15 +96,15 @@ def main(argv: list[str] | None = None) -> int:
         (f"demos + flicker {10 * FLICKER_PER_S:g}/s", heavy),
     )
     for label, trials in conditions:
-        for name, row in demo_scores(trials, [paper, robust_method(params)]).items():
+        for name, row in demo_scores(trials, [paper, evaluate.robust_method(params)]).items():
             print(
                 f"{label:28s} {name:16s} accuracy {row['accuracy']:5.1f}%  edit {row['edit']:5.1f}  "
-                f"rest frames idle {row['rest_idle']:5.1f}%"
+                f"rest frames idle {row['rest_pause_idle']:5.1f}%"
             )
     if args.grid:
         for weight, penalty in product((0.05, 0.1, 0.2), (1.0, 2.0, 4.0, 8.0)):
             p = params._replace(idle_weight=weight, switch_penalty=penalty)
-            rows = [demo_scores(t, [robust_method(p)])["robust"] for t in (demos, flickery)]
+            rows = [demo_scores(t, [evaluate.robust_method(p)])["robust"] for t in (demos, flickery)]
             cells = "  ".join(f"acc {r['accuracy']:5.1f} edit {r['edit']:5.1f}" for r in rows)
             print(f"grid idle_weight {weight:4.2f} penalty {penalty:4.1f}: clean {cells} (flicker second)")
     shared = shared_dir()
