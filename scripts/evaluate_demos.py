@@ -1,7 +1,9 @@
-"""Full evaluation of the shipped demonstrations: table, JSON, sweep plots and the Fig. 5 picture.
+"""Full evaluation of the demonstrations: table, JSON, sweep plots and the Fig. 5 picture.
 
-Runs the sensor-model sweeps (a few minutes on one core); `gist-sim evaluate DIR` is the quick
-version without them.
+Scores every method on the shipped demonstrations with the sensor-model sweeps and the
+rest-flicker levels (`evaluate.FLICKER_LEVELS`; level 2.6 re-senses data/demos_flicker byte
+for byte), and on the twist variants (data/demos_variants) at the same levels: eval_results.*
+and eval_variants.* (a few minutes on one core); `gist-sim evaluate DIR` is the quick version.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from pathlib import Path
 
 from gist_sim import evaluate
 from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
-from gist_sim.demo import DEMOS_DIR
+from gist_sim.demo import DEMO_SETS, DEMOS_DIR
 from gist_sim.files import check_outputs, folder_files, write_text
 from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
 
@@ -18,7 +20,12 @@ from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__)
     parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
-    parser.add_argument("--out", help="folder for the PNGs (default: out/docs)")
+    parser.add_argument(
+        "--variants",
+        default=str(DEMO_SETS["demos_variants"].folder),
+        help="twist variants (default: %(default)s), scored into eval_variants.* in --out",
+    )
+    parser.add_argument("--out", help="folder for the PNGs and eval_variants.* (default: out/docs)")
     parser.add_argument("--json", help="JSON output (default: out/docs/eval_results.json)")
     parser.add_argument("--markdown", help="table output (default: out/docs/eval_results.md)")
     add_update_committed(parser, "docs/ figures and tables")
@@ -29,18 +36,34 @@ def main(argv: list[str] | None = None) -> int:
         args.out = args.out or str(docs)
         args.json = args.json or str(docs / "eval_results.json")
         args.markdown = args.markdown or str(docs / "eval_results.md")
-        check_outputs(
-            {"--out": (args.out, "/"), "--json": (args.json, ".json"), "--markdown": (args.markdown, ".md")},
-            folder_files(args.demos),
+        variants_json, variants_markdown = (
+            str(Path(args.out) / f"eval_variants.{s}") for s in ("json", "md")
         )
-        result = evaluate.evaluate(args.demos, shared=shared_dir(), sweeps=True, progress=True)
+        check_outputs(
+            {
+                "--out": (args.out, "/"),
+                "--json": (args.json, ".json"),
+                "--markdown": (args.markdown, ".md"),
+                "--out (eval_variants.json)": (variants_json, ".json"),
+                "--out (eval_variants.md)": (variants_markdown, ".md"),
+            },
+            folder_files(args.demos) + folder_files(args.variants),
+        )
+        levels = evaluate.FLICKER_LEVELS
+        result = evaluate.evaluate(
+            args.demos, shared=shared_dir(), sweeps=True, progress=True, flicker_levels=levels
+        )
         evaluate.save_json(result, args.json)
         write_text(args.markdown, result.markdown())
+        variants = evaluate.evaluate(args.variants, flicker_levels=levels)
+        evaluate.save_json(variants, variants_json)
+        write_text(variants_markdown, variants.markdown())
         for path in evaluate.plot_sweeps(result, args.out):
             print(f"wrote {path}")
         figure = evaluate.plot_fig5(evaluate.load_demos(args.demos), Path(args.out) / "demos_fig5.png")
         print(f"wrote {figure}")
         print(result.markdown())
+        print(variants.markdown())
         return 0
 
     return run_cli(run)

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli_safety import script
 
 from gist_sim import demo, validate
 from gist_sim.errors import GistSimError
@@ -279,3 +280,35 @@ def test_missing_files_give_one_line_errors(tmp_path: Path):
         demo.load_demo(lonely)
     with pytest.raises(GistSimError, match="no phase"):
         demo.generate_trial(1, 1).truth.phase_range("wiggle")
+
+
+def test_rest_flicker_calibration_on_the_real_dbks_glove(shared: Path):
+    """The module docstring's figures: on the annotated trial's final rest (frames 233-282) a
+    mapped channel changes at most 2.6 times/s (`FLICKER_PER_S`), each change one reported
+    step of 4-5 lattice steps."""
+    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
+    angles = np.loadtxt(folder / "r_01_11_ex03-rad-004-grasp-su04.txt")[:, 7:]
+    rest = angles[233:282]
+    seconds = (len(rest) - 1) / 62.5
+    rates, steps = [], []
+    for column, whole in zip(rest.T, angles.T, strict=True):
+        q = demo.channel_quantum(whole)
+        d = np.diff(column)
+        if q is None or q < 0.01:  # estimated DIP slots and the finer derived abductions
+            continue
+        rates.append(np.count_nonzero(d) / seconds)
+        steps += np.round(np.abs(d[d != 0]) / q).tolist()
+    assert max(rates) == pytest.approx(demo.FLICKER_PER_S, abs=0.05)
+    assert set(steps) <= {4.0, 5.0} and len(steps) >= 5
+
+
+def test_make_demos_writes_a_named_set_or_overrides_its_flicker(tmp_path: Path):
+    """`--set demos_flicker` and `--set demos --flicker 2.6` write the committed flickery trial."""
+    make_demos = script("make_demos")
+    folder = demo.DEMO_SETS["demos_flicker"].folder
+    for k, options in enumerate((["--set", "demos_flicker"], ["--set", "demos", "--flicker", "2.6"])):
+        out = tmp_path / str(k)
+        out.mkdir()
+        assert make_demos.main([*options, "--caps", "2", "--trials", "1", "--out", str(out)]) == 0
+        for name in ("cap2_trial1.csv", "cap2_trial1.truth.json"):
+            assert (out / name).read_bytes() == (folder / name).read_bytes()
