@@ -825,7 +825,7 @@ class Evaluation:
         baselines = {
             name: s.overall().summary()["edit"]
             for name, s in self.methods.items()
-            if not name.startswith("GMRF")
+            if not name.startswith("GMRF") and name != ROBUST
         }
         return {
             "gmrf5_accuracy_ge_90": {"value": main["accuracy"], "met": main["accuracy"] >= 90.0},
@@ -839,7 +839,36 @@ class Evaluation:
             "consensus_recovers_paper_gist_every_cap": {
                 "met": all(all(v["recovers_paper_gist"].values()) for v in self.consensus["sigmas"].values())
             },
+            **self.robust_targets(),
         }
+
+    def robust_targets(self) -> dict:
+        """The gist-fidelity targets of the robust labeller on the trials re-sensed with the
+        calibrated flicker (`demo.FLICKER_PER_S`); none unless that level was evaluated."""
+        flickery = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
+        if flickery is None or ROBUST not in flickery.methods:
+            return {}
+        r = flickery.methods[ROBUST].overall().summary()
+        twist = flickery.twist[ROBUST]
+        rows = {
+            "accuracy_ge_90": (r["accuracy"], r["accuracy"] >= 90.0),
+            "edit_ge_85": (r["edit"], r["edit"] >= 85.0),
+            "f1@25_ge_90": (r["f1@25"], r["f1@25"] >= 90.0),
+            "rest_pause_idle_ge_95": (r["rest_pause_idle"], r["rest_pause_idle"] >= 95.0),
+            "still_finger_idle_ge_99_every_trial": (
+                r["still_finger_idle_min"],
+                r["still_finger_idle_min"] >= 99.0,
+            ),
+            "twist_consensus_right_pct": (
+                100.0 * twist["right"] / twist["of"],
+                twist["right"] == twist["of"],
+            ),
+            "segments_le_1.5x_truth": (
+                r["segments_per_truth_segment"],
+                r["segments_per_truth_segment"] <= 1.5,
+            ),
+        }
+        return {f"robust_flicker_{name}": {"value": v, "met": bool(met)} for name, (v, met) in rows.items()}
 
     def to_json(self) -> dict:
         return {
@@ -889,7 +918,8 @@ class Evaluation:
         for sigma, entry in self.consensus["sigmas"].items():
             for cap, sequences in entry["caps"].items():
                 cells = [" ".join(map(str, kinetic_motions(sequences[f]))) or "idle" for f in TWIST_GIST]
-                lines.append(f"| sigma={sigma} cap {cap} | " + " | ".join(cells) + " |")
+                group = f"cap {cap}" if cap.isdigit() else cap
+                lines.append(f"| sigma={sigma} {group} | " + " | ".join(cells) + " |")
         if self.calibration is not None:
             lines += ["", "| sensor statistics | non-zero differences | steps 1-3 | 4 | 5 | >= 6 |"]
             lines.append("|---|---|---|---|---|---|")

@@ -247,3 +247,20 @@ def test_flicker_levels_resense_the_committed_set():
                             [ev.robust_method()])  # fmt: skip
     ours = levels[f"{demo.FLICKER_PER_S:g}"].methods["robust"].overall().summary()
     assert ours == again.methods["robust"].overall().summary()
+
+
+def test_evaluate_options_add_flicker_levels_and_the_robust_targets(tmp_path: Path):
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    for suffix in (".csv", ".truth.json"):
+        name = f"cap3_trial1{suffix}"  # the little finger is held still through its twist
+        (folder / name).write_bytes((demo.DEMOS_DIR / name).read_bytes())
+    result = ev.evaluate(
+        folder, methods=[ev.gmrf(5.0), ev.robust_method()], flicker_levels=[demo.FLICKER_PER_S]
+    )
+    assert list(result.methods) == ["GMRF sigma=5", "robust"] and list(result.flicker) == ["2.6"]
+    targets = result.targets()
+    assert targets["robust_flicker_still_finger_idle_ge_99_every_trial"]["met"]
+    assert targets["robust_flicker_rest_pause_idle_ge_95"]["value"] > 90.0
+    assert "Re-sensed with rest flicker 2.6/s (1 trials)" in result.markdown()
+    assert json.loads(json.dumps(result.to_json()))["flicker"]["2.6"]["n_trials"] == 1
