@@ -8,8 +8,18 @@ true/false positives and misses summed over trials before F1 is formed; and boun
 precision/recall, a predicted label change counting when it lies within `BOUNDARY_MARGIN`
 frames of a not yet matched true one. Idle (9) is a class like any other.
 
+Gist fidelity (`Scores.summary`, `twist_fidelity`): the share of the truth's idle frames
+(rests and pauses) labelled idle; on fingers the truth holds still through the twist (the
+little finger when it does not drift, the variants' still fingers), the share of the twist
+labelled idle, mean and worst finger-trial; the kinds of wrong frames (`ERROR_KINDS`);
+segments per finger-trial against the truth's; the method's mean per-finger confidence; and
+per group of trials with one demonstrated gist (`consensus_group`) each finger's consensus
+twist motions against the demonstrated ones. `flicker_evaluation` re-senses the trials at
+several rest-flicker rates (`demo.SensorModel.flicker_per_s`).
+
 Methods, all on a finger's (N, 4) v1..v4 values through the default channel map:
-the paper's GMRF extractor (`gist.extract_finger`) at sigma 5, 10, 20; the per-node sign
+the paper's GMRF extractor (`gist.extract_finger`) at sigma 5, 10, 20; the robust labeller
+(`robust_method`: `gist_sim.robust_gist.robust_extract` on the whole recording); the per-node sign
 classification without smoothing; a moving average of the differences (2 x 5 + 1 frames,
 the GMRF's sigma-5 scale) before the same classification; and change-point segmentation
 (ruptures PELT, l2 cost on the moving-averaged, standardised differences, BIC-style penalty
@@ -370,9 +380,9 @@ def robust_method(params: robust_gist.RobustParams | None = None) -> Method:
     return Method(ROBUST, None, "gist_sim.robust_gist.robust_extract, default RobustParams", run)
 
 
-def default_methods(sigmas: Iterable[float] = SIGMAS, robust: bool = True) -> tuple[Method, ...]:
-    """GMRF at each sigma, the robust labeller (unless `robust` is False), the baselines."""
-    return tuple(gmrf(s) for s in sigmas) + ((robust_method(),) if robust else ()) + BASELINES
+def default_methods(sigmas: Iterable[float] = SIGMAS) -> tuple[Method, ...]:
+    """GMRF at each sigma, the robust labeller, the baselines."""
+    return (*(gmrf(s) for s in sigmas), robust_method(), *BASELINES)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -476,15 +486,10 @@ def _twist_consensus_of(
 def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[str, dict[str, list[int]]]:
     """Per consensus group (`consensus_group`), the GMRF consensus motion sequence of each finger
     over its trials' twist phases."""
-    extracted = [
-        {
-            f: g.labels
-            for f, g in gist.extract(
-                d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma
-            ).fingers.items()
-        }
-        for d in demonstrations
-    ]
+    extracted = []
+    for d in demonstrations:
+        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma)
+        extracted.append({f: finger.labels for f, finger in g.fingers.items()})
     return _twist_consensus_of(demonstrations, extracted)
 
 
