@@ -274,7 +274,7 @@ def _add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("--json", type=Path, metavar="OUT", help="write every figure as JSON")
     p.add_argument(
-        "--preset", choices=tuple(PRESETS), default="paper", help="also score this preset (default: paper)"
+        "--preset", choices=tuple(PRESETS), help="score only this preset's extractor (default: both)"
     )
     p.add_argument(
         "--plots",

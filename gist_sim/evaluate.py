@@ -8,8 +8,18 @@ true/false positives and misses summed over trials before F1 is formed; and boun
 precision/recall, a predicted label change counting when it lies within `BOUNDARY_MARGIN`
 frames of a not yet matched true one. Idle (9) is a class like any other.
 
+Gist fidelity (`Scores.summary`, `twist_fidelity`): the share of the truth's idle frames
+(rests and pauses) labelled idle; on fingers the truth holds still through the twist (the
+little finger when it does not drift, the variants' still fingers), the share of the twist
+labelled idle, mean and worst finger-trial; the kinds of wrong frames (`ERROR_KINDS`);
+segments per finger-trial against the truth's; the method's mean per-finger confidence; and
+per group of trials with one demonstrated gist (`consensus_group`) each finger's consensus
+twist motions against the demonstrated ones. `flicker_evaluation` re-senses the trials at
+several rest-flicker rates (`demo.SensorModel.flicker_per_s`).
+
 Methods, all on a finger's (N, 4) v1..v4 values through the default channel map:
-the paper's GMRF extractor (`gist.extract_finger`) at sigma 5, 10, 20; the per-node sign
+the paper's GMRF extractor (`gist.extract_finger`) at sigma 5, 10, 20; the robust labeller
+(`robust_method`: `gist.extract(preset='robust')` on the whole recording); the per-node sign
 classification without smoothing; a moving average of the differences (2 x 5 + 1 frames,
 the GMRF's sigma-5 scale) before the same classification; and change-point segmentation
 (ruptures PELT, l2 cost on the moving-averaged, standardised differences, BIC-style penalty
@@ -21,6 +31,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -29,9 +40,10 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from gist_sim import demo, gist, glove
-from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel
+from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, SensorModel, kinetic_motions
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically, write_text
+from gist_sim.glove import GloveRecording
 
 BOUNDARY_MARGIN = 10
 F1_OVERLAPS: tuple[float, ...] = (0.10, 0.25, 0.50)
@@ -141,6 +153,26 @@ def boundary_counts(predicted: np.ndarray, truth: np.ndarray, margin: int = BOUN
     return Counts(tp, len(pred) - tp, len(true) - tp)
 
 
+#: Kinds of wrong frames: motion where the truth is idle, idle where it moves, the wrong
+#: open/close direction, the right direction in the wrong (v3, v4) quadrant.
+ERROR_KINDS: tuple[str, ...] = ("false_motion", "missed_motion", "wrong_direction", "wrong_quadrant")
+
+
+def error_counts(predicted: np.ndarray, truth: np.ndarray) -> dict[str, int]:
+    """How many frames are wrong in each of the `ERROR_KINDS` (they partition the wrong frames)."""
+    predicted, truth = np.asarray(predicted), np.asarray(truth)
+    wrong = predicted != truth
+    moving, still = truth != IDLE, predicted == IDLE
+    same_direction = (predicted - 1) // 4 == (truth - 1) // 4
+    kinds = (
+        wrong & ~moving,
+        wrong & moving & still,
+        wrong & moving & ~still & ~same_direction,
+        wrong & moving & ~still & same_direction,
+    )
+    return {kind: int(np.sum(mask)) for kind, mask in zip(ERROR_KINDS, kinds, strict=True)}
+
+
 @dataclass
 class Scores:
     """Accumulated scores of one method on one finger (or all fingers)."""
@@ -152,8 +184,30 @@ class Scores:
     boundary: Counts = field(default_factory=Counts)
     n_segments: int = 0
     n_true_segments: int = 0
+    idle_correct: int = 0
+    idle_frames: int = 0
+    still_idle: list[float] = field(default_factory=list)
+    confidences: list[float] = field(default_factory=list)
+    errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERROR_KINDS, 0))
 
-    def add(self, predicted: np.ndarray, truth: np.ndarray) -> None:
+    def add(
+        self,
+        predicted: np.ndarray,
+        truth: np.ndarray,
+        twist: tuple[int, int] | None = None,
+        confidence: float | None = None,
+    ) -> None:
+        """Score one finger-trial; `twist` (its twist frames) scores a finger the truth holds
+        still through the twist, `confidence` is the method's own (NaN: never moves)."""
+        resting = truth == IDLE
+        self.idle_correct += int(np.sum(predicted[resting] == IDLE))
+        self.idle_frames += int(np.sum(resting))
+        if twist is not None and np.all(resting[twist[0] : twist[1]]):
+            self.still_idle.append(float(np.mean(predicted[twist[0] : twist[1]] == IDLE)))
+        if confidence is not None and np.isfinite(confidence):
+            self.confidences.append(float(confidence))
+        for kind, n in error_counts(predicted, truth).items():
+            self.errors[kind] += n
         self.correct += int(np.sum(predicted == truth))
         self.frames += len(truth)
         self.edits.append(edit_score(predicted, truth))
@@ -172,9 +226,19 @@ class Scores:
         self.boundary = self.boundary + other.boundary
         self.n_segments += other.n_segments
         self.n_true_segments += other.n_true_segments
+        self.idle_correct += other.idle_correct
+        self.idle_frames += other.idle_frames
+        self.still_idle += other.still_idle
+        self.confidences += other.confidences
+        for kind, n in other.errors.items():
+            self.errors[kind] += n
 
     def summary(self) -> dict[str, float]:
-        """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)."""
+        """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)
+        and per finger-trial; `rest_pause_idle`: % of the truth's idle frames labelled idle;
+        `still_finger_idle` (mean) and `_min` (worst finger-trial): % of the twist labelled idle
+        on fingers the truth holds still through it (NaN without any); `confidence`: the mean
+        of the method's per-finger confidences (NaN if it reports none)."""
         out = {
             "accuracy": 100.0 * self.correct / max(self.frames, 1),
             "edit": float(np.mean(self.edits)) if self.edits else 0.0,
@@ -184,6 +248,17 @@ class Scores:
         out["boundary_precision"] = 100.0 * self.boundary.precision
         out["boundary_recall"] = 100.0 * self.boundary.recall
         out["segments_per_truth_segment"] = self.n_segments / max(self.n_true_segments, 1)
+        trials = max(len(self.edits), 1)
+        out["segments_per_finger_trial"] = self.n_segments / trials
+        out["true_segments_per_finger_trial"] = self.n_true_segments / trials
+        out["rest_pause_idle"] = 100.0 * self.idle_correct / max(self.idle_frames, 1)
+        still = np.array(self.still_idle)
+        out["still_finger_idle"] = 100.0 * float(still.mean()) if still.size else float("nan")
+        out["still_finger_idle_min"] = 100.0 * float(still.min()) if still.size else float("nan")
+        out["still_finger_trials"] = float(still.size)
+        out["confidence"] = float(np.mean(self.confidences)) if self.confidences else float("nan")
+        for kind, n in self.errors.items():
+            out[f"error_{kind}"] = 100.0 * n / max(self.frames, 1)
         return out
 
 
@@ -195,12 +270,32 @@ FingerLabeller = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
+class Labelling:
+    """A method's frame labels per finger and, if it has them, its per-finger confidences."""
+
+    labels: dict[str, np.ndarray]
+    confidence: dict[str, float] | None = None
+
+
+RecordingLabeller = Callable[[GloveRecording], Labelling]
+
+
+@dataclass(frozen=True)
 class Method:
-    """A way to label every frame of one finger from its (N, 4) v1..v4 values."""
+    """A way to label every frame of a recording: `label` one finger's (N, 4) v1..v4 values at a
+    time (through the default channel map), or `recording` the whole recording at once."""
 
     name: str
-    label: FingerLabeller
+    label: FingerLabeller | None
     description: str
+    recording: RecordingLabeller | None = None
+
+    def run(self, recording: GloveRecording) -> Labelling:
+        if self.recording is not None:
+            return self.recording(recording)
+        if self.label is None:
+            raise GistSimError(f"method {self.name!r} has no labeller")
+        return Labelling({f: self.label(recording.finger_values(f, glove.CYBERGLOVE_MAP)) for f in FINGERS})
 
 
 def _frames_from_nodes(nodes: np.ndarray) -> np.ndarray:
@@ -268,16 +363,29 @@ BASELINES: tuple[Method, ...] = (
 )
 
 
-def preset_method(preset: str) -> Method:
-    """A `gist_sim.gist` preset's per-finger labelling at its defaults (InputError if unknown)."""
-    gist.preset_params(preset)
-    return Method(
-        f"{preset} preset", lambda values: gist.label_finger(values, preset), f"preset {preset!r}, defaults"
-    )
+ROBUST = "robust"
 
 
-def default_methods(sigmas: Iterable[float] = SIGMAS) -> tuple[Method, ...]:
-    return tuple(gmrf(s) for s in sigmas) + BASELINES
+def robust_method(**overrides: object) -> Method:
+    """The robust preset on the whole recording (through its own channel map), with confidences."""
+
+    def run(recording: GloveRecording) -> Labelling:
+        result = gist.extract(recording, "robust", **overrides)
+        confidence = {f: finger.confidence for f, finger in result.fingers.items()}
+        return Labelling({f: finger.labels for f, finger in result.fingers.items()}, confidence)
+
+    settings = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "defaults"
+    return Method(ROBUST, None, f"gist_sim.gist.extract(preset='robust'), {settings}", run)
+
+
+def default_methods(sigmas: Iterable[float] = SIGMAS, preset: str | None = None) -> tuple[Method, ...]:
+    """The paper preset (GMRF at each sigma), the robust preset, the baselines; `preset` keeps
+    only that preset's rows (the baselines always stay)."""
+    if preset not in (None, *gist.PRESETS):
+        raise GistSimError(f"unknown preset {preset!r}; use one of {', '.join(gist.PRESETS)}")
+    paper = tuple(gmrf(s) for s in sigmas) if preset in (None, "paper") else ()
+    robust = (robust_method(),) if preset in (None, "robust") else ()
+    return (*paper, *robust, *BASELINES)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -304,21 +412,35 @@ class MethodScores:
 
 
 def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.ndarray]:
-    recording = demonstration.recording
-    return {f: method.label(recording.finger_values(f, glove.CYBERGLOVE_MAP)) for f in FINGERS}
+    return method.run(demonstration.recording).labels
+
+
+def label_all(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+) -> dict[str, list[Labelling]]:
+    """Every method's labelling of every demonstration, in order."""
+    return {m.name: [m.run(d.recording) for d in demonstrations] for m in methods}
+
+
+def score_labellings(
+    demonstrations: Sequence[Demonstration], labellings: dict[str, list[Labelling]]
+) -> dict[str, MethodScores]:
+    """Each method's labellings (`label_all`) against the truth."""
+    out = {name: MethodScores() for name in labellings}
+    for name, results in labellings.items():
+        for d, result in zip(demonstrations, results, strict=True):
+            twist = d.truth.phase_range("twist")
+            for f in FINGERS:
+                confidence = None if result.confidence is None else result.confidence[f]
+                out[name].fingers[f].add(result.labels[f], d.truth.labels[f], twist, confidence)
+    return out
 
 
 def score_methods(
     demonstrations: Sequence[Demonstration], methods: Sequence[Method]
 ) -> dict[str, MethodScores]:
     """Every method on every demonstration against the truth."""
-    out = {m.name: MethodScores() for m in methods}
-    for d in demonstrations:
-        for m in methods:
-            labels = label_demo(d, m)
-            for f in FINGERS:
-                out[m.name].fingers[f].add(labels[f], d.truth.labels[f])
-    return out
+    return score_labellings(demonstrations, label_all(demonstrations, methods))
 
 
 def load_demos(directory: str | Path) -> list[Demonstration]:
@@ -339,26 +461,67 @@ def load_demos(directory: str | Path) -> list[Demonstration]:
 # Consensus (Fig. 5)
 
 
-def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[int, dict[str, list[int]]]:
-    """Per cap, the consensus motion sequence of each finger over its trials' twist phases."""
-    by_cap: dict[int, list[gist.ActionGist]] = {}
-    for d in demonstrations:
+def consensus_group(d: Demonstration) -> str:
+    """The trials that share one demonstrated gist: the cap ("3"), prefixed by a twist variant
+    other than the paper's ("tighten cap 3")."""
+    cap = str(int(d.truth.cap or 0))
+    return cap if d.truth.variant == demo.PAPER else f"{d.truth.variant} cap {cap}"
+
+
+def _twist_consensus_of(
+    demonstrations: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]]
+) -> dict[str, dict[str, list[int]]]:
+    """Per consensus group, each finger's consensus motion sequence over the trials' twist phases."""
+    groups: dict[str, list[gist.ActionGist]] = {}
+    for d, fingers in zip(demonstrations, labels, strict=True):
         start, end = d.truth.phase_range("twist")
-        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma).slice(start, end)
-        by_cap.setdefault(int(d.truth.cap or 0), []).append(g)
+        g = gist.ActionGist(
+            {f: gist.FingerGist(np.asarray(fingers[f])) for f in FINGERS}, gist.GistParams(), d.truth.rate_hz
+        )
+        groups.setdefault(consensus_group(d), []).append(g.slice(start, end))
     return {
-        cap: {f: list(c.fingers[f].motions) for f in FINGERS}
-        for cap, gists in sorted(by_cap.items())
+        group: {f: list(c.fingers[f].motions) for f in FINGERS}
+        for group, gists in sorted(groups.items())
         for c in [gist.consensus(gists)]
     }
 
 
-def kinetic_motions(sequence: Sequence[int]) -> list[int]:
-    """The motion sequence without idle, equal neighbours merged."""
-    out: list[int] = []
-    for m in sequence:
-        if m != IDLE and (not out or out[-1] != m):
-            out.append(m)
+def twist_consensus(demonstrations: Sequence[Demonstration], sigma: float) -> dict[str, dict[str, list[int]]]:
+    """Per consensus group (`consensus_group`), the GMRF consensus motion sequence of each finger
+    over its trials' twist phases."""
+    extracted = []
+    for d in demonstrations:
+        g = gist.extract(d.recording, channel_map=glove.CYBERGLOVE_MAP, sigma=sigma)
+        extracted.append({f: finger.labels for f, finger in g.fingers.items()})
+    return _twist_consensus_of(demonstrations, extracted)
+
+
+def twist_fidelity(
+    demonstrations: Sequence[Demonstration], labellings: dict[str, list[Labelling]]
+) -> dict[str, dict]:
+    """Per method and consensus group: each finger's consensus twist motions (idle dropped)
+    against the demonstrated ones, the commonest `GroundTruth.twist_motions` of the group's
+    trials (empty for a still finger). The truth is not put through `gist.consensus`: trials
+    whose twist is [2, idle] and [idle, 2] align on idle there and can lose the 2."""
+    demonstrated: dict[str, dict[str, list[int]]] = {}
+    for group in {consensus_group(d) for d in demonstrations}:
+        truths = [d.truth for d in demonstrations if consensus_group(d) == group]
+        demonstrated[group] = {
+            f: list(Counter(tuple(t.twist_motions(f)) for t in truths).most_common(1)[0][0]) for f in FINGERS
+        }
+    out: dict[str, dict] = {}
+    for name, results in labellings.items():
+        found = _twist_consensus_of(demonstrations, [r.labels for r in results])
+        groups = {}
+        for group, truth in sorted(demonstrated.items()):
+            fingers = {
+                f: {"demonstrated": truth[f], "found": kinetic_motions(found[group][f])} for f in FINGERS
+            }
+            for row in fingers.values():
+                row["right"] = row["demonstrated"] == row["found"]
+            groups[group] = fingers
+        right = [row["right"] for fingers in groups.values() for row in fingers.values()]
+        out[name] = {"groups": groups, "right": int(sum(right)), "of": len(right)}
     return out
 
 
@@ -395,9 +558,58 @@ def consensus_summary(demonstrations: Sequence[Demonstration], sigmas: Iterable[
 def resense(demonstrations: Sequence[Demonstration], sensor: SensorModel) -> list[Demonstration]:
     """The same trials (same intended motion and seeds) through another sensor model."""
     return [
-        demo.generate_trial(int(d.truth.cap), int(d.truth.trial), sensor=sensor, seed=int(d.truth.seed))
+        demo.generate_trial(
+            int(d.truth.cap),
+            int(d.truth.trial),
+            sensor=sensor,
+            seed=int(d.truth.seed),
+            variant=d.truth.variant,
+        )
         for d in demonstrations
     ]
+
+
+#: Rest-flicker rates (changes/s of a still channel) of `flicker_evaluation`: the DB-KS
+#: calibration session's quiet 0.2, half and all of the calibrated `demo.FLICKER_PER_S` (2.6,
+#: the annotated final rest), then 2x and 10x beyond anything measured.
+FLICKER_LEVELS: tuple[float, ...] = (0.0, 0.2, 1.3, 2.6, 5.2, 26.0)
+
+
+@dataclass
+class SetResult:
+    """Every method's scores and twist fidelity (`twist_fidelity`) on one set of demonstrations."""
+
+    n_trials: int
+    methods: dict[str, MethodScores]
+    twist: dict[str, dict]
+
+    def to_json(self) -> dict:
+        return {
+            "n_trials": self.n_trials,
+            "methods": {name: s.to_json() for name, s in self.methods.items()},
+            "twist_consensus": self.twist,
+        }
+
+
+def evaluate_set(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> SetResult:
+    """Label once, then score and check the twist consensus."""
+    labellings = label_all(demonstrations, methods)
+    return SetResult(
+        len(demonstrations),
+        score_labellings(demonstrations, labellings),
+        twist_fidelity(demonstrations, labellings),
+    )
+
+
+def flicker_evaluation(
+    demonstrations: Sequence[Demonstration], levels: Sequence[float], methods: Sequence[Method]
+) -> dict[str, SetResult]:
+    """The same trials re-sensed at each rest-flicker rate (other sensor settings kept)."""
+    base = demonstrations[0].truth.sensor_model
+    return {
+        f"{level:g}": evaluate_set(resense(demonstrations, replace(base, flicker_per_s=level)), methods)
+        for level in levels
+    }
 
 
 def sensor_sweep(
@@ -612,9 +824,14 @@ class Evaluation:
     real_data: dict | None = None
     sweeps: dict = field(default_factory=dict)
     ablation: dict | None = None
+    twist: dict = field(default_factory=dict)
+    flicker: dict[str, SetResult] = field(default_factory=dict)
 
     def targets(self) -> dict:
-        """The issue's targets at the default sensor model, each with the measured value."""
+        """The issue's targets at the default sensor model, each with the measured value (the
+        paper preset's only when its GMRF sigma-5 row was scored)."""
+        if gmrf(5.0).name not in self.methods:
+            return self.robust_targets()
         main = self.methods[gmrf(5.0).name].overall().summary()
         baselines = {
             name: s.overall().summary()["edit"]
@@ -633,7 +850,36 @@ class Evaluation:
             "consensus_recovers_paper_gist_every_cap": {
                 "met": all(all(v["recovers_paper_gist"].values()) for v in self.consensus["sigmas"].values())
             },
+            **self.robust_targets(),
         }
+
+    def robust_targets(self) -> dict:
+        """The gist-fidelity targets of the robust labeller on the trials re-sensed with the
+        calibrated flicker (`demo.FLICKER_PER_S`); none unless that level was evaluated."""
+        flickery = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
+        if flickery is None or ROBUST not in flickery.methods:
+            return {}
+        r = flickery.methods[ROBUST].overall().summary()
+        twist = flickery.twist[ROBUST]
+        rows = {
+            "accuracy_ge_90": (r["accuracy"], r["accuracy"] >= 90.0),
+            "edit_ge_85": (r["edit"], r["edit"] >= 85.0),
+            "f1@25_ge_90": (r["f1@25"], r["f1@25"] >= 90.0),
+            "rest_pause_idle_ge_95": (r["rest_pause_idle"], r["rest_pause_idle"] >= 95.0),
+            "still_finger_idle_ge_99_every_trial": (
+                r["still_finger_idle_min"],
+                r["still_finger_idle_min"] >= 99.0,
+            ),
+            "twist_consensus_right_pct": (
+                100.0 * twist["right"] / twist["of"],
+                twist["right"] == twist["of"],
+            ),
+            "segments_le_1.5x_truth": (
+                r["segments_per_truth_segment"],
+                r["segments_per_truth_segment"] <= 1.5,
+            ),
+        }
+        return {f"robust_flicker_{name}": {"value": v, "met": bool(met)} for name, (v, met) in rows.items()}
 
     def to_json(self) -> dict:
         return {
@@ -647,10 +893,13 @@ class Evaluation:
             "real_data": self.real_data,
             "sweeps": self.sweeps,
             "ablation": self.ablation,
+            "twist_consensus": self.twist,
+            "flicker": {level: r.to_json() for level, r in self.flicker.items()},
         }
 
     def markdown(self) -> str:
-        """The results table (overall, then per finger for GMRF sigma 5) and the targets."""
+        """The results table (overall, then per finger for GMRF sigma 5, or the robust preset
+        when the paper's was not scored) and the targets."""
         keys = ["accuracy", "edit", "f1@10", "f1@25", "f1@50", "boundary_precision", "boundary_recall"]
         head = "| method | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |"
         lines = [head, "|" + "---|" * 9]
@@ -658,15 +907,20 @@ class Evaluation:
             summary = s.overall().summary()
             cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
             lines.append(f"| {name} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        main = gmrf(5.0).name if gmrf(5.0).name in self.methods else ROBUST
         lines += [
             "",
-            "| finger (GMRF sigma=5) | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |",
+            f"| finger ({main}) | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |",
         ]
         lines.append("|" + "---|" * 9)
-        for f, s in self.methods[gmrf(5.0).name].fingers.items():
+        for f, s in self.methods[main].fingers.items():
             summary = s.summary()
             cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
             lines.append(f"| {f} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        lines += ["", *fidelity_table(self.methods, self.twist)]
+        for level, r in self.flicker.items():
+            lines += ["", f"Re-sensed with rest flicker {level}/s ({r.n_trials} trials):", ""]
+            lines += fidelity_table(r.methods, r.twist)
         lines += ["", "| target | measured | met |", "|---|---|---|"]
         for name, t in self.targets().items():
             value = f"{t['value']:.1f}" if "value" in t else ""
@@ -677,7 +931,8 @@ class Evaluation:
         for sigma, entry in self.consensus["sigmas"].items():
             for cap, sequences in entry["caps"].items():
                 cells = [" ".join(map(str, kinetic_motions(sequences[f]))) or "idle" for f in TWIST_GIST]
-                lines.append(f"| sigma={sigma} cap {cap} | " + " | ".join(cells) + " |")
+                group = f"cap {cap}" if cap.isdigit() else cap
+                lines.append(f"| sigma={sigma} {group} | " + " | ".join(cells) + " |")
         if self.calibration is not None:
             lines += ["", "| sensor statistics | non-zero differences | steps 1-3 | 4 | 5 | >= 6 |"]
             lines.append("|---|---|---|---|---|---|")
@@ -714,29 +969,58 @@ class Evaluation:
         return "\n".join(lines) + "\n"
 
 
+def fidelity_table(methods: dict[str, MethodScores], twist: dict[str, dict]) -> list[str]:
+    """Markdown rows: the scores the gist-fidelity targets name, per method."""
+    lines = [
+        "| method | acc % | edit | F1@25 | rest/pause idle % | still finger idle % (min) | "
+        "twist consensus right | segs per finger-trial (truth) | confidence |",
+        "|" + "---|" * 9,
+    ]
+    for name, scores in methods.items():
+        m = scores.overall().summary()
+        still = (
+            "n/a"
+            if m["still_finger_trials"] == 0
+            else f"{m['still_finger_idle']:.1f} ({m['still_finger_idle_min']:.1f})"
+        )
+        right = f"{twist[name]['right']}/{twist[name]['of']}" if name in twist else ""
+        confidence = "" if np.isnan(m["confidence"]) else f"{m['confidence']:.2f}"
+        scores = " | ".join(f"{m[k]:.1f}" for k in ("accuracy", "edit", "f1@25", "rest_pause_idle"))
+        segments = f"{m['segments_per_finger_trial']:.1f} ({m['true_segments_per_finger_trial']:.1f})"
+        lines.append(f"| {name} | {scores} | {still} | {right} | {segments} | {confidence} |")
+    return lines
+
+
 def evaluate(
     directory: str | Path,
     sigmas: Sequence[float] = SIGMAS,
     shared: Path | None = None,
     sweeps: bool = False,
     progress: bool = False,
-    preset: str = "paper",
+    *,
+    preset: str | None = None,
+    methods: Sequence[Method] | None = None,
+    flicker_levels: Sequence[float] = (),
 ) -> Evaluation:
     """Score the methods on the demonstrations in `directory`; optionally sweep the sensor model.
 
     `shared` (the ../shared folder, or None) adds the calibration comparison and the real data;
-    a `preset` other than "paper" (whose rows are the GMRF ones) adds its row (`preset_method`).
+    `methods` defaults to `default_methods(sigmas, preset)` (GMRF for the paper preset, the robust
+    preset, the baselines; `preset` keeps one of the two); each of `flicker_levels` re-senses the
+    trials with that rest flicker (`flicker_evaluation`).
     """
-    extra = () if preset == "paper" else (preset_method(preset),)
     demonstrations = load_demos(directory)
-    methods = default_methods(sigmas) + extra
+    methods = default_methods(sigmas, preset) if methods is None else tuple(methods)
+    own = evaluate_set(demonstrations, methods)
     result = Evaluation(
         directory=str(directory),
         n_trials=len(demonstrations),
-        methods=score_methods(demonstrations, methods),
+        methods=own.methods,
         consensus=consensus_summary(demonstrations, sigmas),
         calibration=calibration_comparison(shared, demonstrations),
         real_data=real_data_agreement(shared),
+        twist=own.twist,
+        flicker=flicker_evaluation(demonstrations, flicker_levels, methods) if flicker_levels else {},
     )
     if sweeps:
         result.sweeps = {

@@ -169,10 +169,14 @@ def test_evaluate_cli_scores_the_preset(tmp_path: Path, capsys, monkeypatch: pyt
         (folder / f"cap3_trial1{suffix}").write_bytes((demo.DEMOS_DIR / f"cap3_trial1{suffix}").read_bytes())
     out = tmp_path / "eval.json"
     assert cli.main(["evaluate", str(folder), "--preset", "robust", "--json", str(out)]) == 0
-    assert "| robust preset |" in capsys.readouterr().out
+    assert "| robust |" in capsys.readouterr().out
     data = json.loads(out.read_text())
-    assert data["methods"]["robust preset"]["overall"]["accuracy"] > 0
-    assert "robust preset" not in data["targets"]["gmrf5_beats_every_baseline_on_edit"]["baselines"]
+    assert data["methods"]["robust"]["overall"]["accuracy"] > 0
+    assert not any(name.startswith("GMRF") for name in data["methods"])  # the paper preset's rows
+    assert cli.main(["evaluate", str(folder), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert {"GMRF sigma=5", "robust"} <= set(data["methods"])
+    assert "robust" not in data["targets"]["gmrf5_beats_every_baseline_on_edit"]["baselines"]
 
 
 def test_replay_executes_the_preset_gist(tmp_path: Path) -> None:
