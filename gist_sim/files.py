@@ -27,7 +27,10 @@ from gist_sim.errors import GistSimError
 
 #: What every temporary file's name contains, between the target's name and the writer's pid.
 TEMP_MARK = ".gist-sim-tmp-"
-_TEMP_NAME = re.compile(r"^\.(?P<target>.+)" + re.escape(TEMP_MARK) + r"(?P<pid>\d+)-")
+#: `tempfile.mkstemp`'s random part: what a temporary of ours has between the pid and the suffix.
+_TEMP_NAME = re.compile(
+    r"^\.(?P<target>.+)" + re.escape(TEMP_MARK) + r"(?P<pid>\d{1,10})-[a-z0-9_]{8}(?P<suffix>.*)$"
+)
 
 
 class Terminated(BaseException):
@@ -60,7 +63,7 @@ def temporary_name(path: Path) -> str:
 def _process_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError):  # gone, or beyond any pid
         return False
     except PermissionError:  # exists, owned by someone else
         return True
@@ -77,7 +80,12 @@ def remove_stale_temporaries(path: str | Path) -> list[Path]:
         return []
     for candidate in candidates:
         match = _TEMP_NAME.match(candidate.name)
-        if match is None or match["target"] != path.name or _process_alive(int(match["pid"])):
+        if (
+            match is None
+            or match["target"] != path.name
+            or match["suffix"] != path.suffix
+            or _process_alive(int(match["pid"]))
+        ):
             continue
         with contextlib.suppress(OSError):
             candidate.unlink()
@@ -90,20 +98,19 @@ def write_atomically(
 ) -> Path:
     """Let `write` fill a temporary file beside `path`, then rename it into place.
 
-    The file gets the permissions a plain `open()` would give it (0666 less the umask), and
-    an OSError becomes a one-line `error_type` naming the path. Stale temporaries of `path`
-    from killed runs are removed first.
+    A new file gets the permissions a plain `open()` would give it (0666 less the umask), a
+    replaced one keeps its own, and an OSError becomes a one-line `error_type` naming the path.
+    Stale temporaries of `path` from killed runs are removed first.
     """
     path = Path(path)
     remove_stale_temporaries(path)
     temporary: str | None = None
     try:
+        mode = _mode_of_new_file(path)
         fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=temporary_name(path), suffix=path.suffix)
         os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
         write(Path(temporary))
-        os.chmod(temporary, 0o666 & ~umask)
+        os.chmod(temporary, mode)
         os.replace(temporary, path)
     except OSError as error:
         raise error_type(f"cannot write {path}: {error.strerror or error}") from None
@@ -111,6 +118,16 @@ def write_atomically(
         if temporary is not None and os.path.lexists(temporary):
             os.unlink(temporary)
     return path
+
+
+def _mode_of_new_file(path: Path) -> int:
+    """The permission bits `path` should have: its own if it exists, else 0666 less the umask."""
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -167,8 +184,12 @@ def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: 
         raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
     if not path.parent.is_dir():
         raise GistSimError(f"{name}{path}: folder {path.parent} does not exist; create it first")
-    _probe_writable(f"{name}{path}", path)
     _refuse_input(f"{name}{path}", path, inputs)
+    if path.is_symlink():
+        raise GistSimError(
+            f"{name}{path} is a symbolic link: give the path of the file itself (it would be replaced)"
+        )
+    _probe_writable(f"{name}{path}", path)
 
 
 def _check_folder(option: str, path: Path) -> None:

@@ -118,13 +118,18 @@ def _dead_pid() -> int:
 
 def test_stale_temporaries_of_gone_writers_are_removed_and_live_ones_kept(tmp_path: Path) -> None:
     target = tmp_path / "v.mp4"
-    stale = tmp_path / f".v.mp4{TEMP_MARK}{_dead_pid()}-abc.mp4"
-    live = tmp_path / f"{temporary_name(target)}def.mp4"
-    other = tmp_path / f".w.mp4{TEMP_MARK}{_dead_pid()}-abc.mp4"  # another output's
-    for p in (stale, live, other):
+    dead = _dead_pid()
+    stale = tmp_path / f".v.mp4{TEMP_MARK}{dead}-abc_1234.mp4"
+    live = tmp_path / f"{temporary_name(target)}def_5678.mp4"
+    other = tmp_path / f".w.mp4{TEMP_MARK}{dead}-abc_1234.mp4"  # another output's
+    notes = tmp_path / f".v.mp4{TEMP_MARK}{dead}-mynotes.txt"  # a user's file that looks alike
+    huge = tmp_path / f".v.mp4{TEMP_MARK}{10**25}-abc_1234.mp4"  # no such pid can exist
+    for p in (stale, live, other, notes, huge):
         p.write_bytes(b"partial")
     assert remove_stale_temporaries(target) == [stale]
-    assert not stale.exists() and live.exists() and other.exists()
+    assert not stale.exists() and live.exists() and other.exists() and notes.exists() and huge.exists()
+    write_atomically(target, lambda p: p.write_bytes(b"video"))  # nothing stands in the way
+    assert target.read_bytes() == b"video"
 
 
 WRITER = textwrap.dedent(
@@ -222,14 +227,29 @@ def test_a_failed_write_keeps_the_old_file(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["record.json"]
 
 
-def test_a_good_write_replaces_the_file_with_umask_permissions(tmp_path: Path) -> None:
+def test_a_new_file_gets_umask_permissions_and_a_replaced_one_keeps_its_own(tmp_path: Path) -> None:
     path = tmp_path / "record.json"
-    path.write_text("the old record\n")
     umask = os.umask(0o027)
     try:
-        assert write_atomically(path, lambda p: p.write_text("the new record\n")) == path
+        assert write_atomically(path, lambda p: p.write_text("the old record\n")) == path
+        assert path.stat().st_mode & 0o777 == 0o640  # 0666 less the umask, not mkstemp's 0600
+        path.chmod(0o600)
+        write_atomically(path, lambda p: p.write_text("the new record\n"))
     finally:
         os.umask(umask)
     assert path.read_text() == "the new record\n"
-    assert path.stat().st_mode & 0o777 == 0o640  # 0666 less the umask, not mkstemp's 0600
+    assert path.stat().st_mode & 0o777 == 0o600
     assert sorted(p.name for p in tmp_path.iterdir()) == ["record.json"]
+
+
+def test_a_symlinked_output_is_refused_unless_it_points_to_an_input(tmp_path: Path) -> None:
+    target = tmp_path / "other.json"
+    target.write_text("keep\n")
+    (tmp_path / "link.json").symlink_to(target)
+    (tmp_path / "dangling.json").symlink_to(tmp_path / "missing" / "x.json")
+    for name in ("link.json", "dangling.json"):
+        with pytest.raises(GistSimError, match=f"{name} is a symbolic link: give the path"):
+            check_outputs({"-o": (tmp_path / name, ".json")})
+    with pytest.raises(GistSimError, match="would destroy the input"):
+        check_outputs({"-o": (tmp_path / "link.json", ".json")}, [target])
+    assert target.read_text() == "keep\n"
