@@ -901,6 +901,16 @@ def save_refined(record: dict, path: str | Path) -> Path:
 
 
 @dataclass(frozen=True)
+class GistSource:
+    """Which gist a refined record executes: the demonstration (None: the cap's bundled trial),
+    its window (None: the annotated twist) and the extractor preset."""
+
+    demo: Path | None = None
+    frames: tuple[int, int] | None = None
+    preset: str = "paper"  # records from before presets were refined on the paper's gist
+
+
+@dataclass(frozen=True)
 class RefinedPolicy:
     """What a refined file says to execute: the magnitudes and the pre-grasp they were refined with."""
 
@@ -908,16 +918,13 @@ class RefinedPolicy:
     grasp: GraspParams
     record: dict
     timing: PolicyTiming = DEFAULT_TIMING
+    gist_source: GistSource = GistSource()
 
 
 def recorded_trial(record: dict) -> Trial:
     """The demonstration window a refined record was refined on (its gist is what it executes)."""
-    source = record.get("gist_source") or {}
-    demo = source.get("demo")
-    path = None if demo is None else (REPO_ROOT / demo if not Path(demo).is_absolute() else Path(demo))
-    frames = tuple(source["frames"]) if source.get("window") == "frames" else None
-    preset = source.get("preset", "paper")  # records before presets were refined on the paper's gist
-    return load_trial(int(record["cap"]), path, frames, preset)  # type: ignore[arg-type]
+    source = refined_policy(record).gist_source
+    return load_trial(int(record["cap"]), source.demo, source.frames, source.preset)
 
 
 def load_refined(path: str | Path) -> RefinedPolicy:
@@ -938,16 +945,27 @@ def refined_policy(record: object, where: str = "refined record") -> RefinedPoli
     magnitudes = StepMagnitudes.from_dict(record["magnitudes"], f"{where}: magnitudes")
     grasp = validate.from_fields(GraspParams, record.get("grasp", {}), f"{where}: grasp", ignore_unknown=True)
     timing = validate.from_fields(PolicyTiming, record.get("timing", {}), f"{where}: timing")
+    return RefinedPolicy(magnitudes, grasp, record, timing, _gist_source(record, where))
+
+
+def _gist_source(record: dict, where: str) -> GistSource:
+    """The record's `gist_source`, checked: a "frames" window needs 0 <= START < END."""
     source = validate.mapping(record.get("gist_source") or {}, f"{where}: gist_source")
-    validate.text(source.get("demo"), f"{where}: gist_source.demo", optional=True)
-    if "frames" in source:
-        validate.sequence(source["frames"], f"{where}: gist_source.frames", 2)
-        validate.each(validate.whole, source["frames"], f"{where}: gist_source.frames", 0, MAX_FRAMES)
-    if "window" in source:
-        validate.choice(source["window"], f"{where}: gist_source.window", ("twist", "frames"))
-    if "preset" in source:
-        validate.choice(source["preset"], f"{where}: gist_source.preset", tuple(PRESETS))
-    return RefinedPolicy(magnitudes, grasp, record, timing)
+    demo = validate.text(source.get("demo"), f"{where}: gist_source.demo", optional=True)
+    window = source.get("window", "twist")
+    validate.choice(window, f"{where}: gist_source.window", ("twist", "frames"))
+    frames = None
+    if window == "frames" or "frames" in source:
+        validate.sequence(source.get("frames"), f"{where}: gist_source.frames", 2)
+        label = f"{where}: gist_source.frames"
+        start, end = validate.each(validate.whole, source["frames"], label, 0, MAX_FRAMES)
+        if not start < end:
+            raise GistSimError(f"{label} must be [START, END] with START < END, got [{start}, {end}]")
+        frames = (start, end) if window == "frames" else None
+    preset = source.get("preset", "paper")
+    validate.choice(preset, f"{where}: gist_source.preset", tuple(PRESETS))
+    path = None if demo is None else (REPO_ROOT / demo if not Path(demo).is_absolute() else Path(demo))
+    return GistSource(path, frames, preset)
 
 
 # ---------------------------------------------------------------------------------------------

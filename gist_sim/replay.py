@@ -29,7 +29,7 @@ from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
 from gist_sim.grasp import GraspParams
-from gist_sim.paths import DATA_DIR, REPO_ROOT
+from gist_sim.paths import DATA_DIR
 from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.sim import RolloutResult, rollout
 
@@ -56,6 +56,8 @@ class MagnitudeChoice:
     grasp: GraspParams | None = None  # the pre-grasp a refined record was refined with
     timing: PolicyTiming | None = None  # and its timing
     demo: Path | None = None  # and the demonstration whose gist it executes
+    frames: tuple[int, int] | None = None  # its window, when not the annotated twist
+    preset: str | None = None  # and the extractor preset of that gist
 
 
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
@@ -68,11 +70,11 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
     from gist_sim.refine import refined_policy  # refine builds on this module: import it late
 
     refined = refined_policy(record, str(path))
-    demo = (record.get("gist_source") or {}).get("demo")
-    demo_path = None if demo is None else REPO_ROOT / demo
+    trial = refined.gist_source
     return MagnitudeChoice(
-        refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing, demo=demo_path
-    )
+        refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing,
+        demo=trial.demo, frames=trial.frames, preset=trial.preset,
+    )  # fmt: skip
 
 
 def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
@@ -260,7 +262,7 @@ def replay(
     timing: PolicyTiming | None = None,
     progress: bool = True,
     notify: Callable[[str], None] | None = None,
-    preset: str = "paper",
+    preset: str | None = None,
 ) -> ReplayResult:
     """Extract, (optionally refine), simulate, and write the video and JSON if asked.
 
@@ -285,8 +287,9 @@ def replay(
     else:
         choice = choose_magnitudes(cap, magnitudes)
     timing = timing or choice.timing or DEFAULT_TIMING
-    if demo is None and frames is None:
-        demo = choice.demo  # a refined record replays the gist it was refined on
+    if demo is None and frames is None:  # a refined record replays the gist it was refined on
+        demo, frames = choice.demo, choice.frames
+    preset = preset or choice.preset or "paper"
     played = demo_path(cap, demo)
     read = [played, demos.truth_path(played), hand_xml, refined_path(cap),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip

@@ -64,6 +64,20 @@ def test_a_refined_record_with_bad_timing_is_refused(tmp_path: Path) -> None:
         replay.replay(cap=3, magnitudes=path, **QUIET)
 
 
+def test_a_refined_record_replays_its_own_window_and_preset(tmp_path: Path) -> None:
+    record = json.loads(replay.refined_path(3).read_text())
+    record["gist_source"].update(window="frames", frames=[300, 380], preset="robust")
+    path = tmp_path / "cap3.json"
+    path.write_text(json.dumps(record))
+    result = replay.replay(cap=3, magnitudes=path, **QUIET)
+    assert result.trial.frames == (300, 380) and result.trial.window == "frames"
+    assert result.trial.gist.preset == "robust"
+    record["gist_source"]["frames"] = [414, 314]
+    path.write_text(json.dumps(record))
+    with pytest.raises(GistSimError, match=r"gist_source\.frames must be \[START, END\] with START < END"):
+        replay.replay(cap=3, magnitudes=path, **QUIET)
+
+
 def test_without_a_refined_record_the_defaults_run_with_a_notice(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
