@@ -59,7 +59,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
     )
     p.add_argument(
-        "--preset", choices=tuple(PRESETS), default="paper", help="gist extractor (default: paper)"
+        "--preset", choices=tuple(PRESETS), help="gist extractor (default: the refined record's, else paper)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars or notices")
     return p.parse_args(argv)
