@@ -353,3 +353,19 @@ def test_from_segments_rejects_gaps_and_bad_motions() -> None:
         FingerGist.from_segments([(10, 0, 2)])
     with pytest.raises(ValueError, match="n_frames is 5"):
         FingerGist.from_segments([(9, 0, 2)], n_frames=5)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda fingers: fingers.pop("ring"), r"fingers: missing key 'ring'"),
+        (lambda fingers: fingers.update(sixth=fingers["ring"]), r"fingers: unknown finger 'sixth'"),
+    ],
+)
+def test_a_gist_file_has_exactly_the_five_fingers(tmp_path, change, message) -> None:
+    doc = extract(random_recording()).to_dict()
+    change(doc["fingers"])
+    path = tmp_path / "g.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(GistSimError, match=message):
+        ActionGist.load(path)

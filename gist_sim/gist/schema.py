@@ -24,7 +24,7 @@ from gist_sim import validate
 from gist_sim.files import write_atomically
 from gist_sim.gist.paper import IDLE
 from gist_sim.gist.params import PRESETS, Params, check_preset
-from gist_sim.glove import MAX_FRAMES, RATE_RANGE_HZ
+from gist_sim.glove import FINGERS, MAX_FRAMES, RATE_RANGE_HZ
 from gist_sim.validate import InputError
 
 #: Version of the JSON schema written by `ActionGist.save` (1: no preset, always the paper's).
@@ -285,10 +285,11 @@ class ActionGist:
         rate_hz = validate.number(doc["rate_hz"], "rate_hz", *RATE_RANGE_HZ, unit="Hz")
         kind, check = PRESETS[preset]
         params = validate.from_fields(kind, doc["params"], "params", check=check)
-        fingers = {
-            name: FingerGist.from_dict(finger, n_frames, name)
-            for name, finger in validate.mapping(doc["fingers"], "fingers").items()
-        }
+        named = validate.mapping(doc["fingers"], "fingers", FINGERS)
+        unknown = sorted(set(named) - set(FINGERS))
+        if unknown:
+            raise InputError(f"fingers: unknown finger {unknown[0]!r:.40}; a gist has {', '.join(FINGERS)}")
+        fingers = {name: FingerGist.from_dict(named[name], n_frames, name) for name in FINGERS}
         consensus = None if doc.get("consensus") is None else _consensus_info(doc["consensus"], "consensus")
         source = validate.text(doc.get("source"), "source", optional=True)
         return cls(fingers, params, rate_hz, source, consensus, preset)
