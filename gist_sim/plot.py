@@ -30,6 +30,8 @@ MOTION_NAMES: dict[int, str] = {
 }  # fmt: skip
 #: Segments narrower than this fraction of the axis get no number (it would not fit).
 MIN_LABEL_FRACTION = 0.012
+#: Panels in one picture at most (each is 2.4 inches tall; more would make an unreadable PNG).
+MAX_PANELS = 20
 
 
 def _default_title(gist: ActionGist, k: int) -> str:
@@ -43,10 +45,13 @@ def _draw_gist(ax: plt.Axes, gist: ActionGist, title: str, width: int) -> None:
     names = list(gist.fingers)
     for row, name in enumerate(names):
         y = len(names) - 1 - row
+        spans: dict[int, list[tuple[int, int]]] = {}  # one bar collection per motion: fast for any count
         for motion, start, end in gist.fingers[name].segments:
-            ax.broken_barh([(start, end - start)], (y - 0.4, 0.8), color=MOTION_COLOURS[motion])
+            spans.setdefault(motion, []).append((start, end - start))
             if end - start >= MIN_LABEL_FRACTION * width:
                 ax.text((start + end) / 2, y, str(motion), ha="center", va="center", fontsize=8)
+        for motion, bars in spans.items():
+            ax.broken_barh(bars, (y - 0.4, 0.8), color=MOTION_COLOURS[motion])
     labels = names
     if gist.consensus is not None:
         labels = [f"{n} ({gist.consensus.fingers[n].agreement:.0%})" for n in names]
@@ -54,7 +59,7 @@ def _draw_gist(ax: plt.Axes, gist: ActionGist, title: str, width: int) -> None:
     ax.set_ylim(-0.6, len(names) - 0.4)
     ax.set_xlim(0, width)
     ax.set_xlabel("frame")
-    ax.set_title(title, fontsize=10, loc="left")
+    ax.set_title(title, fontsize=10, loc="left", parse_math=False)  # "$" in a file name is no TeX
     rate = gist.rate_hz
     seconds = ax.secondary_xaxis("top", functions=(lambda f: f / rate, lambda s: s * rate))
     seconds.set_xlabel("time [s]")
@@ -73,6 +78,8 @@ def plot_gists(
     """
     if not gists:
         raise GistSimError("nothing to plot: give at least one gist")
+    if len(gists) > MAX_PANELS:
+        raise GistSimError(f"{len(gists)} gists in one picture: at most {MAX_PANELS}; plot them in groups")
     empty = [k + 1 for k, g in enumerate(gists) if g.n_frames == 0]
     if empty:
         raise GistSimError(f"gist {empty[0]} has no frames; nothing to draw")
@@ -89,7 +96,7 @@ def plot_gists(
                 ax.set_ylim(-1.3, len(gist.fingers) - 0.4)
             for name, frame in phases or ():
                 ax.axvline(frame, color="black", linestyle="--", linewidth=0.8)
-                ax.text(frame + 1, -0.95, name, fontsize=7, va="center", ha="left")
+                ax.text(frame + 1, -0.95, name, fontsize=7, va="center", ha="left", parse_math=False)
         legend = [Patch(color=MOTION_COLOURS[m], label=MOTION_NAMES[m]) for m in MOTION_COLOURS]
         fig.legend(handles=legend, loc="lower center", ncol=5, fontsize=8, frameon=False)
         fig.tight_layout(rect=(0, 0.08, 1, 1))

@@ -46,3 +46,19 @@ def test_plot_errors_leave_no_file(tmp_path) -> None:
     with pytest.raises(GistSimError, match="cannot write"):
         plot_gists([gist("a", [(9, 0, 10)])], tmp_path / "missing" / "x.png")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_titles_are_drawn_literally_and_one_frame_segments_all_drawn(tmp_path) -> None:
+    """A '$' in a file name is no mathtext; thousands of one-frame segments are all coloured."""
+    alternating = [(m, k, k + 1) for k, m in enumerate([1, 8] * 2000)]
+    path = tmp_path / "g.png"
+    plot_gists([gist(r"$\frac{$.csv", alternating)], path)
+    image = mpimg.imread(path)
+    assert colour_present(image, MOTION_COLOURS[1]) and colour_present(image, MOTION_COLOURS[8])
+
+
+def test_too_many_panels_are_refused_in_one_line(tmp_path) -> None:
+    trial = gist("a.txt", [(9, 0, 40)])
+    with pytest.raises(GistSimError, match=r"^21 gists in one picture: at most 20; plot them in groups$"):
+        plot_gists([trial] * 21, tmp_path / "g.png")
+    assert list(tmp_path.iterdir()) == []
