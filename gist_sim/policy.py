@@ -253,6 +253,18 @@ def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
     return glove_sign * joint_sign * np.deg2rad(magnitudes.degrees)
 
 
+#: Simulation timesteps a policy may run at. MuJoCo steps nothing at 0 and integrates backwards
+#: below it. The scenes use 2 ms; cap 3's committed policy turns the cap 88 deg at 10 ms, 85 at
+#: 20 ms, and 375 deg at 50 ms with no warning and nothing out of bounds, so beyond 10 ms the
+#: numbers are not trusted.
+TIMESTEP_RANGE_S = (1e-5, 0.01)
+
+
+def check_timestep(timestep: float, where: str = "the model's opt.timestep") -> float:
+    """`timestep` if it is finite and in `TIMESTEP_RANGE_S`, else a one-line `GistSimError`."""
+    return validate.number(timestep, where, *TIMESTEP_RANGE_S, unit="s", error=GistSimError)
+
+
 def build_controls(
     motions: np.ndarray,
     magnitudes: StepMagnitudes,
@@ -267,7 +279,7 @@ def build_controls(
     `finger_groups[finger]` has `flexion`, `v3` and `v4`: tuples of actuator ids. Targets
     move at the start of each tick and are held for `tick_s / timestep` simulation steps.
     """
-    steps_per_tick = max(1, int(round(timing.tick_s / timestep)))
+    steps_per_tick = max(1, int(round(timing.tick_s / check_timestep(timestep))))
     if len(motions) * steps_per_tick > MAX_SIM_STEPS:
         raise GistSimError(
             f"{len(motions)} ticks of {steps_per_tick} simulation steps exceed {MAX_SIM_STEPS} steps; "

@@ -43,7 +43,7 @@ import numpy as np
 
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
-from gist_sim.policy import ControlSequence
+from gist_sim.policy import ControlSequence, check_timestep
 from gist_sim.scene import MOUNT_BODY, TIMESTEP_S, CapContacts, Scene
 
 FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -263,6 +263,8 @@ class Simulator:
         scenes = [self.scene] * len(controls) if scenes is None else list(scenes)
         if len(scenes) != len(controls):
             raise GistSimError(f"{len(scenes)} scenes for {len(controls)} control sequences: give one each")
+        for k, scene in enumerate(scenes):
+            check_timestep(scene.model.opt.timestep, f"scene {k}: the model's opt.timestep")
         nu = self.scene.model.nu
         for k, c in enumerate(controls):
             if c.ctrl.ndim != 2 or c.ctrl.shape[1] != nu or c.nstep < 1:

@@ -99,7 +99,7 @@ def test_an_unstable_rollout_raises_a_clear_error(scene: scenes.Scene) -> None:
     model.actuator_gainprm[:, 0] *= 1e7  # absurdly stiff servos: the explicit part of the step diverges
     model.actuator_biasprm[:, 1] *= 1e7
     model.actuator_forcelimited[:] = 0
-    model.opt.timestep = 0.02
+    model.opt.timestep = 0.01
     unstable = dataclasses.replace(scene, model=model)
     with pytest.raises(GistSimError, match=r"rollout 0 went unstable at t = .* s .*MuJoCo"):
         rollout(unstable, _controls(unstable, TWIST, 10))

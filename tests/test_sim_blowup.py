@@ -25,17 +25,27 @@ def _replay_controls(scene: scenes.Scene, cap: int):
     return scene_controls(scene, trial.executed, replay.choose_magnitudes(cap).magnitudes)
 
 
-def test_a_far_too_large_timestep_is_an_error_not_a_rotation(cap3: scenes.Scene) -> None:
-    """The issue's case: opt.timestep = 0.5 s used to return thousands of degrees, no error."""
+@pytest.mark.parametrize(
+    ("timestep", "message"),
+    [
+        (0.5, "must be <= 0.01 s, got 0.5"),  # the issue's case: thousands of degrees, no error
+        (0.05, "must be <= 0.01 s, got 0.05"),  # 375 deg with nothing out of bounds
+        (0.0, "must be >= 1e-05 s, got 0.0"),  # a ZeroDivisionError
+        (-0.002, "must be >= 1e-05 s, got -0.002"),  # MuJoCo warnings and MUJOCO_LOG.TXT first
+    ],
+)
+def test_a_timestep_out_of_range_is_refused_before_any_step(
+    cap3: scenes.Scene, timestep: float, message: str, tmp_path, monkeypatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
     model = copy.deepcopy(cap3.model)
-    model.opt.timestep = 0.5
-    coarse = dataclasses.replace(cap3, model=model)
-    with pytest.raises(GistSimError) as caught:
-        rollout(coarse, _replay_controls(coarse, 3))
-    message = str(caught.value)
-    assert "\n" not in message
-    assert message.startswith("rollout 0 blew up at t = ") and "with no MuJoCo warning" in message
-    assert "timestep (0.5 s; the scenes use 0.002)" in message
+    model.opt.timestep = timestep
+    odd = dataclasses.replace(cap3, model=model)
+    with pytest.raises(GistSimError, match=f"^the model's opt.timestep {message}$"):
+        scene_controls(odd, replay.load_trial(3).executed, replay.choose_magnitudes(3).magnitudes)
+    with pytest.raises(GistSimError, match=f"^scene 0: the model's opt.timestep {message}$"):
+        rollout(odd, _replay_controls(cap3, 3))
+    assert list(tmp_path.iterdir()) == []  # nothing stepped: no MUJOCO_LOG.TXT
 
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
