@@ -718,6 +718,11 @@ def refine(
     settings = settings or RefineSettings()
     if robust_copies < 0:
         raise GistSimError(f"the number of perturbed copies must be >= 0, got {robust_copies}")
+    if robust_copies + 1 > settings.budget:
+        raise GistSimError(
+            f"verifying a hit on {robust_copies} perturbed copies costs {robust_copies + 1} rollouts, "
+            f"more than the budget of {settings.budget}: lower --robust or raise --budget"
+        )
     clock = time.perf_counter()
     grasp = grasp or GraspParams()
     grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from gist_sim import policy, replay
+from gist_sim import scene as scenes
 from gist_sim.cli import cap_selection
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
@@ -29,6 +30,7 @@ from gist_sim.refine import (
     load_refined,
     optimise,
     plot_history,
+    refine,
     refine_cap,
     refined_name,
     robustness,
@@ -287,3 +289,10 @@ def test_cap_selection_takes_1_to_4_or_all_and_the_scripts_say_what_else(capsys)
         script.parse(["--cap", "five"])
     assert exit_.value.code == 2
     assert "argument --cap: expected 1, 2, 3, 4 or all, got 'five'" in capsys.readouterr().err
+
+
+def test_more_copies_than_the_budget_is_refused_before_any_scene_is_built() -> None:
+    scene = scenes.load(cap=CAP)
+    gist = replay.load_trial(CAP).executed
+    with pytest.raises(GistSimError, match=r"costs 100001 rollouts, more than the budget of 60: lower"):
+        refine(scene, gist, robust_copies=100_000)
