@@ -21,8 +21,11 @@ DEFAULT_RATE_HZ = 100.0
 RATE_RANGE_HZ: tuple[float, float] = (0.1, 100_000.0)
 #: Most frames in a recording or gist: 28 h at 100 Hz, 83 min at 2 kHz.
 MAX_FRAMES = 10_000_000
-#: Most values (frames x channels) in one recording: 800 MB as float64.
-MAX_VALUES = 100_000_000
+#: Most values (frames x channels) in one recording: 200 MB as float64, 1.1 million frames of a
+#: 22-channel CyberGlove (3 h at 100 Hz; the real files here have at most 11,000). A compressed
+#: npz of zeros this size is under 1 MB and loading it peaks near 0.7 GB, so a tiny hostile file
+#: cannot take gigabytes.
+MAX_VALUES = 25_000_000
 #: Largest |value| accepted: raw counts reach 1000, angles a few thousand degrees. The bound
 #: keeps every sum and difference in the extractor finite (1e308 would overflow to inf/NaN).
 MAX_ABS_VALUE = 1e9
