@@ -47,6 +47,17 @@ def cap_selection(text: str) -> list[int]:
     raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
 
 
+def positive_int(text: str) -> int:
+    """argparse type for a count: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with one-line errors for `gist-sim` and every script; `--help` stays full.
 
