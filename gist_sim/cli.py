@@ -205,18 +205,19 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
 @command("extract", "Extract the per-finger action gist of a glove recording.", _add_extract_arguments)
 def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
-    from gist_sim.gist import extract
+    from gist_sim.gist import extract, preset_params
 
     check_outputs({"output": (args.output, ".json")}, [args.file, args.map])
-    recording = glove.load(
-        args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
-    )
     names = ("sigma", "eps", "deadband", "threshold", "window", "noise_floor", "switch_penalty")
     overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
     try:
-        gist = extract(recording, args.preset, **overrides)
+        preset_params(args.preset, **overrides)  # before the file: a bad parameter is the only line
     except ValueError as error:
         raise GistSimError(f"{error}; see gist-sim extract --help") from None
+    recording = glove.load(
+        args.file, format=args.format, units=args.units, channel_map=args.map, rate_hz=args.rate
+    )
+    gist = extract(recording, args.preset, **overrides)
     print(
         f"{args.file}: {recording.format}, {recording.n_frames} frames at "
         f"{recording.rate_hz:.4g} Hz ({recording.duration_s:.1f} s, {recording.units}), "
