@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import warnings
 from pathlib import Path
@@ -12,7 +13,7 @@ import pytest
 from gist_sim import robust_gist as rg
 from gist_sim.demo import bundled_demo, load_demo
 from gist_sim.gist import IDLE, extract_finger
-from gist_sim.glove import FINGERS, load
+from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording, load
 
 #: DB-KS glove frame rate and the highest per-channel change rate on its still stretches (1/s).
 RATE_HZ = 62.5
@@ -182,3 +183,66 @@ def test_dbks_final_rest_is_idle(shared: Path) -> None:
         result = rg.robust_extract(load(path))
     for finger in ("first", "middle", "ring"):
         assert np.mean(result[finger].labels[233:282] == IDLE) >= 0.9
+
+
+def pinned_recording(n: int, seed: int, continuous: bool) -> GloveRecording:
+    """A seeded whole-glove stream: integer random walks with holds (the bench's), or scaled to
+    radians with Gaussian jitter (a continuous glove)."""
+    rng = np.random.default_rng(seed)
+    channels = len(CYBERGLOVE_CHANNELS)
+    moving = rng.random((n, channels)) < 0.35
+    holding = np.repeat(rng.random(n // 150 + 1) < 0.3, 150)[:n, None]
+    steps = rng.integers(-3, 4, size=(n, channels)) * (moving & ~holding)
+    values = 128.0 + np.cumsum(steps, axis=0)
+    if continuous:
+        values = 0.01 * values + rng.normal(0.0, 0.002, values.shape)
+    return GloveRecording(values, 150.0, CYBERGLOVE_CHANNELS, "raw", source="synthetic")
+
+
+#: Outputs of the implementation before the speed work (commit 5042a7b) on 20,000 frames:
+#: sha256 of labels and segments (motion, start, end, axes), the fingers' confidences, the sum
+#: of the segments' margins >= -1 with the count of those below (a margin over a near-zero
+#: evidence is ill-conditioned), and each finger's mean noise floor.
+PINNED = {
+    "counts": (
+        False,
+        rg.RobustParams(),
+        "ff15640a3bf7b931f2af9b6c2a2a822c8d60deaf55fd5ec2a71e284c64d2d7ab",
+        [-0.018768, -0.04283, -0.231574, 0.309005, 0.304062],
+        (248.660604, 86),
+        [0.6] * 5,
+    ),
+    "continuous": (
+        True,
+        rg.RobustParams(),
+        "395788ece42a8c8edd0cc5150e656869575cae7998340666a02eea400b7d025c",
+        [0.493709, 0.006567, 0.239766, 0.141016, 0.363539],
+        (597.247969, 147),
+        [0.005152043, 0.005136558, 0.005132582, 0.005201937, 0.005180662],
+    ),
+    "explicit-floor": (
+        False,
+        rg.RobustParams(noise_floor=1.0, sigma=3.0),
+        "f43368c3ec1bff79856625800cc17a396cc8aba0fb389bcbf21425acb1fb3882",
+        [0.146458, -0.057988, 0.294113, 0.078284, 0.255817],
+        (469.229911, 94),
+        [1.0] * 5,
+    ),
+}
+
+
+@pytest.mark.parametrize("case", PINNED)
+def test_outputs_are_pinned(case: str) -> None:
+    continuous, params, digest, confidences, (margin_sum, ill_conditioned), floors = PINNED[case]
+    result = rg.robust_extract(pinned_recording(20_000, 11, continuous), params)
+    sha = hashlib.sha256()
+    for finger in FINGERS:
+        sha.update(result[finger].labels.astype(np.int64).tobytes())
+        spans = [(s.motion, s.start, s.end, s.axes_determined) for s in result[finger].segments]
+        sha.update(repr(spans).encode())
+    assert sha.hexdigest() == digest
+    assert np.allclose([result[f].confidence for f in FINGERS], confidences, rtol=0, atol=2e-6)
+    margins = np.array([s.margin for f in FINGERS for s in result[f].segments])
+    assert np.sum(margins >= -1) == margins.size - ill_conditioned
+    assert np.sum(margins[margins >= -1]) == pytest.approx(margin_sum, rel=1e-6)
+    assert np.allclose([np.mean(result[f].noise_floor) for f in FINGERS], floors, rtol=1e-8)
