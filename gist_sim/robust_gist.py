@@ -83,6 +83,12 @@ N_LABELS = IDLE
 QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
 #: Quantiles of a channel's changes are taken over at most this many frames (`nonzero_quantile`).
 QUANTILE_SAMPLE = 1 << 16
+#: Nodes per chunk of the element-wise stages (evidence, costs): a chunk's temporaries stay in cache.
+CHUNK = 1 << 13
+#: Output block of the Gaussian spreading (`_spread`).
+SPREAD_BLOCK = 32
+#: Viterbi blocks whose costs are computed and transposed together (`_cost_blocks`).
+COST_GROUP = 32
 
 
 class RobustParams(NamedTuple):
@@ -138,13 +144,18 @@ class RobustFingerResult(NamedTuple):
 # Noise floor and dead-zone tracking
 
 
+def _sample_step(m: int) -> int:
+    """Stride of the evenly spaced sample of at most `QUANTILE_SAMPLE` of m entries."""
+    return -(-m // QUANTILE_SAMPLE) or 1
+
+
 def nonzero_quantile(magnitudes: np.ndarray, q: float) -> np.ndarray:
     """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (0 if none).
 
     Rows longer than `QUANTILE_SAMPLE` use that many evenly spaced entries: a quantile of a
     glove's changes needs no more, and long recordings stay fast.
     """
-    sample = np.ascontiguousarray(magnitudes[:, :: -(-magnitudes.shape[1] // QUANTILE_SAMPLE) or 1])
+    sample = np.ascontiguousarray(magnitudes[:, :: _sample_step(magnitudes.shape[1])])
     out = np.zeros(sample.shape[0])
     for row, m in enumerate(sample):
         moved = m[m > 0]
@@ -153,16 +164,43 @@ def nonzero_quantile(magnitudes: np.ndarray, q: float) -> np.ndarray:
     return out
 
 
+def _window_ranges(x: np.ndarray, w: int) -> np.ndarray:
+    """(N, C) values -> (N // w, C) value range of each window of w frames.
+
+    A chunk of windows at a time, each window's rows folded in halves (max and min are exact
+    in any order), so that every operation runs on long rows that stay in cache.
+    """
+    n_windows, c = x.shape[0] // w, x.shape[1]
+    rows = np.ascontiguousarray(x[: n_windows * w]).reshape(n_windows, w * c)
+    out = np.empty((n_windows, c))
+    step = max(1, CHUNK // w)
+    for start in range(0, n_windows, step):
+        hi = lo = rows[start : start + step]
+        height = w
+        while height > 1:
+            half = height // 2
+            new_hi = np.maximum(hi[:, : half * c], hi[:, half * c : 2 * half * c])
+            new_lo = np.minimum(lo[:, : half * c], lo[:, half * c : 2 * half * c])
+            if height % 2:
+                np.maximum(new_hi[:, :c], hi[:, 2 * half * c :], out=new_hi[:, :c])
+                np.minimum(new_lo[:, :c], lo[:, 2 * half * c :], out=new_lo[:, :c])
+            hi, lo, height = new_hi, new_lo, half
+        np.subtract(hi, lo, out=out[start : start + step])
+    return out
+
+
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
-    """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant."""
+    """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant.
+
+    The count step's changes are taken only at the frames `nonzero_quantile` samples.
+    """
     x = np.asarray(values, dtype=np.float64)
-    step = nonzero_quantile(np.abs(np.diff(x.T, axis=1)), params.step_quantile)
+    k = _sample_step(x.shape[0] - 1)
+    step = nonzero_quantile(np.abs(x[1::k] - x[:-1:k]).T, params.step_quantile)
     w = int(params.floor_window)
-    n_windows = x.shape[0] // w
-    if n_windows == 0:
+    if x.shape[0] // w == 0:
         return params.floor_scale * step
-    windows = x[: n_windows * w].reshape(n_windows, w, -1)
-    band = np.quantile(np.ptp(windows, axis=1), params.band_quantile, axis=0)
+    band = np.quantile(_window_ranges(x, w), params.band_quantile, axis=0)
     return params.floor_scale * np.maximum(step, band)
 
 
@@ -171,76 +209,143 @@ def _block_length(n: int) -> int:
     return max(16, int(np.sqrt(n)))
 
 
-def play_operator(values: np.ndarray, floor: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
-    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_(i-1), x_i -+ h),
-    from y_(-1) = `initial` (C,) (default: x_0, so that y_0 = x_0).
+def _clamp(y: np.ndarray, x: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """One step of the dead-zone tracking: y clamped to [x - floor, x + floor]."""
+    return np.minimum(np.maximum(y, x - floor), x + floor)
+
+
+def _play(x: np.ndarray, floor: np.ndarray, y: np.ndarray, out: np.ndarray, steps: bool = False) -> None:
+    """Dead-zone tracking of (N, C) values x from the entry y (C,) (the value before frame 0),
+    written into out (N, C), which may have any strides: the tracked values, or with `steps`
+    their changes y_i - y_(i-1).
 
     Blocked: the composition of clamps is a clamp, so each block's map is found in one pass
     vectorised over blocks, the blocks' entry values by a short sequential pass over blocks,
-    and the outputs by a second pass from those entry values.
+    and the outputs by a second pass from those entry values; the frames after the last full
+    block run sequentially.
     """
-    x = np.asarray(values, dtype=np.float64)
     n, c = x.shape
     b = _block_length(n)
-    nb = -(-n // b)
-    padded = np.empty((nb * b, c))
-    padded[:n] = x
-    padded[n:] = x[-1]
-    blocks = np.ascontiguousarray(padded.reshape(nb, b, c).transpose(1, 0, 2))  # (b, nb, c)
-    lo, hi = blocks - floor, blocks + floor
-    map_lo = np.full((nb, c), -np.inf)
-    map_hi = np.full((nb, c), np.inf)
-    for t in range(b):
-        np.minimum(np.maximum(map_lo, lo[t], out=map_lo), hi[t], out=map_lo)
-        np.minimum(np.maximum(map_hi, lo[t], out=map_hi), hi[t], out=map_hi)
-    entry = np.empty((nb, c))
-    y = x[0].copy() if initial is None else np.minimum(np.maximum(initial, x[0] - floor), x[0] + floor)
-    for k in range(nb):
-        entry[k] = y
-        y = np.minimum(np.maximum(y, map_lo[k]), map_hi[k])
-    out = np.empty_like(blocks)
-    y = entry
-    for t in range(b):
-        y = np.minimum(np.maximum(y, lo[t]), hi[t])
-        out[t] = y
-    return out.transpose(1, 0, 2).reshape(nb * b, c)[:n]
+    full = n // b
+    if full:
+        xb = as_strided(x, (full, b, c), (b * x.strides[0], *x.strides), writeable=False)
+        ob = as_strided(out, (full, b, c), (b * out.strides[0], *out.strides))
+        lo, hi = np.empty((full, c)), np.empty((full, c))
+        maps = np.empty((2, full, c))  # each block's map: clamp to [maps[0], maps[1]]
+        np.subtract(xb[:, 0], floor, out=maps[0])
+        np.add(xb[:, 0], floor, out=maps[1])
+        for t in range(1, b):
+            np.subtract(xb[:, t], floor, out=lo)
+            np.add(xb[:, t], floor, out=hi)
+            np.minimum(np.maximum(maps, lo, out=maps), hi, out=maps)
+        previous = np.empty((full, c))  # each block's entry value, then the value before frame t
+        for k in range(full):
+            previous[k] = y
+            y = np.minimum(np.maximum(y, maps[0, k]), maps[1, k])
+        for t in range(b):
+            np.subtract(xb[:, t], floor, out=lo)
+            np.add(xb[:, t], floor, out=hi)
+            np.maximum(previous, lo, out=lo)
+            if steps:
+                np.subtract(np.minimum(lo, hi, out=hi), previous, out=ob[:, t])
+                previous, hi = hi, previous
+            else:
+                previous = np.minimum(lo, hi, out=ob[:, t])
+    for i in range(full * b, n):
+        tracked = _clamp(y, x[i], floor)
+        out[i] = tracked - y if steps else tracked
+        y = tracked
+
+
+def play_operator(values: np.ndarray, floor: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
+    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_(i-1), x_i -+ h),
+    from y_(-1) = `initial` (C,) (default: x_0, so that y_0 = x_0). Blocked (`_play`).
+    """
+    x = np.asarray(values, dtype=np.float64)
+    y = x[0].copy() if initial is None else _clamp(initial, x[0], floor)
+    out = np.empty(x.shape)
+    _play(x, floor, y, out)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
 # Evidence and unary costs
 
 
-def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
-    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M).
-
-    Each output block of b nodes is one matrix product of its (b + 2R)-node input window
-    (a strided view, no copy) with a fixed (b + 2R, b) Gaussian matrix. Cutting at 4 sigma
-    drops a relative 3e-4 of the kernel, immaterial for costs; float32 halves the work.
-    """
-    channels, m = intensities.shape
+def _spread_buffer(channels: int, m: int, sigma: float, truncate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The zero-padded float32 input of `_spread` for (channels, m) intensities and the (channels, m)
+    view of it that the intensities go into."""
     radius = max(1, int(np.ceil(truncate * sigma)))
-    b = 32
-    nb = -(-m // b)
-    flat = np.zeros((channels, nb * b + 2 * radius), dtype=np.float32)
-    flat[:, radius : radius + m] = intensities
+    width = -(-m // SPREAD_BLOCK) * SPREAD_BLOCK + 2 * radius
+    flat = np.empty((channels, width), dtype=np.float32)
+    flat[:, :radius] = 0
+    flat[:, radius + m :] = 0
+    return flat, flat[:, radius : radius + m]
+
+
+def _spread(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarray:
+    """Eq. 2 of the intensities in a `_spread_buffer`: (channels, m) float32.
+
+    Each output block of b nodes is the product of its (b + 2R)-node input window with a fixed
+    (b + 2R, b) Gaussian matrix. Taking every p-th block (p b >= b + 2R), the windows are rows
+    of a strided view of the input that BLAS reads as it is, so p products do it all.
+    """
+    channels, width = flat.shape
+    b = SPREAD_BLOCK
+    radius = max(1, int(np.ceil(truncate * sigma)))
+    nb = (width - 2 * radius) // b
     offsets = np.arange(b + 2 * radius)[:, None] - radius - np.arange(b)[None, :]
     kernel = gaussian(offsets.astype(np.float64), sigma).astype(np.float32)
-    windows = as_strided(
-        flat,
-        shape=(channels, nb, b + 2 * radius),
-        strides=(flat.strides[0], b * flat.strides[1], flat.strides[1]),
-        writeable=False,
-    )
-    return (windows @ kernel).reshape(channels, nb * b)[:, :m]
+    out = np.empty((channels, nb, b), dtype=np.float32)
+    p = -(-(b + 2 * radius) // b)
+    if nb < 2 * p:  # no single-row products: numpy sends those to BLAS's gemv, which rounds otherwise
+        p = 1  # overlapping windows, which numpy copies for BLAS
+    row, col = flat.strides
+    for phase in range(p):
+        windows = as_strided(
+            flat[:, phase * b :],
+            shape=(channels, len(range(phase, nb, p)), b + 2 * radius),
+            strides=(row, p * b * col, col),
+            writeable=False,
+        )
+        np.matmul(windows, kernel, out=out[:, phase::p])
+    return out.reshape(channels, nb * b)[:, :m]
+
+
+def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
+    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M) (`_spread`).
+
+    Cutting at 4 sigma drops a relative 3e-4 of the kernel, immaterial for costs; float32
+    halves the work.
+    """
+    flat, data = _spread_buffer(intensities.shape[0], intensities.shape[1], sigma, truncate)
+    data[...] = intensities
+    return _spread(flat, intensities.shape[1], sigma, truncate)
 
 
 def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
     """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
     least the jitter width `width` (..., 4) (so a lone jitter excess stays small); 1 if neither."""
     rows = int(np.prod(diffs.shape[:-1]))
-    median = nonzero_quantile(np.abs(diffs).reshape(rows, diffs.shape[-1]), 0.5)
+    sample = diffs[..., :: _sample_step(diffs.shape[-1])].reshape(rows, -1)
+    median = nonzero_quantile(np.abs(sample), 0.5)
     scale = np.maximum(median, np.asarray(width, dtype=np.float64).reshape(rows))
     return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
+
+
+def _evidence(diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: np.ndarray) -> None:
+    """Eq. 1 intensities of F fingers into out (F, 9, M) float32 from (M, F, 4) tracked differences
+    and (F, 4) typical steps, a chunk of nodes at a time (all fingers side by side)."""
+    m, f, _ = diffs.shape
+    divisor = np.asarray(scale, dtype=np.float64).T[:, :, None]
+    idle = np.float32(params.idle_weight)
+    for start in range(0, m, CHUNK):
+        stop = min(m, start + CHUNK)
+        u = diffs[start:stop].transpose(2, 1, 0)  # (4, F, L)
+        scaled = np.divide(u, divisor, out=np.empty(u.shape)).reshape(4, -1)
+        kinetic = kinetic_intensities(scaled, params.eps).reshape(8, f, -1)
+        out[:, :-1, start:stop] = kinetic.transpose(1, 0, 2)
+        np.multiply(~u.any(axis=0), idle, out=out[:, -1, start:stop])  # Eq. 3's I^9, deadband 0
 
 
 def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
@@ -248,10 +353,16 @@ def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: Robust
 
     Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
     """
-    out = np.empty((N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
-    out[:-1] = kinetic_intensities(tracked_diffs / scale[:, None], params.eps)
-    out[-1] = ~tracked_diffs.any(axis=0) * np.float32(params.idle_weight)  # Eq. 3's I^9, deadband 0
-    return out
+    out = np.empty((1, N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
+    _evidence(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], params, out)
+    return out[0]
+
+
+def _costs(evidence: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """(..., 9, M) spread evidence -> costs 1 - P^j / max_k P^k into out (..., 9, M)."""
+    best = evidence.max(axis=-2, keepdims=True)
+    inverse = np.divide(1.0, best, out=np.zeros_like(best), where=best > 0)
+    return np.subtract(1.0, np.multiply(evidence, inverse, out=out), out=out)
 
 
 def unary_costs(evidence: np.ndarray) -> np.ndarray:
@@ -259,9 +370,24 @@ def unary_costs(evidence: np.ndarray) -> np.ndarray:
 
     Where there is no evidence every label costs 1: equal costs, no preference.
     """
-    best = evidence.max(axis=-2, keepdims=True)
-    inverse = np.divide(1.0, best, out=np.zeros_like(best), where=best > 0)
-    return np.swapaxes(1.0 - evidence * inverse, -1, -2)
+    return np.swapaxes(_costs(evidence, np.empty_like(evidence)), -1, -2)
+
+
+def _cost_blocks(evidence: np.ndarray, b: int) -> np.ndarray:
+    """Step-major unary costs (b, 9, F * nb) of (F, 9, M) spread evidence for `_map_labels`:
+    node block * b + t of finger f at [t, :, f * nb + block], nb = M // b + 1, padding nodes of
+    zero cost. Computed on `COST_GROUP` blocks at a time, each transposed while in cache."""
+    f, k, m = evidence.shape
+    nb = m // b + 1
+    blocks = np.empty((b, k, f * nb), dtype=evidence.dtype)
+    for finger in range(f):
+        for g0 in range(0, nb, COST_GROUP):
+            g1 = min(nb, g0 + COST_GROUP)
+            start, stop = g0 * b, min(m, g1 * b)
+            chunk = np.zeros((k, g1 - g0, b), dtype=evidence.dtype)
+            _costs(evidence[finger, :, start:stop], chunk.reshape(k, -1)[:, : stop - start])
+            blocks[:, :, finger * nb + g0 : finger * nb + g1] = chunk.transpose(2, 0, 1)
+    return blocks
 
 
 # --------------------------------------------------------------------------------------------
@@ -273,16 +399,64 @@ def _forward(costs: np.ndarray, state: np.ndarray, penalty: float, states: np.nd
     state before every step in `states` (B, K, lanes); returns the state after the last."""
     b = costs.shape[0]
     states[0] = state
+    raw = np.empty_like(state)
     for t in range(b):
-        raw = np.minimum(states[t], penalty)
+        np.minimum(states[t], penalty, out=raw)
         raw += costs[t]
         np.subtract(raw, raw.min(axis=0), out=states[t + 1] if t + 1 < b else raw)
     return raw
 
 
-def _best(states: np.ndarray) -> np.ndarray:
+def _best(states: np.ndarray, dtype: type = np.intp) -> np.ndarray:
     """The smallest label whose normalised state is 0 (the argmin): (..., K, lanes) -> (..., lanes)."""
-    return (states == 0).argmax(axis=-2)
+    best = np.zeros(states.shape[:-2] + states.shape[-1:], dtype=dtype)
+    for j in range(states.shape[-2] - 1, -1, -1):
+        np.copyto(best, j, where=states[..., j, :] == 0)
+    return best
+
+
+def _stay_bits(states: np.ndarray, penalty: float) -> np.ndarray:
+    """(B, K, lanes) states -> (B, W, lanes) uint64 words, bit j % 64 of word j // 64 set where
+    label j is within the penalty of the best (so that label j at that node comes from itself)."""
+    b, k, lanes = states.shape
+    words = np.zeros((b, -(-k // 64), lanes), dtype=np.uint64)
+    flag = np.empty((b, lanes), dtype=np.uint64)
+    for j in range(k):
+        np.less_equal(states[:, j], penalty, out=flag, casting="unsafe")
+        words[:, j // 64] |= np.left_shift(flag, np.uint64(j % 64), out=flag)
+    return words
+
+
+def _map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
+    """The MAP labels (s, nb * b) of step-major costs (b, K, s * nb): s sequences cut into nb
+    blocks of b nodes (lane sequence * nb + block), each ending in at least one padding node
+    of zero cost."""
+    b, k, lanes = blocks.shape
+    nb = lanes // s
+    states = np.empty_like(blocks)
+    entry = np.zeros((k, lanes), dtype=blocks.dtype)
+    exit_state = _forward(blocks, entry, penalty, states)
+    later = np.flatnonzero(np.arange(lanes) % nb != 0)
+    while True:
+        wanted = np.zeros_like(entry)
+        wanted[:, later] = exit_state[:, later - 1]
+        todo = np.flatnonzero(np.any(wanted != entry, axis=0))
+        if todo.size == 0:
+            break
+        active, state = todo, wanted[:, todo]
+        for t in range(b):
+            differs = np.any(state != states[t][:, active], axis=0)
+            active, state = active[differs], state[:, differs]
+            if active.size == 0:
+                break
+            states[t][:, active] = state
+            raw = blocks[t][:, active] + np.minimum(state, penalty)
+            state = raw - raw.min(axis=0)
+        else:
+            exit_state[:, active] = state
+        entry[:, todo] = wanted[:, todo]
+    last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
+    return _backtrack(_stay_bits(states, penalty), _best(states, np.uint64), last, k)
 
 
 def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
@@ -309,62 +483,46 @@ def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
     by_block = blocks.transpose(2, 3, 0, 1)  # (s, nb, b, k) view
     by_block[:, :full] = costs[:, : full * b].reshape(s, full, b, k)
     by_block[:, full, : n - full * b] = costs[:, full * b :]
-    lanes = s * nb
-    blocks = blocks.reshape(b, k, lanes)
-    states = np.empty_like(blocks)
-    entry = np.zeros((k, lanes), dtype=costs.dtype)
-    exit_state = _forward(blocks, entry, penalty, states)
-    later = np.flatnonzero(np.arange(lanes) % nb != 0)
-    while True:
-        wanted = np.zeros_like(entry)
-        wanted[:, later] = exit_state[:, later - 1]
-        todo = np.flatnonzero(np.any(wanted != entry, axis=0))
-        if todo.size == 0:
-            break
-        active, state = todo, wanted[:, todo]
-        for t in range(b):
-            differs = np.any(state != states[t][:, active], axis=0)
-            active, state = active[differs], state[:, differs]
-            if active.size == 0:
-                break
-            states[t][:, active] = state
-            raw = blocks[t][:, active] + np.minimum(state, penalty)
-            state = raw - raw.min(axis=0)
-        else:
-            exit_state[:, active] = state
-        entry[:, todo] = wanted[:, todo]
-    last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
-    return _backtrack(states <= penalty, _best(states), last, s)[:, :n]
+    return _map_labels(blocks.reshape(b, k, s * nb), s, penalty)[:, :n]
 
 
-def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, s: int) -> np.ndarray:
-    """Labels (s, nb * b) from the blocked forward pass: stay flags (b, K, lanes), switch
-    sources (b, lanes) and each sequence's last label (s,). A label at frame i comes from
-    itself if it stays, else from source[i].
+def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, k: int) -> np.ndarray:
+    """Labels (s, nb * b) of K labels from the blocked forward pass: stay bits (b, W, lanes)
+    (`_stay_bits`), switch sources (b, lanes) uint64 and each sequence's last label (s,). A
+    label at node i comes from itself if it stays, else from source[i].
 
     Blocked like the forward pass: each block's map from its last label to its predecessor's
     last label (all K at once), then the blocks' last labels from the end of each sequence,
     then the labels within every block.
     """
-    b, k, lanes = stay.shape
+    b, words, lanes = stay.shape
+    s = last.size
     nb = lanes // s
-    flat = stay.reshape(b, k * lanes)  # stay[t, j, lane] at j * lanes + lane
     columns = np.arange(lanes)
-    current = np.repeat(np.arange(k)[:, None], lanes, axis=1)
+    one, low = np.uint64(1), np.uint64(63)
+
+    def back(t: int, current: np.ndarray) -> np.ndarray:
+        """The labels at node t - 1 of paths at labels `current` (..., lanes) at node t."""
+        word = stay[t, 0] if words == 1 else stay[t][(current >> np.uint64(6)).astype(np.intp), columns]
+        return np.where((word >> (current & low)) & one, current, source[t])
+
+    current = np.repeat(np.arange(k, dtype=np.uint64)[:, None], lanes, axis=1)
     for t in range(b - 1, -1, -1):
-        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
-    maps = current.reshape(k, s, nb)
-    ends = np.empty((s, nb), dtype=np.int64)
+        current = back(t, current)
+    maps = current.astype(np.intp).reshape(k, s, nb)
+    ends = np.empty((s, nb), dtype=np.uint64)
     label = last
     for block in range(nb - 1, -1, -1):
         ends[:, block] = label
         label = maps[label, np.arange(s), block]
-    labels = np.empty((b, lanes), dtype=np.int64)
+    labels = np.empty((b, lanes), dtype=np.uint64)
     current = ends.reshape(lanes)
     for t in range(b - 1, -1, -1):
         labels[t] = current
-        current = np.where(flat[t].take(current * lanes + columns), current, source[t])
-    return labels.T.reshape(s, nb * b)
+        current = back(t, current)
+    out = np.empty((s, nb * b), dtype=np.int64)
+    out.reshape(s, nb, b)[...] = labels.reshape(b, s, nb).transpose(1, 2, 0)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -501,14 +659,18 @@ def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> 
     else:
         floors = np.full(f * 4, float(params.noise_floor))
     head = columns[: int(params.floor_window)]
-    tracked = play_operator(columns, floors, (head.min(axis=0) + head.max(axis=0)) / 2)
-    diffs = np.diff(tracked, axis=0).T.reshape(f, 4, n - 1)
+    initial = (head.min(axis=0) + head.max(axis=0)) / 2
+    steps = np.empty((n, f * 4))
+    _play(columns, floors, _clamp(initial, columns[0], floors), steps, steps=True)
+    diffs = steps[1:].reshape(n - 1, f, 4)  # node-major tracked differences
     floors = floors.reshape(f, 4)
-    scales = motion_scale(diffs, floors / params.floor_scale)
-    intensities = np.concatenate([finger_evidence(diffs[i], scales[i], params) for i in range(f)])
-    evidence = spread(intensities, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
-    nodes = potts_viterbi(unary_costs(evidence), params.switch_penalty) + 1
-    return [finger_result(nodes[i], diffs[i], evidence[i], floors[i]) for i in range(f)]
+    scales = motion_scale(diffs.transpose(1, 2, 0), floors / params.floor_scale)
+    flat, intensities = _spread_buffer(f * N_LABELS, n - 1, params.sigma, params.truncate)
+    _evidence(diffs, scales, params, intensities.reshape(f, N_LABELS, n - 1))
+    evidence = _spread(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
+    b = _block_length(f * (n - 1))
+    nodes = _map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
+    return [finger_result(nodes[i], diffs[:, i].T, evidence[i], floors[i]) for i in range(f)]
 
 
 def robust_finger_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> RobustFingerResult:

@@ -115,6 +115,12 @@ def test_blocked_viterbi_equals_sequential_on_long_sequences(penalty: float) -> 
     assert np.array_equal(rg.potts_viterbi(costs, penalty), sequential_viterbi(costs, penalty))
 
 
+def test_viterbi_with_more_labels_than_a_word_of_stay_bits() -> None:
+    rng = np.random.default_rng(10)
+    costs = rng.random((2, 700, 70)) ** 4
+    assert np.array_equal(rg.potts_viterbi(costs, 0.4), sequential_viterbi(costs, 0.4))
+
+
 def test_play_operator_equals_its_definition() -> None:
     rng = np.random.default_rng(6)
     x = np.cumsum(rng.normal(size=(3000, 3)), axis=0)
