@@ -597,18 +597,10 @@ def finger_result(
     margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
     kinetic = np.flatnonzero(motions != IDLE)
     confidence = float(margins[kinetic[np.argmax(own[kinetic])]]) if kinetic.size else float("nan")
-    frame_starts = np.where(starts == 0, 0, starts + 1)
-    segments = tuple(
-        RobustSegment(m, a, e, _FLAGS[f], g)
-        for m, a, e, f, g in zip(
-            motions.tolist(),
-            frame_starts.tolist(),
-            (ends + 1).tolist(),
-            flags.tolist(),
-            margins.tolist(),
-            strict=True,
-        )
-    )
+    frame_starts, frame_ends = np.where(starts == 0, 0, starts + 1).tolist(), (ends + 1).tolist()
+    axes = map(_FLAGS.__getitem__, flags.tolist())
+    rows = zip(motions.tolist(), frame_starts, frame_ends, axes, margins.tolist(), strict=True)
+    segments = tuple(map(RobustSegment._make, rows))
     labels = np.concatenate((nodes[:1], nodes)).astype(np.int64)
     return RobustFingerResult(labels, segments, confidence, floor)
 
@@ -640,20 +632,21 @@ def check_params(params: RobustParams) -> None:
             raise ValueError(f"{name} out of range: {getattr(params, name)!r}")
 
 
-def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
-    """Robust labels of several fingers at once: (F, N, 4) v1..v4 source values -> F results.
+def _check_shape(shape: tuple[int, ...]) -> None:
+    """Raise ValueError unless the fingers' values have shape (F, N >= 1, 4)."""
+    if len(shape) != 3 or shape[2] != 4 or shape[1] < 1:
+        raise ValueError(f"values must have shape (F, N >= 1, 4), got {shape}")
+
+
+def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResult]:
+    """Robust labels of F fingers from their (N, 4F) values, finger-major (v1..v4 of finger 0, ...).
 
     All fingers go through each stage together (tracking, evidence, Viterbi), which is what
     makes the whole glove fast.
     """
-    check_params(params)
-    x = np.asarray(values, dtype=np.float64)
-    if x.ndim != 3 or x.shape[2] != 4 or x.shape[1] < 1:
-        raise ValueError(f"values must have shape (F, N >= 1, 4), got {x.shape}")
-    if not np.all(np.isfinite(x)):
+    if not np.all(np.isfinite(columns)):
         raise ValueError("values contain NaN or inf")
-    f, n, _ = x.shape
-    columns = x.transpose(1, 0, 2).reshape(n, f * 4)
+    n, f = columns.shape[0], columns.shape[1] // 4
     if params.noise_floor == "auto":
         floors = estimate_noise_floor(columns, params)
     else:
@@ -673,6 +666,14 @@ def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> 
     return [finger_result(nodes[i], diffs[:, i].T, evidence[i], floors[i]) for i in range(f)]
 
 
+def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
+    """Robust labels of several fingers at once: (F, N, 4) v1..v4 source values -> F results."""
+    check_params(params)
+    x = np.asarray(values, dtype=np.float64)
+    _check_shape(x.shape)
+    return _labels(x.transpose(1, 0, 2).reshape(x.shape[1], -1), params)
+
+
 def robust_finger_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> RobustFingerResult:
     """Robust labels of one finger's (N, 4) v1..v4 source values; one label in 1..9 per frame."""
     return robust_labels(np.asarray(values)[None], params)[0]
@@ -681,7 +682,14 @@ def robust_finger_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARA
 def robust_extract(
     recording: GloveRecording, params: RobustParams = DEFAULT_PARAMS, channel_map: ChannelMap | None = None
 ) -> dict[str, RobustFingerResult]:
-    """The robust labelling of every finger of a recording (through its own map by default)."""
-    channel_map = channel_map or recording.channel_map
-    values = np.stack([recording.finger_values(name, channel_map) for name in FINGERS])
-    return dict(zip(FINGERS, robust_labels(values, params), strict=True))
+    """The robust labelling of every finger of a recording (through its own map by default).
+
+    The fingers' signed channels (`GloveRecording.finger_values`) are gathered in one pass.
+    """
+    mapping = [channel for name in FINGERS for channel in (channel_map or recording.channel_map)[name]]
+    columns = np.take(recording.values, [channel.index for channel in mapping], axis=1)
+    columns = columns.astype(np.float64, copy=False)
+    columns *= np.array([channel.sign for channel in mapping], dtype=np.float64)
+    check_params(params)
+    _check_shape((len(FINGERS), columns.shape[0], 4))
+    return dict(zip(FINGERS, _labels(columns, params), strict=True))
