@@ -415,16 +415,23 @@ def _best(states: np.ndarray, dtype: type = np.intp) -> np.ndarray:
     return best
 
 
-def _stay_bits(states: np.ndarray, penalty: float) -> np.ndarray:
-    """(B, K, lanes) states -> (B, W, lanes) uint64 words, bit j % 64 of word j // 64 set where
-    label j is within the penalty of the best (so that label j at that node comes from itself)."""
+def _back_pointers(states: np.ndarray, penalty: float) -> tuple[np.ndarray, np.ndarray]:
+    """(B, K, lanes) states -> stay bits (B, W, lanes) uint64, bit j % 64 of word j // 64 set
+    where label j is within the penalty of the best (so that label j at that node comes from
+    itself), and switch sources (B, lanes) uint64 (`_best`); a few steps at a time, in cache."""
     b, k, lanes = states.shape
     words = np.zeros((b, -(-k // 64), lanes), dtype=np.uint64)
-    flag = np.empty((b, lanes), dtype=np.uint64)
-    for j in range(k):
-        np.less_equal(states[:, j], penalty, out=flag, casting="unsafe")
-        words[:, j // 64] |= np.left_shift(flag, np.uint64(j % 64), out=flag)
-    return words
+    source = np.empty((b, lanes), dtype=np.uint64)
+    rows = max(1, CHUNK * 32 // (k * lanes))
+    flag = np.empty((rows, lanes), dtype=np.uint64)
+    for start in range(0, b, rows):
+        chunk = states[start : start + rows]
+        flags = flag[: chunk.shape[0]]
+        for j in range(k):
+            np.less_equal(chunk[:, j], penalty, out=flags, casting="unsafe")
+            words[start : start + rows, j // 64] |= np.left_shift(flags, np.uint64(j % 64), out=flags)
+        source[start : start + rows] = _best(chunk, np.uint64)
+    return words, source
 
 
 def _map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
@@ -456,7 +463,7 @@ def _map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
             exit_state[:, active] = state
         entry[:, todo] = wanted[:, todo]
     last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
-    return _backtrack(_stay_bits(states, penalty), _best(states, np.uint64), last, k)
+    return _backtrack(*_back_pointers(states, penalty), last, k)
 
 
 def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
@@ -488,7 +495,7 @@ def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
 
 def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, k: int) -> np.ndarray:
     """Labels (s, nb * b) of K labels from the blocked forward pass: stay bits (b, W, lanes)
-    (`_stay_bits`), switch sources (b, lanes) uint64 and each sequence's last label (s,). A
+    (`_back_pointers`), switch sources (b, lanes) uint64 and each sequence's last label (s,). A
     label at node i comes from itself if it stays, else from source[i].
 
     Blocked like the forward pass: each block's map from its last label to its predecessor's
@@ -560,13 +567,14 @@ _SEGMENT_MOTION = np.array(
 _RIVALS = np.array([[[False] * N_LABELS] * 4] + [[_rivals(m, f) for f in _FLAGS] for m in range(1, 10)])
 
 
-def _node_segments(labels: np.ndarray, diffs: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
+def _node_segments(labels: np.ndarray, axes: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
     """Runs of node labels (1-based): motions, starts, ends, the index 2 * v3 + v4 of the
-    determined flags and the index 2 * (v3 >= 0) + (v4 >= 0) of the net displacement signs."""
+    determined flags and the index 2 * (v3 >= 0) + (v4 >= 0) of the net displacement signs,
+    from the (2, M) tracked differences of v3 and v4."""
     starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
     ends = np.append(starts[1:], labels.size)
     motions = labels[starts]
-    net = np.add.reduceat(diffs[2:], starts, axis=1)
+    net = np.add.reduceat(axes, starts, axis=1)
     determined = (net != 0) & (np.abs(net) >= floor[2:, None]) & (motions != IDLE)
     positive = net >= 0
     return motions, starts, ends, 2 * determined[0] + determined[1], 2 * positive[0] + positive[1]
@@ -584,8 +592,9 @@ def finger_result(
         only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
         return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
     nodes = node_labels
+    axes = np.ascontiguousarray(diffs[2:])  # contiguous rows sum faster (in the same order)
     while True:  # merging equal neighbours can determine an axis: relabel until stable
-        motions, starts, ends, flags, signs = _node_segments(nodes, diffs, floor)
+        motions, starts, ends, flags, signs = _node_segments(nodes, axes, floor)
         relabelled = _SEGMENT_MOTION[motions, flags, signs]
         if np.array_equal(relabelled, motions):
             break
