@@ -341,9 +341,9 @@ def _evidence(diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: n
     idle = np.float32(params.idle_weight)
     for start in range(0, m, CHUNK):
         stop = min(m, start + CHUNK)
-        u = diffs[start:stop].transpose(2, 1, 0)  # (4, F, L)
-        scaled = np.divide(u, divisor, out=np.empty(u.shape)).reshape(4, -1)
-        kinetic = kinetic_intensities(scaled, params.eps).reshape(8, f, -1)
+        u = np.empty((4, f, stop - start))
+        u[...] = diffs[start:stop].transpose(2, 1, 0)  # channel-major copy, fast to reduce over
+        kinetic = kinetic_intensities((u / divisor).reshape(4, -1), params.eps).reshape(8, f, -1)
         out[:, :-1, start:stop] = kinetic.transpose(1, 0, 2)
         np.multiply(~u.any(axis=0), idle, out=out[:, -1, start:stop])  # Eq. 3's I^9, deadband 0
 
