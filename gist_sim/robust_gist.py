@@ -333,9 +333,12 @@ def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
     return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
 
 
-def _evidence(diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: np.ndarray) -> None:
+def _evidence(
+    diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: np.ndarray, channels: np.ndarray | None
+) -> None:
     """Eq. 1 intensities of F fingers into out (F, 9, M) float32 from (M, F, 4) tracked differences
-    and (F, 4) typical steps, a chunk of nodes at a time (all fingers side by side)."""
+    and (F, 4) typical steps, a chunk of nodes at a time (all fingers side by side); `channels`
+    (F, 4, M), if given, receives the differences channel-major."""
     m, f, _ = diffs.shape
     divisor = np.asarray(scale, dtype=np.float64).T[:, :, None]
     idle = np.float32(params.idle_weight)
@@ -343,6 +346,8 @@ def _evidence(diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: n
         stop = min(m, start + CHUNK)
         u = np.empty((4, f, stop - start))
         u[...] = diffs[start:stop].transpose(2, 1, 0)  # channel-major copy, fast to reduce over
+        if channels is not None:
+            channels[:, :, start:stop] = u.transpose(1, 0, 2)
         kinetic = kinetic_intensities((u / divisor).reshape(4, -1), params.eps).reshape(8, f, -1)
         out[:, :-1, start:stop] = kinetic.transpose(1, 0, 2)
         np.multiply(~u.any(axis=0), idle, out=out[:, -1, start:stop])  # Eq. 3's I^9, deadband 0
@@ -354,7 +359,7 @@ def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: Robust
     Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
     """
     out = np.empty((1, N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
-    _evidence(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], params, out)
+    _evidence(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], params, out, None)
     return out[0]
 
 
@@ -592,14 +597,16 @@ def finger_result(
         only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
         return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
     nodes = node_labels
-    axes = np.ascontiguousarray(diffs[2:])  # contiguous rows sum faster (in the same order)
+    axes = np.ascontiguousarray(diffs[2:])  # contiguous rows sum faster, in the same order
     while True:  # merging equal neighbours can determine an axis: relabel until stable
         motions, starts, ends, flags, signs = _node_segments(nodes, axes, floor)
         relabelled = _SEGMENT_MOTION[motions, flags, signs]
         if np.array_equal(relabelled, motions):
             break
         nodes = np.repeat(relabelled, ends - starts)
-    totals = np.add.reduceat(evidence, starts, axis=1, dtype=np.float64)
+    totals = np.empty((N_LABELS, starts.size))
+    for row, total in zip(evidence, totals, strict=True):  # row by row: faster, the same sums
+        np.add.reduceat(row, starts, dtype=np.float64, out=total)
     columns = np.arange(motions.size)
     own = totals[motions - 1, columns]
     rival = np.where(_RIVALS[motions, flags].T, totals, -np.inf).max(axis=0)
@@ -668,11 +675,12 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     floors = floors.reshape(f, 4)
     scales = motion_scale(diffs.transpose(1, 2, 0), floors / params.floor_scale)
     flat, intensities = _spread_buffer(f * N_LABELS, n - 1, params.sigma, params.truncate)
-    _evidence(diffs, scales, params, intensities.reshape(f, N_LABELS, n - 1))
+    by_channel = np.empty((f, 4, n - 1))
+    _evidence(diffs, scales, params, intensities.reshape(f, N_LABELS, n - 1), by_channel)
     evidence = _spread(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
     b = _block_length(f * (n - 1))
     nodes = _map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
-    return [finger_result(nodes[i], diffs[:, i].T, evidence[i], floors[i]) for i in range(f)]
+    return [finger_result(nodes[i], by_channel[i], evidence[i], floors[i]) for i in range(f)]
 
 
 def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
