@@ -420,22 +420,31 @@ def _best(states: np.ndarray, dtype: type = np.intp) -> np.ndarray:
     return best
 
 
+def _word_type(k: int) -> type:
+    """The unsigned type of the stay-bit words and labels of K labels: 16 bits while they fit
+    (faster), else 64 bits (then several words per node)."""
+    return np.uint16 if k <= 16 else np.uint64
+
+
 def _back_pointers(states: np.ndarray, penalty: float) -> tuple[np.ndarray, np.ndarray]:
-    """(B, K, lanes) states -> stay bits (B, W, lanes) uint64, bit j % 64 of word j // 64 set
-    where label j is within the penalty of the best (so that label j at that node comes from
-    itself), and switch sources (B, lanes) uint64 (`_best`); a few steps at a time, in cache."""
+    """(B, K, lanes) states -> stay bits (B, W, lanes), bit j % w of word j // w (w bits per
+    `_word_type` word) set where label j is within the penalty of the best (so that label j at
+    that node comes from itself), and switch sources (B, lanes) (`_best`), in the word type;
+    a few steps at a time, in cache."""
     b, k, lanes = states.shape
-    words = np.zeros((b, -(-k // 64), lanes), dtype=np.uint64)
-    source = np.empty((b, lanes), dtype=np.uint64)
+    word = _word_type(k)
+    width = np.iinfo(word).bits
+    words = np.zeros((b, -(-k // width), lanes), dtype=word)
+    source = np.empty((b, lanes), dtype=word)
     rows = max(1, CHUNK * 32 // (k * lanes))
-    flag = np.empty((rows, lanes), dtype=np.uint64)
+    flag = np.empty((rows, lanes), dtype=word)
     for start in range(0, b, rows):
         chunk = states[start : start + rows]
         flags = flag[: chunk.shape[0]]
         for j in range(k):
             np.less_equal(chunk[:, j], penalty, out=flags, casting="unsafe")
-            words[start : start + rows, j // 64] |= np.left_shift(flags, np.uint64(j % 64), out=flags)
-        source[start : start + rows] = _best(chunk, np.uint64)
+            words[start : start + rows, j // width] |= np.left_shift(flags, word(j % width), out=flags)
+        source[start : start + rows] = _best(chunk, word)
     return words, source
 
 
@@ -499,8 +508,8 @@ def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
 
 
 def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, k: int) -> np.ndarray:
-    """Labels (s, nb * b) of K labels from the blocked forward pass: stay bits (b, W, lanes)
-    (`_back_pointers`), switch sources (b, lanes) uint64 and each sequence's last label (s,). A
+    """Labels (s, nb * b) of K labels from the blocked forward pass: stay bits (b, W, lanes) and
+    switch sources (b, lanes) (`_back_pointers`) and each sequence's last label (s,). A
     label at node i comes from itself if it stays, else from source[i].
 
     Blocked like the forward pass: each block's map from its last label to its predecessor's
@@ -511,23 +520,25 @@ def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, k: int) -
     s = last.size
     nb = lanes // s
     columns = np.arange(lanes)
-    one, low = np.uint64(1), np.uint64(63)
+    word = stay.dtype.type
+    width = np.iinfo(word).bits
+    one, low, shift = word(1), word(width - 1), word(width.bit_length() - 1)
 
     def back(t: int, current: np.ndarray) -> np.ndarray:
         """The labels at node t - 1 of paths at labels `current` (..., lanes) at node t."""
-        word = stay[t, 0] if words == 1 else stay[t][(current >> np.uint64(6)).astype(np.intp), columns]
-        return np.where((word >> (current & low)) & one, current, source[t])
+        bits = stay[t, 0] if words == 1 else stay[t][(current >> shift).astype(np.intp), columns]
+        return np.where((bits >> (current & low)) & one, current, source[t])
 
-    current = np.repeat(np.arange(k, dtype=np.uint64)[:, None], lanes, axis=1)
+    current = np.repeat(np.arange(k, dtype=word)[:, None], lanes, axis=1)
     for t in range(b - 1, -1, -1):
         current = back(t, current)
     maps = current.astype(np.intp).reshape(k, s, nb)
-    ends = np.empty((s, nb), dtype=np.uint64)
+    ends = np.empty((s, nb), dtype=word)
     label = last
     for block in range(nb - 1, -1, -1):
         ends[:, block] = label
         label = maps[label, np.arange(s), block]
-    labels = np.empty((b, lanes), dtype=np.uint64)
+    labels = np.empty((b, lanes), dtype=word)
     current = ends.reshape(lanes)
     for t in range(b - 1, -1, -1):
         labels[t] = current
