@@ -2,34 +2,64 @@
 
 Target: >= 500,000 glove frames/s (5 fingers) at sigma 5, on the synthetic raw-count stream
 of `bench_extract.py` (integer random walks with holds). The stage times come from cProfile
-(cumulative seconds in each stage function during one extra run, with profiling overhead).
+(cumulative seconds in each stage function during one extra run, with profiling overhead;
+`_map_labels`, the Viterbi, includes the three stages after it). `--baseline FILE` times
+another version of the module (e.g. `git show REV:gist_sim/robust_gist.py > old.py`) in the
+same process, interleaved with this one, on CPU time.
 
-    python scripts/bench_robust.py [--frames 540000] [--seed 0] [--repeats 3]
+    python scripts/bench_robust.py [--frames 540000] [--seed 0] [--repeats 3] [--baseline FILE]
 """
 
 from __future__ import annotations
 
 import cProfile
+import importlib.util
 import pstats
 import time
+from pathlib import Path
+from types import ModuleType
 
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
 from gist_sim import robust_gist as rg
 from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.glove import GloveRecording
 
 TARGET = 500_000
 STAGES = (
     "estimate_noise_floor",
-    "play_operator",
+    "_play",
     "motion_scale",
-    "finger_evidence",
-    "spread",
-    "unary_costs",
-    "potts_viterbi",
+    "_evidence",
+    "_spread",
+    "_cost_blocks",
+    "_map_labels",
+    "_forward",
+    "_back_pointers",
     "_backtrack",
     "finger_result",
 )
+
+
+def load_module(path: Path) -> ModuleType:
+    """Import the module at `path` under a name of its own."""
+    spec = importlib.util.spec_from_file_location("robust_baseline", path)
+    if spec is None or spec.loader is None:
+        raise ValueError(f"{path}: not a Python module")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def cpu_times(modules: dict[str, ModuleType], recording: GloveRecording, repeats: int) -> dict[str, float]:
+    """The best CPU time of each module's `robust_extract`, the modules taking turns."""
+    times: dict[str, list[float]] = {name: [] for name in modules}
+    for _ in range(repeats):
+        for name, module in modules.items():
+            start = time.process_time()
+            module.robust_extract(recording)
+            times[name].append(time.process_time() - start)
+    return {name: min(t) for name, t in times.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,22 +67,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames", type=int, default=540_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--baseline", type=Path, help="another robust_gist.py to time alongside")
     args = parser.parse_args(argv)
 
     recording = synthetic_recording(args.frames, args.seed)
     params = rg.RobustParams()
     seconds = best_time(lambda: rg.robust_extract(recording, params), args.repeats)
-    cpu = []
-    for _ in range(args.repeats):
-        start = time.process_time()
-        rg.robust_extract(recording, params)
-        cpu.append(time.process_time() - start)
-    for clock, t in (("wall clock", seconds), ("CPU time", min(cpu))):
+    modules = {"this": rg} if args.baseline is None else {"baseline": load_module(args.baseline), "this": rg}
+    cpu = cpu_times(modules, recording, args.repeats)
+    for clock, t in (("wall clock", seconds), ("CPU time", cpu["this"])):
         rate = args.frames / t
         verdict = "ok" if rate >= TARGET else "BELOW TARGET"
         print(
             f"robust, sigma {params.sigma:g}, {clock}: {args.frames} frames x 5 fingers in {t:.3f} s = "
             f"{rate:,.0f} frames/s (target {TARGET:,}: {verdict})"
+        )
+    if args.baseline is not None:
+        print(
+            f"baseline {args.baseline}, CPU time, interleaved: {cpu['baseline']:.3f} s = "
+            f"{args.frames / cpu['baseline']:,.0f} frames/s; this version is "
+            f"{cpu['baseline'] / cpu['this']:.2f}x faster"
         )
     profile = cProfile.Profile()
     profile.runcall(rg.robust_extract, recording, params)
