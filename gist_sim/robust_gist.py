@@ -628,7 +628,7 @@ def finger_result(
     axes = map(_FLAGS.__getitem__, flags.tolist())
     rows = zip(motions.tolist(), frame_starts, frame_ends, axes, margins.tolist(), strict=True)
     segments = tuple(map(RobustSegment._make, rows))
-    labels = np.concatenate((nodes[:1], nodes)).astype(np.int64)
+    labels = np.concatenate((nodes[:1], nodes)).astype(np.int64, copy=False)
     return RobustFingerResult(labels, segments, confidence, floor)
 
 
