@@ -252,3 +252,20 @@ def test_outputs_are_pinned(case: str) -> None:
     assert np.sum(margins >= -1) == margins.size - ill_conditioned
     assert np.sum(margins[margins >= -1]) == pytest.approx(margin_sum, rel=1e-6)
     assert np.allclose([np.mean(result[f].noise_floor) for f in FINGERS], floors, rtol=1e-8)
+
+
+def test_public_stages_compose_to_the_pipeline() -> None:
+    """The stage functions, one finger at a time, give what the fused whole-glove pipeline gives."""
+    values = pinned_recording(3000, 12, True).values[:, :8].reshape(-1, 2, 4).transpose(1, 0, 2)
+    params = rg.DEFAULT_PARAMS
+    expected = rg.robust_labels(values, params)
+    for finger, result in zip(values, expected, strict=True):
+        floor = rg.estimate_noise_floor(finger, params)
+        head = finger[: params.floor_window]
+        diffs = np.diff(rg.play_operator(finger, floor, (head.min(axis=0) + head.max(axis=0)) / 2), axis=0).T
+        scale = rg.motion_scale(diffs, floor / params.floor_scale)
+        evidence = rg.spread(rg.finger_evidence(diffs, scale, params), params.sigma, params.truncate)
+        nodes = rg.potts_viterbi(rg.unary_costs(evidence)[None], params.switch_penalty)[0] + 1
+        staged = rg.finger_result(nodes, diffs, evidence, floor)
+        assert np.array_equal(staged.labels, result.labels)
+        assert staged.segments == result.segments
