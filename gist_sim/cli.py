@@ -47,15 +47,24 @@ def cap_selection(text: str) -> list[int]:
     raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
 
 
-def positive_int(text: str) -> int:
-    """argparse type for a count: a whole number >= 1."""
+def _whole_at_least(text: str, lowest: int) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}") from None
+    if value < lowest:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type for a count: a whole number >= 1."""
+    return _whole_at_least(text, 1)
+
+
+def random_seed(text: str) -> int:
+    """argparse type for a random seed: a whole number >= 0 (numpy's generators take no other)."""
+    return _whole_at_least(text, 0)
 
 
 class ArgumentParser(argparse.ArgumentParser):

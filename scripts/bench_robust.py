@@ -21,7 +21,7 @@ from types import ModuleType
 
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, random_seed, run_cli
 from gist_sim.gist import robust as rg
 from gist_sim.glove import GloveRecording
 
@@ -65,7 +65,7 @@ def cpu_times(modules: dict[str, ModuleType], recording: GloveRecording, repeats
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=540_000)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=random_seed, default=0)
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
     parser.add_argument("--baseline", type=Path, help="another copy of gist/robust.py to time alongside")
     args = parser.parse_args(argv)

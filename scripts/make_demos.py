@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from gist_sim.cli import ArgumentParser, add_update_committed, positive_int, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, positive_int, random_seed, run_cli
 from gist_sim.demo import DEMO_SEED, DEMO_SETS
 from gist_sim.files import check_outputs
 from gist_sim.paths import regenerated_path
@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", help="an existing output folder (default: out/data/<set>)")
     parser.add_argument("--caps", type=int, nargs="+", choices=(1, 2, 3, 4), help="default: the set's")
     parser.add_argument("--trials", type=positive_int, help="trials per cap (default: the set's)")
-    parser.add_argument("--seed", type=int, default=DEMO_SEED, help="seed (default: %(default)s)")
+    parser.add_argument("--seed", type=random_seed, default=DEMO_SEED, help="seed (default: %(default)s)")
     parser.add_argument(
         "--flicker",
         type=float,

@@ -20,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, cap_selection, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.files import check_outputs, write_text
 from gist_sim.gist import PRESETS
@@ -43,7 +43,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
     p.add_argument("--budget", type=int, default=RefineSettings.budget, help="rollouts per cap (default 60)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
+    p.add_argument("--seed", type=random_seed, default=0, help="seed of the search (default 0)")
     p.add_argument("--trial", type=int, choices=range(1, 6), metavar="K",
                    help="bundled trial 1-5 whose gist to refine (default: the replay's, "
                         "gist_sim.replay.DEFAULT_TRIALS)")  # fmt: skip

@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, cap_selection, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_text
@@ -31,7 +31,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
     p.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the perturbations (default 0)")
+    p.add_argument("--seed", type=random_seed, default=0, help="seed of the perturbations (default 0)")
     p.add_argument(
         "--window", type=float, default=10.0, help="counted within 90 +- this many deg (default 10)"
     )
