@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from gist_sim.errors import GistSimError
-from gist_sim.files import Terminated, check_output, check_outputs, folder_files, terminate_cleanly
+from gist_sim.files import (
+    Terminated,
+    check_output,
+    check_outputs,
+    folder_files,
+    remove_made_folders,
+    terminate_cleanly,
+)
 
 if TYPE_CHECKING:
     from gist_sim.gist import ActionGist
@@ -110,8 +117,16 @@ def run_cli(run: Callable[[], int]) -> int:
     `GistSimError` and OSError are printed as they are; any other exception is a bug, named
     in one line with the hint to rerun with GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
     SIGTERM 143, both after the temporary files being written are removed. Warnings (e.g. a
-    glove recording with repeated frames) are printed as one line each.
+    glove recording with repeated frames) are printed as one line each. Output folders the
+    command created and left empty are removed when it fails.
     """
+    status = _run_reporting(run)
+    remove_made_folders(keep=status == 0)
+    return status
+
+
+def _run_reporting(run: Callable[[], int]) -> int:
+    """`run()`'s status, or the status of the failure it raised, reported in one line."""
     with warnings.catch_warnings(), terminate_cleanly():
         warnings.simplefilter("always")
         warnings.showwarning = _print_warning

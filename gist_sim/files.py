@@ -55,6 +55,27 @@ def terminate_cleanly() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+#: Folders `make_folders` created in this process and not yet kept: a failed command removes them.
+_made_folders: list[Path] = []
+
+
+def make_folders(folder: Path) -> None:
+    """Create `folder` and its missing parents, remembering the new ones (`remove_made_folders`)."""
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    folder.mkdir(parents=True, exist_ok=True)
+    _made_folders.extend(reversed(missing))  # parents first, so that pop() goes deepest first
+
+
+def remove_made_folders(keep: bool = False) -> None:
+    """Remove the folders `make_folders` created that are still empty (a failed command leaves no
+    trace), or with `keep` just forget them; a folder with anything in it always stays."""
+    while _made_folders:
+        folder = _made_folders.pop()
+        if not keep:
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only an empty folder goes
+
+
 def temporary_name(path: Path) -> str:
     """The prefix of `path`'s temporary files written by this process."""
     return f".{path.name}{TEMP_MARK}{os.getpid()}-"

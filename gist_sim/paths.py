@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from gist_sim.files import make_folders
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ASSETS_DIR = REPO_ROOT / "assets"
 HAND_XML = ASSETS_DIR / "shadow_hand" / "right_hand.xml"
@@ -25,7 +27,7 @@ def regenerated_path(committed: Path, update_committed: bool) -> Path:
     if update_committed:
         return committed
     target = OUT_DIR / committed.relative_to(REPO_ROOT)
-    (target if committed.is_dir() else target.parent).mkdir(parents=True, exist_ok=True)
+    make_folders(target if committed.is_dir() else target.parent)  # removed again if the command fails
     return target
 
 

@@ -215,3 +215,14 @@ def test_make_scenes_by_default_leaves_the_committed_scenes_alone(
     assert written == sorted(committed) and "wrote out/scenes/bottle_caps/cap1.xml" in capsys.readouterr().out
     assert {p.name: p.read_bytes() for p in SCENES_DIR.glob("cap*.xml")} == committed
     assert {p.name: p.stat().st_mtime_ns for p in SCENES_DIR.glob("cap*.xml")} == stamps
+
+
+def test_a_failed_regenerating_script_leaves_no_empty_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "out" / "mine").mkdir(parents=True)  # the user's own: stays
+    assert call(script("evaluate_demos").main, ["--demos", "nodir"], "evaluate_demos.py") == 2
+    assert capsys.readouterr().err == "error: nodir: no such folder of demonstrations\n"
+    assert call(script("refine_gist").main, ["--budget", "0", "--quiet"], "refine_gist.py") == 2
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == ["out", "out/mine"]
