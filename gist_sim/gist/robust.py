@@ -75,8 +75,10 @@ from typing import NamedTuple
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
 
-from gist_sim.gist.paper import IDLE, gaussian, kinetic_intensities
-from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
+from gist_sim import validate
+from gist_sim.gist.paper import IDLE, MAX_EPS, TRUNCATE_SIGMAS, check_sigma, gaussian, kinetic_intensities
+from gist_sim.glove import FINGERS, MAX_FRAMES, ChannelMap, GloveRecording
+from gist_sim.validate import InputError
 
 N_LABELS = IDLE
 #: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
@@ -636,27 +638,25 @@ def finger_result(
 # Entry points
 
 
-def check_params(params: RobustParams) -> None:
-    """Raise ValueError naming the first parameter out of its range."""
+def check_params(params: RobustParams) -> RobustParams:
+    """The parameters as floats and an int window, or an InputError (a ValueError) naming the bad
+    one: the paper's limits on sigma and eps, `truncate` <= TRUNCATE_SIGMAS (beyond it the
+    Gaussian is below float precision), quantiles in [0, 1]."""
     floor = params.noise_floor
-    if not (
-        floor == "auto" or (isinstance(floor, (int, float)) and not isinstance(floor, bool) and floor >= 0)
-    ):
-        raise ValueError(f"noise_floor must be 'auto' or a number >= 0, got {floor!r}")
-    checks = (
-        ("sigma", params.sigma > 0),
-        ("eps", params.eps > 0),
-        ("floor_scale", params.floor_scale > 0),
-        ("idle_weight", params.idle_weight > 0),
-        ("switch_penalty", params.switch_penalty >= 0),
-        ("truncate", params.truncate > 0),
-        ("floor_window", int(params.floor_window) == params.floor_window and params.floor_window >= 1),
-        ("step_quantile", 0 <= params.step_quantile <= 1),
-        ("band_quantile", 0 <= params.band_quantile <= 1),
+    if isinstance(floor, str) and floor != "auto":
+        raise InputError(f"noise_floor must be 'auto' or a number >= 0, got {floor!r:.60}")
+    return RobustParams(
+        sigma=check_sigma(params.sigma),
+        eps=validate.number(params.eps, "eps", 0.0, MAX_EPS, lo_open=True),
+        noise_floor=floor if floor == "auto" else validate.number(floor, "noise_floor", 0.0),
+        floor_scale=validate.number(params.floor_scale, "floor_scale", 0.0, lo_open=True),
+        idle_weight=validate.number(params.idle_weight, "idle_weight", 0.0, lo_open=True),
+        switch_penalty=validate.number(params.switch_penalty, "switch_penalty", 0.0),
+        truncate=validate.number(params.truncate, "truncate", 0.0, TRUNCATE_SIGMAS, lo_open=True),
+        floor_window=validate.whole(params.floor_window, "floor_window", 1, MAX_FRAMES),
+        step_quantile=validate.number(params.step_quantile, "step_quantile", 0.0, 1.0),
+        band_quantile=validate.number(params.band_quantile, "band_quantile", 0.0, 1.0),
     )
-    for name, ok in checks:
-        if not ok:
-            raise ValueError(f"{name} out of range: {getattr(params, name)!r}")
 
 
 def _check_shape(shape: tuple[int, ...]) -> None:
@@ -696,7 +696,7 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
 
 def robust_labels(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> list[RobustFingerResult]:
     """Robust labels of several fingers at once: (F, N, 4) v1..v4 source values -> F results."""
-    check_params(params)
+    params = check_params(params)
     x = np.asarray(values, dtype=np.float64)
     _check_shape(x.shape)
     return _labels(x.transpose(1, 0, 2).reshape(x.shape[1], -1), params)
@@ -718,6 +718,6 @@ def robust_extract(
     columns = np.take(recording.values, [channel.index for channel in mapping], axis=1)
     columns = columns.astype(np.float64, copy=False)
     columns *= np.array([channel.sign for channel in mapping], dtype=np.float64)
-    check_params(params)
+    params = check_params(params)
     _check_shape((len(FINGERS), columns.shape[0], 4))
     return dict(zip(FINGERS, _labels(columns, params), strict=True))
