@@ -712,12 +712,9 @@ def robust_extract(
 ) -> dict[str, RobustFingerResult]:
     """The robust labelling of every finger of a recording (through its own map by default).
 
-    The fingers' signed channels (`GloveRecording.finger_values`) are gathered in one pass.
+    The fingers' signed channels (`GloveRecording.fingers_values`) are gathered in one pass.
     """
-    mapping = [channel for name in FINGERS for channel in (channel_map or recording.channel_map)[name]]
-    columns = np.take(recording.values, [channel.index for channel in mapping], axis=1)
-    columns = columns.astype(np.float64, copy=False)
-    columns *= np.array([channel.sign for channel in mapping], dtype=np.float64)
+    columns = recording.fingers_values(FINGERS, channel_map)
     params = check_params(params)
     _check_shape((len(FINGERS), columns.shape[0], 4))
     return dict(zip(FINGERS, _labels(columns, params), strict=True))

@@ -77,9 +77,16 @@ class GloveRecording:
 
     def finger_values(self, finger: str, channel_map: ChannelMap | None = None) -> np.ndarray:
         """The (N, 4) signed v1..v4 source values of one finger (before differencing)."""
-        mapping = (channel_map or self.channel_map)[finger]
-        columns = [self.values[:, ch.index] * ch.sign for ch in mapping]
-        return np.stack(columns, axis=1)
+        return self.fingers_values((finger,), channel_map)
+
+    def fingers_values(self, fingers: Sequence[str], channel_map: ChannelMap | None = None) -> np.ndarray:
+        """The signed v1..v4 source values of `fingers` side by side, (N, 4 * len(fingers)), in one
+        gather (finger-major: v1..v4 of the first finger, then the next)."""
+        mapping = channel_map or self.channel_map
+        channels = [channel for finger in fingers for channel in mapping[finger]]
+        columns = np.take(self.values, [channel.index for channel in channels], axis=1).astype(np.float64)
+        columns *= np.array([channel.sign for channel in channels], dtype=np.float64)
+        return columns
 
 
 def check_values(
