@@ -173,10 +173,14 @@ class StepMagnitudes:
     @classmethod
     def load(cls, path: str | Path) -> StepMagnitudes:
         """Read magnitudes from a JSON file: either their own dict or a refiner output holding them."""
-        data = validate.read_json(path, "step magnitudes file")
+        return cls.from_document(validate.read_json(path, "step magnitudes file"), str(path))
+
+    @classmethod
+    def from_document(cls, data: object, where: str) -> StepMagnitudes:
+        """Magnitudes from a parsed JSON document: their own dict or a record holding them."""
         if isinstance(data, dict) and "magnitudes" in data:
-            return cls.from_dict(data["magnitudes"], f"{path}: magnitudes")
-        return cls.from_dict(data, str(path))
+            return cls.from_dict(data["magnitudes"], f"{where}: magnitudes")
+        return cls.from_dict(data, where)
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,7 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
     record = validate.read_json(path, "step magnitudes file")
     source = source or str(path)
     if not isinstance(record, dict) or "grasp" not in record:
-        return MagnitudeChoice(StepMagnitudes.load(path), source)
+        return MagnitudeChoice(StepMagnitudes.from_document(record, str(path)), source)
     from gist_sim.refine import refined_policy  # refine builds on this module: import it late
 
     refined = refined_policy(record, str(path))
