@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         (f"demos + flicker {10 * FLICKER_PER_S:g}/s", heavy),
     )
     for label, trials in conditions:
-        for name, row in demo_scores(trials, [paper, evaluate.robust_method(params)]).items():
+        for name, row in demo_scores(trials, [paper, evaluate.robust_method(**params._asdict())]).items():
             print(
                 f"{label:28s} {name:16s} accuracy {row['accuracy']:5.1f}%  edit {row['edit']:5.1f}  "
                 f"rest frames idle {row['rest_pause_idle']:5.1f}%"
@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.grid:
         for weight, penalty in product((0.05, 0.1, 0.2), (1.0, 2.0, 4.0, 8.0)):
             p = params._replace(idle_weight=weight, switch_penalty=penalty)
-            rows = [demo_scores(t, [evaluate.robust_method(p)])["robust"] for t in (demos, flickery)]
+            rows = [demo_scores(t, [evaluate.robust_method(**p._asdict())])["robust"] for t in (demos, flickery)]
             cells = "  ".join(f"acc {r['accuracy']:5.1f} edit {r['edit']:5.1f}" for r in rows)
             print(f"grid idle_weight {weight:4.2f} penalty {penalty:4.1f}: clean {cells} (flicker second)")
     shared = shared_dir()

@@ -7,12 +7,16 @@ rest frames and moving fingers get spurious segments. This module keeps the pape
 convention and evidence (Eq. 1-2) and replaces the rest:
 
 1. **Per-channel noise floor** h (`noise_floor="auto"`, or a number in the recording's
-   units used for every channel): `floor_scale` times the still jitter width w, the larger of
+   units used for every channel): `floor_scale` times the still jitter width w:
    * the *count step*: the `step_quantile` quantile of the non-zero frame-to-frame changes
-     (on a quantised glove the smallest common change: one count, or one reported step), and
-   * the *still band*: the `band_quantile` quantile of the value ranges of consecutive
-     windows of `floor_window` frames (on a continuous glove the jitter of the stillest
-     windows; on a quantised glove 0 or one step, so the count step decides).
+     (on a quantised glove the smallest common change: one count, or one reported step);
+   * on a *continuous* channel (one that changes on at least `continuous_share` of its
+     frames: Manus 53-69%; quantised gloves hold their value, DB-KS <= 23%, the
+     demonstrator <= 8%) the larger of that and the *still band*: the `band_quantile`
+     quantile of the value ranges of consecutive windows of `floor_window` frames (the
+     jitter of the stiller half of the windows). A quantised channel's still windows span 0
+     or one step, so there the band could only add the motion of a recording that seldom
+     rests (the 282-frame DB-KS trial).
 2. **Dead-zone tracking** (the "play" hysteresis operator): y_i = min(max(y_(i-1), x_i - h),
    x_i + h), from the mid-range of the first `floor_window` frames (so a recording that
    starts on one side of a toggle does not start with a step). The tracked value moves only
@@ -110,9 +114,10 @@ class RobustParams(NamedTuple):
     idle_weight: float = 0.1
     switch_penalty: float = 2.0
     truncate: float = 4.0
-    floor_window: int = 16
+    floor_window: int = 32
     step_quantile: float = 0.1
-    band_quantile: float = 0.25
+    band_quantile: float = 0.5
+    continuous_share: float = 1 / 3
 
 
 DEFAULT_PARAMS = RobustParams()
@@ -192,18 +197,27 @@ def _window_ranges(x: np.ndarray, w: int) -> np.ndarray:
 
 
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
-    """(N, C) values -> (C,) floors: `floor_scale` x max(count step, still band); 0 if constant.
+    """(N, C) values -> (C,) floors: `floor_scale` x the count step, or on a continuous channel
+    (one that changes on at least `continuous_share` of its frames) x max(count step, still
+    band); 0 if constant.
 
-    The count step's changes are taken only at the frames `nonzero_quantile` samples.
+    A quantised channel holds its value between reported steps, so its still windows have a
+    range of 0 or one step and the count step alone is its jitter; the still band would only
+    add the motion of a recording that seldom rests. The count step's changes and the share
+    are taken only at the frames `nonzero_quantile` samples.
     """
     x = np.asarray(values, dtype=np.float64)
     k = _sample_step(x.shape[0] - 1)
-    step = nonzero_quantile(np.abs(x[1::k] - x[:-1:k]).T, params.step_quantile)
+    changes = np.abs(x[1::k] - x[:-1:k]).T
+    step = nonzero_quantile(changes, params.step_quantile)
     w = int(params.floor_window)
-    if x.shape[0] // w == 0:
+    continuous = np.count_nonzero(changes, axis=1) >= params.continuous_share * changes.shape[1]
+    if x.shape[0] // w == 0 or not continuous.any():
         return params.floor_scale * step
-    band = np.quantile(_window_ranges(x, w), params.band_quantile, axis=0)
-    return params.floor_scale * np.maximum(step, band)
+    band = np.quantile(_window_ranges(x[:, continuous], w), params.band_quantile, axis=0)
+    floor = step.copy()
+    floor[continuous] = np.maximum(step[continuous], band)
+    return params.floor_scale * floor
 
 
 def _block_length(n: int) -> int:
@@ -656,6 +670,7 @@ def check_params(params: RobustParams) -> RobustParams:
         floor_window=validate.whole(params.floor_window, "floor_window", 1, MAX_FRAMES),
         step_quantile=validate.number(params.step_quantile, "step_quantile", 0.0, 1.0),
         band_quantile=validate.number(params.band_quantile, "band_quantile", 0.0, 1.0),
+        continuous_share=validate.number(params.continuous_share, "continuous_share", 0.0, 1.0),
     )
 
 
