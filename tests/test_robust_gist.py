@@ -80,6 +80,25 @@ def test_continuous_drift_within_an_explicit_floor_is_idle() -> None:
     assert np.all(result.labels == IDLE)
 
 
+def test_floor_of_a_quantised_channel_is_its_count_step_however_much_it_moves() -> None:
+    """A 4-count channel that moves through most of its windows: the floor stays 0.6 step."""
+    rng = np.random.default_rng(6)
+    steps = 4.0 * rng.integers(-1, 2, size=(2000, 4)) * (rng.random((2000, 4)) < 0.15)
+    values = 100.0 + np.cumsum(steps, axis=0)
+    assert np.allclose(rg.estimate_noise_floor(values), 0.6 * 4.0)
+    everywhere = rg.RobustParams(continuous_share=0.0)  # the still band on every channel
+    assert np.all(rg.estimate_noise_floor(values, everywhere) > 0.6 * 4.0)
+
+
+def test_floor_of_a_continuous_channel_is_its_still_band() -> None:
+    """Gaussian jitter of sd 0.1, at rest 70% of the time: the floor follows the band, not the step."""
+    rng = np.random.default_rng(7)
+    moving = np.repeat(rng.random(100) < 0.3, 40)[:, None]
+    values = np.cumsum(rng.normal(0.0, 1.0, (4000, 4)) * moving, axis=0) + rng.normal(0.0, 0.1, (4000, 4))
+    floor = rg.estimate_noise_floor(values)
+    assert np.all((floor > 0.6 * 0.3) & (floor < 0.6 * 0.8))  # a 32-frame range of sd-0.1 noise: ~0.4-0.5
+
+
 @pytest.mark.parametrize(("sign", "expected"), [(1.0, CLOSING), (-1.0, OPENING)])
 def test_small_motion_is_found_with_its_sign(sign: float, expected: range) -> None:
     """Two 4-count steps of the proximal sensor (v2) on a flickering finger."""
@@ -208,11 +227,13 @@ def pinned_recording(n: int, seed: int, continuous: bool) -> GloveRecording:
 #: Outputs of the implementation before the speed work (commit 5042a7b) on 20,000 frames:
 #: sha256 of labels and segments (motion, start, end, axes), the fingers' confidences, the sum
 #: of the segments' margins >= -1 with the count of those below (a margin over a near-zero
-#: evidence is ill-conditioned), and each finger's mean noise floor.
+#: evidence is ill-conditioned), and each finger's mean noise floor. The parameters are that
+#: commit's defaults (the still band on every channel, 16-frame windows, quantile 0.25).
+PINNED_FLOOR = {"floor_window": 16, "band_quantile": 0.25, "continuous_share": 0.0}
 PINNED = {
     "counts": (
         False,
-        rg.RobustParams(),
+        rg.RobustParams(**PINNED_FLOOR),
         "ff15640a3bf7b931f2af9b6c2a2a822c8d60deaf55fd5ec2a71e284c64d2d7ab",
         [-0.018768, -0.04283, -0.231574, 0.309005, 0.304062],
         (248.660604, 86),
@@ -220,7 +241,7 @@ PINNED = {
     ),
     "continuous": (
         True,
-        rg.RobustParams(),
+        rg.RobustParams(**PINNED_FLOOR),
         "395788ece42a8c8edd0cc5150e656869575cae7998340666a02eea400b7d025c",
         [0.493709, 0.006567, 0.239766, 0.141016, 0.363539],
         (597.247969, 147),
@@ -228,7 +249,7 @@ PINNED = {
     ),
     "explicit-floor": (
         False,
-        rg.RobustParams(noise_floor=1.0, sigma=3.0),
+        rg.RobustParams(noise_floor=1.0, sigma=3.0, **PINNED_FLOOR),
         "f43368c3ec1bff79856625800cc17a396cc8aba0fb389bcbf21425acb1fb3882",
         [0.146458, -0.057988, 0.294113, 0.078284, 0.255817],
         (469.229911, 94),
