@@ -3,9 +3,9 @@
 Target: >= 500,000 glove frames/s (5 fingers) at sigma 5, on the synthetic raw-count stream
 of `bench_extract.py` (integer random walks with holds). The stage times come from cProfile
 (cumulative seconds in each stage function during one extra run, with profiling overhead;
-`_map_labels`, the Viterbi, includes the three stages after it). `--baseline FILE` times
-another version of the module (e.g. `git show REV:gist_sim/gist/robust.py > old.py`) in the
-same process, interleaved with this one, on CPU time.
+`potts.map_labels`, the Viterbi, includes the three stages after it). `--baseline FILE` times
+another version of the module (e.g. `git show REV:gist_sim/gist/robust.py > old.py`; it must import
+with this checkout's package) in the same process, interleaved with this one, on CPU time.
 
     python scripts/bench_robust.py [--frames 540000] [--seed 0] [--repeats 3] [--baseline FILE]
 """
@@ -26,18 +26,19 @@ from gist_sim.gist import robust as rg
 from gist_sim.glove import GloveRecording
 
 TARGET = 500_000
+#: The stage functions, each in the module of the robust pipeline that holds it.
 STAGES = (
-    "estimate_noise_floor",
-    "_play",
-    "motion_scale",
-    "_evidence",
-    "_spread",
-    "_cost_blocks",
-    "_map_labels",
-    "_forward",
-    "_back_pointers",
-    "_backtrack",
-    "finger_result",
+    ("robust", "estimate_noise_floor"),
+    ("tracking", "play"),
+    ("robust", "motion_scale"),
+    ("robust", "_evidence"),
+    ("robust", "_spread"),
+    ("robust", "_cost_blocks"),
+    ("potts", "map_labels"),
+    ("potts", "_forward"),
+    ("potts", "_back_pointers"),
+    ("potts", "_backtrack"),
+    ("robust", "finger_result"),
 )
 
 
@@ -91,11 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     profile = cProfile.Profile()
     profile.runcall(rg.robust_extract, recording, params)
     stats = pstats.Stats(profile).stats  # {(file, line, name): (calls, ..., tottime, cumtime, ...)}
-    for stage in STAGES:
+    for module, stage in STAGES:
         cumulative = sum(
-            row[3] for (path, _, name), row in stats.items() if name == stage and "robust" in path
+            row[3] for (path, _, name), row in stats.items() if name == stage and Path(path).stem == module
         )
-        print(f"  {stage:22s} {cumulative:.3f} s")
+        print(f"  {module}.{stage:22s} {cumulative:.3f} s")
     return 0
 
 

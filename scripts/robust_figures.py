@@ -103,8 +103,9 @@ def main(argv: list[str] | None = None) -> int:
             )
     if args.grid:
         for weight, penalty in product((0.05, 0.1, 0.2), (1.0, 2.0, 4.0, 8.0)):
-            p = params._replace(idle_weight=weight, switch_penalty=penalty)
-            rows = [demo_scores(t, [evaluate.robust_method(**p._asdict())])["robust"] for t in (demos, flickery)]
+            grid_params = params._replace(idle_weight=weight, switch_penalty=penalty)
+            method = evaluate.robust_method(**grid_params._asdict())
+            rows = [demo_scores(t, [method])["robust"] for t in (demos, flickery)]
             cells = "  ".join(f"acc {r['accuracy']:5.1f} edit {r['edit']:5.1f}" for r in rows)
             print(f"grid idle_weight {weight:4.2f} penalty {penalty:4.1f}: clean {cells} (flicker second)")
     shared = shared_dir()

@@ -15,7 +15,7 @@ from gist_sim.paths import REPO_ROOT
 ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
-    "gist": ["paper", "robust", "params", "schema", "combine", "presets"],
+    "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
 }  # fmt: skip
 
 

@@ -1,4 +1,4 @@
-"""The robust labelling (gist_sim.gist.robust): flicker, drift, small motions, exact MAP, axes."""
+"""The robust labelling (gist.robust, .tracking, .potts): flicker, drift, small motions, exact MAP, axes."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ import pytest
 from gist_sim.demo import bundled_demo, load_demo
 from gist_sim.gist import IDLE, extract_finger
 from gist_sim.gist import robust as rg
+from gist_sim.gist.potts import potts_viterbi
+from gist_sim.gist.tracking import play_operator
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording, load
 
 #: DB-KS glove frame rate and the highest per-channel change rate on its still stretches (1/s).
@@ -81,9 +83,9 @@ def test_continuous_drift_within_an_explicit_floor_is_idle() -> None:
 
 
 def test_floor_of_a_quantised_channel_is_its_count_step_however_much_it_moves() -> None:
-    """A 4-count channel that moves through most of its windows: the floor stays 0.6 step."""
+    """A 4-count channel stepping on 30% of its frames, in most windows: the floor stays 0.6 step."""
     rng = np.random.default_rng(6)
-    steps = 4.0 * rng.integers(-1, 2, size=(2000, 4)) * (rng.random((2000, 4)) < 0.15)
+    steps = 4.0 * rng.choice([-1.0, 1.0], size=(2000, 4)) * (rng.random((2000, 4)) < 0.3)
     values = 100.0 + np.cumsum(steps, axis=0)
     assert np.allclose(rg.estimate_noise_floor(values), 0.6 * 4.0)
     everywhere = rg.RobustParams(continuous_share=0.0)  # the still band on every channel
@@ -120,9 +122,9 @@ def test_viterbi_equals_brute_force_map() -> None:
     for n in range(1, 6):
         for _ in range(4):
             costs, penalty = rng.random((3, n, 9)), 2 * rng.random()
-            assert np.array_equal(rg.potts_viterbi(costs, penalty), brute_force(costs, penalty))
+            assert np.array_equal(potts_viterbi(costs, penalty), brute_force(costs, penalty))
     costs = rng.random((2, 6, 4))
-    assert np.array_equal(rg.potts_viterbi(costs, 0.7), brute_force(costs, 0.7))
+    assert np.array_equal(potts_viterbi(costs, 0.7), brute_force(costs, 0.7))
 
 
 @pytest.mark.parametrize("penalty", [0.5, 3.0, 30.0])
@@ -131,13 +133,13 @@ def test_blocked_viterbi_equals_sequential_on_long_sequences(penalty: float) -> 
     rng = np.random.default_rng(5)
     costs = rng.random((2, 4000, 9)) ** 3
     costs[:, :, 1] = costs[:, :, 0]
-    assert np.array_equal(rg.potts_viterbi(costs, penalty), sequential_viterbi(costs, penalty))
+    assert np.array_equal(potts_viterbi(costs, penalty), sequential_viterbi(costs, penalty))
 
 
 def test_viterbi_with_more_labels_than_a_word_of_stay_bits() -> None:
     rng = np.random.default_rng(10)
     costs = rng.random((2, 700, 70)) ** 4
-    assert np.array_equal(rg.potts_viterbi(costs, 0.4), sequential_viterbi(costs, 0.4))
+    assert np.array_equal(potts_viterbi(costs, 0.4), sequential_viterbi(costs, 0.4))
 
 
 def test_play_operator_equals_its_definition() -> None:
@@ -149,7 +151,7 @@ def test_play_operator_equals_its_definition() -> None:
     for i, row in enumerate(x):
         y = np.clip(y, row - floor, row + floor)
         expected[i] = y
-    assert np.array_equal(rg.play_operator(x, floor), expected)
+    assert np.array_equal(play_operator(x, floor), expected)
 
 
 def test_deterministic_and_independent_of_batching() -> None:
@@ -283,10 +285,10 @@ def test_public_stages_compose_to_the_pipeline() -> None:
     for finger, result in zip(values, expected, strict=True):
         floor = rg.estimate_noise_floor(finger, params)
         head = finger[: params.floor_window]
-        diffs = np.diff(rg.play_operator(finger, floor, (head.min(axis=0) + head.max(axis=0)) / 2), axis=0).T
+        diffs = np.diff(play_operator(finger, floor, (head.min(axis=0) + head.max(axis=0)) / 2), axis=0).T
         scale = rg.motion_scale(diffs, floor / params.floor_scale)
         evidence = rg.spread(rg.finger_evidence(diffs, scale, params), params.sigma, params.truncate)
-        nodes = rg.potts_viterbi(rg.unary_costs(evidence)[None], params.switch_penalty)[0] + 1
+        nodes = potts_viterbi(rg.unary_costs(evidence)[None], params.switch_penalty)[0] + 1
         staged = rg.finger_result(nodes, diffs, evidence, floor)
         assert np.array_equal(staged.labels, result.labels)
         assert staged.segments == result.segments

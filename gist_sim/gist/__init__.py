@@ -2,7 +2,8 @@
 
 `extract(recording, preset="paper" | "robust", **overrides)` gives an `ActionGist`: one label
 1..9 per frame and finger, and its segments. Modules, down the pipeline: `paper` (Eq. 1-3,
-`extract_finger`, `reference_finger`, `GistParams`), `robust` (the robust labelling and
+`extract_finger`, `reference_finger`, `GistParams`), `tracking` (noise floor and dead-zone
+tracking), `potts` (the exact Potts-chain MAP), `robust` (the robust labelling and
 `RobustParams`), `params` (the presets' parameter sets and checks), `schema` (the types and
 their JSON), `combine` (`consensus`) and `presets` (`extract`). Every public name is
 importable from here.

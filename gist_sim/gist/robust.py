@@ -6,8 +6,8 @@ CyberGlove by toggling between two adjacent counts), so the paper's idle test fa
 rest frames and moving fingers get spurious segments. This module keeps the paper's node
 convention and evidence (Eq. 1-2) and replaces the rest:
 
-1. **Per-channel noise floor** h (`noise_floor="auto"`, or a number in the recording's
-   units used for every channel): `floor_scale` times the still jitter width w:
+1. **Per-channel noise floor** h (`gist_sim.gist.tracking`; `noise_floor="auto"`, or a number
+   in the recording's units used for every channel): `floor_scale` times the still jitter width w:
    * the *count step*: the `step_quantile` quantile of the non-zero frame-to-frame changes
      (on a quantised glove the smallest common change: one count, or one reported step);
    * on a *continuous* channel (one that changes on at least `continuous_share` of its
@@ -17,14 +17,14 @@ convention and evidence (Eq. 1-2) and replaces the rest:
      jitter of the stiller half of the windows). A quantised channel's still windows span 0
      or one step, so there the band could only add the motion of a recording that seldom
      rests (the 282-frame DB-KS trial).
-2. **Dead-zone tracking** (the "play" hysteresis operator): y_i = min(max(y_(i-1), x_i - h),
-   x_i + h), from the mid-range of the first `floor_window` frames (so a recording that
-   starts on one side of a toggle does not start with a step). The tracked value moves only
-   when the raw value leaves [y - h, y + h], and then only by the excess: a jitter of width
-   <= 2h moves it at most once, by its excess, and then never; a real motion of amplitude A
-   moves it by A - h with its sign. With h = 0.6 w a toggle between two adjacent levels is
-   absorbed and a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y = x
-   after a departure > h) it cannot oscillate on a jitter. The open/close sign, the quadrant
+2. **Dead-zone tracking** (the "play" hysteresis operator, `tracking.play_operator`): y_i =
+   min(max(y_(i-1), x_i - h), x_i + h), from the mid-range of the first `floor_window` frames
+   (so a recording that starts on one side of a toggle does not start with a step). The tracked
+   value moves only when the raw value leaves [y - h, y + h], and then only by the excess: a
+   jitter of width <= 2h moves it at most once, by its excess, and then never; a real motion of
+   amplitude A moves it by A - h with its sign. With h = 0.6 w a toggle between two adjacent
+   levels is absorbed and a stroke loses only 0.6 of a step. Unlike re-latching hysteresis (y =
+   x after a departure > h) it cannot oscillate on a jitter. The open/close sign, the quadrant
    and the idle test all use the differences u of y, so flicker enters none of them. Clamps
    compose into clamps, so the operator runs blocked (`play_operator`).
 3. **Evidence** per node (node i = frame i, u_i = y_i - y_(i-1), frame 0 takes node 1's
@@ -36,7 +36,7 @@ convention and evidence (Eq. 1-2) and replaces the rest:
 4. **Chain MRF**: the unary cost of label j at node i is 1 - P_i^j / max_k P_i^k (0 for the
    best-supported label, 1 for a label without evidence; 1 for all where there is none), a
    Potts penalty `switch_penalty` per label change, and the exact MAP by Viterbi
-   (`potts_viterbi`). A cost of 1 is one frame of full evidence, so the penalty is in frames
+   (`gist_sim.gist.potts`). A cost of 1 is one frame of full evidence, so the penalty is in frames
    of evidence: a segment must out-evidence its surroundings by twice the penalty to exist.
 5. **Quadrant and undetermined axes**: the MAP decides the segments and their open/close
    direction; a kinetic segment's quadrant is then decided by the net tracked displacement
@@ -62,8 +62,12 @@ of the windows) 0-0.2 times/s. The auto floor there is 0.6 steps (first v2 0.035
 0.0027 rad, v4 0.039 rad): one step, or a toggle between two levels, is no motion; two steps
 in one direction are. Manus Metagloves values (deg) lie on no lattice (1e-4 deg resolution)
 and wander 0.05-0.4 deg within 16 frames when the hand pauses; the auto floor there comes
-from the still band, 0.05-0.49 deg. The still band assumes that at least a quarter of the
-16-frame windows are still; for a recording that moves throughout, give `noise_floor`.
+from the still band, the median range of 16-frame windows: 0.3-3.4 deg on the fist-opening
+recording (first/middle/ring), whose pauses wander 0.1-0.5 deg (with the 0.25 quantile,
+0.04-0.3 deg, they read as strokes: 30 open/close runs of the first finger for 16 strokes;
+with 32-frame windows the floors grow to 1-12 deg, too coarse for a twist). The still band
+assumes that at least half of the windows are still; for a continuous recording that moves
+throughout, give `noise_floor`.
 
 Defaults (`RobustParams`): sigma 5 and eps 0.05 as the paper; floor_scale 0.6, idle_weight
 0.1 and switch_penalty 2 frames of evidence (0.02 s at 100 Hz, 0.032 s at 62.5 Hz) were
@@ -81,16 +85,22 @@ from numpy.lib.stride_tricks import as_strided
 
 from gist_sim import validate
 from gist_sim.gist.paper import IDLE, MAX_EPS, TRUNCATE_SIGMAS, check_sigma, gaussian, kinetic_intensities
+from gist_sim.gist.potts import map_labels
+from gist_sim.gist.tracking import (
+    CHUNK,
+    block_length,
+    clamp,
+    noise_floor,
+    nonzero_quantile,
+    play,
+    sample_step,
+)
 from gist_sim.glove import FINGERS, MAX_FRAMES, ChannelMap, GloveRecording
 from gist_sim.validate import InputError
 
 N_LABELS = IDLE
 #: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
 QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-#: Quantiles of a channel's changes are taken over at most this many frames (`nonzero_quantile`).
-QUANTILE_SAMPLE = 1 << 16
-#: Nodes per chunk of the element-wise stages (evidence, costs): a chunk's temporaries stay in cache.
-CHUNK = 1 << 13
 #: Output block of the Gaussian spreading (`_spread`).
 SPREAD_BLOCK = 32
 #: Viterbi blocks whose costs are computed and transposed together (`_cost_blocks`).
@@ -114,7 +124,7 @@ class RobustParams(NamedTuple):
     idle_weight: float = 0.1
     switch_penalty: float = 2.0
     truncate: float = 4.0
-    floor_window: int = 32
+    floor_window: int = 16
     step_quantile: float = 0.1
     band_quantile: float = 0.5
     continuous_share: float = 1 / 3
@@ -147,141 +157,12 @@ class RobustFingerResult(NamedTuple):
     noise_floor: np.ndarray
 
 
-# --------------------------------------------------------------------------------------------
-# Noise floor and dead-zone tracking
-
-
-def _sample_step(m: int) -> int:
-    """Stride of the evenly spaced sample of at most `QUANTILE_SAMPLE` of m entries."""
-    return -(-m // QUANTILE_SAMPLE) or 1
-
-
-def nonzero_quantile(magnitudes: np.ndarray, q: float) -> np.ndarray:
-    """(R, M) magnitudes -> (R,) the q quantile of each row's non-zero entries (0 if none).
-
-    Rows longer than `QUANTILE_SAMPLE` use that many evenly spaced entries: a quantile of a
-    glove's changes needs no more, and long recordings stay fast.
-    """
-    sample = np.ascontiguousarray(magnitudes[:, :: _sample_step(magnitudes.shape[1])])
-    out = np.zeros(sample.shape[0])
-    for row, m in enumerate(sample):
-        moved = m[m > 0]
-        if moved.size:
-            out[row] = np.quantile(moved, q)
-    return out
-
-
-def _window_ranges(x: np.ndarray, w: int) -> np.ndarray:
-    """(N, C) values -> (N // w, C) value range of each window of w frames.
-
-    A chunk of windows at a time, each window's rows folded in halves (max and min are exact
-    in any order), so that every operation runs on long rows that stay in cache.
-    """
-    n_windows, c = x.shape[0] // w, x.shape[1]
-    rows = np.ascontiguousarray(x[: n_windows * w]).reshape(n_windows, w * c)
-    out = np.empty((n_windows, c))
-    step = max(1, CHUNK // w)
-    for start in range(0, n_windows, step):
-        hi = lo = rows[start : start + step]
-        height = w
-        while height > 1:
-            half = height // 2
-            new_hi = np.maximum(hi[:, : half * c], hi[:, half * c : 2 * half * c])
-            new_lo = np.minimum(lo[:, : half * c], lo[:, half * c : 2 * half * c])
-            if height % 2:
-                np.maximum(new_hi[:, :c], hi[:, 2 * half * c :], out=new_hi[:, :c])
-                np.minimum(new_lo[:, :c], lo[:, 2 * half * c :], out=new_lo[:, :c])
-            hi, lo, height = new_hi, new_lo, half
-        np.subtract(hi, lo, out=out[start : start + step])
-    return out
-
-
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
-    """(N, C) values -> (C,) floors: `floor_scale` x the count step, or on a continuous channel
-    (one that changes on at least `continuous_share` of its frames) x max(count step, still
-    band); 0 if constant.
-
-    A quantised channel holds its value between reported steps, so its still windows have a
-    range of 0 or one step and the count step alone is its jitter; the still band would only
-    add the motion of a recording that seldom rests. The count step's changes and the share
-    are taken only at the frames `nonzero_quantile` samples.
-    """
-    x = np.asarray(values, dtype=np.float64)
-    k = _sample_step(x.shape[0] - 1)
-    changes = np.abs(x[1::k] - x[:-1:k]).T
-    step = nonzero_quantile(changes, params.step_quantile)
-    w = int(params.floor_window)
-    continuous = np.count_nonzero(changes, axis=1) >= params.continuous_share * changes.shape[1]
-    if x.shape[0] // w == 0 or not continuous.any():
-        return params.floor_scale * step
-    band = np.quantile(_window_ranges(x[:, continuous], w), params.band_quantile, axis=0)
-    floor = step.copy()
-    floor[continuous] = np.maximum(step[continuous], band)
-    return params.floor_scale * floor
-
-
-def _block_length(n: int) -> int:
-    """Block length of the blocked sequential passes: about sqrt(n), balancing both loops."""
-    return max(16, int(np.sqrt(n)))
-
-
-def _clamp(y: np.ndarray, x: np.ndarray, floor: np.ndarray) -> np.ndarray:
-    """One step of the dead-zone tracking: y clamped to [x - floor, x + floor]."""
-    return np.minimum(np.maximum(y, x - floor), x + floor)
-
-
-def _play(x: np.ndarray, floor: np.ndarray, y: np.ndarray, out: np.ndarray, steps: bool = False) -> None:
-    """Dead-zone tracking of (N, C) values x from the entry y (C,) (the value before frame 0),
-    written into out (N, C), which may have any strides: the tracked values, or with `steps`
-    their changes y_i - y_(i-1).
-
-    Blocked: the composition of clamps is a clamp, so each block's map is found in one pass
-    vectorised over blocks, the blocks' entry values by a short sequential pass over blocks,
-    and the outputs by a second pass from those entry values; the frames after the last full
-    block run sequentially.
-    """
-    n, c = x.shape
-    b = _block_length(n)
-    full = n // b
-    if full:
-        xb = as_strided(x, (full, b, c), (b * x.strides[0], *x.strides), writeable=False)
-        ob = as_strided(out, (full, b, c), (b * out.strides[0], *out.strides))
-        lo, hi = np.empty((full, c)), np.empty((full, c))
-        maps = np.empty((2, full, c))  # each block's map: clamp to [maps[0], maps[1]]
-        np.subtract(xb[:, 0], floor, out=maps[0])
-        np.add(xb[:, 0], floor, out=maps[1])
-        for t in range(1, b):
-            np.subtract(xb[:, t], floor, out=lo)
-            np.add(xb[:, t], floor, out=hi)
-            np.minimum(np.maximum(maps, lo, out=maps), hi, out=maps)
-        previous = np.empty((full, c))  # each block's entry value, then the value before frame t
-        for k in range(full):
-            previous[k] = y
-            y = np.minimum(np.maximum(y, maps[0, k]), maps[1, k])
-        for t in range(b):
-            np.subtract(xb[:, t], floor, out=lo)
-            np.add(xb[:, t], floor, out=hi)
-            np.maximum(previous, lo, out=lo)
-            if steps:
-                np.subtract(np.minimum(lo, hi, out=hi), previous, out=ob[:, t])
-                previous, hi = hi, previous
-            else:
-                previous = np.minimum(lo, hi, out=ob[:, t])
-    for i in range(full * b, n):
-        tracked = _clamp(y, x[i], floor)
-        out[i] = tracked - y if steps else tracked
-        y = tracked
-
-
-def play_operator(values: np.ndarray, floor: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
-    """Dead-zone tracking of (N, C) values with per-channel floors (C,): y_i = clamp(y_(i-1), x_i -+ h),
-    from y_(-1) = `initial` (C,) (default: x_0, so that y_0 = x_0). Blocked (`_play`).
-    """
-    x = np.asarray(values, dtype=np.float64)
-    y = x[0].copy() if initial is None else _clamp(initial, x[0], floor)
-    out = np.empty(x.shape)
-    _play(x, floor, y, out)
-    return out
+    """(N, C) values -> (C,) noise floors with the parameters' floor settings (`tracking.noise_floor`)."""
+    return noise_floor(
+        values, params.floor_scale, params.floor_window, params.step_quantile, params.band_quantile,
+        params.continuous_share,
+    )  # fmt: skip
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,7 +224,7 @@ def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
     """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
     least the jitter width `width` (..., 4) (so a lone jitter excess stays small); 1 if neither."""
     rows = int(np.prod(diffs.shape[:-1]))
-    sample = diffs[..., :: _sample_step(diffs.shape[-1])].reshape(rows, -1)
+    sample = diffs[..., :: sample_step(diffs.shape[-1])].reshape(rows, -1)
     median = nonzero_quantile(np.abs(sample), 0.5)
     scale = np.maximum(median, np.asarray(width, dtype=np.float64).reshape(rows))
     return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
@@ -409,159 +290,6 @@ def _cost_blocks(evidence: np.ndarray, b: int) -> np.ndarray:
             _costs(evidence[finger, :, start:stop], chunk.reshape(k, -1)[:, : stop - start])
             blocks[:, :, finger * nb + g0 : finger * nb + g1] = chunk.transpose(2, 0, 1)
     return blocks
-
-
-# --------------------------------------------------------------------------------------------
-# Exact MAP of the Potts chain
-
-
-def _forward(costs: np.ndarray, state: np.ndarray, penalty: float, states: np.ndarray) -> np.ndarray:
-    """Advance normalised Viterbi states (K, lanes) through costs (B, K, lanes), storing the
-    state before every step in `states` (B, K, lanes); returns the state after the last."""
-    b = costs.shape[0]
-    states[0] = state
-    raw = np.empty_like(state)
-    for t in range(b):
-        np.minimum(states[t], penalty, out=raw)
-        raw += costs[t]
-        np.subtract(raw, raw.min(axis=0), out=states[t + 1] if t + 1 < b else raw)
-    return raw
-
-
-def _best(states: np.ndarray, dtype: type = np.intp) -> np.ndarray:
-    """The smallest label whose normalised state is 0 (the argmin): (..., K, lanes) -> (..., lanes)."""
-    best = np.zeros(states.shape[:-2] + states.shape[-1:], dtype=dtype)
-    for j in range(states.shape[-2] - 1, -1, -1):
-        np.copyto(best, j, where=states[..., j, :] == 0)
-    return best
-
-
-def _word_type(k: int) -> type:
-    """The unsigned type of the stay-bit words and labels of K labels: 16 bits while they fit
-    (faster), else 64 bits (then several words per node)."""
-    return np.uint16 if k <= 16 else np.uint64
-
-
-def _back_pointers(states: np.ndarray, penalty: float) -> tuple[np.ndarray, np.ndarray]:
-    """(B, K, lanes) states -> stay bits (B, W, lanes), bit j % w of word j // w (w bits per
-    `_word_type` word) set where label j is within the penalty of the best (so that label j at
-    that node comes from itself), and switch sources (B, lanes) (`_best`), in the word type;
-    a few steps at a time, in cache."""
-    b, k, lanes = states.shape
-    word = _word_type(k)
-    width = np.iinfo(word).bits
-    words = np.zeros((b, -(-k // width), lanes), dtype=word)
-    source = np.empty((b, lanes), dtype=word)
-    rows = max(1, CHUNK * 32 // (k * lanes))
-    flag = np.empty((rows, lanes), dtype=word)
-    for start in range(0, b, rows):
-        chunk = states[start : start + rows]
-        flags = flag[: chunk.shape[0]]
-        for j in range(k):
-            np.less_equal(chunk[:, j], penalty, out=flags, casting="unsafe")
-            words[start : start + rows, j // width] |= np.left_shift(flags, word(j % width), out=flags)
-        source[start : start + rows] = _best(chunk, word)
-    return words, source
-
-
-def _map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
-    """The MAP labels (s, nb * b) of step-major costs (b, K, s * nb): s sequences cut into nb
-    blocks of b nodes (lane sequence * nb + block), each ending in at least one padding node
-    of zero cost."""
-    b, k, lanes = blocks.shape
-    nb = lanes // s
-    states = np.empty_like(blocks)
-    entry = np.zeros((k, lanes), dtype=blocks.dtype)
-    exit_state = _forward(blocks, entry, penalty, states)
-    later = np.flatnonzero(np.arange(lanes) % nb != 0)
-    while True:
-        wanted = np.zeros_like(entry)
-        wanted[:, later] = exit_state[:, later - 1]
-        todo = np.flatnonzero(np.any(wanted != entry, axis=0))
-        if todo.size == 0:
-            break
-        active, state = todo, wanted[:, todo]
-        for t in range(b):
-            differs = np.any(state != states[t][:, active], axis=0)
-            active, state = active[differs], state[:, differs]
-            if active.size == 0:
-                break
-            states[t][:, active] = state
-            raw = blocks[t][:, active] + np.minimum(state, penalty)
-            state = raw - raw.min(axis=0)
-        else:
-            exit_state[:, active] = state
-        entry[:, todo] = wanted[:, todo]
-    last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
-    return _backtrack(*_back_pointers(states, penalty), last, k)
-
-
-def potts_viterbi(costs: np.ndarray, penalty: float) -> np.ndarray:
-    """argmin over l of sum_i costs[s, i, l_i] + penalty * #{i: l_i != l_(i-1)} for each sequence s.
-
-    costs (S, N, K) -> labels (S, N), 0-based; exact, O(K N) per sequence. Ties: a label keeps
-    itself rather than switch, and the smaller label wins. The recursion D_i(j) = c_i(j) +
-    min(D_(i-1)(j), min D_(i-1) + penalty) runs normalised (min 0), in the costs' float type,
-    in blocks: all blocks at once from a guessed entry state; then each block again from its
-    predecessor's exit state until the new run meets the stored one bit for bit (from there
-    on they are identical), repeated until no entry state changes, so the result is exactly
-    that of the sequential recursion. The back-tracking is blocked the same way (`_backtrack`).
-    """
-    costs = np.asarray(costs)
-    if costs.dtype not in (np.float32, np.float64):
-        costs = costs.astype(np.float64)
-    s, n, k = costs.shape
-    if n == 0:
-        return np.zeros((s, 0), dtype=np.int64)
-    b = _block_length(s * n)
-    nb = n // b + 1  # at least one padding frame (zero cost), so every sequence ends in a full block
-    blocks = np.zeros((b, k, s, nb), dtype=costs.dtype)
-    full = n // b
-    by_block = blocks.transpose(2, 3, 0, 1)  # (s, nb, b, k) view
-    by_block[:, :full] = costs[:, : full * b].reshape(s, full, b, k)
-    by_block[:, full, : n - full * b] = costs[:, full * b :]
-    return _map_labels(blocks.reshape(b, k, s * nb), s, penalty)[:, :n]
-
-
-def _backtrack(stay: np.ndarray, source: np.ndarray, last: np.ndarray, k: int) -> np.ndarray:
-    """Labels (s, nb * b) of K labels from the blocked forward pass: stay bits (b, W, lanes) and
-    switch sources (b, lanes) (`_back_pointers`) and each sequence's last label (s,). A
-    label at node i comes from itself if it stays, else from source[i].
-
-    Blocked like the forward pass: each block's map from its last label to its predecessor's
-    last label (all K at once), then the blocks' last labels from the end of each sequence,
-    then the labels within every block.
-    """
-    b, words, lanes = stay.shape
-    s = last.size
-    nb = lanes // s
-    columns = np.arange(lanes)
-    word = stay.dtype.type
-    width = np.iinfo(word).bits
-    one, low, shift = word(1), word(width - 1), word(width.bit_length() - 1)
-
-    def back(t: int, current: np.ndarray) -> np.ndarray:
-        """The labels at node t - 1 of paths at labels `current` (..., lanes) at node t."""
-        bits = stay[t, 0] if words == 1 else stay[t][(current >> shift).astype(np.intp), columns]
-        return np.where((bits >> (current & low)) & one, current, source[t])
-
-    current = np.repeat(np.arange(k, dtype=word)[:, None], lanes, axis=1)
-    for t in range(b - 1, -1, -1):
-        current = back(t, current)
-    maps = current.astype(np.intp).reshape(k, s, nb)
-    ends = np.empty((s, nb), dtype=word)
-    label = last
-    for block in range(nb - 1, -1, -1):
-        ends[:, block] = label
-        label = maps[label, np.arange(s), block]
-    labels = np.empty((b, lanes), dtype=word)
-    current = ends.reshape(lanes)
-    for t in range(b - 1, -1, -1):
-        labels[t] = current
-        current = back(t, current)
-    out = np.empty((s, nb * b), dtype=np.int64)
-    out.reshape(s, nb, b)[...] = labels.reshape(b, s, nb).transpose(1, 2, 0)
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -696,7 +424,7 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     head = columns[: int(params.floor_window)]
     initial = (head.min(axis=0) + head.max(axis=0)) / 2
     steps = np.empty((n, f * 4))
-    _play(columns, floors, _clamp(initial, columns[0], floors), steps, steps=True)
+    play(columns, floors, clamp(initial, columns[0], floors), steps, steps=True)
     diffs = steps[1:].reshape(n - 1, f, 4)  # node-major tracked differences
     floors = floors.reshape(f, 4)
     scales = motion_scale(diffs.transpose(1, 2, 0), floors / params.floor_scale)
@@ -704,8 +432,8 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     by_channel = np.empty((f, 4, n - 1))
     _evidence(diffs, scales, params, intensities.reshape(f, N_LABELS, n - 1), by_channel)
     evidence = _spread(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
-    b = _block_length(f * (n - 1))
-    nodes = _map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
+    b = block_length(f * (n - 1))
+    nodes = map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
     return [finger_result(nodes[i], by_channel[i], evidence[i], floors[i]) for i in range(f)]
 
 
