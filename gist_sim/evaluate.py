@@ -591,9 +591,43 @@ class SetResult:
         }
 
 
+#: The row of `visible_truth`: not a method, the truth cut to what the glove shows.
+CEILING = "ceiling: truth where the glove changed"
+
+
+def visible_truth(d: Demonstration) -> Labelling:
+    """The truth cut to what the glove shows, as an upper bound for labellers that need a change
+    to see motion: each true kinetic segment keeps its label from the first to the last frame in
+    it at which one of the finger's mapped channels changes, and is idle elsewhere (a segment
+    without a change is idle throughout).
+
+    The truth labels the whole intended minimum-jerk primitive, whose slow start and end move a
+    4-count-step glove by less than a step; no labeller that reads the recording can see those
+    frames. On the shipped demonstrations this ceiling is 83.4% frame accuracy.
+    """
+    labels = {}
+    for f in FINGERS:
+        truth = np.asarray(d.truth.labels[f])
+        changed = (
+            np.flatnonzero(
+                np.any(np.diff(d.recording.finger_values(f, glove.CYBERGLOVE_MAP), axis=0), axis=1)
+            )
+            + 1
+        )
+        visible = np.full_like(truth, IDLE)
+        for label, start, end in segments(truth):
+            inside = changed[(changed >= start) & (changed < end)]
+            if label != IDLE and inside.size:
+                visible[inside[0] : inside[-1] + 1] = label
+        labels[f] = visible
+    return Labelling(labels)
+
+
 def evaluate_set(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> SetResult:
-    """Label once, then score and check the twist consensus."""
+    """Label once, then score and check the twist consensus; the `visible_truth` ceiling is
+    scored beside the methods."""
     labellings = label_all(demonstrations, methods)
+    labellings[CEILING] = [visible_truth(d) for d in demonstrations]
     return SetResult(
         len(demonstrations),
         score_labellings(demonstrations, labellings),

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from gist_sim import cli, demo
 from gist_sim import evaluate as ev
+from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 
 # --- metrics on label sequences with known scores ------------------------------------------
 
@@ -97,12 +99,29 @@ def result() -> ev.Evaluation:
 def test_evaluation_covers_the_shipped_demos(result: ev.Evaluation):
     assert result.n_trials == 20
     names = list(result.methods)
-    assert names[:4] == ["GMRF sigma=5", "GMRF sigma=10", "GMRF sigma=20", "robust"] and len(names) == 7
+    assert names[:4] == ["GMRF sigma=5", "GMRF sigma=10", "GMRF sigma=20", "robust"] and len(names) == 8
+    assert names[-1] == ev.CEILING
     assert "| robust |" in result.markdown() and "still finger idle" in result.markdown()
     table = result.markdown()
     assert "| GMRF sigma=5 |" in table and "PELT change points" in table
     summary = result.methods["GMRF sigma=5"].overall().summary()
     assert set(summary) >= {"accuracy", "edit", "f1@10", "f1@25", "f1@50", "boundary_recall"}
+
+
+def test_the_ceiling_is_the_truth_cut_to_the_frames_the_glove_changed_in() -> None:
+    """A true closing over frames 10-40 whose glove changes at 15 and 30: labelled 15-30 only."""
+    values = np.full((60, 22), 100.0)
+    truth = np.full(60, 9)
+    truth[10:40] = 5
+    index = CYBERGLOVE_MAP["first"][1].index  # v2 of the first finger
+    values[15:, index] += 4
+    values[30:, index] += 4
+    recording = GloveRecording(values, 62.5, CYBERGLOVE_CHANNELS, "raw", source="test")
+    labels = {f: np.full(60, 9) for f in FINGERS}
+    fake = SimpleNamespace(recording=recording, truth=SimpleNamespace(labels={**labels, "first": truth}))
+    visible = ev.visible_truth(fake).labels
+    assert np.flatnonzero(visible["first"] == 5).tolist() == list(range(15, 31))
+    assert all(np.all(visible[f] == 9) for f in FINGERS if f != "first")
 
 
 def test_what_holds_on_the_demos(result: ev.Evaluation):
@@ -258,7 +277,7 @@ def test_evaluate_options_add_flicker_levels_and_the_robust_targets(tmp_path: Pa
     result = ev.evaluate(
         folder, methods=[ev.gmrf(5.0), ev.robust_method()], flicker_levels=[demo.FLICKER_PER_S]
     )
-    assert list(result.methods) == ["GMRF sigma=5", "robust"] and list(result.flicker) == ["2.6"]
+    assert list(result.methods) == ["GMRF sigma=5", "robust", ev.CEILING] and list(result.flicker) == ["2.6"]
     targets = result.targets()
     assert targets["robust_flicker_still_finger_idle_ge_99_every_trial"]["met"]
     assert targets["robust_flicker_rest_pause_idle_ge_95"]["value"] > 90.0
