@@ -51,13 +51,13 @@ from gist_sim.files import write_atomically
 from gist_sim.gist import PRESETS, ActionGist
 from gist_sim.glove import FINGERS, MAX_FRAMES
 from gist_sim.grasp import GraspParams
-from gist_sim.paths import HAND_XML, REPO_ROOT
+from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
-from gist_sim.replay import REFINED_DIR, Trial, load_trial
 from gist_sim.scene import Scene, SceneVariation, build, cap_spec
 from gist_sim.scene import load as load_scene
 from gist_sim.sim import RolloutResult, Simulator, rollout
+from gist_sim.trial import Trial, load_trial
 
 #: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
 TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
@@ -763,6 +763,8 @@ def _progress_bar(total: int, label: str):
 # ---------------------------------------------------------------------------------------------
 # One cap end to end, and the refined files (`data/refined/capN.json`)
 
+#: Where the committed refined records live (`capN.json` per table cap).
+REFINED_DIR = DATA_DIR / "refined"
 REFINED_FORMAT = "gist-sim-refined"
 REFINED_VERSION = 1
 

@@ -46,7 +46,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=random_seed, default=0, help="seed of the search (default 0)")
     p.add_argument("--trial", type=int, choices=range(1, 6), metavar="K",
                    help="bundled trial 1-5 whose gist to refine (default: the replay's, "
-                        "gist_sim.replay.DEFAULT_TRIALS)")  # fmt: skip
+                        "gist_sim.trial.DEFAULT_TRIALS)")  # fmt: skip
     p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
     p.add_argument(
         "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the gist stays cap N's)"
