@@ -26,7 +26,6 @@ from gist_sim.refine import (
     Outcome,
     RefineSettings,
     TransferCell,
-    _Line,
     load_refined,
     optimise,
     plot_history,
@@ -37,6 +36,7 @@ from gist_sim.refine import (
     save_refined,
     transfer_markdown,
 )
+from gist_sim.refine.directions import Line
 
 #: Per (digit, group), the degrees of cap rotation one quantum adds: some groups work
 #: against unscrewing (negative), as on the real hand.
@@ -144,12 +144,12 @@ def test_nominal_hits_are_verified_on_perturbed_copies_within_the_budget() -> No
 
 
 def test_line_search_brackets_and_stays_below_a_lost_grip() -> None:
-    line = _Line.through(np.array([50.0, 50.0]), 60.0)
+    line = Line.through(np.array([50.0, 50.0]), 60.0)
     line.points.append((200.0, 120.0, True))
     assert line.next_gain(90.0, 100.0) == pytest.approx(150.0)  # regula falsi in [100, 200]
     line.points.append((140.0, 0.0, False))  # the cap slipped out at gain 140
     assert line.next_gain(90.0, 100.0) == pytest.approx(120.0)
-    peaked = _Line.through(np.array([50.0, 50.0]), 60.0)
+    peaked = Line.through(np.array([50.0, 50.0]), 60.0)
     peaked.points.append((200.0, 40.0, True))  # a larger gain turned less: the peak lies below
     assert peaked.next_gain(90.0, 100.0) == pytest.approx(150.0)
 

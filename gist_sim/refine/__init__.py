@@ -1,0 +1,62 @@
+"""The iterative refiner: step magnitudes (and, declared, the pre-grasp) that turn a cap by 90 degrees.
+
+`refine(scene, gist)` refines one gist on one scene, `refine_cap(cap)` a cap end to end, and
+`optimise(evaluate, start, settings)` runs the method on any evaluator (see `optimiser` for
+the method). Modules, down the package: `objective` (settings, candidates, outcomes, the
+score, the history and result), `directions` (informed directions and the line search along
+them), `optimiser` (`optimise`), `scene_evaluator` (rollouts on a cap's scenes and their
+perturbed copies), `record` (the refined files `data/refined/capN.json`), `refinement`
+(`refine`, `refine_cap`, `CapRefinement`), `robustness_study` (`robustness`), `transfer` (the
+cross-size transfer table) and `history_plot` (`plot_history`). Every public name is
+importable from here.
+"""
+
+from gist_sim.refine.directions import informed_directions
+from gist_sim.refine.history_plot import STAGE_COLOURS, plot_history
+from gist_sim.refine.objective import (
+    TUNED_FINGERS,
+    Candidate,
+    EvaluateFn,
+    Evaluation,
+    Evaluator,
+    Outcome,
+    RefineResult,
+    RefineSettings,
+    is_held,
+    score,
+)
+from gist_sim.refine.optimiser import optimise, to_lattice, tuned_mask
+from gist_sim.refine.record import (
+    REFINED_DIR,
+    REFINED_FORMAT,
+    REFINED_VERSION,
+    GistSource,
+    RefinedPolicy,
+    load_refined,
+    recorded_trial,
+    refined_name,
+    refined_policy,
+    save_refined,
+)
+from gist_sim.refine.refinement import (
+    COPY_SEED_OFFSET,
+    DEFAULT_ROBUST_COPIES,
+    GRASP_STEPS,
+    CapRefinement,
+    grasp_variants,
+    refine,
+    refine_cap,
+)
+from gist_sim.refine.robustness_study import RobustnessReport, robustness
+from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
+from gist_sim.refine.transfer import TransferCell, transfer_markdown, transfer_table
+
+__all__ = [
+    "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS", "REFINED_DIR",
+    "REFINED_FORMAT", "REFINED_VERSION", "STAGE_COLOURS", "TUNED_FINGERS", "CapRefinement", "Candidate",
+    "EvaluateFn", "Evaluation", "Evaluator", "GistSource", "Outcome", "PerturbationRanges", "RefineResult",
+    "RefineSettings", "RefinedPolicy", "RobustnessReport", "SceneEvaluator", "TransferCell",
+    "grasp_variants", "informed_directions", "is_held", "load_refined", "optimise", "plot_history",
+    "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
+    "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table", "tuned_mask",
+]  # fmt: skip

@@ -1,0 +1,194 @@
+"""What the refiner aims for and what it records.
+
+The settings (target, tolerance, budget, the search's knobs), a candidate (magnitudes on a
+pre-grasp option) and its outcome, the evaluator interface that runs candidates, the score
+that ranks them, and the history entries and result of a refinement.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GraspParams
+from gist_sim.policy import StepMagnitudes
+
+#: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
+TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
+
+
+@dataclass(frozen=True)
+class RefineSettings:
+    """What the refiner aims for and how much it may spend."""
+
+    target_deg: float = 90.0
+    tolerance_deg: float = 5.0
+    robust_window_deg: float = 10.0  # with perturbed copies, every copy must end within this
+    budget: int = 60  # rollouts
+    batch_size: int = 6  # candidates per search batch (a multiple of the rollout threads)
+    line_candidates: int = 2  # line-search proposals in each search batch
+    min_digits: int = 2  # digits that must still touch the cap at the end
+    max_penetration_mm: float = 2.0
+    unheld_penalty_deg: float = 45.0
+    thumb_off_penalty_deg: float = 3.0
+    max_quanta: int = 100  # upper end of the lattice (5 deg per tick at 0.05 deg)
+    sweep_gains: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)  # the start's gain sweep in the screen
+    screen_tolerance_deg: float = 1.0  # a group whose removal adds more than this works against
+    grasp_probes: int = 2  # candidates each further pre-grasp option runs in the screen
+    max_gain_factor: float = 4.0  # the informed directions scale the start's gain by at most this
+    sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
+    centre: bool = True  # after a hit in the outer half of the tolerance, one more step toward the target
+    tuned_fingers: tuple[str, ...] = TUNED_FINGERS
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.budget < 1:
+            raise GistSimError(f"the refine budget must be at least 1 rollout, got {self.budget}")
+        if self.tolerance_deg <= 0:
+            raise GistSimError(f"the tolerance must be positive, got {self.tolerance_deg}")
+        if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
+            raise GistSimError("the batch size must be positive and the line candidates within it")
+        unknown = sorted(set(self.tuned_fingers) - set(FINGERS))
+        if unknown or not self.tuned_fingers:
+            raise GistSimError(f"tuned fingers must be a non-empty subset of {list(FINGERS)}, got {unknown}")
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """Magnitudes to try, on pre-grasp option `grasp` (an index into the evaluator's options)."""
+
+    magnitudes: StepMagnitudes
+    grasp: int = 0
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one candidate did: the nominal scene's result and the rotation on every copy."""
+
+    rotation_deg: float  # nominal scene
+    digits: tuple[str, ...]  # digits whose distal link touches the cap at the end (nominal)
+    penetration_mm: float  # deepest hand-cap contact during the rollout (nominal)
+    rotations_deg: tuple[float, ...] = ()  # every scene copy, nominal first (empty: nominal only)
+
+    @property
+    def all_rotations(self) -> tuple[float, ...]:
+        return self.rotations_deg or (self.rotation_deg,)
+
+
+class Evaluator:
+    """Runs a batch of candidates on the nominal scene, and with `with_copies` also on `copies`
+    perturbed copies of it (a candidate then costs 1 + copies rollouts)."""
+
+    copies: int = 0
+
+    def __call__(self, candidates: Sequence[Candidate], with_copies: bool = False) -> list[Outcome]:
+        raise NotImplementedError  # pragma: no cover - interface
+
+
+EvaluateFn = Callable[..., Sequence[Outcome]]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One entry of the history."""
+
+    index: int
+    batch: int
+    stage: str  # "screen", "line" or "cma"
+    candidate: Candidate
+    outcome: Outcome
+    held: bool
+    within_tolerance: bool
+    score: float
+    rollouts: int  # what it cost: 1, or 1 + copies when run on the perturbed copies too
+    robust: bool | None  # every perturbed copy within the robust window (None: not run on copies)
+    converged: bool  # held, within tolerance, and robust when the refinement has copies
+
+    def to_dict(self) -> dict:
+        o = self.outcome
+        return {
+            "index": self.index,
+            "batch": self.batch,
+            "stage": self.stage,
+            "grasp": self.candidate.grasp,
+            "quanta": self.candidate.magnitudes.quanta.tolist(),
+            "rotation_deg": o.rotation_deg,
+            "rotations_deg": list(o.all_rotations),
+            "digits": list(o.digits),
+            "penetration_mm": o.penetration_mm,
+            "rollouts": self.rollouts,
+            "held": self.held,
+            "within_tolerance": self.within_tolerance,
+            "robust": self.robust,
+            "converged": self.converged,
+            "score": self.score,
+        }
+
+
+@dataclass
+class RefineResult:
+    """The outcome of a refinement: converged or not, the best candidate and the whole history."""
+
+    converged: bool
+    best: Evaluation
+    history: list[Evaluation]
+    rollouts: int
+    settings: RefineSettings
+    notes: list[str] = field(default_factory=list)
+    grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
+    wall_time_s: float = 0.0
+    robust: bool | None = None  # the best also ended within the robust window on every copy (None: no copies)
+
+    @property
+    def magnitudes(self) -> StepMagnitudes:
+        return self.best.candidate.magnitudes
+
+    @property
+    def grasp(self) -> GraspParams | None:
+        """The pre-grasp the best candidate ran on (None when the evaluator had no named options)."""
+        return self.grasps[self.best.candidate.grasp] if self.grasps else None
+
+    def to_json(self) -> dict:
+        """JSON-ready: converged, rollouts, the best candidate, the grasp and the whole history."""
+        best = self.best.to_dict()
+        return {
+            "converged": self.converged,
+            "robust": self.robust,
+            "rollouts": self.rollouts,
+            "rotation_deg": self.best.outcome.rotation_deg,
+            "magnitudes": self.magnitudes.to_dict(),
+            "grasp": None if self.grasp is None else dataclasses.asdict(self.grasp),
+            "grasp_options": [dataclasses.asdict(g) for g in self.grasps],
+            "best": best,
+            "wall_time_s": self.wall_time_s,
+            "settings": dataclasses.asdict(self.settings),
+            "notes": list(self.notes),
+            "history": [e.to_dict() for e in self.history],
+        }
+
+
+def is_held(outcome: Outcome, settings: RefineSettings) -> bool:
+    """At least `min_digits` digits on the cap and penetration below the limit."""
+    return len(outcome.digits) >= settings.min_digits and outcome.penetration_mm < settings.max_penetration_mm
+
+
+def score(outcome: Outcome, settings: RefineSettings) -> float:
+    """Mean |rotation - target| over the copies, plus the not-held and thumb-off penalties (lower: better)."""
+    error = float(np.mean(np.abs(np.asarray(outcome.all_rotations) - settings.target_deg)))
+    if not np.isfinite(error):
+        return float("inf")
+    if not is_held(outcome, settings):
+        error += settings.unheld_penalty_deg
+    if "thumb" not in outcome.digits:
+        error += settings.thumb_off_penalty_deg
+    return error
+
+
+def best_first(history: Sequence[Evaluation]) -> list[Evaluation]:
+    """The evaluations by score, lowest (best) first; ties go to the earlier."""
+    return sorted(history, key=lambda e: (e.score, e.index))

@@ -1,0 +1,113 @@
+"""The refined record, `data/refined/capN.json`: its name, writing it and reading it back.
+
+A record holds the magnitudes, the pre-grasp and the timing they were refined with, and the
+gist source (demonstration, window, preset) they execute; `refined_policy` checks every field
+it uses.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from gist_sim import validate
+from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
+from gist_sim.gist import PRESETS
+from gist_sim.glove import MAX_FRAMES
+from gist_sim.grasp import GraspParams
+from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT
+from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes
+from gist_sim.trial import Trial, load_trial
+
+#: Where the committed refined records live (`capN.json` per table cap).
+REFINED_DIR = DATA_DIR / "refined"
+REFINED_FORMAT = "gist-sim-refined"
+REFINED_VERSION = 1
+
+
+def refined_name(cap: int, hand_xml: str | Path | None = None, cap_diameter: float | None = None) -> str:
+    """`capN.json` for the project hand on a table cap; other hands and sizes get a suffix."""
+    name = f"cap{cap}"
+    if hand_xml is not None and Path(hand_xml).resolve() != HAND_XML.resolve():
+        name += f"_{Path(hand_xml).parent.name}_{Path(hand_xml).stem}"
+    if cap_diameter is not None:
+        name += f"_{cap_diameter:g}mm"
+    return name + ".json"
+
+
+def save_refined(record: dict, path: str | Path) -> Path:
+    """Write a refined record atomically (nothing is left behind on failure)."""
+    path = Path(path)
+    text = json.dumps(record, indent=1) + "\n"
+    write_atomically(path, lambda p: p.write_text(text))
+    return path
+
+
+@dataclass(frozen=True)
+class GistSource:
+    """Which gist a refined record executes: the demonstration (None: the cap's bundled trial),
+    its window (None: the annotated twist) and the extractor preset."""
+
+    demo: Path | None = None
+    frames: tuple[int, int] | None = None
+    preset: str = "paper"  # records from before presets were refined on the paper's gist
+
+
+@dataclass(frozen=True)
+class RefinedPolicy:
+    """What a refined file says to execute: the magnitudes and the pre-grasp they were refined with."""
+
+    magnitudes: StepMagnitudes
+    grasp: GraspParams
+    record: dict
+    timing: PolicyTiming = DEFAULT_TIMING
+    gist_source: GistSource = GistSource()
+
+
+def recorded_trial(record: dict) -> Trial:
+    """The demonstration window a refined record was refined on (its gist is what it executes)."""
+    source = refined_policy(record).gist_source
+    return load_trial(int(record["cap"]), source.demo, source.frames, source.preset)
+
+
+def load_refined(path: str | Path) -> RefinedPolicy:
+    """Read `data/refined/capN.json` (or any refined record); see `refined_policy` for the checks."""
+    return refined_policy(validate.read_json(path, "refined record"), str(path))
+
+
+def refined_policy(record: object, where: str = "refined record") -> RefinedPolicy:
+    """The policy a refined record describes, with every field it uses checked (named under `where`).
+
+    Unknown grasp fields are ignored (records may carry more than this version tunes).
+    """
+    record = validate.mapping(record, where, ("format", "magnitudes"))
+    if record["format"] != REFINED_FORMAT:
+        raise GistSimError(f"{where} is not a refined record (format {record['format']!r:.60})")
+    if "cap" in record:
+        validate.whole(record["cap"], f"{where}: cap", 1, 1000)
+    magnitudes = StepMagnitudes.from_dict(record["magnitudes"], f"{where}: magnitudes")
+    grasp = validate.from_fields(GraspParams, record.get("grasp", {}), f"{where}: grasp", ignore_unknown=True)
+    timing = validate.from_fields(PolicyTiming, record.get("timing", {}), f"{where}: timing")
+    return RefinedPolicy(magnitudes, grasp, record, timing, _gist_source(record, where))
+
+
+def _gist_source(record: dict, where: str) -> GistSource:
+    """The record's `gist_source`, checked: a "frames" window needs 0 <= START < END."""
+    source = validate.mapping(record.get("gist_source") or {}, f"{where}: gist_source")
+    demo = validate.text(source.get("demo"), f"{where}: gist_source.demo", optional=True)
+    window = source.get("window", "twist")
+    validate.choice(window, f"{where}: gist_source.window", ("twist", "frames"))
+    frames = None
+    if window == "frames" or "frames" in source:
+        validate.sequence(source.get("frames"), f"{where}: gist_source.frames", 2)
+        label = f"{where}: gist_source.frames"
+        start, end = validate.each(validate.whole, source["frames"], label, 0, MAX_FRAMES)
+        if not start < end:
+            raise GistSimError(f"{label} must be [START, END] with START < END, got [{start}, {end}]")
+        frames = (start, end) if window == "frames" else None
+    preset = source.get("preset", "paper")
+    validate.choice(preset, f"{where}: gist_source.preset", tuple(PRESETS))
+    path = None if demo is None else (REPO_ROOT / demo if not Path(demo).is_absolute() else Path(demo))
+    return GistSource(path, frames, preset)

@@ -1,0 +1,240 @@
+"""A refinement on a cap scene: `refine` for one gist on one scene, `refine_cap` end to end.
+
+`refine` builds the pre-grasp options (the declared grasp tunables with `tune_grasp`) and the
+perturbed copies each hit is verified on, and runs the optimiser on them; `refine_cap` loads
+the cap's scene and demonstration, refines, and replays the best candidate (`CapRefinement`,
+which also writes the refined record).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist
+from gist_sim.grasp import GraspParams
+from gist_sim.paths import REPO_ROOT
+from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.provenance import software_versions
+from gist_sim.refine.objective import Evaluation, RefineResult, RefineSettings, best_first
+from gist_sim.refine.optimiser import optimise
+from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy
+from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
+from gist_sim.scene import Scene, build
+from gist_sim.scene import load as load_scene
+from gist_sim.sim import RolloutResult, Simulator, rollout
+from gist_sim.trial import Trial, load_trial
+
+#: Perturbed copies every nominal hit is verified on by default (two antithetic pairs). Measured
+#: on caps 1, 3, 4 (32 perturbed samples, two seeds): 4 copies raise the mean rate within
+#: 90 +- 10 from 60% (none) to 68%; 2 copies reach 65%.
+DEFAULT_ROBUST_COPIES = 4
+#: Added to the refinement seed for its perturbed copies (the robustness study uses its own seed).
+COPY_SEED_OFFSET = 1000
+
+
+#: The declared pre-grasp tunables: the whole placement turned along the rim, the thumb alone
+#: moved along it, the squeeze (each option is one more pre-grasp solve).
+GRASP_STEPS: tuple[dict[str, float], ...] = (
+    {"middle_angle_deg": +8.0},
+    {"middle_angle_deg": -8.0},
+    {"thumb_offset_deg": +15.0},
+    {"thumb_offset_deg": -15.0},
+    {"squeeze_mm": -1.0},
+)
+
+
+def grasp_variants(base: GraspParams) -> list[GraspParams]:
+    """`base` moved by each of `GRASP_STEPS`."""
+    return [
+        dataclasses.replace(base, **{k: getattr(base, k) + v for k, v in step.items()})
+        for step in GRASP_STEPS
+    ]
+
+
+def refine(
+    scene: Scene,
+    gist: ActionGist,
+    initial: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    settings: RefineSettings | None = None,
+    grasp: GraspParams | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    progress: bool = False,
+    nthread: int | None = None,
+) -> RefineResult:
+    """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
+
+    `initial` defaults to `StepMagnitudes.default()`. With `tune_grasp`, the declared
+    `grasp_variants` compete in the screen (each is a new pre-grasp solve). Every nominal hit
+    is verified on `robust_copies` perturbed copies of the scene (`PERTURBATIONS`, antithetic,
+    seeded by the settings' seed plus `COPY_SEED_OFFSET`); each copy costs a rollout per
+    verification. `progress` shows a tqdm bar.
+    """
+    settings = settings or RefineSettings()
+    if robust_copies < 0:
+        raise GistSimError(f"the number of perturbed copies must be >= 0, got {robust_copies}")
+    if robust_copies + 1 > settings.budget:
+        raise GistSimError(
+            f"verifying a hit on {robust_copies} perturbed copies costs {robust_copies + 1} rollouts, "
+            f"more than the budget of {settings.budget}: lower --robust or raise --budget"
+        )
+    clock = time.perf_counter()
+    grasp = grasp or GraspParams()
+    grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]
+    # The copies' seed is offset so they are not the robustness study's samples.
+    variations = PERTURBATIONS.sample(robust_copies, COPY_SEED_OFFSET + settings.seed, antithetic=True)
+    options = []
+    for k, params in enumerate(grasps):
+        nominal = scene if k == 0 else build(scene.cap, scene.hand_xml, scene.variation, params)
+        options.append([nominal] + [build(scene.cap, scene.hand_xml, v, params) for v in variations])
+    bar = _progress_bar(settings.budget, scene.cap.name) if progress else None
+
+    best: list[Evaluation] = []
+
+    def on_batch(new: list[Evaluation], spent: int) -> None:
+        best[:] = best_first(best + new)[:1]
+        if bar is not None:
+            bar.update(spent - bar.n)
+            bar.set_postfix_str(f"best {best[0].outcome.rotation_deg:+.1f} deg")
+
+    try:
+        with Simulator(scene, nthread=nthread) as simulator:
+            evaluator = SceneEvaluator(simulator, options, gist, timing)
+            result = optimise(evaluator, initial or StepMagnitudes.default(), settings, len(grasps), on_batch)
+    finally:
+        if bar is not None:
+            bar.close()
+    result.grasps = grasps
+    result.wall_time_s = time.perf_counter() - clock
+    return result
+
+
+def _progress_bar(total: int, label: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=f"refine {label}", unit="rollout", leave=False)
+
+
+@dataclass
+class CapRefinement:
+    """A refinement of one cap's gist on its scene, with the confirming replay of the best candidate."""
+
+    cap: int
+    scene: Scene
+    trial: Trial
+    result: RefineResult
+    replay: RolloutResult  # the best candidate, simulated again as the replay does it
+    timing: PolicyTiming
+    seed: int
+    wall_time_s: float  # scene load, extraction, refinement and the confirming replay
+
+    @property
+    def within_tolerance(self) -> bool:
+        s = self.result.settings
+        return abs(self.replay.rotation_deg - s.target_deg) <= s.tolerance_deg
+
+    def replay_json(self) -> dict:
+        """The replay's JSON keys for this cap, plus `converged`, `rollouts` and `history`."""
+        r = self.replay
+        return {
+            "cap": self.cap,
+            "cap_diameter_mm": self.scene.cap.diameter_mm,
+            "rotation_deg": r.rotation_deg,
+            "target_deg": self.result.settings.target_deg,
+            "within_tolerance": self.within_tolerance,
+            "sim_time_s": r.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "steps": r.steps,
+            "magnitudes": self.result.magnitudes.to_dict(),
+            "contacts": r.summary()["contacts"],
+            "video": None,
+            "preset": self.trial.gist.preset,
+            "converged": self.result.converged,
+            "rollouts": self.result.rollouts,
+            "history": [e.to_dict() for e in self.result.history],
+        }
+
+    def policy(self) -> RefinedPolicy:
+        """The refined policy as a committed file would give it."""
+        return RefinedPolicy(
+            self.result.magnitudes, self.result.grasp or GraspParams(), self.record(), self.timing
+        )
+
+    def record(self) -> dict:
+        """The refined file: magnitudes, the pre-grasp they need, how they were found."""
+        result, r = self.result, self.replay
+        return {
+            "format": REFINED_FORMAT,
+            "version": REFINED_VERSION,
+            "cap": self.cap,
+            "cap_diameter_mm": self.scene.cap.diameter_mm,
+            "hand": _repo_relative(self.scene.hand_xml),
+            "gist_source": {
+                "demo": _repo_relative(self.trial.path),
+                "frames": list(self.trial.frames),
+                "window": self.trial.window,
+                "preset": self.trial.gist.preset,
+            },
+            "timing": dataclasses.asdict(self.timing),
+            "magnitudes": result.magnitudes.to_dict(),
+            "grasp": dataclasses.asdict(result.grasp or GraspParams()),
+            "grasp_is_default": (result.grasp or GraspParams()) == GraspParams(),
+            "rotation_deg": r.rotation_deg,
+            "within_tolerance": self.within_tolerance,
+            "converged": result.converged,
+            "robust": result.robust,
+            "holding": list(r.holding),
+            "max_penetration_mm": r.max_penetration_mm,
+            "rollouts": result.rollouts,
+            "budget": result.settings.budget,
+            "wall_time_s": self.wall_time_s,
+            "seed": self.seed,
+            "versions": software_versions(),
+            "method": "leave-one-out screen + line search on the gain + CMA-ES (gist_sim.refine)",
+            "notes": list(result.notes),
+            "history": [e.to_dict() for e in result.history],
+        }
+
+
+def _repo_relative(path: Path) -> str:
+    path = Path(path).resolve()
+    try:
+        return str(path.relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def refine_cap(
+    cap: int,
+    hand_xml: str | Path | None = None,
+    cap_diameter: float | None = None,
+    demo: str | Path | None = None,
+    settings: RefineSettings | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    progress: bool = False,
+    preset: str = "paper",
+) -> CapRefinement:
+    """Refine the gist (extracted with `preset`) of cap `cap`'s demonstration (the one the replay
+    executes) on its scene."""
+    settings = settings or RefineSettings()
+    clock = time.perf_counter()
+    scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
+    trial = load_trial(cap, demo, preset=preset)
+    result = refine(scene, trial.executed, timing=timing, settings=settings, tune_grasp=tune_grasp,
+                    robust_copies=robust_copies, progress=progress)  # fmt: skip
+    best_scene = (
+        scene
+        if result.best.candidate.grasp == 0
+        else build(scene.cap, scene.hand_xml, grasp_params=result.grasp)
+    )
+    replayed = rollout(best_scene, scene_controls(best_scene, trial.executed, result.magnitudes, timing))
+    return CapRefinement(
+        cap, best_scene, trial, result, replayed, timing, settings.seed, time.perf_counter() - clock
+    )

@@ -1,0 +1,103 @@
+"""Robustness of a refined policy under perturbed physics."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim.gist import ActionGist
+from gist_sim.policy import PolicyTiming
+from gist_sim.refine.objective import Candidate
+from gist_sim.refine.record import RefinedPolicy
+from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
+from gist_sim.scene import SceneVariation, build, cap_spec
+from gist_sim.sim import Simulator
+
+
+@dataclass
+class RobustnessReport:
+    """How a refined policy fares on perturbed copies of its scene."""
+
+    cap: int
+    rotations_deg: list[float]  # per sample (nan: the rollout went unstable)
+    holding: list[tuple[str, ...]]  # digits on the cap at the end, per sample
+    variations: list[SceneVariation]
+    target_deg: float
+    window_deg: float
+    wall_time_s: float
+
+    @property
+    def within(self) -> list[bool]:
+        return [bool(abs(r - self.target_deg) <= self.window_deg) for r in self.rotations_deg]
+
+    @property
+    def rate(self) -> float:
+        """Fraction of samples within target +- window."""
+        return float(np.mean(self.within)) if self.within else 0.0
+
+    def to_json(self) -> dict:
+        rotations = np.asarray(self.rotations_deg)
+        return {
+            "cap": self.cap,
+            "samples": len(self.rotations_deg),
+            "within": int(sum(self.within)),
+            "rate": self.rate,
+            "target_deg": self.target_deg,
+            "window_deg": self.window_deg,
+            "mean_deg": float(np.nanmean(rotations)),
+            "sd_deg": float(np.nanstd(rotations)),
+            "min_deg": float(np.nanmin(rotations)),
+            "wall_time_s": self.wall_time_s,
+            "runs": [
+                {"rotation_deg": r, "holding": list(h), **dataclasses.asdict(v)}
+                for r, h, v in zip(self.rotations_deg, self.holding, self.variations, strict=True)
+            ],
+        }
+
+
+def robustness(
+    cap: int,
+    refined: RefinedPolicy,
+    gist: ActionGist,
+    samples: int = 32,
+    seed: int = 0,
+    ranges: PerturbationRanges = PERTURBATIONS,
+    window_deg: float = 10.0,
+    target_deg: float = 90.0,
+    timing: PolicyTiming | None = None,
+    hand_xml: str | Path | None = None,
+    cap_diameter: float | None = None,
+    progress: bool = False,
+) -> RobustnessReport:
+    """Run `refined` on `samples` seeded perturbations of cap `cap`'s scene (one batch of rollouts).
+
+    Each perturbed scene solves its own pre-grasp (the scene module's definition of a varied
+    scene: the hand still finds the cap), so the study tests the open-loop steps, not the IK.
+    `timing` defaults to the one stored in the refined record.
+    """
+    from tqdm import tqdm
+
+    clock = time.perf_counter()
+    timing = timing or PolicyTiming(**refined.record.get("timing", {}))
+    variations = ranges.sample(samples, seed)
+    spec = cap_spec(cap, cap_diameter)
+    scenes = [
+        build(spec, hand_xml, v, refined.grasp)
+        for v in tqdm(variations, desc=f"perturbed scenes cap{cap}", leave=False, disable=not progress)
+    ]
+    with Simulator(scenes[0]) as simulator:
+        evaluator = SceneEvaluator(simulator, [[s] for s in scenes], gist, timing)
+        outcomes = evaluator([Candidate(refined.magnitudes, k) for k in range(len(scenes))])
+    return RobustnessReport(
+        cap=cap,
+        rotations_deg=[o.rotation_deg for o in outcomes],
+        holding=[o.digits for o in outcomes],
+        variations=variations,
+        target_deg=target_deg,
+        window_deg=window_deg,
+        wall_time_s=time.perf_counter() - clock,
+    )
