@@ -1,8 +1,9 @@
 """gist-sim: data-glove action gists transferred to a simulated Shadow Dexterous Hand.
 
 The package reads like the pipeline:
-glove recording (`glove`) -> gist (`gist`) -> policy (`policy`) -> simulation (`scene`, `sim`)
--> refiner (`refine`) -> video/report (`render`, `plot`).
+glove recording (`glove`) -> gist (`gist`; the executed window of a demonstration: `trial`)
+-> policy (`policy`) -> simulation (`scene`, `sim`) -> refiner (`refine`) -> replay (`replay`)
+-> video/report (`render`, `plot`).
 """
 
 from gist_sim.errors import GistSimError
