@@ -3,7 +3,7 @@
 `refine` builds the pre-grasp options (the declared grasp tunables with `tune_grasp`) and the
 perturbed copies each hit is verified on, and runs the optimiser on them; `refine_cap` loads
 the cap's scene and demonstration, refines, and replays the best candidate (`CapRefinement`,
-which also writes the refined record).
+which also gives its refined record).
 """
 
 from __future__ import annotations
