@@ -20,7 +20,6 @@ ORDER = {
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
     "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "refinement",
                "robustness_study", "transfer", "history_plot"],
->>>>>>> refine-pkg
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
