@@ -1,0 +1,303 @@
+"""Does the demonstrated gist, and not something else, turn the cap? Controls, ablation, certification.
+
+`converged` says the refiner met 90 +- 5 deg. It does not say the *demonstration* did it: a
+refiner that tunes magnitudes might turn the cap with any gist, or with one digit the
+demonstration barely moved. Three measurements answer that:
+
+- *specificity*: the same refiner budget is spent on two controls, the mirrored gist (each
+  kinetic motion replaced by its opposite, `mirrored_gist`: the tightening twist) and the
+  all-idle gist (`idle_gist`); the margin is the own rotation minus the best control's;
+- *ablation*: the refined policy re-run with each digit held (its gist idle, `held_gist`);
+- *certification*: `certified` only when the rotation is within the target, the margin is at
+  least `MIN_MARGIN_DEG`, and no weak digit (idle, or below `MIN_CONFIDENCE`) carries the
+  rotation (holding it loses at least `CARRY_FRACTION` of it).
+
+A caller with the scene the refinement started from, the executed gist, the refine settings and
+the refined magnitudes, pre-grasp and timing:
+
+    from gist_sim.certify import ablation, certify, specificity
+
+    controls = specificity(scene, gist, rotation_deg, settings, timing=timing)
+    held = ablation(refined_scene, gist, magnitudes, timing)  # refined_scene: built with the refined grasp
+    report.update(certify(controls, held, gist).to_json())  # specificity, ablation, certified, ...
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gist_sim.errors import GistSimError
+from gist_sim.gist import IDLE, ActionGist, FingerGist, runs
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GraspParams
+from gist_sim.policy import DEFAULT_TIMING, MOTION_DIRECTIONS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineResult, RefineSettings, refine
+from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
+from gist_sim.scene import Scene
+from gist_sim.sim import rollout
+
+#: The least margin (deg) of the own rotation over the best control: a third of the 90 deg target,
+#: six times the +-5 deg tolerance, so a control that turns the cap a third of the way already
+#: makes the gist's own success a matter of the magnitudes rather than of its directions.
+MIN_MARGIN_DEG = 30.0
+#: A digit carries the rotation when holding it loses at least this fraction of the rotation
+#: (90 -> 45 deg or less): without it the turn is not the turn, while the few degrees a
+#: neighbour's held digit costs (grip changes) stay well below it.
+CARRY_FRACTION = 0.5
+#: A digit whose gist has a confidence below this is weak. The robust preset's confidence is
+#: (E_label - E_rival) / E_label of the finger's dominant kinetic segment: below 0.1 the best
+#: rival label had more than 90% of the label's evidence, a near tie the smoothing decided.
+#: It is not a correctness score: on the 40 shipped demonstrations (clean and with flicker) the
+#: correct kinetic segments have median margin 0.00, the wrong ones 0.32, so no higher
+#: threshold can be justified by accuracy; the threshold only rules out near ties.
+MIN_CONFIDENCE = 0.1
+
+
+def _opposites() -> dict[int, int]:
+    """Each meta motion's opposite: the one whose (flexion, v3, v4) direction is negated."""
+    by_direction = {direction: motion for motion, direction in MOTION_DIRECTIONS.items()}
+    return {m: by_direction[tuple(-x for x in d)] for m, d in MOTION_DIRECTIONS.items()}
+
+
+#: 1 <-> 7, 2 <-> 8, 3 <-> 5, 4 <-> 6, 9 -> 9 (derived from `MOTION_DIRECTIONS`).
+OPPOSITE_MOTIONS: dict[int, int] = _opposites()
+
+
+def mirrored_motion(motion: int) -> int:
+    """The meta motion opposite `motion` (idle stays idle)."""
+    if motion not in OPPOSITE_MOTIONS:
+        raise GistSimError(f"meta motion {motion!r} is not one of 1-9")
+    return OPPOSITE_MOTIONS[motion]
+
+
+def mirrored_gist(gist: ActionGist) -> ActionGist:
+    """`gist` with every kinetic label replaced by its opposite: the same timing, the reverse twist.
+
+    The segments keep their frames, so `axes_determined` (which axes moved; negation moves the
+    same ones) and the noise floors stay; `margins` and `confidence` were evidence for the
+    demonstrated labels, not for their opposites, and are dropped. The consensus record is
+    dropped too (no trial demonstrated the mirror).
+    """
+    table = np.zeros(IDLE + 1, dtype=np.int64)
+    for motion, opposite in OPPOSITE_MOTIONS.items():
+        table[motion] = opposite
+    fingers = {
+        name: dataclasses.replace(f, labels=table[f.labels], margins=None, confidence=None)
+        for name, f in gist.fingers.items()
+    }
+    return dataclasses.replace(gist, fingers=fingers, consensus=None)
+
+
+def _idle_finger(finger: FingerGist) -> FingerGist:
+    """`finger` idle throughout, with the extras the robust extractor gives a finger that never
+    moves (no axis determined, NaN confidence) where `finger` has them."""
+    labels = np.full_like(finger.labels, IDLE)
+    unmoved = tuple((False, False) for _ in runs(labels))
+    return FingerGist(
+        labels,
+        axes_determined=None if finger.axes_determined is None else unmoved,
+        confidence=None if finger.confidence is None else math.nan,
+        noise_floor=finger.noise_floor,
+    )
+
+
+def idle_gist(gist: ActionGist) -> ActionGist:
+    """Every finger idle for the gist's frames, at its rate and with its parameters."""
+    fingers = {name: _idle_finger(f) for name, f in gist.fingers.items()}
+    return dataclasses.replace(gist, fingers=fingers, consensus=None)
+
+
+def held_gist(gist: ActionGist, digit: str) -> ActionGist:
+    """`gist` with `digit` idle throughout (held at its pre-grasp targets), the others unchanged."""
+    if digit not in gist.fingers:
+        raise GistSimError(f"unknown digit {digit!r}: choose one of {', '.join(gist.fingers)}")
+    fingers = {name: _idle_finger(f) if name == digit else f for name, f in gist.fingers.items()}
+    return dataclasses.replace(gist, fingers=fingers, consensus=None)
+
+
+# ---------------------------------------------------------------------------------------------
+# Specificity: the controls under the same refiner budget
+
+
+@dataclass(frozen=True)
+class Specificity:
+    """The own rotation beside the best rotation of each control (deg)."""
+
+    own_deg: float
+    mirrored_deg: float
+    idle_deg: float
+
+    @property
+    def margin_deg(self) -> float:
+        """Own rotation minus the best control's."""
+        return self.own_deg - max(self.mirrored_deg, self.idle_deg)
+
+    def to_json(self) -> dict[str, float]:
+        return {"mirrored_deg": self.mirrored_deg, "idle_deg": self.idle_deg, "margin_deg": self.margin_deg}
+
+
+def furthest_rotation_deg(result: RefineResult) -> float:
+    """The most positive nominal rotation among every candidate a refinement ran.
+
+    A control succeeds if the refiner can make it turn the cap at all, so its strongest
+    attempt counts, not the one the refiner reports as closest to the target (held or not:
+    a cap turned and dropped was still turned). Unstable candidates (NaN) are skipped.
+    """
+    rotations = [e.outcome.rotation_deg for e in result.history if math.isfinite(e.outcome.rotation_deg)]
+    if not rotations:
+        raise GistSimError("every candidate of the control refinement went unstable: no rotation to compare")
+    return max(rotations)
+
+
+def specificity(
+    scene: Scene,
+    gist: ActionGist,
+    own_rotation_deg: float,
+    settings: RefineSettings | None = None,
+    *,
+    initial: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    grasp: GraspParams | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    nthread: int | None = None,
+) -> Specificity:
+    """Refine the mirrored gist with exactly the own refinement's inputs and budget, and run the idle one.
+
+    `scene`, `initial`, `timing`, `settings`, `grasp`, `tune_grasp` and `robust_copies` are
+    what the own refinement of `gist` (the executed gist) was given; the mirrored gist's
+    rotation is its `furthest_rotation_deg`. The idle gist moves no actuator whatever the
+    magnitudes, so refining it would spend the budget on one outcome: its rotation is one
+    rollout on `scene` (the pre-grasp settling under the squeeze).
+    """
+    mirrored = refine(scene, mirrored_gist(gist), initial, timing, settings, grasp, tune_grasp,
+                      robust_copies, nthread=nthread)  # fmt: skip
+    still = scene_controls(scene, idle_gist(gist), initial or StepMagnitudes.default(), timing)
+    idle_deg = rollout(scene, still).rotation_deg
+    return Specificity(float(own_rotation_deg), furthest_rotation_deg(mirrored), idle_deg)
+
+
+# ---------------------------------------------------------------------------------------------
+# Ablation: the refined policy with each digit held
+
+
+def ablation(
+    scene: Scene,
+    gist: ActionGist,
+    magnitudes: StepMagnitudes,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    nthread: int | None = None,
+) -> dict[str, float]:
+    """Per digit, the rotation (deg) of the refined policy with that digit held: one batch of rollouts.
+
+    `scene` is built with the refined pre-grasp; `magnitudes` and `timing` are the refined ones.
+    """
+    controls = [scene_controls(scene, held_gist(gist, digit), magnitudes, timing) for digit in FINGERS]
+    results = rollout(scene, controls, nthread=nthread)
+    return {digit: r.rotation_deg for digit, r in zip(FINGERS, results, strict=True)}
+
+
+# ---------------------------------------------------------------------------------------------
+# Certification
+
+
+@dataclass(frozen=True)
+class Certification:
+    """Whether the demonstrated gist turns the cap, and in words each condition that failed."""
+
+    certified: bool
+    reasons: tuple[str, ...]  # empty when certified
+    specificity: Specificity
+    ablation: dict[str, float]
+    weak_digits: tuple[str, ...]  # idle in the gist, or below the confidence threshold
+    carrying_digits: tuple[str, ...]  # holding them loses at least CARRY_FRACTION of the rotation
+
+    def to_json(self) -> dict[str, Any]:
+        """The report keys `specificity`, `ablation`, `certified`, and `certification` (why)."""
+        return {
+            "specificity": self.specificity.to_json(),
+            "ablation": dict(self.ablation),
+            "certified": self.certified,
+            "certification": {
+                "reasons": list(self.reasons),
+                "weak_digits": list(self.weak_digits),
+                "carrying_digits": list(self.carrying_digits),
+            },
+        }
+
+
+def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tuple[str, ...]:
+    """Digits idle throughout `gist`, or with a confidence below `min_confidence`.
+
+    Only a recorded confidence counts (the paper preset records none; NaN marks a finger that
+    never moves, which is idle anyway).
+    """
+    weak = []
+    for name in FINGERS:
+        finger = gist.fingers[name]
+        confidence = finger.confidence
+        unsure = confidence is not None and not math.isnan(confidence) and confidence < min_confidence
+        if unsure or bool(np.all(finger.labels == IDLE)):
+            weak.append(name)
+    return tuple(weak)
+
+
+def carrying_digits(
+    rotation_deg: float, held: Mapping[str, float], carry_fraction: float = CARRY_FRACTION
+) -> tuple[str, ...]:
+    """Digits whose holding leaves at most (1 - `carry_fraction`) of a positive `rotation_deg`."""
+    if not rotation_deg > 0:
+        return ()
+    return tuple(d for d in FINGERS if not held[d] > (1.0 - carry_fraction) * rotation_deg)
+
+
+def certify(
+    specificity: Specificity,
+    ablation: Mapping[str, float],
+    gist: ActionGist,
+    *,
+    target_deg: float = TARGET_DEG,
+    tolerance_deg: float = TOLERANCE_DEG,
+    min_margin_deg: float = MIN_MARGIN_DEG,
+    carry_fraction: float = CARRY_FRACTION,
+    min_confidence: float = MIN_CONFIDENCE,
+) -> Certification:
+    """Certified when the own rotation (`specificity.own_deg`) is within `target_deg` +-
+    `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, and no weak
+    digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held).
+
+    With hold-ablation a digit idle in the gist can never carry: holding it changes no control.
+    """
+    missing = [d for d in FINGERS if d not in ablation]
+    if missing:
+        raise GistSimError(f"the ablation has no rotation for {', '.join(missing)}: run ablation() first")
+    rotation = specificity.own_deg
+    reasons = []
+    if not abs(rotation - target_deg) <= tolerance_deg:
+        reasons.append(f"rotation {rotation:+.1f} deg is outside {target_deg:g} +- {tolerance_deg:g} deg")
+    if not specificity.margin_deg >= min_margin_deg:
+        control, best = max(("mirrored", specificity.mirrored_deg), ("idle", specificity.idle_deg),
+                            key=lambda c: c[1])  # fmt: skip
+        reasons.append(
+            f"margin {specificity.margin_deg:.1f} deg over the best control ({control} gist "
+            f"{best:+.1f} deg) is below {min_margin_deg:g} deg"
+        )
+    weak = weak_digits(gist, min_confidence)
+    carrying = carrying_digits(rotation, ablation, carry_fraction)
+    for digit in carrying:
+        if digit in weak:
+            confidence = gist.fingers[digit].confidence
+            why = (
+                "its gist is idle"
+                if bool(np.all(gist.fingers[digit].labels == IDLE))
+                else f"its confidence {confidence:.2f} is below {min_confidence:g}"
+            )
+            held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
+            reasons.append(f"{digit} carries the rotation ({held}) but {why}")
+    return Certification(not reasons, tuple(reasons), specificity, dict(ablation), weak, carrying)
