@@ -1,0 +1,191 @@
+"""`gist_sim.certify`: the control gists, the certification's decision table on hand-made numbers,
+and on cap 3's committed policy the real ablation, idle and mirrored rotations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gist_sim import replay
+from gist_sim import scene as scenes
+from gist_sim.certify import (
+    CARRY_FRACTION,
+    MIN_CONFIDENCE,
+    Specificity,
+    ablation,
+    certify,
+    furthest_rotation_deg,
+    held_gist,
+    idle_gist,
+    mirrored_gist,
+    mirrored_motion,
+    specificity,
+)
+from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist, FingerGist, GistParams, RobustParams
+from gist_sim.glove import FINGERS
+from gist_sim.policy import MOTION_DIRECTIONS, scene_controls
+from gist_sim.refine import RefinedPolicy, RefineSettings, load_refined, recorded_trial, refine
+from gist_sim.sim import rollout
+
+#: The paper's unscrewing twist (thumb 7, first 5, middle 2, ring 1, little idle) after an idle lead-in.
+TWIST = {"thumb": 7, "first": 5, "middle": 2, "ring": 1, "little": 9}
+
+
+def twist_gist(lead: int = 3, frames: int = 10) -> ActionGist:
+    fingers = {f: FingerGist(np.array([9] * lead + [m] * (frames - lead))) for f, m in TWIST.items()}
+    return ActionGist(fingers, GistParams(), 100.0, source="twist.csv")
+
+
+def robust_twist_gist() -> ActionGist:
+    """The twist with the robust preset's extras: axes, margins and confidence per finger."""
+    fingers = {}
+    for f, m in TWIST.items():
+        labels = np.array([9, 9, 9] + [m] * 7)
+        moved = m != 9
+        axes = ((False, False), (True, False)) if moved else ((False, False),)
+        margins = (0.5, 0.4) if moved else (1.0,)
+        fingers[f] = FingerGist(labels, axes, margins, 0.4 if moved else math.nan, (1.0, 1.0, 0.5, 0.5))
+    return ActionGist(fingers, RobustParams(), 100.0, preset="robust")
+
+
+def test_each_opposite_negates_the_direction_and_mirroring_twice_is_the_identity() -> None:
+    opposites = {m: mirrored_motion(m) for m in range(1, 10)}
+    assert opposites == {1: 7, 2: 8, 3: 5, 4: 6, 5: 3, 6: 4, 7: 1, 8: 2, 9: 9}
+    for m, direction in MOTION_DIRECTIONS.items():
+        assert MOTION_DIRECTIONS[mirrored_motion(m)] == tuple(-x for x in direction)
+        assert mirrored_motion(mirrored_motion(m)) == m
+    with pytest.raises(GistSimError, match="meta motion 0 is not one of 1-9"):
+        mirrored_motion(0)
+
+
+def test_the_mirrored_twist_is_the_tightening_twist() -> None:
+    gist = twist_gist()
+    mirrored = mirrored_gist(gist)
+    assert {f: mirrored.fingers[f].motions for f in FINGERS} == {
+        "thumb": (9, 1), "first": (9, 3), "middle": (9, 8), "ring": (9, 7), "little": (9,),
+    }  # fmt: skip
+    for f in FINGERS:  # the same frames
+        assert [s[1:] for s in mirrored.fingers[f].segments] == [s[1:] for s in gist.fingers[f].segments]
+    assert (mirrored.rate_hz, mirrored.params, mirrored.source) == (gist.rate_hz, gist.params, gist.source)
+    assert mirrored_gist(mirrored) == gist
+
+
+def test_idle_and_held_gists_keep_length_rate_and_params() -> None:
+    gist = twist_gist()
+    idle = idle_gist(gist)
+    assert all(np.array_equal(idle.fingers[f].labels, np.full(10, 9)) for f in FINGERS)
+    assert (idle.n_frames, idle.rate_hz, idle.params, idle.preset) == (10, 100.0, gist.params, "paper")
+    held = held_gist(gist, "first")
+    assert held.fingers["first"].motions == (9,)
+    assert all(held.fingers[f] == gist.fingers[f] for f in FINGERS if f != "first")
+    with pytest.raises(GistSimError, match="unknown digit 'index'"):
+        held_gist(gist, "index")
+
+
+def test_robust_extras_stay_where_they_still_describe_the_labels() -> None:
+    gist = robust_twist_gist()
+    mirrored, idle = mirrored_gist(gist), idle_gist(gist)
+    thumb = mirrored.fingers["thumb"]
+    assert thumb.axes_determined == gist.fingers["thumb"].axes_determined
+    assert thumb.noise_floor == (1.0, 1.0, 0.5, 0.5)
+    assert thumb.margins is None and thumb.confidence is None  # evidence for 7, not for 1
+    still = idle.fingers["thumb"]
+    assert still.axes_determined == ((False, False),) and math.isnan(still.confidence)
+    for derived in (mirrored, idle, held_gist(gist, "ring")):  # every derived gist is a valid document
+        assert ActionGist.from_dict(derived.to_dict()) == derived
+
+
+ALL_HELD = {"thumb": 80.0, "first": 20.0, "middle": 85.0, "ring": 84.0, "little": 90.0}
+
+
+@pytest.mark.parametrize(
+    ("own", "mirrored", "held", "robust", "certified", "reason"),
+    [
+        (90.0, 20.0, ALL_HELD, False, True, None),
+        (84.0, 20.0, ALL_HELD, False, False, "rotation +84.0 deg is outside 90 +- 5 deg"),
+        (96.0, 20.0, ALL_HELD, False, False, "rotation +96.0 deg is outside 90 +- 5 deg"),
+        (90.0, 65.0, ALL_HELD, False, False,
+         "margin 25.0 deg over the best control (mirrored gist +65.0 deg) is below 30 deg"),
+        (90.0, -40.0, {**ALL_HELD, "little": 10.0}, False, False,
+         "little carries the rotation (held: +10.0 of +90.0 deg) but its gist is idle"),
+        # first carries (20 of 90) with confidence 0.4: weak only below MIN_CONFIDENCE
+        (90.0, 20.0, ALL_HELD, True, True, None),
+        # the boundary: exactly half the rotation lost carries, a little less does not
+        (90.0, 20.0, {**ALL_HELD, "little": 45.0}, False, False,
+         "little carries the rotation (held: +45.0 of +90.0 deg) but its gist is idle"),
+        (90.0, 20.0, {**ALL_HELD, "little": 45.1}, False, True, None),
+    ],
+)  # fmt: skip
+def test_the_decision_table(
+    own: float, mirrored: float, held: dict, robust: bool, certified: bool, reason: str | None
+) -> None:
+    gist = robust_twist_gist() if robust else twist_gist()
+    verdict = certify(Specificity(own, mirrored, 0.2), held, gist)
+    assert verdict.certified is certified
+    if reason is not None:
+        assert verdict.reasons == (reason,)
+    elif certified:
+        assert verdict.reasons == ()
+    assert "first" in verdict.carrying_digits
+    assert verdict.weak_digits == ("little",)
+
+
+def test_a_carrying_digit_below_the_confidence_threshold_fails_and_reasons_add_up() -> None:
+    gist = robust_twist_gist()
+    unsure = FingerGist(gist.fingers["first"].labels, confidence=MIN_CONFIDENCE / 2)
+    gist = ActionGist({**gist.fingers, "first": unsure}, gist.params, gist.rate_hz, preset="robust")
+    verdict = certify(Specificity(70.0, 50.0, 0.2), {**ALL_HELD, "first": 10.0}, gist)
+    assert not verdict.certified
+    assert verdict.reasons == (
+        "rotation +70.0 deg is outside 90 +- 5 deg",
+        "margin 20.0 deg over the best control (mirrored gist +50.0 deg) is below 30 deg",
+        "first carries the rotation (held: +10.0 of +70.0 deg) but its confidence 0.05 is below 0.1",
+    )
+    assert verdict.weak_digits == ("first", "little")
+    doc = verdict.to_json()
+    assert doc["specificity"] == {"mirrored_deg": 50.0, "idle_deg": 0.2, "margin_deg": 20.0}
+    assert doc["ablation"]["first"] == 10.0 and doc["certified"] is False
+    assert doc["certification"]["reasons"] == list(verdict.reasons)
+    with pytest.raises(GistSimError, match="the ablation has no rotation for ring, little"):
+        certify(Specificity(90.0, 0.0, 0.0), {"thumb": 1.0, "first": 1.0, "middle": 1.0}, gist)
+
+
+Cap3 = tuple[scenes.Scene, ActionGist, RefinedPolicy]
+
+
+@pytest.fixture(scope="module")
+def cap3() -> Cap3:
+    """Cap 3's scene on its refined pre-grasp, the executed gist and the committed record."""
+    refined = load_refined(replay.refined_path(3))
+    scene = scenes.load(3, grasp_params=refined.grasp)
+    return scene, recorded_trial(refined.record).executed, refined
+
+
+def test_cap3_ablation_idle_and_mirrored_rotations_are_real(cap3: Cap3) -> None:
+    scene, gist, refined = cap3
+    own = rollout(scene, scene_controls(scene, gist, refined.magnitudes, refined.timing)).rotation_deg
+    assert abs(own - refined.record["rotation_deg"]) <= 0.5
+    held = ablation(scene, gist, refined.magnitudes, refined.timing)
+    assert held["little"] == own  # the little finger is idle in cap 3's gist: holding it changes nothing
+    assert held["first"] < (1 - CARRY_FRACTION) * own  # measured +32.4 deg: the first finger turns the cap
+    assert 70.0 < held["thumb"] < 95.0 and 70.0 < held["ring"] < 95.0  # measured +82.4, +81.9
+    assert held["middle"] > 150.0  # measured +198.5: the middle finger brakes the turn
+    gists = (idle_gist(gist), mirrored_gist(gist))
+    controls = [scene_controls(scene, g, refined.magnitudes, refined.timing) for g in gists]
+    idle, mirrored = (r.rotation_deg for r in rollout(scene, controls))
+    assert abs(idle) < 1.0  # measured +0.2: the squeeze alone settles the cap
+    assert mirrored < 0.0  # measured -24.9: the tightening twist, at the committed magnitudes
+
+
+def test_specificity_spends_the_given_budget_on_the_mirrored_gist(cap3: Cap3) -> None:
+    scene, gist, refined = cap3
+    settings = RefineSettings(budget=6)
+    controls = specificity(scene, gist, 90.3, settings, timing=refined.timing, robust_copies=0)
+    again = refine(scene, mirrored_gist(gist), timing=refined.timing, settings=settings, robust_copies=0)
+    assert again.rollouts == 6 and controls.mirrored_deg == furthest_rotation_deg(again)
+    assert controls.mirrored_deg == max(e.outcome.rotation_deg for e in again.history)
+    assert abs(controls.idle_deg) < 1.0
+    assert controls.margin_deg == pytest.approx(90.3 - controls.mirrored_deg)
