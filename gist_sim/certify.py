@@ -42,20 +42,23 @@ from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
 from gist_sim.scene import Scene
 from gist_sim.sim import rollout
 
-#: The least margin (deg) of the own rotation over the best control: a third of the 90 deg target,
-#: six times the +-5 deg tolerance, so a control that turns the cap a third of the way already
-#: makes the gist's own success a matter of the magnitudes rather than of its directions.
+#: The least margin (deg) of the own rotation over the best control (the issue's number): a third
+#: of the 90 deg target, six times the +-5 deg tolerance. Measured on the committed caps 1-4 at
+#: the default budget (60 rollouts), the mirrored gist's furthest rotation is +23.7 / +54.1 /
+#: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg.
 MIN_MARGIN_DEG = 30.0
-#: A digit carries the rotation when holding it loses at least this fraction of the rotation
-#: (90 -> 45 deg or less): without it the turn is not the turn, while the few degrees a
-#: neighbour's held digit costs (grip changes) stay well below it.
+#: A digit carries the rotation when holding it loses at least this fraction of it (90 -> 45 deg
+#: or less). Measured on the committed caps 1-4 the losses fall in two groups with a gap between:
+#: holding the first finger leaves 36% (cap 3, +32.4 of +90.3 deg) or turns the cap backwards
+#: (caps 1, 2, 4: -2.8, -4.8, -9.6 deg); holding any other digit loses at most 11% (cap 2's
+#: thumb: +77.2 of +86.0) or turns the cap further (cap 3's middle finger: +198.5).
 CARRY_FRACTION = 0.5
 #: A digit whose gist has a confidence below this is weak. The robust preset's confidence is
 #: (E_label - E_rival) / E_label of the finger's dominant kinetic segment: below 0.1 the best
 #: rival label had more than 90% of the label's evidence, a near tie the smoothing decided.
-#: It is not a correctness score: on the 40 shipped demonstrations (clean and with flicker) the
-#: correct kinetic segments have median margin 0.00, the wrong ones 0.32, so no higher
-#: threshold can be justified by accuracy; the threshold only rules out near ties.
+#: It is not a correctness score: on the 40 shipped demonstrations (20 clean, 20 with flicker)
+#: the 820 correctly labelled kinetic segments have median margin 0.00, the 140 wrong ones 0.32,
+#: so no higher threshold can be justified by accuracy; this one only rules out near ties.
 MIN_CONFIDENCE = 0.1
 
 
@@ -176,8 +179,17 @@ def specificity(
     magnitudes, so refining it would spend the budget on one outcome: its rotation is one
     rollout on `scene` (the pre-grasp settling under the squeeze).
     """
-    mirrored = refine(scene, mirrored_gist(gist), initial, timing, settings, grasp, tune_grasp,
-                      robust_copies, nthread=nthread)  # fmt: skip
+    mirrored = refine(
+        scene,
+        mirrored_gist(gist),
+        initial=initial,
+        timing=timing,
+        settings=settings,
+        grasp=grasp,
+        tune_grasp=tune_grasp,
+        robust_copies=robust_copies,
+        nthread=nthread,
+    )
     still = scene_controls(scene, idle_gist(gist), initial or StepMagnitudes.default(), timing)
     idle_deg = rollout(scene, still).rotation_deg
     return Specificity(float(own_rotation_deg), furthest_rotation_deg(mirrored), idle_deg)
