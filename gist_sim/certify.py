@@ -244,6 +244,10 @@ class Certification:
         }
 
 
+def _is_idle(finger: FingerGist) -> bool:
+    return bool(np.all(finger.labels == IDLE))
+
+
 def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tuple[str, ...]:
     """Digits idle throughout `gist`, or with a confidence below `min_confidence`.
 
@@ -255,7 +259,7 @@ def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tup
         finger = gist.fingers[name]
         confidence = finger.confidence
         unsure = confidence is not None and not math.isnan(confidence) and confidence < min_confidence
-        if unsure or bool(np.all(finger.labels == IDLE)):
+        if unsure or _is_idle(finger):
             weak.append(name)
     return tuple(weak)
 
@@ -284,7 +288,8 @@ def certify(
     `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, and no weak
     digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held).
 
-    With hold-ablation a digit idle in the gist can never carry: holding it changes no control.
+    With hold-ablation a digit idle in the gist can never carry: holding it changes no control
+    (a still digit that braces the cap is not measured; only the motions are attributed).
     """
     missing = [d for d in FINGERS if d not in ablation]
     if missing:
@@ -304,11 +309,11 @@ def certify(
     carrying = carrying_digits(rotation, ablation, carry_fraction)
     for digit in carrying:
         if digit in weak:
-            confidence = gist.fingers[digit].confidence
+            finger = gist.fingers[digit]
             why = (
                 "its gist is idle"
-                if bool(np.all(gist.fingers[digit].labels == IDLE))
-                else f"its confidence {confidence:.2f} is below {min_confidence:g}"
+                if _is_idle(finger)
+                else f"its confidence {finger.confidence:.2f} is below {min_confidence:g}"
             )
             held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
             reasons.append(f"{digit} carries the rotation ({held}) but {why}")
