@@ -45,7 +45,8 @@ from gist_sim.sim import rollout
 #: The least margin (deg) of the own rotation over the best control (the issue's number): a third
 #: of the 90 deg target, six times the +-5 deg tolerance. Measured on the committed caps 1-4 at
 #: the default budget (60 rollouts), the mirrored gist's furthest rotation is +23.7 / +54.1 /
-#: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg.
+#: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg; held only: +23.7 / +37.0 / none
+#: / none (on caps 2-4 the furthest mirrored candidates ended with at most the thumb on the cap).
 MIN_MARGIN_DEG = 30.0
 #: A digit carries the rotation when holding it loses at least this fraction of it (90 -> 45 deg
 #: or less). Measured on the committed caps 1-4 the losses fall in two groups with a gap between:
@@ -130,32 +131,45 @@ def held_gist(gist: ActionGist, digit: str) -> ActionGist:
 
 @dataclass(frozen=True)
 class Specificity:
-    """The own rotation beside the best rotation of each control (deg)."""
+    """The own rotation beside the best rotation of each control (deg).
+
+    `mirrored_held_deg` is the mirrored gist's furthest rotation among the candidates that
+    kept the cap held (None: none did); it is reported, the margin uses `mirrored_deg`.
+    """
 
     own_deg: float
     mirrored_deg: float
     idle_deg: float
+    mirrored_held_deg: float | None = None
 
     @property
     def margin_deg(self) -> float:
         """Own rotation minus the best control's."""
         return self.own_deg - max(self.mirrored_deg, self.idle_deg)
 
-    def to_json(self) -> dict[str, float]:
-        return {"mirrored_deg": self.mirrored_deg, "idle_deg": self.idle_deg, "margin_deg": self.margin_deg}
+    def to_json(self) -> dict[str, float | None]:
+        return {
+            "mirrored_deg": self.mirrored_deg,
+            "mirrored_held_deg": self.mirrored_held_deg,
+            "idle_deg": self.idle_deg,
+            "margin_deg": self.margin_deg,
+        }
 
 
-def furthest_rotation_deg(result: RefineResult) -> float:
-    """The most positive nominal rotation among every candidate a refinement ran.
+def furthest_rotation_deg(result: RefineResult, held_only: bool = False) -> float | None:
+    """The most positive nominal rotation among the candidates a refinement ran (None: no candidate).
 
     A control succeeds if the refiner can make it turn the cap at all, so its strongest
-    attempt counts, not the one the refiner reports as closest to the target (held or not:
-    a cap turned and dropped was still turned). Unstable candidates (NaN) are skipped.
+    attempt counts, not the one the refiner reports as closest to the target; by default held
+    or not (a cap turned and dropped was still turned), with `held_only` only those that kept
+    the cap held (the refiner's own rule for a success). Unstable candidates (NaN) are skipped.
     """
-    rotations = [e.outcome.rotation_deg for e in result.history if math.isfinite(e.outcome.rotation_deg)]
-    if not rotations:
-        raise GistSimError("every candidate of the control refinement went unstable: no rotation to compare")
-    return max(rotations)
+    rotations = [
+        e.outcome.rotation_deg
+        for e in result.history
+        if math.isfinite(e.outcome.rotation_deg) and (e.held or not held_only)
+    ]
+    return max(rotations, default=None)
 
 
 def specificity(
@@ -175,9 +189,10 @@ def specificity(
 
     `scene`, `initial`, `timing`, `settings`, `grasp`, `tune_grasp` and `robust_copies` are
     what the own refinement of `gist` (the executed gist) was given; the mirrored gist's
-    rotation is its `furthest_rotation_deg`. The idle gist moves no actuator whatever the
-    magnitudes, so refining it would spend the budget on one outcome: its rotation is one
-    rollout on `scene` (the pre-grasp settling under the squeeze).
+    rotation is its `furthest_rotation_deg`, held or not (and, reported, held only). The idle
+    gist moves no actuator whatever the magnitudes, so refining it would spend the budget on
+    one outcome: its rotation is one rollout on `scene` (the pre-grasp settling under the
+    squeeze).
     """
     mirrored = refine(
         scene,
@@ -190,9 +205,13 @@ def specificity(
         robust_copies=robust_copies,
         nthread=nthread,
     )
+    furthest = furthest_rotation_deg(mirrored)
+    if furthest is None:
+        raise GistSimError("every candidate of the mirrored gist's refinement went unstable: no rotation")
     still = scene_controls(scene, idle_gist(gist), initial or StepMagnitudes.default(), timing)
     idle_deg = rollout(scene, still).rotation_deg
-    return Specificity(float(own_rotation_deg), furthest_rotation_deg(mirrored), idle_deg)
+    held = furthest_rotation_deg(mirrored, held_only=True)
+    return Specificity(float(own_rotation_deg), furthest, idle_deg, held)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -146,7 +146,9 @@ def test_a_carrying_digit_below_the_confidence_threshold_fails_and_reasons_add_u
     )
     assert verdict.weak_digits == ("first", "little")
     doc = verdict.to_json()
-    assert doc["specificity"] == {"mirrored_deg": 50.0, "idle_deg": 0.2, "margin_deg": 20.0}
+    assert doc["specificity"] == {
+        "mirrored_deg": 50.0, "mirrored_held_deg": None, "idle_deg": 0.2, "margin_deg": 20.0,
+    }  # fmt: skip
     assert doc["ablation"]["first"] == 10.0 and doc["certified"] is False
     assert doc["certification"]["reasons"] == list(verdict.reasons)
     with pytest.raises(GistSimError, match="the ablation has no rotation for ring, little"):
@@ -187,5 +189,7 @@ def test_specificity_spends_the_given_budget_on_the_mirrored_gist(cap3: Cap3) ->
     again = refine(scene, mirrored_gist(gist), timing=refined.timing, settings=settings, robust_copies=0)
     assert again.rollouts == 6 and controls.mirrored_deg == furthest_rotation_deg(again)
     assert controls.mirrored_deg == max(e.outcome.rotation_deg for e in again.history)
+    held = [e.outcome.rotation_deg for e in again.history if e.held]
+    assert controls.mirrored_held_deg == (max(held) if held else None)
     assert abs(controls.idle_deg) < 1.0
     assert controls.margin_deg == pytest.approx(90.3 - controls.mirrored_deg)
