@@ -3,14 +3,19 @@
 Each digit has three actuator groups (`gist_sim.scene.FingerGroups`): flexion, v3 and v4.
 A meta motion fixes the *glove-space* sign of each group's change (open/close -> flexion,
 the quadrant of (v3, v4) -> the other two; idle holds), the convention table turns glove
-signs into Shadow joint signs, and `StepMagnitudes` say how far each group moves per
-control tick. Every tick each actuator target advances by sign x magnitude, clipped to its
-control range. The result is a plain (nstep, nu) array, so many candidates can be simulated
-at once with `mujoco.rollout`.
+signs into Shadow joint signs, and `StepMagnitudes` say how far each group travels over the
+executed gist. The policy executes the gist's *stroke* (`stroke_gist`): every digit's kinetic
+motions in their order, idle frames dropped, stretched over one fixed stroke time
+(`PolicyTiming.stroke_s`), all digits starting together. So two demonstrations of one gist with
+different timing, finger onsets and stroke counts execute the same joint travel at the same
+time. Every tick each actuator target advances by sign x (travel / the digit's kinetic ticks),
+clipped to its control range. The result is a plain (nstep, nu) array, so many candidates can
+be simulated at once with `mujoco.rollout`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -22,10 +27,10 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist, FingerGist
 from gist_sim.glove import FINGERS
 
 if TYPE_CHECKING:
-    from gist_sim.gist import ActionGist
     from gist_sim.scene import Scene
 
 GROUPS: tuple[str, ...] = ("flexion", "v3", "v4")
@@ -69,22 +74,27 @@ JOINT_SIGNS: dict[str, tuple[int, int, int]] = {
     "little": (+1, -1, +1),
 }
 
-DEFAULT_QUANTUM_DEG = 0.05
-#: The default step of every group: 10 quanta = 0.5 deg per 20 ms tick (25 deg/s).
-DEFAULT_STEP_QUANTA = 10
+DEFAULT_QUANTUM_DEG = 0.5
+#: The default travel of every group over the executed gist: 40 quanta = 20 deg (the 0.5 deg per
+#: 20 ms tick of the per-tick policy over a typical 40 kinetic ticks).
+DEFAULT_TRAVEL_QUANTA = 40
 DEFAULT_TICK_S = 0.02
 DEFAULT_HOLD_S = 0.2
+#: The executed stroke: 1 s, the paper's twist (the demonstrations' 90 degree strokes take 0.5-1.5 s).
+DEFAULT_STROKE_S = 1.0
 IDLE_MOTION = 9
 
 #: Lattice quanta accepted (deg): 1e-4 deg is far below any joint's resolution, 10 deg a coarse step.
 QUANTUM_RANGE_DEG: tuple[float, float] = (1e-4, 10.0)
-#: Largest step per tick and group (deg): a joint range is at most ~180 deg, and the refiner's
-#: lattice tops out at 5 deg; the bound keeps quanta counts far inside int64.
-MAX_STEP_DEG = 45.0
+#: Largest travel per group over a gist (deg): a joint range is at most ~180 deg, a gist may open
+#: and close a digit several times, and the refiner's lattice tops out at 200 deg; the bound keeps
+#: quanta counts far inside int64.
+MAX_TRAVEL_DEG = 1000.0
 #: Timing ranges: tick (s), time scale, hold (s). They bound the tick count of any gist.
 TICK_RANGE_S: tuple[float, float] = (1e-4, 1.0)
 TIME_SCALE_RANGE: tuple[float, float] = (1e-2, 100.0)
 MAX_HOLD_S = 60.0
+STROKE_RANGE_S: tuple[float, float] = (0.05, 60.0)
 #: Most control ticks, and simulation steps, one execution may take (about 5.5 h at 20 ms ticks and
 #: 2 ms steps): the control array (steps x actuators, float64) stays under 200 MB.
 MAX_TICKS = 1_000_000
@@ -93,10 +103,12 @@ MAX_SIM_STEPS = 10_000_000
 
 @dataclass(frozen=True)
 class StepMagnitudes:
-    """Per digit and group, the joint-target step per control tick, on a quantised lattice.
+    """Per digit and group, the joint travel over the executed gist, on a quantised lattice.
 
     `quanta[f, g]` is a non-negative integer count of `quantum_deg`; zero switches a group off.
-    Rows follow `FINGERS`, columns `GROUPS`.
+    Rows follow `FINGERS`, columns `GROUPS`. The travel is the path the group's target moves
+    while its digit executes kinetic motions (each tick by travel / the digit's kinetic ticks,
+    with that tick's motion's sign), not a per-tick step: it does not depend on the timing.
     """
 
     quanta: np.ndarray
@@ -112,9 +124,9 @@ class StepMagnitudes:
             raise GistSimError("step magnitudes must be non-negative whole numbers of quanta")
         quantum = validate.number(self.quantum_deg, "quantum_deg", *QUANTUM_RANGE_DEG, unit="deg")
         largest = float(quanta.max()) * quantum
-        if largest > MAX_STEP_DEG:
+        if largest > MAX_TRAVEL_DEG:
             raise GistSimError(
-                f"a step of {largest:g} deg per tick; steps may be at most {MAX_STEP_DEG:g} deg per tick"
+                f"a travel of {largest:g} deg; a group may travel at most {MAX_TRAVEL_DEG:g} deg over a gist"
             )
         object.__setattr__(self, "quanta", quanta.astype(np.int64))
         object.__setattr__(self, "quantum_deg", quantum)
@@ -125,45 +137,54 @@ class StepMagnitudes:
 
     @classmethod
     def default(cls) -> StepMagnitudes:
-        """Every group at `DEFAULT_STEP_QUANTA`: where refinement starts, and the fallback."""
-        return cls.uniform(DEFAULT_STEP_QUANTA)
+        """Every group at `DEFAULT_TRAVEL_QUANTA`: where refinement starts, and the fallback."""
+        return cls.uniform(DEFAULT_TRAVEL_QUANTA)
 
     @classmethod
     def from_degrees(cls, degrees: np.ndarray, quantum_deg: float = DEFAULT_QUANTUM_DEG):
-        """The nearest lattice point to per-tick steps given in degrees (negatives clip to 0)."""
+        """The nearest lattice point to travels given in degrees (negatives clip to 0)."""
         quanta = np.round(np.clip(np.asarray(degrees, float), 0.0, None) / quantum_deg)
         return cls(quanta, quantum_deg)
 
     @property
     def degrees(self) -> np.ndarray:
-        """(5, 3) step per tick in degrees."""
+        """(5, 3) travel over the executed gist in degrees."""
         return self.quanta * self.quantum_deg
 
     def to_dict(self) -> dict:
-        """`{"quantum_deg": q, "degrees_per_tick": {finger: {group: deg}}}` (JSON-ready)."""
+        """`{"quantum_deg": q, "travel_deg": {finger: {group: deg}}}` (JSON-ready)."""
         per_finger = {
             f: {g: float(self.degrees[i, j]) for j, g in enumerate(GROUPS)} for i, f in enumerate(FINGERS)
         }
-        return {"quantum_deg": self.quantum_deg, "degrees_per_tick": per_finger}
+        return {"quantum_deg": self.quantum_deg, "travel_deg": per_finger}
 
     @classmethod
     def from_dict(cls, data: Mapping, where: str = "step magnitudes") -> StepMagnitudes:
-        """Inverse of `to_dict`; every step must be a finite number in [0, MAX_STEP_DEG] deg."""
-        data = validate.mapping(data, where, ("degrees_per_tick",))
+        """Inverse of `to_dict`; every travel must be a finite number in [0, MAX_TRAVEL_DEG] deg.
+
+        Files of the per-tick policy (`degrees_per_tick`) are refused: a step per tick has no
+        travel until a gist's timing is fixed, which is what the travel removes.
+        """
+        if isinstance(data, Mapping) and "degrees_per_tick" in data and "travel_deg" not in data:
+            raise GistSimError(
+                f"{where} holds degrees per tick, the unit before travel per gist: "
+                "refine again (scripts/refine_gist.py) or give travel_deg"
+            )
+        data = validate.mapping(data, where, ("travel_deg",))
         quantum = validate.number(
             data.get("quantum_deg", DEFAULT_QUANTUM_DEG),
             f"{where}: quantum_deg",
             *QUANTUM_RANGE_DEG,
             unit="deg",
         )
-        table = validate.mapping(data["degrees_per_tick"], f"{where}: degrees_per_tick", FINGERS)
+        table = validate.mapping(data["travel_deg"], f"{where}: travel_deg", FINGERS)
         degrees = np.empty((len(FINGERS), len(GROUPS)))
         for i, finger in enumerate(FINGERS):
-            at = f"{where}: degrees_per_tick.{finger}"
-            steps = validate.mapping(table[finger], at, GROUPS)
+            at = f"{where}: travel_deg.{finger}"
+            travels = validate.mapping(table[finger], at, GROUPS)
             for j, group in enumerate(GROUPS):
                 degrees[i, j] = validate.number(
-                    steps[group], f"{at}.{group}", 0.0, MAX_STEP_DEG, unit="deg per tick"
+                    travels[group], f"{at}.{group}", 0.0, MAX_TRAVEL_DEG, unit="deg"
                 )
         return cls.from_degrees(degrees, quantum)
 
@@ -187,19 +208,22 @@ class StepMagnitudes:
 class PolicyTiming:
     """How gist time maps to simulated time.
 
-    `time_scale` stretches the gist's duration; every `tick_s` the targets take one step;
-    after the gist the hand holds its last targets (idle, motion 9) for `hold_s`, so that the
+    The policy executes the gist's stroke of `stroke_s` (`stroke_gist`); `time_scale`
+    stretches the executed gist's duration; every `tick_s` the targets take one step; after
+    the gist the hand holds its last targets (idle, motion 9) for `hold_s`, so that the
     measured cap angle is the one the grasp keeps, not a transient.
     """
 
     tick_s: float = DEFAULT_TICK_S
     time_scale: float = 1.0
     hold_s: float = DEFAULT_HOLD_S
+    stroke_s: float = DEFAULT_STROKE_S
 
     def __post_init__(self) -> None:
         validate.number(self.tick_s, "tick_s", *TICK_RANGE_S, unit="s")
         validate.number(self.time_scale, "time_scale", *TIME_SCALE_RANGE)
         validate.number(self.hold_s, "hold_s", 0.0, MAX_HOLD_S, unit="s")
+        validate.number(self.stroke_s, "stroke_s", *STROKE_RANGE_S, unit="s")
 
 
 #: The default timing (20 ms ticks, real time, 0.2 s hold).
@@ -249,12 +273,37 @@ def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: Polic
     return np.concatenate([motions, hold]).astype(np.int64)
 
 
+def stroke_gist(gist: ActionGist, timing: PolicyTiming = DEFAULT_TIMING) -> ActionGist:
+    """The gist the policy executes: per digit its kinetic labels in order (idle dropped), stretched
+    over `timing.stroke_s` at the gist's rate; a digit that never moves stays idle.
+
+    What a demonstration's timing adds to its gist (pauses, finger onsets, stroke lengths and
+    count) is left out, so every demonstration of one gist executes (nearly) the same controls.
+    """
+    n = max(1, round(timing.stroke_s * gist.rate_hz))
+    fingers = {}
+    for name, finger in gist.fingers.items():
+        kinetic = finger.labels[finger.labels != IDLE_MOTION]
+        labels = kinetic[np.arange(n) * kinetic.size // n] if kinetic.size else np.full(n, IDLE_MOTION)
+        fingers[name] = FingerGist(labels.astype(np.int64))
+    return dataclasses.replace(gist, fingers=fingers)
+
+
+def kinetic_ticks(motions: np.ndarray) -> np.ndarray:
+    """(5,) ticks at which each digit executes a kinetic motion (1-8): what its travel is spread over."""
+    return np.count_nonzero(np.asarray(motions) != IDLE_MOTION, axis=0)
+
+
 def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
-    """(ntick, 5, 3) signed joint-target step in radians per tick, digit and group."""
+    """(ntick, 5, 3) signed joint-target step in radians per tick, digit and group.
+
+    Each digit's travel is divided evenly over its kinetic ticks; the tick's motion gives the sign.
+    """
     directions = np.array([MOTION_DIRECTIONS[int(m)] for m in range(1, 10)])  # (9, 3)
     glove_sign = directions[motions - 1]  # (ntick, 5, 3)
     joint_sign = np.array([JOINT_SIGNS[f] for f in FINGERS])  # (5, 3)
-    return glove_sign * joint_sign * np.deg2rad(magnitudes.degrees)
+    per_tick = np.deg2rad(magnitudes.degrees) / np.maximum(kinetic_ticks(motions), 1)[:, None]
+    return glove_sign * joint_sign * per_tick
 
 
 #: Simulation timesteps a policy may run at. MuJoCo steps nothing at 0 and integrates backwards
@@ -313,12 +362,11 @@ def build_controls(
 def scene_controls(
     scene: Scene, gist: ActionGist, magnitudes: StepMagnitudes, timing: PolicyTiming = DEFAULT_TIMING
 ) -> ControlSequence:
-    """The controls that execute `gist` (already cut to the part to execute) in `scene`.
-
-    Execution starts from the scene's pre-grasp with its squeeze targets.
-    """
-    labels = {f: gist.fingers[f].labels for f in FINGERS}
-    motions = tick_motions(labels, gist.rate_hz, timing)
+    """The controls that execute `gist` (already cut to the part to execute) in `scene`: its stroke
+    (`stroke_gist`), from the scene's pre-grasp with its squeeze targets."""
+    stroke = stroke_gist(gist, timing)
+    labels = {f: stroke.fingers[f].labels for f in FINGERS}
+    motions = tick_motions(labels, stroke.rate_hz, timing)
     return build_controls(
         motions, magnitudes, scene.finger_groups, scene.pregrasp_ctrl,
         scene.model.actuator_ctrlrange, scene.model.opt.timestep, timing,

@@ -14,6 +14,7 @@ from hand_kinematics import glove_values, measured_signs
 from gist_sim import demo
 from gist_sim.baseline import SHADOW_GENERIC_MAPPING, SHADOW_JOINTS
 from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist, FingerGist, GistParams
 from gist_sim.glove import CYBERGLOVE_MAP, FINGERS
 from gist_sim.paths import HAND_XML
 from gist_sim.policy import (
@@ -25,6 +26,7 @@ from gist_sim.policy import (
     StepMagnitudes,
     build_controls,
     joints_to_glove,
+    stroke_gist,
     tick_motions,
 )
 
@@ -49,12 +51,12 @@ def _controls(
 
 @pytest.mark.parametrize("motion", range(1, 10))
 def test_each_motion_moves_every_group_by_its_sign(motion: int) -> None:
-    magnitudes = StepMagnitudes.uniform(4)  # 0.2 deg per tick
+    magnitudes = StepMagnitudes.uniform(4)  # 2 deg of travel
     controls = _controls(np.full((3, len(FINGERS)), motion), magnitudes)
     final = controls.ctrl[-1]
     for finger in FINGERS:
         for j, group in enumerate(GROUPS):
-            expected = MOTION_DIRECTIONS[motion][j] * HAND_SIGNS[finger][j + 1] * np.deg2rad(0.2) * 3
+            expected = MOTION_DIRECTIONS[motion][j] * HAND_SIGNS[finger][j + 1] * np.deg2rad(2.0 / 3) * 3
             for actuator in getattr(GROUPS_OF[finger], group):
                 assert final[actuator] == pytest.approx(expected, abs=1e-15)
 
@@ -114,8 +116,8 @@ def test_joint_signs_follow_the_hands_kinematics(hand: str, request: pytest.Fixt
 
 
 def test_magnitudes_live_on_the_quantised_lattice() -> None:
-    m = StepMagnitudes.from_degrees(np.full((5, 3), 0.123))
-    assert np.all(m.quanta == 2) and np.allclose(m.degrees, 0.10)
+    m = StepMagnitudes.from_degrees(np.full((5, 3), 1.23))
+    assert np.all(m.quanta == 2) and np.allclose(m.degrees, 1.0)
     assert np.all(StepMagnitudes.from_degrees(np.full((5, 3), -1.0)).quanta == 0)
     coarse = StepMagnitudes.from_degrees(np.full((5, 3), 0.3), quantum_deg=0.25)
     assert np.allclose(coarse.degrees, 0.25)
@@ -133,8 +135,14 @@ def test_magnitudes_round_trip_and_load_from_a_refiner_file(tmp_path: Path) -> N
     refined.write_text(json.dumps({"cap": 3, "magnitudes": m.to_dict()}))
     assert np.array_equal(StepMagnitudes.load(refined).quanta, quanta)
     (tmp_path / "bad.json").write_text("{}")
-    with pytest.raises(GistSimError, match="degrees_per_tick"):
+    with pytest.raises(GistSimError, match="travel_deg"):
         StepMagnitudes.load(tmp_path / "bad.json")
+    per_tick = {"quantum_deg": 0.05, "degrees_per_tick": {f: dict.fromkeys(GROUPS, 0.5) for f in FINGERS}}
+    (tmp_path / "old.json").write_text(json.dumps(per_tick))
+    with pytest.raises(
+        GistSimError, match="holds degrees per tick, the unit before travel per gist: refine again"
+    ):
+        StepMagnitudes.load(tmp_path / "old.json")
 
 
 def test_zero_magnitude_switches_a_group_off() -> None:
@@ -148,12 +156,40 @@ def test_zero_magnitude_switches_a_group_off() -> None:
 def test_clipping_is_counted_per_group_and_tick() -> None:
     ctrlrange = WIDE.copy()
     flexion = GROUPS_OF["middle"].flexion[0]
-    ctrlrange[flexion] = (-10.0, np.deg2rad(1.0))  # room for 2 steps of 0.5 deg
-    controls = _controls(np.full((6, len(FINGERS)), 5), StepMagnitudes.uniform(10), ctrlrange=ctrlrange)
-    assert controls.clipped[FINGERS.index("middle"), 0] == 4
-    assert controls.clipped.sum() == 4
-    assert controls.ctrl[-1, flexion] == pytest.approx(np.deg2rad(1.0))
-    assert controls.clipping_report()["middle"]["flexion"] == 4
+    ctrlrange[flexion] = (-10.0, np.deg2rad(1.5))  # room for 1 of 6 steps of 1 deg
+    controls = _controls(np.full((6, len(FINGERS)), 5), StepMagnitudes.uniform(12), ctrlrange=ctrlrange)
+    assert controls.clipped[FINGERS.index("middle"), 0] == 5
+    assert controls.clipped.sum() == 5
+    assert controls.ctrl[-1, flexion] == pytest.approx(np.deg2rad(1.5))
+    assert controls.clipping_report()["middle"]["flexion"] == 5
+
+
+def test_travel_is_spread_over_each_digits_kinetic_ticks() -> None:
+    """However long a digit moves, and with pauses, its group travels the same: 6 deg here."""
+    magnitudes = StepMagnitudes.uniform(12)
+    short = np.full((10, len(FINGERS)), 9)
+    short[2:5] = 5
+    long = np.full((40, len(FINGERS)), 9)
+    long[5:15], long[25:37] = 5, 5  # two strokes, with a pause
+    for motions in (short, long):
+        ctrl = _controls(motions, magnitudes).ctrl
+        assert np.allclose(
+            np.rad2deg(ctrl[-1, [3 * i + 1 for i in range(1, 5)]]), 6.0 * np.array([1, 1, -1, -1])
+        )
+
+
+def test_the_stroke_drops_idle_and_starts_every_digit_together() -> None:
+    """`stroke_gist`: each digit's kinetic labels in order over stroke_s; an idle digit stays idle."""
+    labels = {f: np.full(300, 9) for f in FINGERS}
+    labels["thumb"][40:100] = 7
+    labels["first"][120:150], labels["first"][200:230] = 5, 6  # later, two motions
+    gist = ActionGist({f: FingerGist(v) for f, v in labels.items()}, GistParams(), 100.0, "toy")
+    stroke = stroke_gist(gist, PolicyTiming(stroke_s=0.5))
+    assert stroke.n_frames == 50
+    assert set(stroke.fingers["thumb"].labels) == {7}
+    first = stroke.fingers["first"].labels
+    assert np.all(first[:25] == 5) and np.all(first[25:] == 6)
+    assert set(stroke.fingers["middle"].labels) == {9}
 
 
 def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:

@@ -38,15 +38,16 @@ from gist_sim.refine import (
 )
 from gist_sim.refine.directions import Line
 
-#: Per (digit, group), the degrees of cap rotation one quantum adds: some groups work
-#: against unscrewing (negative), as on the real hand.
+#: Per (digit, group), the degrees of cap rotation `PER` quanta add: some groups work against
+#: unscrewing (negative), as on the real hand. (`PER`: the default start is 4 such units.)
 WEIGHTS = np.array(
     [[0.30, -0.20, 0.10], [0.50, 0.10, 0.40], [0.20, -0.30, 0.30], [0.10, 0.60, -0.40], [0.5, 0.5, 0.5]]
 )
+PER = 4
 
 
 class SyntheticCap:
-    """A cap whose rotation saturates (120 tanh) and which slips out when a step exceeds 70 quanta.
+    """A cap whose rotation saturates (120 tanh) and which slips out when a travel exceeds 70 x `PER` quanta.
 
     Its `copies` perturbed copies turn it by the nominal rotation times 1 -+ 0.05 k (copy k).
     """
@@ -59,15 +60,15 @@ class SyntheticCap:
 
     def rotation(self, quanta: np.ndarray) -> float:
         if not self.reachable:
-            return 30.0 * np.tanh(float(np.sum(quanta)) / 100.0)
-        return 120.0 * np.tanh(float(np.sum(WEIGHTS * quanta)) / 120.0)
+            return 30.0 * np.tanh(float(np.sum(quanta)) / 100.0 / PER)
+        return 120.0 * np.tanh(float(np.sum(WEIGHTS * quanta)) / 120.0 / PER)
 
     def __call__(self, candidates: list[Candidate], with_copies: bool = False) -> list[Outcome]:
         out = []
         for c in candidates:
             self.seen.append(c.magnitudes)
             q = c.magnitudes.quanta
-            digits = ("thumb", "first", "middle") if q.max() <= 70 else ("first",)
+            digits = ("thumb", "first", "middle") if q.max() <= 70 * PER else ("first",)
             r = self.rotation(q)
             factors = [1.0 + 0.05 * (k + 1) * (-1) ** k for k in range(self.copies if with_copies else 0)]
             self.rollouts += 1 + len(factors)
@@ -90,7 +91,7 @@ def test_optimiser_converges_on_a_synthetic_cap_within_budget() -> None:
 def test_candidates_stay_on_the_lattice_and_signs_never_change() -> None:
     signs = copy.deepcopy(policy.JOINT_SIGNS)
     start = StepMagnitudes.default()
-    settings = RefineSettings(seed=3, max_quanta=80)
+    settings = RefineSettings(seed=3, max_quanta=80 * PER)
     cap = SyntheticCap()
     optimise(cap, start, settings)
     assert signs == policy.JOINT_SIGNS
@@ -98,7 +99,7 @@ def test_candidates_stay_on_the_lattice_and_signs_never_change() -> None:
     for m in cap.seen:
         assert m.quanta.dtype.kind == "i"
         assert m.quantum_deg == start.quantum_deg
-        assert np.all(m.quanta >= 0) and np.all(m.quanta <= 80)
+        assert np.all(m.quanta >= 0) and np.all(m.quanta <= 80 * PER)
         np.testing.assert_array_equal(m.quanta[little], start.quanta[little])  # not tuned
     assert any(np.any(m.quanta[:little] == 0) for m in cap.seen)  # groups can be switched off
 

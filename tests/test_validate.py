@@ -109,10 +109,12 @@ def refined_file(tmp: Path, dotted: str, value: object) -> Callable[[], object]:
     return lambda: replay.read_magnitudes(path)
 
 
-def magnitudes_file(tmp: Path, group_deg: object, quantum: object = 0.05) -> Callable[[], object]:
-    table = {f: {g: 0.5 for g in ("flexion", "v3", "v4")} for f in glove.FINGERS}
+def magnitudes_file(
+    tmp: Path, group_deg: object, quantum: object = 0.5, unit: str = "travel_deg"
+) -> Callable[[], object]:
+    table = {f: {g: 20.0 for g in ("flexion", "v3", "v4")} for f in glove.FINGERS}
     table["thumb"]["v3"] = group_deg
-    path = write_json(tmp / "m.json", {"quantum_deg": quantum, "degrees_per_tick": table})
+    path = write_json(tmp / "m.json", {"quantum_deg": quantum, unit: table})
     return lambda: StepMagnitudes.load(path)
 
 
@@ -222,15 +224,17 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
     ("deadband-nan", extract_with(deadband=float("nan")), "deadband must be a finite number"),
     ("window-2.5", extract_with(window=2.5), "window must be a whole number in [1, 10000000], got 2.5"),
     ("window-1e20", extract_with(window=1e20), "window must be a whole number"),
-    ("magnitude-1e300", lambda tmp: magnitudes_file(tmp, 1e300), "thumb.v3 must be <= 45 deg per tick"),
+    ("magnitude-1e300", lambda tmp: magnitudes_file(tmp, 1e300), "thumb.v3 must be <= 1000 deg"),
+    ("magnitudes-per-tick", lambda tmp: magnitudes_file(tmp, 0.5, 0.05, "degrees_per_tick"),
+     "holds degrees per tick, the unit before travel per gist"),
     ("quantum-1e-300", lambda tmp: magnitudes_file(tmp, 0.5, 1e-300), "quantum_deg must be >= 0.0001"),
     ("magnitude-negative", lambda tmp: magnitudes_file(tmp, -0.5), "thumb.v3 must be >= 0"),
     ("magnitudes-binary", lambda tmp: (tmp / "m.json").write_bytes(b"\x89PNG\xff\xfe\x00") and (
         lambda: replay.read_magnitudes(tmp / "m.json")), "not a text file"),
     ("refined-no-magnitudes", lambda tmp: refined_file(tmp, "magnitudes", ...), "missing key 'magnitudes'"),
     ("refined-grasp-list", lambda tmp: refined_file(tmp, "grasp", [1.0, 2.0]), "grasp must be an object"),
-    ("refined-degrees-list", lambda tmp: refined_file(tmp, "magnitudes.degrees_per_tick", [0.5]),
-     "degrees_per_tick must be an object"),
+    ("refined-travel-list", lambda tmp: refined_file(tmp, "magnitudes.travel_deg", [0.5]),
+     "travel_deg must be an object"),
     ("refined-tip-gap-nan", lambda tmp: refined_file(tmp, "grasp.tip_gap_mm", float("nan")),
      "grasp.tip_gap_mm must be a finite number, got nan"),
     ("refined-squeeze-inf", lambda tmp: refined_file(tmp, "grasp.squeeze_mm", float("inf")),
@@ -362,7 +366,7 @@ def test_valid_files_still_load(tmp_path: Path) -> None:
 
 
 def test_magnitudes_lattice_is_bounded() -> None:
-    with pytest.raises(GistSimError, match="at most 45 deg per tick"):
+    with pytest.raises(GistSimError, match="a group may travel at most 1000 deg"):
         StepMagnitudes.uniform(10**6)
     with pytest.raises(GistSimError, match="quantum_deg must be >= 0.0001"):
         StepMagnitudes.uniform(1, quantum_deg=1e-300)

@@ -18,6 +18,9 @@ from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
 
+#: The start's gain sweep when the start is already a refined policy (a size law or a record).
+WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 0.9, 1.1, 1.2)
+
 #: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
 TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
 
@@ -36,7 +39,7 @@ class RefineSettings:
     max_penetration_mm: float = 2.0
     unheld_penalty_deg: float = 45.0
     thumb_off_penalty_deg: float = 3.0
-    max_quanta: int = 100  # upper end of the lattice (5 deg per tick at 0.05 deg)
+    max_quanta: int = 400  # upper end of the lattice (200 deg of travel at 0.5 deg)
     sweep_gains: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0)  # the start's gain sweep in the screen
     screen_tolerance_deg: float = 1.0  # a group whose removal adds more than this works against
     grasp_probes: int = 2  # candidates each further pre-grasp option runs in the screen
