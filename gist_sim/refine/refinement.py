@@ -25,6 +25,7 @@ from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolic
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
 from gist_sim.scene import Scene, build
 from gist_sim.scene import load as load_scene
+from gist_sim.signature import GistName
 from gist_sim.sim import RolloutResult, Simulator, rollout
 from gist_sim.trial import Trial, load_trial
 
@@ -180,6 +181,7 @@ class CapRefinement:
                 "window": self.trial.window,
                 "preset": self.trial.gist.preset,
             },
+            "gist": GistName.of(self.trial.executed).to_dict(),
             "timing": dataclasses.asdict(self.timing),
             "magnitudes": result.magnitudes.to_dict(),
             "grasp": dataclasses.asdict(result.grasp or GraspParams()),

@@ -1,0 +1,78 @@
+"""The name of a gist: per digit the sequence of kinetic meta motions it executes.
+
+A refined policy (each group's travel over the gist's stroke, `gist_sim.policy.stroke_gist`)
+belongs to the gist it was refined for, not to one recording: any demonstration whose gist has
+the same name executes the same controls. Runs of one motion are merged and idle is dropped, so
+timing, pauses and the number of strokes leave the name unchanged. Names are compared on the
+digits the pre-grasp puts on the cap (`GRASP_FINGERS`); the little finger is curled away.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from gist_sim import validate
+from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist
+from gist_sim.gist.paper import IDLE
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GRASP_FINGERS
+
+
+@dataclass(frozen=True)
+class GistName:
+    """Per digit (in `FINGERS` order) its kinetic motions in order, repeats merged, idle dropped."""
+
+    motions: tuple[tuple[int, ...], ...]
+
+    @classmethod
+    def of(cls, gist: ActionGist) -> GistName:
+        named = []
+        for finger in FINGERS:
+            sequence: list[int] = []
+            for motion in gist.fingers[finger].motions:
+                if motion != IDLE and (not sequence or sequence[-1] != motion):
+                    sequence.append(int(motion))
+            named.append(tuple(sequence))
+        return cls(tuple(named))
+
+    def matches(self, other: GistName) -> bool:
+        """The same motions on every digit that touches the cap."""
+        return all(self.motions[FINGERS.index(f)] == other.motions[FINGERS.index(f)] for f in GRASP_FINGERS)
+
+    def to_dict(self) -> dict[str, list[int]]:
+        return {f: list(m) for f, m in zip(FINGERS, self.motions, strict=True)}
+
+    @classmethod
+    def from_dict(cls, data: object, where: str = "gist name") -> GistName:
+        """Inverse of `to_dict`; every motion a whole number 1-8."""
+        data = validate.mapping(data, where, FINGERS)
+        motions = []
+        for finger in FINGERS:
+            at = f"{where}.{finger}"
+            motions.append(validate.each(validate.whole, data[finger], at, 1, IDLE - 1, max_length=10_000))
+        return cls(tuple(motions))
+
+    def __str__(self) -> str:
+        return ", ".join(
+            f"{f} {'-'.join(map(str, m)) or 'idle'}" for f, m in zip(FINGERS, self.motions, strict=True)
+        )
+
+
+def check_match(policy: GistName, gist: ActionGist, source: str) -> str | None:
+    """None when `gist` has the name `policy` was refined for, else a one-line notice naming both."""
+    played = GistName.of(gist)
+    if policy.matches(played):
+        return None
+    return (
+        f"the demonstration's gist ({played}) is not the gist {source} was refined for ({policy}): "
+        "its travel is executed on other motions and the rotation is not the refined one"
+    )
+
+
+def name_of(record: Mapping, where: str) -> GistName:
+    """The gist a refined record names (its `gist` key), checked."""
+    if "gist" not in record:
+        raise GistSimError(f"{where} names no gist: refine it again (scripts/refine_gist.py)")
+    return GistName.from_dict(record["gist"], f"{where}: gist")
