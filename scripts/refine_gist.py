@@ -5,12 +5,15 @@
     python scripts/refine_gist.py --cap all --json refined.json
     python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot refine.png
     python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
+    python scripts/refine_gist.py --law
 
 Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
 replay executes), starting from the default magnitudes, and writes out/data/refined/capN.json
 (magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed, versions), or
 into --out-dir. Only --update-committed rewrites the committed data/refined/capN.json that the
 replay reads. Other hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
+--law refines the size law instead (gist_sim.refine.refine_law: the gist of cap 3's bundled trial
+on every size of TRAINING_MM at once) and writes size_law.json there.
 """
 
 from __future__ import annotations
@@ -24,16 +27,20 @@ from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.files import check_outputs, write_text
 from gist_sim.gist import PRESETS
-from gist_sim.paths import regenerated_path
+from gist_sim.paths import REPO_ROOT, regenerated_path
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
+    LAW_BUDGET,
+    LAW_PATH,
     RefineSettings,
     plot_history,
     refine_cap,
+    refine_law,
     refined_name,
     save_refined,
 )
 from gist_sim.replay import REFINED_DIR, demo_path
+from gist_sim.trial import load_trial
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -42,7 +49,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
-    p.add_argument("--budget", type=int, default=RefineSettings.budget, help="rollouts per cap (default 60)")
+    p.add_argument("--law", action="store_true", help="refine the size law over all cap sizes jointly")
+    p.add_argument("--budget", type=int, help=f"rollouts per cap (default 60; --law: {LAW_BUDGET} in all)")
     p.add_argument("--seed", type=random_seed, default=0, help="seed of the search (default 0)")
     p.add_argument("--trial", type=int, choices=range(1, 6), metavar="K",
                    help="bundled trial 1-5 whose gist to refine (default: the replay's, "
@@ -60,8 +68,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"verify each hit on K perturbed scenes, which must all end within 90 +- 10 "
                         f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--out-dir", type=Path, metavar="DIR",
-                       help="an existing folder for the refined files (default: out/data/refined)")
+    where.add_argument(
+        "--out-dir",
+        type=Path,
+        metavar="DIR",
+        help="an existing folder for the refined files (default: out/data/refined)",
+    )
     where.add_argument("--update-committed", action="store_true",
                        help="rewrite the committed data/refined/ (the replay reads it)")  # fmt: skip
     p.add_argument(
@@ -80,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def run() -> int:
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
+        if args.law:
+            return refine_size_law(args, out_dir)
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
         played = [demo_path(cap, demo) for cap, demo in demos.items()]
         records = {c: out_dir / refined_name(c, args.hand_xml, args.cap_diameter) for c in args.cap}
@@ -88,7 +102,9 @@ def main(argv: list[str] | None = None) -> int:
             | {f"the cap {cap} record": (path, ".json") for cap, path in records.items()},
             [args.hand_xml, *played, *map(truth_path, played)],
         )
-        settings = RefineSettings(budget=args.budget, seed=args.seed)
+        settings = RefineSettings(
+            budget=RefineSettings.budget if args.budget is None else args.budget, seed=args.seed
+        )
         results, written, searches = [], [], {}
         for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
@@ -115,6 +131,28 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if all(r["converged"] for r in results) else 1
 
     return run_cli(run)
+
+
+def refine_size_law(args: argparse.Namespace, out_dir: Path) -> int:
+    """`--law`: refine the size law on the gist of cap 3's bundled trial and write size_law.json."""
+    demo = None if args.trial is None else bundled_demo(3, args.trial)
+    played = demo_path(3, demo)
+    path = out_dir / LAW_PATH.name
+    check_outputs(
+        {"--out-dir": (out_dir, "/"), "the size law": (path, ".json")}, [played, truth_path(played)]
+    )
+    trial = load_trial(3, demo, preset=args.preset)
+    settings = RefineSettings(budget=LAW_BUDGET if args.budget is None else args.budget, seed=args.seed)
+    refined = refine_law(trial.executed, args.preset, settings=settings)
+    refined.gist_source = {"demo": str(played.relative_to(REPO_ROOT)), "frames": list(trial.frames)}
+    law = refined.best.law
+    print(
+        f"size law ({args.preset} gist: {law.gist}): {'converged' if refined.converged else 'NOT converged'} "
+        f"in {refined.rollouts} rollouts, {refined.wall_time_s:.1f} s wall"
+    )
+    print("  " + ", ".join(f"{d:g} mm {o.rotation_deg:+.1f}" for d, o in refined.best.outcomes.items()))
+    print(f"wrote {save_refined(refined.record(), path)}")
+    return 0 if refined.converged else 1
 
 
 if __name__ == "__main__":

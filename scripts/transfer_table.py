@@ -4,8 +4,9 @@
     python scripts/transfer_table.py
     python scripts/transfer_table.py --refined-dir data/refined --json transfer.json
 
-Each cell is the final cap rotation in degrees as "A / B": A with the step magnitudes refined
-on cap k (the gist's own cap), B with those refined on cap m (the cap it runs on). Each scene
+Each cell is the final cap rotation in degrees as "A / B / C": A with the step magnitudes refined
+on cap k (the gist's own cap), B with those refined on cap m (the cap it runs on), C with the
+size law (data/refined/size_law.json, or --law) at cap m's diameter. Each scene
 uses the pre-grasp stored in its data/refined/capM.json; the gist is the twist phase of the
 bundled trial that capK.json was refined on. The diagonal is the refined result itself.
 """
@@ -21,15 +22,19 @@ from pathlib import Path
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.files import check_outputs, folder_files, write_text
-from gist_sim.refine import transfer_markdown, transfer_table
+from gist_sim.refine import LAW_PATH, load_law, off_diagonal_within, transfer_markdown, transfer_table
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
+
+#: The cross-size target's window: an off-diagonal cell counts within 90 +- 10.
+WINDOW_DEG = 10.0
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--law", type=Path, default=LAW_PATH, help="the size law (default: the committed one)")
     p.add_argument("--json", metavar="OUT.json", help="also write the cells as JSON")
     return p.parse_args(argv)
 
@@ -38,10 +43,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        read = [*(args.refined_dir / f"cap{cap}.json" for cap in CAPS), *folder_files(DEMOS_DIR)]
+        read = [*(args.refined_dir / f"cap{cap}.json" for cap in CAPS), *folder_files(DEMOS_DIR), args.law]
         check_outputs({"--json": (args.json, ".json")}, read)
-        cells = transfer_table(refined_dir=args.refined_dir)
+        cells = transfer_table(refined_dir=args.refined_dir, law=load_law(args.law))
         print(transfer_markdown(cells, {cap: spec.diameter_mm for cap, spec in CAPS.items()}))
+        counts = off_diagonal_within(cells, WINDOW_DEG)
+        print(
+            f"off-diagonal cells within 90 +- {WINDOW_DEG:g}: own {counts['own']}, "
+            f"scene's {counts['scene']}, law {counts['law']} of {counts['cells']}"
+        )
         if args.json is not None:
             write_text(args.json, json.dumps([dataclasses.asdict(c) for c in cells], indent=1) + "\n")
             print(f"wrote {args.json}")

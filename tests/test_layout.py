@@ -18,8 +18,8 @@ ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
-    "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "refinement",
-               "robustness_study", "transfer", "history_plot"],
+    "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "size_law", "refinement",
+               "law_refinement", "robustness_study", "transfer", "history_plot"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.

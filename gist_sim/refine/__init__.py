@@ -5,16 +5,18 @@
 the method). Modules, down the package: `objective` (settings, candidates, outcomes, the
 score, the history and result), `directions` (informed directions and the line search along
 them), `optimiser` (`optimise`), `scene_evaluator` (rollouts on a cap's scenes and their
-perturbed copies), `record` (the refined files `data/refined/capN.json`), `refinement`
-(`refine`, `refine_cap`, `CapRefinement`), `robustness_study` (`robustness`), `transfer` (the
-cross-size transfer table) and `history_plot` (`plot_history`). Every public name is
-importable from here.
+perturbed copies), `record` (the refined files `data/refined/capN.json`), `size_law` (the size
+law and its record), `refinement` (`refine`, `refine_cap`, `CapRefinement`), `law_refinement`
+(`refine_law`), `robustness_study` (`robustness`), `transfer` (the cross-size transfer table)
+and `history_plot` (`plot_history`). Every public name is importable from here.
 """
 
 from gist_sim.refine.directions import informed_directions
 from gist_sim.refine.history_plot import STAGE_COLOURS, plot_history
+from gist_sim.refine.law_refinement import LAW_BUDGET, TRAINING_MM, LawRefinement, refine_law
 from gist_sim.refine.objective import (
     TUNED_FINGERS,
+    WARM_SWEEP_GAINS,
     Candidate,
     EvaluateFn,
     Evaluation,
@@ -49,14 +51,18 @@ from gist_sim.refine.refinement import (
 )
 from gist_sim.refine.robustness_study import RobustnessReport, robustness
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
-from gist_sim.refine.transfer import TransferCell, transfer_markdown, transfer_table
+from gist_sim.refine.size_law import LAW_PATH, REFERENCE_MM, SizeLaw, load_law
+from gist_sim.refine.transfer import TransferCell, off_diagonal_within, transfer_markdown, transfer_table
 
 __all__ = [
-    "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS", "REFINED_DIR",
+    "LAW_BUDGET", "LAW_PATH", "REFERENCE_MM", "TRAINING_MM", "WARM_SWEEP_GAINS", "LawRefinement", "SizeLaw",
+    "load_law", "refine_law", "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS",
+    "REFINED_DIR",
     "REFINED_FORMAT", "REFINED_VERSION", "STAGE_COLOURS", "TUNED_FINGERS", "CapRefinement", "Candidate",
     "EvaluateFn", "Evaluation", "Evaluator", "GistSource", "Outcome", "PerturbationRanges", "RefineResult",
     "RefineSettings", "RefinedPolicy", "RobustnessReport", "SceneEvaluator", "TransferCell",
     "grasp_variants", "informed_directions", "is_held", "load_refined", "optimise", "plot_history",
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
-    "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table", "tuned_mask",
+    "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
+    "tuned_mask",
 ]  # fmt: skip

@@ -1,4 +1,5 @@
-"""Cross-size transfer: the gist of cap k executed on cap m, with both caps' refined magnitudes."""
+"""Cross-size transfer: the gist of cap k executed on cap m, with both caps' refined magnitudes
+and with the size law's at cap m's diameter."""
 
 from __future__ import annotations
 
@@ -9,24 +10,27 @@ from pathlib import Path
 from gist_sim.errors import GistSimError
 from gist_sim.policy import PolicyTiming, scene_controls
 from gist_sim.refine.record import REFINED_DIR, load_refined, recorded_trial
+from gist_sim.refine.size_law import SizeLaw
 from gist_sim.scene import load as load_scene
 from gist_sim.sim import Simulator
 
 
 @dataclass(frozen=True)
 class TransferCell:
-    """Cap k's gist on cap m's scene, with the magnitudes refined on k and those refined on m."""
+    """Cap k's gist on cap m's scene, with the magnitudes refined on k, those refined on m and the law's."""
 
     gist_cap: int
     scene_cap: int
     rotation_own_deg: float  # magnitudes refined on the gist's cap k
     rotation_scene_deg: float  # magnitudes refined on the scene's cap m
+    rotation_law_deg: float | None = None  # the size law at cap m's diameter (None: no law given)
 
 
 def transfer_table(
-    caps: Sequence[int] = (1, 2, 3, 4), refined_dir: str | Path = REFINED_DIR
+    caps: Sequence[int] = (1, 2, 3, 4), refined_dir: str | Path = REFINED_DIR, law: SizeLaw | None = None
 ) -> list[TransferCell]:
-    """Every (gist cap, scene cap) pair, each scene on the pre-grasp refined for it (2 rollouts per pair)."""
+    """Every (gist cap, scene cap) pair, each scene on the pre-grasp refined for it (2 rollouts per
+    pair, 3 with a law; the law runs on its own pre-grasp)."""
     refined = {}
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
@@ -44,20 +48,44 @@ def transfer_table(
             jobs = [(k, mags) for k in caps for mags in (refined[k].magnitudes, refined[m].magnitudes)]
             controls = [scene_controls(scene, gists[k], mags, timing) for k, mags in jobs]
             rotations = [r.rotation_deg for r in simulator.run(controls)]
-        cells += [TransferCell(k, m, rotations[2 * i], rotations[2 * i + 1]) for i, k in enumerate(caps)]
+            laws: list[float | None] = [None] * len(caps)
+            if law is not None:
+                on_law = scene if law.grasp == refined[m].grasp else load_scene(m, grasp_params=law.grasp)
+                magnitudes = law.magnitudes(on_law.cap.diameter_mm)
+                controls = [scene_controls(on_law, gists[k], magnitudes, law.timing) for k in caps]
+                laws = [r.rotation_deg for r in simulator.run(controls, [on_law] * len(caps))]
+        cells += [
+            TransferCell(k, m, rotations[2 * i], rotations[2 * i + 1], laws[i]) for i, k in enumerate(caps)
+        ]
     return cells
 
 
+def off_diagonal_within(cells: Sequence[TransferCell], window_deg: float, target_deg: float = 90.0) -> dict:
+    """How many off-diagonal cells end within target +- window, per set of magnitudes."""
+    off = [c for c in cells if c.gist_cap != c.scene_cap]
+    counts = {
+        "own": sum(abs(c.rotation_own_deg - target_deg) <= window_deg for c in off),
+        "scene": sum(abs(c.rotation_scene_deg - target_deg) <= window_deg for c in off),
+    }
+    if all(c.rotation_law_deg is not None for c in off):
+        counts["law"] = sum(abs(c.rotation_law_deg - target_deg) <= window_deg for c in off)  # type: ignore[operator]
+    return counts | {"cells": len(off)}
+
+
 def transfer_markdown(cells: Sequence[TransferCell], diameters: dict[int, float] | None = None) -> str:
-    """A Markdown table: rows the gist's cap, columns the scene's cap, "own / scene's" magnitudes."""
+    """A Markdown table: rows the gist's cap, columns the scene's cap, "own / scene's [/ law]" magnitudes."""
     caps = sorted({c.scene_cap for c in cells})
     size = {cap: f" ({diameters[cap]:g} mm)" if diameters else "" for cap in caps}
     lookup = {(c.gist_cap, c.scene_cap): c for c in cells}
+
+    def cell(c: TransferCell) -> str:
+        law = "" if c.rotation_law_deg is None else f" / {c.rotation_law_deg:.1f}"
+        return f"{c.rotation_own_deg:.1f} / {c.rotation_scene_deg:.1f}{law}"
+
     lines = [
         "| gist of \\ executed on | " + " | ".join(f"cap {m}{size[m]}" for m in caps) + " |",
         "|---" * (len(caps) + 1) + "|",
     ]
     for k in sorted({c.gist_cap for c in cells}):
-        row = [f"{lookup[k, m].rotation_own_deg:.1f} / {lookup[k, m].rotation_scene_deg:.1f}" for m in caps]
-        lines.append(f"| cap {k}{size.get(k, '')} | " + " | ".join(row) + " |")
+        lines.append(f"| cap {k}{size.get(k, '')} | " + " | ".join(cell(lookup[k, m]) for m in caps) + " |")
     return "\n".join(lines)

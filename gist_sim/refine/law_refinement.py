@@ -1,0 +1,202 @@
+"""Refine the size law once, jointly over the cap sizes: every candidate runs on all of them.
+
+A candidate is a law (`size_law.SizeLaw`: each tuned group's travel at 55 mm and the exponent
+of the diameter); it runs the law's gist on every size of `TRAINING_MM` at the travels the law
+gives there, in one batch of rollouts. The sizes are the four table caps, where the law must
+meet the target (90 +- 5 deg, held), and sizes between and beyond them, where it must stay
+within the refiner's robust window (90 +- 10): they keep the law from fitting four points with
+a grasp that fails a few millimetres away. The score is the mean of the per-size scores
+(`objective.score`: the error from 90 deg, plus the lost-grip and thumb-off penalties). The
+search: the proportional start (r * theta, `SizeLaw.proportional`) at a few gains, then CMA-ES
+(`cma`, seeded) over the travels and the exponent from the best, until a candidate meets the
+target or the rollout budget (every size counted) is spent.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import cma
+import numpy as np
+
+from gist_sim.gist import ActionGist
+from gist_sim.glove import FINGERS
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.provenance import software_versions
+from gist_sim.refine.objective import Outcome, RefineSettings, is_held, score
+from gist_sim.refine.size_law import EXPONENT_RANGE, SizeLaw
+from gist_sim.scene import CAPS, Scene, build, cap_spec
+from gist_sim.signature import GistName
+from gist_sim.sim import Simulator
+
+#: The sizes the law is refined on (mm): the table caps (target 90 +- 5) and, as checks within the
+#: robust window 90 +- 10, the midpoints between them and two sizes just beyond them.
+TABLE_MM: tuple[float, ...] = tuple(c.diameter_mm for c in CAPS.values())
+TRAINING_MM: tuple[float, ...] = (27.5, 30.0, 35.0, 40.0, 47.5, 55.0, 62.5, 70.0, 75.0)
+#: Gains of the proportional start tried first.
+START_GAINS: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+#: Law candidates per CMA-ES batch.
+LAW_BATCH = 8
+#: The exponent in CMA-ES's coordinates: this many lattice quanta per unit, so that a step of
+#: the search moves it about as far as it moves a travel.
+EXPONENT_QUANTA = 50.0
+#: Rollouts of the joint refinement by default (all sizes counted): the committed law met the
+#: target after 4813 (about 100 s on this 2-core machine, shared).
+LAW_BUDGET = 6000
+
+
+@dataclass
+class LawCandidate:
+    """One law tried: its outcome per size, score and whether it met the target."""
+
+    law: SizeLaw
+    stage: str
+    outcomes: dict[float, Outcome]
+    score: float
+    converged: bool
+
+    def to_dict(self) -> dict:
+        return {
+            "stage": self.stage,
+            "quanta": self.law.travel.quanta.tolist(),
+            "exponents": list(self.law.exponents),
+            "rotations_deg": {f"{d:g}": o.rotation_deg for d, o in self.outcomes.items()},
+            "score": self.score,
+            "converged": self.converged,
+        }
+
+
+@dataclass
+class LawRefinement:
+    """The joint refinement's outcome: the best law, whether it met the target, and every candidate."""
+
+    best: LawCandidate
+    history: list[LawCandidate]
+    rollouts: int
+    wall_time_s: float
+    settings: RefineSettings
+    gist_source: dict = field(default_factory=dict)  # the demonstration window the gist came from
+
+    @property
+    def converged(self) -> bool:
+        return self.best.converged
+
+    def record(self) -> dict:
+        """The committed law record: the law, what it reached per size and how it was found."""
+        best = self.best
+        return {
+            **best.law.to_dict(),
+            "rotations_deg": {f"{d:g}": o.rotation_deg for d, o in best.outcomes.items()},
+            "holding": {f"{d:g}": list(o.digits) for d, o in best.outcomes.items()},
+            "converged": self.converged,
+            "rollouts": self.rollouts,
+            "budget": self.settings.budget,
+            "wall_time_s": self.wall_time_s,
+            "seed": self.settings.seed,
+            "gist_source": self.gist_source,
+            "versions": software_versions(),
+            "method": "r*theta start at a few gains, then CMA-ES over travels and exponent on every size",
+            "history": [c.to_dict() for c in self.history],
+        }
+
+
+def _met(diameter: float, outcome: Outcome, settings: RefineSettings) -> bool:
+    """Held, and within the tolerance on a table cap, within the robust window elsewhere."""
+    band = settings.tolerance_deg if diameter in TABLE_MM else settings.robust_window_deg
+    return is_held(outcome, settings) and abs(outcome.rotation_deg - settings.target_deg) <= band
+
+
+def refine_law(
+    gist: ActionGist,
+    preset: str,
+    start: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    settings: RefineSettings | None = None,
+    diameters_mm: Sequence[float] = TRAINING_MM,
+    nthread: int | None = None,
+) -> LawRefinement:
+    """Refine the size law of `gist` jointly on `diameters_mm` (see the module docstring).
+
+    `start` (default `StepMagnitudes.default()`) is the travel at 55 mm of the proportional
+    start; `settings.budget` counts rollouts (default `LAW_BUDGET` when `settings` is None).
+    """
+    settings = settings or RefineSettings(budget=LAW_BUDGET)
+    clock = time.perf_counter()
+    scenes: dict[float, Scene] = {d: build(cap_spec(3, d)) for d in diameters_mm}
+    base = SizeLaw(
+        start or StepMagnitudes.default(), (1.0,) * len(FINGERS), GistName.of(gist), preset, timing
+    )
+    tuned = [FINGERS.index(f) for f in settings.tuned_fingers]
+    mask = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
+    mask[[FINGERS.index(f) for f in settings.tuned_fingers]] = True
+    history: list[LawCandidate] = []
+
+    def law_of(x: np.ndarray) -> SizeLaw:
+        quanta = base.travel.quanta.copy()
+        quanta[mask] = np.clip(np.round(x[: mask.sum()]), 0, settings.max_quanta)
+        exponents = np.array(base.exponents)
+        exponents[tuned] = np.clip(x[mask.sum() :] / EXPONENT_QUANTA, *EXPONENT_RANGE)
+        return SizeLaw(
+            StepMagnitudes(quanta, base.travel.quantum_deg),
+            tuple(map(float, exponents)),
+            base.gist,
+            preset,
+            timing,
+        )
+
+    def x_of(law: SizeLaw) -> np.ndarray:
+        return np.r_[
+            law.travel.quanta[mask].astype(float), EXPONENT_QUANTA * np.asarray(law.exponents)[tuned]
+        ]
+
+    table = [d for d in scenes if d in TABLE_MM]
+    checks = [d for d in scenes if d not in TABLE_MM]
+    spent = [0]
+
+    with Simulator(next(iter(scenes.values())), nthread=nthread) as simulator:
+
+        def roll(laws: Sequence[SizeLaw], sizes: Sequence[float]) -> list[dict[float, Outcome]]:
+            jobs = [(law, d) for law in laws for d in sizes]
+            controls = [scene_controls(scenes[d], gist, law.magnitudes(d), timing) for law, d in jobs]
+            results = simulator.run(controls, [scenes[d] for _, d in jobs]) if jobs else []
+            spent[0] += len(jobs)
+            return [
+                {d: Outcome(r.rotation_deg, r.holding, r.max_penetration_mm)
+                 for d, r in zip(sizes, results[i * len(sizes) : (i + 1) * len(sizes)], strict=True)}
+                for i in range(len(laws))
+            ]  # fmt: skip
+
+        def run(xs: Sequence[np.ndarray], stage: str) -> list[LawCandidate]:
+            """The table caps first; a law that meets the target there also runs on the checks."""
+            laws = [law_of(x) for x in xs[: max(0, (settings.budget - spent[0]) // len(table))]]
+            outcomes = roll(laws, table)
+            hits = [i for i, o in enumerate(outcomes) if all(_met(d, v, settings) for d, v in o.items())]
+            hits = hits[: max(0, (settings.budget - spent[0]) // max(1, len(checks)))]
+            for i, checked in zip(hits, roll([laws[i] for i in hits], checks), strict=True):
+                outcomes[i] |= checked
+            new = []
+            for law, o in zip(laws, outcomes, strict=True):
+                met = len(o) == len(scenes) and all(_met(d, v, settings) for d, v in o.items())
+                new.append(
+                    LawCandidate(law, stage, o, float(np.mean([score(v, settings) for v in o.values()])), met)
+                )
+            history.extend(new)
+            return new
+
+        x0, travels = x_of(base), np.arange(mask.sum() + len(tuned)) < mask.sum()
+        run([np.where(travels, x0 * g, x0) for g in START_GAINS], "start")
+        mean = x_of(min(history, key=lambda c: c.score).law)
+        es = cma.CMAEvolutionStrategy(
+            mean, settings.sigma_fraction * max(1.0, float(np.mean(mean))),
+            {"popsize": LAW_BATCH, "seed": settings.seed + 1, "verbose": -9,
+             "bounds": [0, max(settings.max_quanta, EXPONENT_QUANTA * EXPONENT_RANGE[1])]},
+        )  # fmt: skip
+        while not any(c.converged for c in history) and settings.budget - spent[0] >= len(table):
+            xs = [np.asarray(x, dtype=float) for x in es.ask()]
+            new = run(xs, "cma")
+            if len(new) == len(xs):
+                es.tell(xs, [min(c.score, 1e6) for c in new])
+    best = min(history, key=lambda c: (not c.converged, c.score))
+    return LawRefinement(best, history, spent[0], time.perf_counter() - clock, settings)

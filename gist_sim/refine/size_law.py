@@ -1,0 +1,120 @@
+"""The size law: each group's travel as a power of the cap diameter, and its record.
+
+A fingertip on the rim must travel about r * theta to turn the cap by theta, and a joint moves
+the tip by its travel times a lever of fixed length, so a group's travel grows about in
+proportion to the diameter. The law is travel_fg(D) = k_fg (D / 55 mm)^p_f: per digit and group
+the travel at 55 mm, and per digit an exponent, which starts at p = 1 (r * theta) and is refined
+with the k's (`refine_law`). The pre-grasp is the scene's for every size: its tip
+targets sit on the rim and the finger spacing is an arc length, so it already follows the
+diameter, and the per-cap refinements kept its declared tunables at their defaults.
+
+The record, `data/refined/size_law.json`, names the gist the law was refined for
+(`gist_sim.signature.GistName`) and the extractor preset; the replay uses it for
+`--cap-diameter` and `--refine` starts from it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim import validate
+from gist_sim.errors import GistSimError
+from gist_sim.gist import PRESETS
+from gist_sim.glove import FINGERS
+from gist_sim.grasp import GraspParams
+from gist_sim.paths import REPO_ROOT
+from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes
+from gist_sim.refine.record import REFINED_DIR
+from gist_sim.scene import DIAMETER_RANGE_MM
+from gist_sim.signature import GistName, name_of
+
+#: The diameter the law's travels are given at (cap 3, where the default travel was set).
+REFERENCE_MM = 55.0
+#: Exponents the law accepts: 1 is r * theta; at 4 a travel at 25 mm is a twentieth of the one at
+#: 55 mm (the refined thumb barely moves on small caps), at 80 mm 4.5 times it.
+EXPONENT_RANGE: tuple[float, float] = (0.0, 4.0)
+LAW_FORMAT = "gist-sim-size-law"
+LAW_VERSION = 1
+#: The committed law.
+LAW_PATH = REFINED_DIR / "size_law.json"
+
+
+@dataclass(frozen=True)
+class SizeLaw:
+    """travel_fg(D) = `travel` (at `REFERENCE_MM`) x (D / REFERENCE_MM) ** `exponents[f]`, for the
+    gist `gist` (extracted with `preset`)."""
+
+    travel: StepMagnitudes
+    exponents: tuple[float, ...]  # per digit, in `FINGERS` order
+    gist: GistName
+    preset: str
+    timing: PolicyTiming = DEFAULT_TIMING
+    grasp: GraspParams = GraspParams()
+    demo: Path | None = None  # the demonstration whose gist it was refined on (replayed by default)
+
+    def __post_init__(self) -> None:
+        if len(self.exponents) != len(FINGERS):
+            raise GistSimError(f"a size law needs {len(FINGERS)} exponents, got {len(self.exponents)}")
+        for finger, exponent in zip(FINGERS, self.exponents, strict=True):
+            validate.number(exponent, f"exponent of {finger}", *EXPONENT_RANGE, error=GistSimError)
+
+    def magnitudes(self, diameter_mm: float) -> StepMagnitudes:
+        """The travels at `diameter_mm` (25-80 mm), on the lattice."""
+        lo, hi = DIAMETER_RANGE_MM
+        if not lo <= diameter_mm <= hi:
+            raise GistSimError(f"the size law covers {lo:g}-{hi:g} mm, not {diameter_mm:g} mm")
+        scale = (diameter_mm / REFERENCE_MM) ** np.asarray(self.exponents)
+        return StepMagnitudes.from_degrees(self.travel.degrees * scale[:, None], self.travel.quantum_deg)
+
+    def to_dict(self) -> dict:
+        return {
+            "format": LAW_FORMAT,
+            "version": LAW_VERSION,
+            "gist": self.gist.to_dict(),
+            "preset": self.preset,
+            "reference_mm": REFERENCE_MM,
+            "travel_at_reference": self.travel.to_dict(),
+            "exponents": dict(zip(FINGERS, self.exponents, strict=True)),
+            "timing": dataclasses.asdict(self.timing),
+            "grasp": dataclasses.asdict(self.grasp),
+        }
+
+    @classmethod
+    def from_dict(cls, record: object, where: str = "size law") -> SizeLaw:
+        """Inverse of `to_dict` (a record may carry more keys: how it was refined)."""
+        record = validate.mapping(
+            record, where, ("format", "travel_at_reference", "exponents", "reference_mm")
+        )
+        if record["format"] != LAW_FORMAT:
+            raise GistSimError(f"{where} is not a size law (format {record['format']!r:.60})")
+        if record["reference_mm"] != REFERENCE_MM:
+            raise GistSimError(
+                f"{where}: reference_mm must be {REFERENCE_MM:g}, got {record['reference_mm']!r:.30}"
+            )
+        travel = StepMagnitudes.from_dict(record["travel_at_reference"], f"{where}: travel_at_reference")
+        table = validate.mapping(record["exponents"], f"{where}: exponents", FINGERS)
+        exponents = tuple(
+            validate.number(table[f], f"{where}: exponents.{f}", *EXPONENT_RANGE) for f in FINGERS
+        )
+        preset = record.get("preset", "paper")
+        validate.choice(preset, f"{where}: preset", tuple(PRESETS))
+        timing = validate.from_fields(PolicyTiming, record.get("timing", {}), f"{where}: timing")
+        grasp = validate.from_fields(
+            GraspParams, record.get("grasp", {}), f"{where}: grasp", ignore_unknown=True
+        )
+        source = validate.mapping(record.get("gist_source") or {}, f"{where}: gist_source")
+        demo = validate.text(source.get("demo"), f"{where}: gist_source.demo", optional=True)
+        path = None if demo is None else (REPO_ROOT / demo if not Path(demo).is_absolute() else Path(demo))
+        return cls(travel, exponents, name_of(record, where), preset, timing, grasp, path)
+
+
+def load_law(path: str | Path = LAW_PATH) -> SizeLaw:
+    """Read a size law record (default the committed `data/refined/size_law.json`)."""
+    path = Path(path)
+    if not path.is_file():
+        raise GistSimError(f"no size law at {path}: run scripts/refine_gist.py --law --update-committed")
+    return SizeLaw.from_dict(validate.read_json(path, "size law"), str(path))
