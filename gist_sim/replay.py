@@ -28,8 +28,16 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
-from gist_sim.policy import DEFAULT_TIMING, ControlSequence, PolicyTiming, StepMagnitudes, scene_controls
-from gist_sim.refine import REFINED_DIR
+from gist_sim.policy import (
+    DEFAULT_TIMING,
+    ControlSequence,
+    PolicyTiming,
+    StepMagnitudes,
+    scene_controls,
+    stroke_gist,
+)
+from gist_sim.refine import LAW_PATH, REFINED_DIR, load_law
+from gist_sim.signature import GistName, check_match, name_of
 from gist_sim.sim import RolloutResult, rollout
 from gist_sim.trial import Trial, demo_path, load_trial
 
@@ -57,6 +65,7 @@ class MagnitudeChoice:
     demo: Path | None = None  # and the demonstration whose gist it executes
     frames: tuple[int, int] | None = None  # its window, when not the annotated twist
     preset: str | None = None  # and the extractor preset of that gist
+    gist: GistName | None = None  # the gist the magnitudes were refined for
 
 
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
@@ -70,20 +79,35 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
     trial = refined.gist_source
     return MagnitudeChoice(
         refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing,
-        demo=trial.demo, frames=trial.frames, preset=trial.preset,
+        demo=trial.demo, frames=trial.frames, preset=trial.preset, gist=name_of(record, str(path)),
     )  # fmt: skip
 
 
-def choose_magnitudes(cap: int, path: str | Path | None = None) -> MagnitudeChoice:
-    """The magnitudes in `path`, else the committed `data/refined/capN.json`, else the defaults."""
+def law_magnitudes(diameter_mm: float, path: str | Path = LAW_PATH) -> MagnitudeChoice:
+    """The size law's travels and pre-grasp at `diameter_mm`, with the gist and preset it names."""
+    law, where = load_law(path), Path(path).resolve()
+    where = where.relative_to(DATA_DIR.parent) if where.is_relative_to(DATA_DIR.parent) else where
+    return MagnitudeChoice(
+        law.magnitudes(diameter_mm), f"{where} at {diameter_mm:g} mm", grasp=law.grasp,
+        timing=law.timing, demo=law.demo, preset=law.preset, gist=law.gist,
+    )  # fmt: skip
+
+
+def choose_magnitudes(
+    cap: int, path: str | Path | None = None, cap_diameter: float | None = None
+) -> MagnitudeChoice:
+    """The magnitudes in `path`; for another size the committed size law; else the committed
+    `data/refined/capN.json`, else the defaults."""
     if path is not None:
         return read_magnitudes(path)
+    if cap_diameter is not None and LAW_PATH.is_file():
+        return law_magnitudes(cap_diameter)
     committed = refined_path(cap)
     if committed.is_file():
         return read_magnitudes(committed, str(committed.relative_to(DATA_DIR.parent)))
     notice = (
         f"no refined magnitudes for cap {cap} ({committed.relative_to(DATA_DIR.parent)} is absent): "
-        f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg per tick for every group; "
+        f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg of travel for every group; "
         "run scripts/refine_gist.py --update-committed or pass --refine"
     )
     return MagnitudeChoice(StepMagnitudes.default(), "defaults", notice)
@@ -214,16 +238,16 @@ def replay(
 
     if isinstance(magnitudes, StepMagnitudes):
         choice = MagnitudeChoice(magnitudes, "given")
-    elif refine and magnitudes is None:
+    elif refine and magnitudes is None and (cap_diameter is None or not LAW_PATH.is_file()):
         choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
-    else:
-        choice = choose_magnitudes(cap, magnitudes)
+    else:  # --refine at another size starts from the size law
+        choice = choose_magnitudes(cap, magnitudes, cap_diameter)
     timing = timing or choice.timing or DEFAULT_TIMING
     if demo is None and frames is None:  # a refined record replays the gist it was refined on
         demo, frames = choice.demo, choice.frames
     preset = preset or choice.preset or "paper"
     played = demo_path(cap, demo)
-    read = [played, demos.truth_path(played), hand_xml, refined_path(cap),
+    read = [played, demos.truth_path(played), hand_xml, refined_path(cap), LAW_PATH,
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
     video_path, json_out = outputs["--video"], outputs["--json"]
@@ -235,6 +259,9 @@ def replay(
     clock = time.perf_counter()
     trial = load_trial(cap, demo, frames, preset)
     wall["extract"] = time.perf_counter() - clock
+    mismatch = None if choice.gist is None else check_match(choice.gist, trial.executed, choice.source)
+    if mismatch is not None and baseline is None:
+        notify(mismatch)
 
     refine_report = None
     if refine:
@@ -284,8 +311,9 @@ def _refine(
     scene: scenes.Scene, trial: Trial, timing: PolicyTiming, start: MagnitudeChoice, progress: bool
 ) -> tuple[scenes.Scene, MagnitudeChoice, dict[str, Any]]:
     """Run the refiner (`gist_sim.refine`) from `start` on this scene."""
+    settings = refiner.RefineSettings(sweep_gains=refiner.WARM_SWEEP_GAINS) if start.gist else None
     outcome = refiner.refine(
-        scene, trial.executed, initial=start.magnitudes, timing=timing, progress=progress
+        scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings, progress=progress
     )
     if outcome.best.candidate.grasp != 0:  # the refiner chose another pre-grasp: replay on it
         scene = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)
@@ -304,9 +332,15 @@ def write_replay_video(
     times = r.time_s
     picks = np.unique(np.round(np.arange(0.0, times[-1] + 1e-9, 1.0 / fps) / r.timestep).astype(int))
     picks = picks[picks < len(times)]
-    strip = render.TimelineStrip.from_gist(
-        replayed.trial.gist, width, frames=replayed.trial.frames, time_scale=replayed.timing.time_scale
-    )
+    trial, timing = replayed.trial, replayed.timing
+    if replayed.method == "gist":  # the policy executes the gist's stroke
+        strip = render.TimelineStrip.from_gist(
+            stroke_gist(trial.executed, timing), width, time_scale=timing.time_scale
+        )
+    else:
+        strip = render.TimelineStrip.from_gist(
+            trial.gist, width, frames=trial.frames, time_scale=timing.time_scale
+        )
     return render.render_qpos_video(
         scene.model,
         r.qpos[picks],

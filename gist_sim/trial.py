@@ -32,14 +32,14 @@ class Trial:
         return self.gist.slice(*self.frames)
 
 
-#: The bundled trial each cap replays and refines by default: the first of trials 1-5 whose
-#: refinement from the default magnitudes converges with its perturbed verification copies
-#: agreeing (the refiner's own acceptance test; the robustness study's samples are seeded apart).
-#: Measured (rotation, rollouts, copies agreed): cap 1 trial 1 86.7 deg, 55, yes. Cap 2 trial 1
-#: 82.5, 60, not converged (its gist tops out at 82-84 deg on this hand); trial 2 86.0, 58, yes.
-#: Cap 3 trial 1 90.3, 14, yes. Cap 4 trial 1 89.7, 56, no; trial 2 86.4, 60, no; trial 3 58.2,
-#: not converged; trial 4 89.4, 41, yes. See the README's transfer section.
-DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 4}
+#: The bundled trial each cap replays and refines by default. Measured with the travel policy on
+#: the robust gists (rotation, rollouts of 60, perturbed copies agreed): cap 1 trial 1 90.4 deg,
+#: 57, no (trials 2-4 not converged: the robust extractor sees too little of the small cap's
+#: finger motion); cap 2 trial 2 85.0, 40, yes; cap 3 trial 1 86.6, 58, no (trials 2-4 share its
+#: gist and so its controls; none agreed with budget 120 or seeds 1-4 either); cap 4 trial 1
+#: 86.6, 56, yes (trial 4's gist, middle 1 then 2, did not converge: 77.9). Trials 1 of caps 3
+#: and 4 carry the paper's common twist gist (thumb 7, first 5, middle 2, ring 1).
+DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 1}
 
 
 def demo_path(cap: int, demo: str | Path | None = None) -> Path:

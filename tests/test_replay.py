@@ -15,7 +15,7 @@ from gist_sim import demo, render, replay
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
-from gist_sim.policy import PolicyTiming, StepMagnitudes, tick_motions
+from gist_sim.policy import PolicyTiming, StepMagnitudes, stroke_gist, tick_motions
 
 QUIET = {"progress": False, "notify": lambda message: None}
 
@@ -87,14 +87,14 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
     result = replay.replay(cap=3, progress=False, notify=notices.append)
     assert notices == [
         "no refined magnitudes for cap 3 (data/refined/cap3.json is absent): using the defaults, "
-        "0.5 deg per tick for every group; run scripts/refine_gist.py --update-committed or pass --refine"
+        "20 deg of travel for every group; run scripts/refine_gist.py --update-committed or pass --refine"
     ]
     assert result.magnitudes.source == "defaults"
     np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, StepMagnitudes.default().quanta)
-    # The defaults barely turn the cap (4.6 deg, measured): what refinement is for.
+    # The defaults barely turn the cap (6.7 deg, measured): what refinement is for.
     given = replay.replay(cap=3, magnitudes=StepMagnitudes.default(), **QUIET)
     assert result.rotation_deg == pytest.approx(given.rotation_deg, abs=1e-9)
-    assert result.rotation_deg == pytest.approx(4.6, abs=1.0)
+    assert result.rotation_deg == pytest.approx(6.7, abs=1.0)
     baseline: list[str] = []
     replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
     assert baseline == []  # the baseline uses no magnitudes: nothing to say
@@ -103,7 +103,7 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
 def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Frames 300:340 (0.4 s of glove time) run for 0.8 s; the strip must show, in the middle of
+    """The stroke of frames 350:420 (1 s) runs for 2 s; the strip must show, in the middle of
     every tick, the motion the policy executes on that tick. (The encoder is stubbed out: the
     script test renders a real video.)"""
     seen: dict = {}
@@ -114,15 +114,15 @@ def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
 
     monkeypatch.setattr(render, "render_qpos_video", capture)
     timing = PolicyTiming(time_scale=2.0)
-    result = replay.replay(cap=2, frames=(300, 340), timing=timing, video=tmp_path / "slow.mp4", **QUIET)
-    strip, executed = seen["strip"], result.trial.executed
-    assert strip.span == pytest.approx((0.0, 0.8), abs=1e-9)
+    result = replay.replay(cap=2, frames=(350, 420), timing=timing, video=tmp_path / "slow.mp4", **QUIET)
+    strip, executed = seen["strip"], stroke_gist(result.trial.executed, timing)
+    assert strip.span == pytest.approx((0.0, 2.0), abs=1e-9)
     ticks = tick_motions({f: executed.fingers[f].labels for f in FINGERS}, executed.rate_hz, timing)
-    assert len(ticks) == 50  # 40 ticks of gist, 10 of hold
-    assert set(ticks[:40].ravel().tolist()) - {9}  # the window holds motion, not only idle
-    for k in range(40):
+    assert len(ticks) == 110  # 100 ticks of the stroke, 10 of hold
+    assert set(ticks[:100].ravel().tolist()) - {9}  # the window holds motion, not only idle
+    for k in range(100):
         shown = strip.current_motions((k + 0.5) * timing.tick_s)
         assert shown == dict(zip(FINGERS, ticks[k].tolist(), strict=True)), f"tick {k}"
     # One video frame per 1/30 s of the whole rollout, the hold included.
-    assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 31
-    assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(1.0)
+    assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 67
+    assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(2.2)

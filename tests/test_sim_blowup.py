@@ -12,6 +12,7 @@ from gist_sim import replay
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.policy import scene_controls
+from gist_sim.refine import load_refined, recorded_trial
 from gist_sim.sim import BLOW_UP, StateLayout, blow_up, rollout
 
 
@@ -21,8 +22,8 @@ def cap3() -> scenes.Scene:
 
 
 def _replay_controls(scene: scenes.Scene, cap: int):
-    trial = replay.load_trial(cap)
-    return scene_controls(scene, trial.executed, replay.choose_magnitudes(cap).magnitudes)
+    refined = load_refined(replay.refined_path(cap))
+    return scene_controls(scene, recorded_trial(refined.record).executed, refined.magnitudes)
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,97 @@
+"""The policy belongs to the gist: a refined record replays other demonstrations of its gist, the
+size law replays an untabled diameter, and records name the gist they were refined for."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gist_sim import demo, replay
+from gist_sim.errors import GistSimError
+from gist_sim.refine import LAW_PATH, SizeLaw, load_law, load_refined, recorded_trial
+from gist_sim.signature import GistName, check_match
+from gist_sim.trial import load_trial
+
+QUIET = {"progress": False, "notify": lambda message: None}
+#: The refiner's robust window: what a transferred policy must reach without refinement.
+WINDOW_DEG = 10.0
+
+
+def _other_demo_of_the_same_gist(cap: int) -> Path:
+    """A bundled trial of cap `cap`, not the record's, whose gist has the record's name."""
+    refined = load_refined(replay.refined_path(cap))
+    own = recorded_trial(refined.record)
+    name = GistName.from_dict(refined.record["gist"])
+    for trial in range(1, 6):
+        path = demo.bundled_demo(cap, trial)
+        if path != own.path and name.matches(
+            GistName.of(load_trial(cap, path, preset=own.gist.preset).executed)
+        ):
+            return path
+    raise AssertionError(f"no second bundled demonstration of cap {cap} has the gist {name}")
+
+
+def test_a_policy_refined_on_one_demonstration_replays_another_of_the_same_gist() -> None:
+    """Cap 3's record was refined on trial 1; another trial of the same gist (other timing, finger
+    onsets and stroke lengths) replays within 90 +- 10 with no refinement, and no notice."""
+    other = _other_demo_of_the_same_gist(3)
+    notices: list[str] = []
+    result = replay.replay(cap=3, demo=other, progress=False, notify=notices.append)
+    assert result.trial.path == other
+    assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
+    assert len(result.rotation.holding) >= 2
+    assert notices == []
+
+
+def test_a_demonstration_of_another_gist_gets_a_notice() -> None:
+    """The tightening variant mirrors every motion: the replay says its gist is not the record's."""
+    tighten = demo.DATA_DIR / "demos_variants" / "tighten_cap3_trial1.csv"
+    notices: list[str] = []
+    replay.replay(cap=3, demo=tighten, progress=False, notify=notices.append)
+    assert len(notices) == 1 and "is not the gist data/refined/cap3.json was refined for" in notices[0]
+    assert "\n" not in notices[0]
+
+
+def test_the_size_law_replays_an_untabled_diameter_within_the_window() -> None:
+    """42 mm is neither a table cap nor a size the law was refined on."""
+    law = load_law()
+    assert 42.0 not in json.loads(LAW_PATH.read_text())["rotations_deg"]
+    result = replay.replay(cap=3, cap_diameter=42.0, **QUIET)
+    assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law.json at 42 mm")
+    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, law.magnitudes(42.0).quanta)
+    assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
+    assert len(result.rotation.holding) >= 2
+
+
+def test_the_law_grows_with_the_diameter_and_round_trips(tmp_path: Path) -> None:
+    law = load_law()
+    assert np.all(law.magnitudes(30.0).quanta <= law.magnitudes(70.0).quanta)
+    again = SizeLaw.from_dict(json.loads(LAW_PATH.read_text()))
+    np.testing.assert_array_equal(again.travel.quanta, law.travel.quanta)
+    assert (again.exponents, again.gist, again.preset, again.demo) == (
+        law.exponents,
+        law.gist,
+        law.preset,
+        law.demo,
+    )
+    with pytest.raises(GistSimError, match="the size law covers 25-80 mm, not 90 mm"):
+        law.magnitudes(90.0)
+    record = json.loads(LAW_PATH.read_text())
+    del record["gist"]
+    (tmp_path / "law.json").write_text(json.dumps(record))
+    with pytest.raises(GistSimError, match="names no gist: refine it again"):
+        load_law(tmp_path / "law.json")
+
+
+def test_a_gist_name_ignores_timing_and_strokes_but_not_motions() -> None:
+    refined = load_refined(replay.refined_path(3))
+    name = GistName.from_dict(refined.record["gist"])
+    gist = recorded_trial(refined.record).executed
+    assert GistName.of(gist) == name and check_match(name, gist, "x") is None
+    assert GistName.from_dict(name.to_dict()) == name
+    moved = dict(name.to_dict(), thumb=[1])
+    assert not GistName.from_dict(moved).matches(name)
+    assert GistName.from_dict(dict(name.to_dict(), little=[5])).matches(name)  # curled away: not compared
