@@ -889,31 +889,41 @@ class Evaluation:
 
     def robust_targets(self) -> dict:
         """The gist-fidelity targets of the robust labeller on the trials re-sensed with the
-        calibrated flicker (`demo.FLICKER_PER_S`); none unless that level was evaluated."""
+        calibrated flicker (`demo.FLICKER_PER_S`), each with the `visible_truth` ceiling's value
+        where it has one; none unless that level was evaluated."""
         flickery = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
         if flickery is None or ROBUST not in flickery.methods:
             return {}
+        ceiling = flickery.methods[CEILING].overall().summary() if CEILING in flickery.methods else {}
         r = flickery.methods[ROBUST].overall().summary()
         twist = flickery.twist[ROBUST]
-        rows = {
-            "accuracy_ge_90": (r["accuracy"], r["accuracy"] >= 90.0),
-            "edit_ge_85": (r["edit"], r["edit"] >= 85.0),
-            "f1@25_ge_90": (r["f1@25"], r["f1@25"] >= 90.0),
-            "rest_pause_idle_ge_95": (r["rest_pause_idle"], r["rest_pause_idle"] >= 95.0),
+        rows = {  # name: (summary key or None, value, met)
+            "accuracy_ge_90": ("accuracy", r["accuracy"], r["accuracy"] >= 90.0),
+            "edit_ge_85": ("edit", r["edit"], r["edit"] >= 85.0),
+            "f1@25_ge_90": ("f1@25", r["f1@25"], r["f1@25"] >= 90.0),
+            "rest_pause_idle_ge_95": ("rest_pause_idle", r["rest_pause_idle"], r["rest_pause_idle"] >= 95.0),
             "still_finger_idle_ge_99_every_trial": (
+                "still_finger_idle_min",
                 r["still_finger_idle_min"],
                 r["still_finger_idle_min"] >= 99.0,
             ),
             "twist_consensus_right_pct": (
+                None,
                 100.0 * twist["right"] / twist["of"],
                 twist["right"] == twist["of"],
             ),
             "segments_le_1.5x_truth": (
+                "segments_per_truth_segment",
                 r["segments_per_truth_segment"],
                 r["segments_per_truth_segment"] <= 1.5,
             ),
         }
-        return {f"robust_flicker_{name}": {"value": v, "met": bool(met)} for name, (v, met) in rows.items()}
+        out = {}
+        for name, (key, value, met) in rows.items():
+            out[f"robust_flicker_{name}"] = {"value": value, "met": bool(met)}
+            if key in ceiling:
+                out[f"robust_flicker_{name}"]["ceiling"] = ceiling[key]
+        return out
 
     def to_json(self) -> dict:
         return {
@@ -955,10 +965,11 @@ class Evaluation:
         for level, r in self.flicker.items():
             lines += ["", f"Re-sensed with rest flicker {level}/s ({r.n_trials} trials):", ""]
             lines += fidelity_table(r.methods, r.twist)
-        lines += ["", "| target | measured | met |", "|---|---|---|"]
+        lines += ["", f"| target | measured | {CEILING} | met |", "|---|---|---|---|"]
         for name, t in self.targets().items():
             value = f"{t['value']:.1f}" if "value" in t else ""
-            lines.append(f"| {name} | {value} | {'yes' if t['met'] else 'NO'} |")
+            ceiling = f"{t['ceiling']:.1f}" if "ceiling" in t else ""
+            lines.append(f"| {name} | {value} | {ceiling} | {'yes' if t['met'] else 'NO'} |")
         lines += ["", "| twist consensus (kinetic motions) | " + " | ".join(TWIST_GIST) + " |"]
         lines.append("|" + "---|" * (len(TWIST_GIST) + 1))
         lines.append("| paper | " + " | ".join(str(m) for m in TWIST_GIST.values()) + " |")
