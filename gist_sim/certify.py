@@ -12,14 +12,17 @@ demonstration barely moved. Three measurements answer that:
   least `MIN_MARGIN_DEG`, and no weak digit (idle, or below `MIN_CONFIDENCE`) carries the
   rotation (holding it loses at least `CARRY_FRACTION` of it).
 
-A caller with the scene the refinement started from, the executed gist, the refine settings and
-the refined magnitudes, pre-grasp and timing:
+A refinement is certified by `certify_refinement` (a `refine` result) or `certify_cap` (a
+`refine_cap` one), which run both with the refinement's own settings; the pieces alone:
 
     from gist_sim.certify import ablation, certify, specificity
 
     controls = specificity(scene, gist, rotation_deg, settings, timing=timing)
     held = ablation(refined_scene, gist, magnitudes, timing)  # refined_scene: built with the refined grasp
     report.update(certify(controls, held, gist).to_json())  # specificity, ablation, certified, ...
+
+Without the controls (skipped for speed, or a replay whose record has none) `uncertified` gives
+the ablation and the attribution with `certified` None and the reason why.
 """
 
 from __future__ import annotations
@@ -32,14 +35,14 @@ from typing import Any
 
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.gist import IDLE, ActionGist, FingerGist, runs
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import DEFAULT_TIMING, MOTION_DIRECTIONS, PolicyTiming, StepMagnitudes, scene_controls
-from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineResult, RefineSettings, refine
-from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
-from gist_sim.scene import Scene
+from gist_sim.refine import DEFAULT_ROBUST_COPIES, CapRefinement, RefineResult, RefineSettings, refine
+from gist_sim.scene import Scene, build
 from gist_sim.sim import rollout
 
 #: The least margin (deg) of the own rotation over the best control (the issue's number): a third
@@ -61,6 +64,8 @@ CARRY_FRACTION = 0.5
 #: the 820 correctly labelled kinetic segments have median margin 0.00, the 140 wrong ones 0.32,
 #: so no higher threshold can be justified by accuracy; this one only rules out near ties.
 MIN_CONFIDENCE = 0.1
+#: Why a refinement whose controls were skipped for speed is not certified either way.
+SKIPPED_CONTROLS = "the controls were skipped (--no-controls)"
 
 
 def _opposites() -> dict[int, int]:
@@ -155,6 +160,22 @@ class Specificity:
             "margin_deg": self.margin_deg,
         }
 
+    @classmethod
+    def from_json(cls, doc: object, own_deg: float, where: str) -> Specificity:
+        """A report's controls (`to_json`, named under `where`) beside another own rotation.
+
+        The margin is recomputed from `own_deg`: a replay compares its own rotation with the
+        controls its refined record ran.
+        """
+        doc = validate.mapping(doc, where, ("mirrored_deg", "idle_deg"))
+        held = doc.get("mirrored_held_deg")
+        return cls(
+            float(own_deg),
+            validate.number(doc["mirrored_deg"], f"{where}.mirrored_deg"),
+            validate.number(doc["idle_deg"], f"{where}.idle_deg"),
+            None if held is None else validate.number(held, f"{where}.mirrored_held_deg"),
+        )
+
 
 def furthest_rotation_deg(result: RefineResult, held_only: bool = False) -> float | None:
     """The most positive nominal rotation among the candidates a refinement ran (None: no candidate).
@@ -242,9 +263,9 @@ def ablation(
 class Certification:
     """Whether the demonstrated gist turns the cap, and in words each condition that failed."""
 
-    certified: bool
+    certified: bool | None  # None: the controls were not run and nothing else failed
     reasons: tuple[str, ...]  # empty when certified
-    specificity: Specificity
+    specificity: Specificity | None  # None: the controls were not run
     ablation: dict[str, float]
     weak_digits: tuple[str, ...]  # idle in the gist, or below the confidence threshold
     carrying_digits: tuple[str, ...]  # holding them loses at least CARRY_FRACTION of the rotation
@@ -252,7 +273,7 @@ class Certification:
     def to_json(self) -> dict[str, Any]:
         """The report keys `specificity`, `ablation`, `certified`, and `certification` (why)."""
         return {
-            "specificity": self.specificity.to_json(),
+            "specificity": None if self.specificity is None else self.specificity.to_json(),
             "ablation": dict(self.ablation),
             "certified": self.certified,
             "certification": {
@@ -293,12 +314,14 @@ def carrying_digits(
 
 
 def certify(
-    specificity: Specificity,
+    specificity: Specificity | None,
     ablation: Mapping[str, float],
     gist: ActionGist,
     *,
-    target_deg: float = TARGET_DEG,
-    tolerance_deg: float = TOLERANCE_DEG,
+    rotation_deg: float | None = None,
+    missing_controls: str = "the controls were not run",
+    target_deg: float = RefineSettings.target_deg,
+    tolerance_deg: float = RefineSettings.tolerance_deg,
     min_margin_deg: float = MIN_MARGIN_DEG,
     carry_fraction: float = CARRY_FRACTION,
     min_confidence: float = MIN_CONFIDENCE,
@@ -307,17 +330,25 @@ def certify(
     `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, and no weak
     digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held).
 
+    Without `specificity` (the controls were not run) the own rotation is `rotation_deg` and the
+    margin is unknown: `certified` is False when another condition fails, else None, with
+    `missing_controls` (why there are none) among the reasons.
+
     With hold-ablation a digit idle in the gist can never carry: holding it changes no control
     (a still digit that braces the cap is not measured; only the motions are attributed).
     """
     missing = [d for d in FINGERS if d not in ablation]
     if missing:
         raise GistSimError(f"the ablation has no rotation for {', '.join(missing)}: run ablation() first")
-    rotation = specificity.own_deg
+    if specificity is None and rotation_deg is None:
+        raise GistSimError("certify needs the own rotation: pass the specificity or rotation_deg")
+    rotation = specificity.own_deg if specificity is not None else float(rotation_deg)
     reasons = []
     if not abs(rotation - target_deg) <= tolerance_deg:
         reasons.append(f"rotation {rotation:+.1f} deg is outside {target_deg:g} +- {tolerance_deg:g} deg")
-    if not specificity.margin_deg >= min_margin_deg:
+    if specificity is None:
+        reasons.append(missing_controls)
+    elif not specificity.margin_deg >= min_margin_deg:
         control, best = max(("mirrored", specificity.mirrored_deg), ("idle", specificity.idle_deg),
                             key=lambda c: c[1])  # fmt: skip
         reasons.append(
@@ -336,4 +367,73 @@ def certify(
             )
             held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
             reasons.append(f"{digit} carries the rotation ({held}) but {why}")
-    return Certification(not reasons, tuple(reasons), specificity, dict(ablation), weak, carrying)
+    certified = None if reasons == [missing_controls] and specificity is None else not reasons
+    return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying)
+
+
+# ---------------------------------------------------------------------------------------------
+# A refinement, certified
+
+
+def certify_refinement(
+    scene: Scene,
+    gist: ActionGist,
+    result: RefineResult,
+    *,
+    refined_scene: Scene | None = None,
+    initial: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    controls: bool = True,
+    nthread: int | None = None,
+) -> Certification:
+    """Certify `result`, the refinement of `gist` that started on `scene` from `initial` with `timing`.
+
+    The ablation runs the best candidate on `refined_scene` (its pre-grasp; default `scene`
+    when the best ran on the base pre-grasp, else built). With `controls`, the mirrored gist
+    is refined with the result's settings, pre-grasp options and `robust_copies` (those the
+    own refinement was given); without, `certified` is at most None.
+    """
+    if refined_scene is None:
+        same = result.best.candidate.grasp == 0
+        refined_scene = scene if same else build(scene.cap, scene.hand_xml, scene.variation, result.grasp)
+    held = ablation(refined_scene, gist, result.magnitudes, timing, nthread)
+    rotation, settings = result.best.outcome.rotation_deg, result.settings
+    measured = None
+    if controls:
+        measured = specificity(
+            scene, gist, rotation, settings, initial=initial, timing=timing,
+            grasp=result.grasps[0] if result.grasps else None, tune_grasp=len(result.grasps) > 1,
+            robust_copies=robust_copies, nthread=nthread,
+        )  # fmt: skip
+    return certify(
+        measured, held, gist, rotation_deg=rotation, missing_controls=SKIPPED_CONTROLS,
+        target_deg=settings.target_deg, tolerance_deg=settings.tolerance_deg,
+    )  # fmt: skip
+
+
+def certify_cap(refined: CapRefinement, controls: bool = True, nthread: int | None = None) -> CapRefinement:
+    """`refined` with its certification's report keys (`certify_refinement`) in its replay JSON and record."""
+    result, scene = refined.result, refined.scene
+    start = scene if not result.grasps or result.best.candidate.grasp == 0 else None
+    if start is None:  # the best ran on another pre-grasp option: the search started on the first
+        start = build(scene.cap, scene.hand_xml, scene.variation, result.grasps[0])
+    verdict = certify_refinement(
+        start, refined.trial.executed, result, refined_scene=scene, timing=refined.timing,
+        robust_copies=refined.robust_copies, controls=controls, nthread=nthread,
+    )  # fmt: skip
+    return dataclasses.replace(refined, certification=verdict.to_json())
+
+
+def report_lines(keys: Mapping[str, Any]) -> list[str]:
+    """The printed lines for a report's `Certification.to_json` keys: ablation, controls, verdict and why."""
+    held = ", ".join(f"{digit} {deg:+.1f}" for digit, deg in keys["ablation"].items())
+    lines = [f"ablation, the rotation with each digit held (deg): {held}"]
+    controls = keys["specificity"]
+    if controls is not None:
+        lines.append(
+            f"controls: mirrored gist {controls['mirrored_deg']:+.1f} deg, idle gist "
+            f"{controls['idle_deg']:+.1f} deg, margin {controls['margin_deg']:.1f} deg"
+        )
+    verdict = {True: "certified", False: "NOT certified", None: "certified: unknown"}[keys["certified"]]
+    return [*lines, verdict + "".join(f"; {reason}" for reason in keys["certification"]["reasons"])]

@@ -1,5 +1,6 @@
 """`gist_sim.certify`: the control gists, the certification's decision table on hand-made numbers,
-and on cap 3's committed policy the real ablation, idle and mirrored rotations."""
+on cap 3's committed policy the real ablation, idle and mirrored rotations, the mirrored and idle
+gists refined as the own gist (not certified), and a refinement's report keys."""
 
 from __future__ import annotations
 
@@ -13,21 +14,33 @@ from gist_sim import scene as scenes
 from gist_sim.certify import (
     CARRY_FRACTION,
     MIN_CONFIDENCE,
+    SKIPPED_CONTROLS,
     Specificity,
     ablation,
     certify,
+    certify_cap,
+    certify_refinement,
     furthest_rotation_deg,
     held_gist,
     idle_gist,
     mirrored_gist,
     mirrored_motion,
+    report_lines,
     specificity,
 )
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist, FingerGist, GistParams, RobustParams
 from gist_sim.glove import FINGERS
 from gist_sim.policy import MOTION_DIRECTIONS, scene_controls
-from gist_sim.refine import RefinedPolicy, RefineSettings, load_refined, recorded_trial, refine
+from gist_sim.refine import (
+    RefinedPolicy,
+    RefineSettings,
+    load_refined,
+    recorded_trial,
+    refine,
+    refine_cap,
+    save_refined,
+)
 from gist_sim.sim import rollout
 
 #: The paper's unscrewing twist (thumb 7, first 5, middle 2, ring 1, little idle) after an idle lead-in.
@@ -193,3 +206,61 @@ def test_specificity_spends_the_given_budget_on_the_mirrored_gist(cap3: Cap3) ->
     assert controls.mirrored_held_deg == (max(held) if held else None)
     assert abs(controls.idle_deg) < 1.0
     assert controls.margin_deg == pytest.approx(90.3 - controls.mirrored_deg)
+
+
+def test_without_controls_certified_is_unknown_unless_another_condition_fails() -> None:
+    gist = twist_gist()
+    unknown = certify(None, ALL_HELD, gist, rotation_deg=90.0, missing_controls="no controls here")
+    assert unknown.certified is None and unknown.reasons == ("no controls here",)
+    assert unknown.to_json()["specificity"] is None and unknown.carrying_digits == ("first",)
+    outside = certify(None, ALL_HELD, gist, rotation_deg=40.0, missing_controls="no controls here")
+    assert outside.certified is False and outside.reasons[0] == "rotation +40.0 deg is outside 90 +- 5 deg"
+    with pytest.raises(GistSimError, match="pass the specificity or rotation_deg"):
+        certify(None, ALL_HELD, gist)
+    lines = report_lines(unknown.to_json())
+    assert lines[0].startswith("ablation, the rotation with each digit held (deg): thumb +80.0, first +20.0")
+    assert lines[-1] == "certified: unknown; no controls here"
+
+
+@pytest.mark.parametrize("control", [mirrored_gist, idle_gist])
+def test_a_mirrored_or_idle_gist_refined_as_the_own_gist_is_not_certified(cap3: Cap3, control) -> None:
+    """From cap 3's committed magnitudes, 6 rollouts: the mirrored gist's control is the real twist."""
+    scene, gist, refined = cap3
+    own = control(gist)
+    settings = RefineSettings(budget=6)
+    result = refine(scene, own, refined.magnitudes, refined.timing, settings, refined.grasp, robust_copies=0)
+    verdict = certify_refinement(scene, own, result, initial=refined.magnitudes, timing=refined.timing,
+                                 robust_copies=0)  # fmt: skip
+    assert verdict.certified is False
+    assert any(reason.startswith("margin ") for reason in verdict.reasons)
+    s = verdict.specificity
+    assert s is not None and s.own_deg == result.best.outcome.rotation_deg
+    if control is mirrored_gist:  # its control, the twist itself, turns the cap as committed
+        assert s.mirrored_deg > 85.0 and s.margin_deg < -60.0
+    else:  # nothing moves, whatever the magnitudes: every digit's hold changes nothing
+        assert abs(s.own_deg) < 1.0 and abs(s.mirrored_deg) < 1.0
+        assert verdict.ablation == dict.fromkeys(FINGERS, verdict.ablation["thumb"])
+
+
+def test_a_refinement_report_carries_the_controls_ablation_and_certification(tmp_path) -> None:
+    """Cap 3 on a 6-rollout budget: the keys in the replay JSON and the record, which loads."""
+    refined = certify_cap(refine_cap(3, settings=RefineSettings(budget=6), robust_copies=0))
+    record, keys = refined.record(), refined.replay_json()
+    for doc in (record, keys):
+        assert set(doc["specificity"]) == {"mirrored_deg", "mirrored_held_deg", "idle_deg", "margin_deg"}
+        assert doc["specificity"]["margin_deg"] == pytest.approx(
+            doc["rotation_deg"] - max(doc["specificity"]["mirrored_deg"], doc["specificity"]["idle_deg"])
+        )
+        assert abs(doc["specificity"]["idle_deg"]) < 1.0  # the squeeze alone settles the cap
+        assert list(doc["ablation"]) == list(FINGERS)
+        assert doc["ablation"]["little"] == pytest.approx(doc["rotation_deg"])  # idle in cap 3's gist
+        assert doc["certified"] is (not doc["certification"]["reasons"])
+    assert record["robust_copies"] == 0 and record["gist_source"]["preset"] == "robust"
+    path = save_refined(record, tmp_path / "cap3.json")
+    assert load_refined(path).record["certified"] == record["certified"]
+    choice = replay.read_magnitudes(path)
+    assert choice.specificity == Specificity.from_json(record["specificity"], record["rotation_deg"], "x")
+    skipped = certify_cap(refined, controls=False).record()
+    assert skipped["specificity"] is None and skipped["ablation"] == record["ablation"]
+    assert SKIPPED_CONTROLS in skipped["certification"]["reasons"]
+    assert skipped["certified"] is (None if record["certified"] else False)

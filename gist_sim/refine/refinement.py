@@ -12,6 +12,7 @@ import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
@@ -132,6 +133,10 @@ class CapRefinement:
     timing: PolicyTiming
     seed: int
     wall_time_s: float  # scene load, extraction, refinement and the confirming replay
+    robust_copies: int = DEFAULT_ROBUST_COPIES  # the perturbed copies each hit was verified on
+    #: The keys gist_sim.certify adds (specificity, ablation, certified, certification; see
+    #: `certify_cap`) to the replay JSON and the record; None: not certified (keys absent).
+    certification: dict[str, Any] | None = None
 
     @property
     def within_tolerance(self) -> bool:
@@ -156,6 +161,7 @@ class CapRefinement:
             "preset": self.trial.gist.preset,
             "converged": self.result.converged,
             "rollouts": self.result.rollouts,
+            **(self.certification or {}),
             "history": [e.to_dict() for e in self.result.history],
         }
 
@@ -192,6 +198,8 @@ class CapRefinement:
             "max_penetration_mm": r.max_penetration_mm,
             "rollouts": result.rollouts,
             "budget": result.settings.budget,
+            "robust_copies": self.robust_copies,
+            **(self.certification or {}),
             "wall_time_s": self.wall_time_s,
             "seed": self.seed,
             "versions": software_versions(),
@@ -219,10 +227,10 @@ def refine_cap(
     robust_copies: int = DEFAULT_ROBUST_COPIES,
     timing: PolicyTiming = DEFAULT_TIMING,
     progress: bool = False,
-    preset: str = "paper",
+    preset: str = "robust",
 ) -> CapRefinement:
     """Refine the gist (extracted with `preset`) of cap `cap`'s demonstration (the one the replay
-    executes) on its scene."""
+    executes) on its scene; `gist_sim.certify.certify_cap` adds the controls and ablation."""
     settings = settings or RefineSettings()
     clock = time.perf_counter()
     scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
@@ -235,6 +243,5 @@ def refine_cap(
         else build(scene.cap, scene.hand_xml, grasp_params=result.grasp)
     )
     replayed = rollout(best_scene, scene_controls(best_scene, trial.executed, result.magnitudes, timing))
-    return CapRefinement(
-        cap, best_scene, trial, result, replayed, timing, settings.seed, time.perf_counter() - clock
-    )
+    wall = time.perf_counter() - clock
+    return CapRefinement(cap, best_scene, trial, result, replayed, timing, settings.seed, wall, robust_copies)
