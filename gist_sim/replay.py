@@ -6,10 +6,18 @@ the twist phase (grasped -> cap turned) from the demonstration's phase annotatio
 file `data/refined/capN.json` unless given; without that file the documented defaults
 (`StepMagnitudes.default()`) are used, with a notice. `baseline="joint-replay"` replays the
 glove's joint angles instead of the gist (`gist_sim.baseline`).
+
+Every gist replay reports its attribution (`gist_sim.certify`): the ablation (the policy with
+each digit held, one batch) and `certified`, its own rotation beside the controls of the
+refinement its magnitudes came from: those of `--refine` (run unless `controls=False`), or
+those a refined record carries when the replay executes that record's own gist (no other
+demo, frames, preset, timing, hand or size). Otherwise there are no controls: `certified` is
+None (False when another condition fails) and the reasons say why.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -24,6 +32,15 @@ from gist_sim import demo as demos
 from gist_sim import refine as refiner
 from gist_sim import scene as scenes
 from gist_sim import validate
+from gist_sim.certify import (
+    SKIPPED_CONTROLS,
+    Certification,
+    Specificity,
+    ablation,
+    certify,
+    certify_refinement,
+    report_lines,
+)
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
 from gist_sim.grasp import GraspParams
@@ -57,6 +74,7 @@ class MagnitudeChoice:
     demo: Path | None = None  # and the demonstration whose gist it executes
     frames: tuple[int, int] | None = None  # its window, when not the annotated twist
     preset: str | None = None  # and the extractor preset of that gist
+    specificity: Specificity | None = None  # the controls of the refinement (None: not run)
 
 
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
@@ -68,9 +86,13 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
         return MagnitudeChoice(StepMagnitudes.from_document(record, str(path)), source)
     refined = refiner.refined_policy(record, str(path))
     trial = refined.gist_source
+    controls = None
+    if record.get("specificity") is not None:  # records from before certification have none
+        own = validate.number(record.get("rotation_deg"), f"{path}: rotation_deg")
+        controls = Specificity.from_json(record["specificity"], own, f"{path}: specificity")
     return MagnitudeChoice(
         refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing,
-        demo=trial.demo, frames=trial.frames, preset=trial.preset,
+        demo=trial.demo, frames=trial.frames, preset=trial.preset, specificity=controls,
     )  # fmt: skip
 
 
@@ -103,6 +125,7 @@ class ReplayResult:
     wall_s: dict[str, float] = field(default_factory=dict)  # load, extract, refine, simulate, video
     video: Path | None = None
     refine: dict[str, Any] | None = None
+    certification: Certification | None = None  # None for a baseline (it executes no gist)
 
     @property
     def rotation_deg(self) -> float:
@@ -149,6 +172,8 @@ class ReplayResult:
             },
             "video": None if self.video is None else str(self.video),
         }
+        empty = dict.fromkeys(("specificity", "ablation", "certified", "certification"))
+        out |= empty if self.certification is None else self.certification.to_json()
         if self.refine is not None:
             out["refine"] = self.refine
         return out
@@ -175,6 +200,8 @@ class ReplayResult:
             f"scene load + pre-grasp {self.wall_s.get('load', 0.0):.2f} s; "
             f"total without video {self.wall_time_s:.2f} s",
         ]
+        if self.certification is not None:
+            lines += report_lines(self.certification.to_json())
         if self.video is not None:
             lines.append(f"video {self.video} ({self.wall_s.get('video', 0.0):.1f} s)")
         return "\n".join(lines)
@@ -195,13 +222,16 @@ def replay(
     progress: bool = True,
     notify: Callable[[str], None] | None = None,
     preset: str | None = None,
+    controls: bool = True,
 ) -> ReplayResult:
     """Extract, (optionally refine), simulate, and write the video and JSON if asked.
 
     A refined record brings the pre-grasp and the timing it was refined with; `timing`
     overrides the latter (default: the record's, else `DEFAULT_TIMING`). The joint-replay
     baseline starts from the same pre-grasp as the gist replay of that cap. `notify(message)`
-    receives notices (default: print to stderr). Output paths are checked before the work
+    receives notices (default: print to stderr). `controls` runs the controls of a `refine` (its
+    mirrored gist's refinement doubles the cost). The preset defaults to the refined record's,
+    else robust. Output paths are checked before the work
     starts (never over an input: the magnitudes, the refined record, the demonstration and
     its truth, the hand) and written only when everything succeeded.
     """
@@ -218,10 +248,14 @@ def replay(
         choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
     else:
         choice = choose_magnitudes(cap, magnitudes)
+    # The record's controls stand only for the record's own gist on its scene.
+    own_gist = all(a is None for a in (demo, frames, timing, hand_xml, cap_diameter)) and preset in (
+        None, choice.preset,
+    )  # fmt: skip
     timing = timing or choice.timing or DEFAULT_TIMING
     if demo is None and frames is None:  # a refined record replays the gist it was refined on
         demo, frames = choice.demo, choice.frames
-    preset = preset or choice.preset or "paper"
+    preset = preset or choice.preset or "robust"
     played = demo_path(cap, demo)
     read = [played, demos.truth_path(played), hand_xml, refined_path(cap),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
@@ -239,15 +273,20 @@ def replay(
     refine_report = None
     if refine:
         clock = time.perf_counter()
-        scene, choice, refine_report = _refine(scene, trial, timing, choice, progress)
+        scene, choice, refine_report = _refine(scene, trial, timing, choice, progress, controls)
         wall["refine"] = time.perf_counter() - clock
+        own_gist = True
     elif baseline is None and choice.notice:
         notify(choice.notice)
 
     clock = time.perf_counter()
-    controls = _controls(scene, trial, choice, timing, baseline)
-    result = rollout(scene, controls)
+    result = rollout(scene, _controls(scene, trial, choice, timing, baseline))
     wall["simulate"] = time.perf_counter() - clock
+    verdict = None
+    if baseline is None:
+        clock = time.perf_counter()
+        verdict = _certify(scene, trial, choice, timing, result.rotation_deg, own_gist)
+        wall["ablation"] = time.perf_counter() - clock
 
     replayed = ReplayResult(
         cap=cap,
@@ -259,6 +298,7 @@ def replay(
         timing=timing,
         wall_s=wall,
         refine=refine_report,
+        certification=verdict,
     )
     if video_path is not None:
         clock = time.perf_counter()
@@ -280,17 +320,54 @@ def _controls(
     return scene_controls(scene, trial.executed, choice.magnitudes, timing)
 
 
+def _certify(
+    scene: scenes.Scene,
+    trial: Trial,
+    choice: MagnitudeChoice,
+    timing: PolicyTiming,
+    rotation_deg: float,
+    own_gist: bool,
+) -> Certification:
+    """The replayed policy's ablation, certified against its refinement's controls where they stand."""
+    held = ablation(scene, trial.executed, choice.magnitudes, timing)
+    if choice.specificity is None:
+        missing = (
+            SKIPPED_CONTROLS
+            if choice.source == "refined now"
+            else f"{choice.source} carries no controls: run --refine or re-refine (scripts/refine_gist.py)"
+        )
+        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing)
+    if not own_gist:
+        missing = (
+            f"the controls of {choice.source} were run on its own gist and scene, not on this replay's "
+            "(--demo, --frames, --preset, timing, --hand-xml or --cap-diameter)"
+        )
+        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing)
+    own = dataclasses.replace(choice.specificity, own_deg=rotation_deg)
+    return certify(own, held, trial.executed)
+
+
 def _refine(
-    scene: scenes.Scene, trial: Trial, timing: PolicyTiming, start: MagnitudeChoice, progress: bool
+    scene: scenes.Scene,
+    trial: Trial,
+    timing: PolicyTiming,
+    start: MagnitudeChoice,
+    progress: bool,
+    controls: bool,
 ) -> tuple[scenes.Scene, MagnitudeChoice, dict[str, Any]]:
-    """Run the refiner (`gist_sim.refine`) from `start` on this scene."""
+    """Run the refiner (`gist_sim.refine`) from `start` on this scene, and certify it (`controls`:
+    with the controls; its report has the keys of `gist_sim.certify`)."""
     outcome = refiner.refine(
         scene, trial.executed, initial=start.magnitudes, timing=timing, progress=progress
     )
+    refined = scene
     if outcome.best.candidate.grasp != 0:  # the refiner chose another pre-grasp: replay on it
-        scene = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)
-    choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing)
-    return scene, choice, outcome.to_json()
+        refined = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)
+    verdict = certify_refinement(scene, trial.executed, outcome, refined_scene=refined,
+                                 initial=start.magnitudes, timing=timing, controls=controls)  # fmt: skip
+    choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing,
+                             specificity=verdict.specificity)  # fmt: skip
+    return refined, choice, outcome.to_json() | verdict.to_json()
 
 
 def write_replay_video(

@@ -8,7 +8,10 @@
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
 was refined on, or --demo), executes its twist phase (or --frames) from the scene's
 pre-grasp with the committed refined step magnitudes (data/refined/capN.json, or
---magnitudes, or --refine), and prints the rotation and timing. All logic lives in gist_sim.replay.
+--magnitudes, or --refine), and prints the rotation and timing, the ablation (the rotation
+with each digit held) and whether the replay is certified against its refinement's controls
+(those of --refine, or those the refined record carries; see gist_sim.replay). All logic
+lives in gist_sim.replay.
 """
 
 from __future__ import annotations
@@ -49,6 +52,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--magnitudes", metavar="PATH", help="step magnitudes JSON (default: data/refined/capN.json)"
     )
     p.add_argument("--refine", action="store_true", help="refine the magnitudes on this scene first")
+    p.add_argument(
+        "--no-controls", action="store_true", help="with --refine: skip its controls (certified null)"
+    )
     p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
     p.add_argument(
         "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the demo stays cap N's)"
@@ -59,7 +65,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
     )
     p.add_argument(
-        "--preset", choices=tuple(PRESETS), help="gist extractor (default: the refined record's, else paper)"
+        "--preset", choices=tuple(PRESETS), help="gist extractor (default: the refined record's, else robust)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars or notices")
     return p.parse_args(argv)
@@ -83,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet,
             notify=(lambda message: None) if args.quiet else None,
             preset=args.preset,
+            controls=not args.no_controls,
         )
         print(result.report())
         return 0

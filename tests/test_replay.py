@@ -1,6 +1,7 @@
 """`gist_sim.replay.replay` paths the transfer regressions do not take: its errors (each before
-any file is written), the defaults' notice when no refined record exists, and the video's gist
-strip under a time scale other than 1."""
+any file is written), the defaults' notice when no refined record exists, the ablation and the
+certification against a record's controls, and the video's gist strip under a time scale other
+than 1."""
 
 from __future__ import annotations
 
@@ -91,13 +92,45 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
     ]
     assert result.magnitudes.source == "defaults"
     np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, StepMagnitudes.default().quanta)
-    # The defaults barely turn the cap (4.6 deg, measured): what refinement is for.
+    # Without a record the gist is the robust preset's; the defaults barely turn the cap (1.5 deg,
+    # measured; 4.6 with the paper preset's gist): what refinement is for.
     given = replay.replay(cap=3, magnitudes=StepMagnitudes.default(), **QUIET)
     assert result.rotation_deg == pytest.approx(given.rotation_deg, abs=1e-9)
-    assert result.rotation_deg == pytest.approx(4.6, abs=1.0)
+    assert result.trial.gist.preset == "robust" and result.rotation_deg == pytest.approx(1.5, abs=1.0)
     baseline: list[str] = []
-    replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
+    joints = replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
     assert baseline == []  # the baseline uses no magnitudes: nothing to say
+    assert joints.to_json()["ablation"] is None and joints.to_json()["certified"] is None  # no gist
+
+
+def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
+    """The committed record has no controls (certified null); the same record with controls is
+    certified for its own gist, and not for another window."""
+    doc = replay.replay(cap=3, **QUIET).to_json()
+    assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "paper"  # the record's preset
+    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +32.4 of +90.3: first carries
+    assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
+    assert doc["specificity"] is None and doc["certified"] is None
+    assert doc["certification"]["reasons"] == [
+        "data/refined/cap3.json carries no controls: run --refine or re-refine (scripts/refine_gist.py)"
+    ]
+    record = json.loads(replay.refined_path(3).read_text())
+    record["specificity"] = {"mirrored_deg": 32.5, "mirrored_held_deg": None, "idle_deg": 0.2}
+    path = tmp_path / "cap3.json"
+    path.write_text(json.dumps(record))
+    result = replay.replay(cap=3, magnitudes=path, **QUIET)
+    own = result.to_json()
+    assert own["specificity"]["margin_deg"] == pytest.approx(own["rotation_deg"] - 32.5)
+    assert own["certified"] is True and own["certification"]["reasons"] == []
+    assert result.report().splitlines()[-1] == "certified"
+    other = replay.replay(cap=3, magnitudes=path, frames=(300, 400), **QUIET).to_json()
+    assert other["specificity"] is None and other["certified"] is not True
+    why = "run on its own gist and scene, not on this replay's"
+    assert any(why in reason for reason in other["certification"]["reasons"])
+    record["specificity"] = {"mirrored_deg": "far", "idle_deg": 0.2}
+    path.write_text(json.dumps(record))
+    with pytest.raises(GistSimError, match=r"cap3\.json: specificity\.mirrored_deg must be a finite number"):
+        replay.replay(cap=3, magnitudes=path, **QUIET)
 
 
 def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
