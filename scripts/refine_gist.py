@@ -6,11 +6,14 @@
     python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot refine.png
     python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
 
-Runs gist_sim.refine on the gist of cap N's bundled demonstration (the twist phase the
-replay executes), starting from the default magnitudes, and writes out/data/refined/capN.json
-(magnitudes, the pre-grasp used, rotation, converged, rollouts, history, seed, versions), or
-into --out-dir. Only --update-committed rewrites the committed data/refined/capN.json that the
-replay reads. Other hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
+Runs gist_sim.refine on the gist (robust preset, or --preset paper) of cap N's bundled
+demonstration (the twist phase the replay executes), starting from the default magnitudes,
+then certifies it (gist_sim.certify: the mirrored gist refined with the same budget, the idle
+gist, the ablation; --no-controls skips the controls and leaves certified null), and writes
+out/data/refined/capN.json (magnitudes, the pre-grasp used, rotation, converged, specificity,
+ablation, certified, rollouts, history, seed, versions), or into --out-dir. Only
+--update-committed rewrites the committed data/refined/capN.json that the replay reads. Other
+hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import json
 import sys
 from pathlib import Path
 
+from gist_sim.certify import certify_cap, report_lines
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.files import check_outputs, write_text
@@ -60,8 +64,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help=f"verify each hit on K perturbed scenes, which must all end within 90 +- 10 "
                         f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--out-dir", type=Path, metavar="DIR",
-                       help="an existing folder for the refined files (default: out/data/refined)")
+    where.add_argument(
+        "--out-dir",
+        type=Path,
+        metavar="DIR",
+        help="an existing folder for the refined files (default: out/data/refined)",
+    )
     where.add_argument("--update-committed", action="store_true",
                        help="rewrite the committed data/refined/ (the replay reads it)")  # fmt: skip
     p.add_argument(
@@ -69,7 +77,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--plot", metavar="OUT.png", help="draw every candidate's rotation against the rollouts")
     p.add_argument(
-        "--preset", choices=tuple(PRESETS), default="paper", help="gist extractor (default: paper)"
+        "--preset", choices=tuple(PRESETS), default="robust", help="gist extractor (default: robust)"
+    )
+    p.add_argument(
+        "--no-controls",
+        action="store_true",
+        help="skip the controls (the mirrored gist's refinement, half the time): certified null",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
@@ -94,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust,
                                  progress=not args.quiet, preset=args.preset)  # fmt: skip
+            refined = certify_cap(refined, controls=not args.no_controls)
             written.append((records[cap], refined.record()))
             results.append(refined.replay_json())
             searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
@@ -105,6 +119,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall, "
                 f"{args.preset} gist"
             )
+            print("\n".join("  " + line for line in report_lines(refined.certification)))
         for path, record in written:
             print(f"wrote {save_refined(record, path)}")
         if args.json is not None:
