@@ -1,0 +1,66 @@
+#!/usr/bin/env python
+"""Certify the table caps' own gists and generated gists that are not the paper's twist.
+
+    python scripts/certify_table.py
+    python scripts/certify_table.py --caps 3 --variants tighten --json certify.json
+
+For each cap (default 1-4) the bundled trial the replay executes, and for each twist variant
+(default: still_middle_ring, still_first, tighten) trial 1 generated on that cap with the
+demonstrator seed --seed (default: not the committed sets' seed), is refined (robust preset
+unless --preset, default budget) and certified (gist_sim.certify: the mirrored gist refined
+with the same budget, the idle gist, the ablation). Prints a Markdown table: cap, demo, converged, rotation,
+the mirrored and idle gists' best rotations, the margin, the digits that carry the rotation,
+the weak digits, certified, and whether the issue's target is met (each cap certified, each
+variant not). Exit status 1 when a target is missed. Writes nothing unless given --json (the
+generated demonstrations live in a temporary folder). About 5 s per demonstration on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from gist_sim.certify_table import OTHER_VARIANTS, TABLE_SEED, certify_table, table_markdown
+from gist_sim.cli import ArgumentParser, random_seed, run_cli
+from gist_sim.files import check_outputs, write_text
+from gist_sim.gist import PRESETS
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--caps", type=int, nargs="+", choices=(1, 2, 3, 4), default=[1, 2, 3, 4],
+                   metavar="N", help="table caps 1-4 (default: all four)")  # fmt: skip
+    p.add_argument("--variants", nargs="*", choices=OTHER_VARIANTS, default=list(OTHER_VARIANTS),
+                   metavar="NAME", help=f"twist variants, none or of {', '.join(OTHER_VARIANTS)} "
+                                        "(default: all)")  # fmt: skip
+    p.add_argument("--seed", type=random_seed, default=TABLE_SEED,
+                   help=f"demonstrator seed of the variants (default {TABLE_SEED})")  # fmt: skip
+    p.add_argument(
+        "--preset", choices=tuple(PRESETS), default="robust", help="gist extractor (default: robust)"
+    )
+    p.add_argument("--json", metavar="OUT.json", help="also write the rows (with the reasons) as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        check_outputs({"--json": (args.json, ".json")})
+        rows = certify_table(args.caps, args.variants, args.seed, preset=args.preset, progress=not args.quiet)
+        print(table_markdown(rows))
+        met = sum(r.meets_target for r in rows)
+        print(f"targets met: {met} of {len(rows)} (each cap certified, each variant not)")
+        if args.json is not None:
+            write_text(args.json, json.dumps([r.to_json() for r in rows], indent=1) + "\n")
+            print(f"wrote {args.json}")
+        return 0 if met == len(rows) else 1
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
