@@ -18,7 +18,7 @@ from typing import Any
 
 from gist_sim.certify import certify_cap
 from gist_sim.demo import DEMO_SEED, DEMO_SETS, PAPER, VARIANTS, demo_name, generate_trial, save_demo
-from gist_sim.refine import CapRefinement, RefineSettings, refine_cap
+from gist_sim.refine import DEFAULT_ROBUST_COPIES, CapRefinement, RefineSettings, refine_cap
 
 #: The variants whose gist is not the paper's twist (each should fail certification).
 OTHER_VARIANTS: tuple[str, ...] = tuple(v for v in VARIANTS if v != PAPER)
@@ -66,10 +66,12 @@ def certify_table(
     seed: int = TABLE_SEED,
     settings: RefineSettings | None = None,
     preset: str = "robust",
+    robust_copies: int = DEFAULT_ROBUST_COPIES,
     progress: bool = False,
 ) -> list[TableRow]:
-    """Refine and certify each cap's bundled trial, then trial 1 of each variant on each cap
-    (generated with `seed` into a temporary folder, sensor as the committed variants set's)."""
+    """Refine (`settings`, `preset`, `robust_copies`: as `refine_cap`) and certify each cap's
+    bundled trial, then trial 1 of each variant on each cap (generated with `seed` into a
+    temporary folder, sensor as the committed variants set's)."""
     jobs = [(cap, PAPER) for cap in caps] + [(cap, v) for v in variants for cap in caps]
     sensor = DEMO_SETS["demos_variants"].sensor
     rows = []
@@ -79,7 +81,9 @@ def certify_table(
             if variant != PAPER:
                 generated = generate_trial(cap, 1, sensor=sensor, seed=seed, variant=variant)
                 demo, _ = save_demo(generated, Path(folder) / f"{demo_name(cap, 1, variant)}.csv")
-            refined = certify_cap(refine_cap(cap, demo=demo, settings=settings, preset=preset))
+            refined = refine_cap(cap, demo=demo, settings=settings, robust_copies=robust_copies,
+                                 preset=preset)  # fmt: skip
+            refined = certify_cap(refined)
             rows.append(TableRow.of(refined, variant))
     return rows
 

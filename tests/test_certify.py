@@ -28,6 +28,7 @@ from gist_sim.certify import (
     report_lines,
     specificity,
 )
+from gist_sim.certify_table import certify_table, table_markdown
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist, FingerGist, GistParams, RobustParams
 from gist_sim.glove import FINGERS
@@ -264,3 +265,17 @@ def test_a_refinement_report_carries_the_controls_ablation_and_certification(tmp
     assert skipped["specificity"] is None and skipped["ablation"] == record["ablation"]
     assert SKIPPED_CONTROLS in skipped["certification"]["reasons"]
     assert skipped["certified"] is (None if record["certified"] else False)
+
+
+def test_the_certify_table_refines_each_demonstration_and_marks_the_targets() -> None:
+    """Cap 3's own trial and a generated tightening twist, on a 6-rollout budget."""
+    rows = certify_table((3,), ("tighten",), settings=RefineSettings(budget=6), robust_copies=0)
+    assert [(r.cap, r.variant, r.demo) for r in rows] == [
+        (3, "paper", "cap3_trial1.csv"), (3, "tighten", "tighten_cap3_trial1.csv"),
+    ]  # fmt: skip
+    tighten = rows[1]
+    assert tighten.report["certified"] is False and tighten.meets_target and not tighten.expected
+    assert tighten.to_json()["specificity"] == tighten.report["specificity"]
+    lines = table_markdown(rows).splitlines()
+    assert lines[0].startswith("| cap | demo | converged | rotation | mirrored | idle | margin | carrying |")
+    assert len(lines) == 4 and lines[3].startswith("| 3 | tighten_cap3_trial1 | no | ")

@@ -89,15 +89,22 @@ OVER_INPUT = [
     ("replay_gist", "--demo {w}/rec.csv --json {w}/rec.truth.json --quiet", "is the input"),
     ("replay_gist", "--video {w}/demos --quiet", "must end in .mp4"),
     ("replay_gist", "--video {w}/missing/v.mp4 --quiet", "does not exist; create it first"),
-    ("refine_gist", "--out-dir {w}/refined --json {w}/refined/cap3.json --quiet",
-     "record {w}/refined/cap3.json is also --json"),
+    (
+        "refine_gist",
+        "--out-dir {w}/refined --json {w}/refined/cap3.json --quiet",
+        "record {w}/refined/cap3.json is also --json",
+    ),
     ("refine_gist", "--out-dir {w} --plot {w}/missing/p.png --quiet", "does not exist"),
     ("refine_gist", "--out-dir {w}/afile --quiet", "--out-dir"),
     ("robustness", "--cap 3 --refined-dir {w}/refined --json {w}/refined/cap3.json", "is the input"),
     ("transfer_table", "--refined-dir {w}/refined --json {w}/refined/cap1.json", "is the input"),
     ("transfer_table", "--json {w}/t.txt", "must end in .json"),
-    ("evaluate_demos", "--demos {w}/demos --out {w} --json {w}/demos/cap1_trial1.truth.json --markdown "
-                       "{w}/e.md", "is the input"),  # fmt: skip
+    ("certify_table", "--caps 3 --json {w}/t.txt", "must end in .json"),
+    (
+        "evaluate_demos",
+        "--demos {w}/demos --out {w} --json {w}/demos/cap1_trial1.truth.json --markdown {w}/e.md",
+        "is the input",
+    ),  # fmt: skip
     ("evaluate_demos", "--demos {w}/demos --out {w}/afile --json {w}/e.json --markdown {w}/e.md", "--out"),
     ("make_demos", "--out {w}/afile --caps 1 --trials 1", "is a file"),
     ("make_scenes", "--out-dir {w}/afile", "is a file"),
@@ -109,8 +116,9 @@ def runner(name: str) -> Callable[[list[str]], int]:
     return cli.main if name == "gist-sim" else script(name).main
 
 
-@pytest.mark.parametrize(("command", "argv", "message"), OVER_INPUT,
-                         ids=[f"{c} {a}" for c, a, _ in OVER_INPUT])
+@pytest.mark.parametrize(
+    ("command", "argv", "message"), OVER_INPUT, ids=[f"{c} {a}" for c, a, _ in OVER_INPUT]
+)
 def test_outputs_over_inputs_or_unusable_are_refused_before_work(
     work: Path, capsys: pytest.CaptureFixture[str], command: str, argv: str, message: str
 ) -> None:
