@@ -2,8 +2,8 @@
 
 The package reads like the pipeline:
 glove recording (`glove`) -> gist (`gist`; the executed window of a demonstration: `trial`)
--> policy (`policy`) -> simulation (`scene`, `sim`) -> refiner (`refine`) -> replay (`replay`)
--> video/report (`render`, `plot`).
+-> policy (`policy`) -> simulation (`scene`, `sim`) -> refiner (`refine`) -> certification
+(`certify`; its benchmark `certify_table`) -> replay (`replay`) -> video/report (`render`, `plot`).
 """
 
 from gist_sim.errors import GistSimError

@@ -21,8 +21,9 @@ A refinement is certified by `certify_refinement` (a `refine` result) or `certif
     held = ablation(refined_scene, gist, magnitudes, timing)  # refined_scene: built with the refined grasp
     report.update(certify(controls, held, gist).to_json())  # specificity, ablation, certified, ...
 
-Without the controls (skipped for speed, or a replay whose record has none) `uncertified` gives
-the ablation and the attribution with `certified` None and the reason why.
+Without the controls (skipped for speed, or a replay whose record has none),
+`certify(None, held, gist, rotation_deg=..., missing_controls=why)` still attributes the
+rotation; `certified` is then None (False when another condition fails) and the reasons say why.
 """
 
 from __future__ import annotations

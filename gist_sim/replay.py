@@ -122,7 +122,7 @@ class ReplayResult:
     magnitudes: MagnitudeChoice | None
     trial: Trial
     timing: PolicyTiming
-    wall_s: dict[str, float] = field(default_factory=dict)  # load, extract, refine, simulate, video
+    wall_s: dict[str, float] = field(default_factory=dict)  # load, extract, refine, simulate, ablation, video
     video: Path | None = None
     refine: dict[str, Any] | None = None
     certification: Certification | None = None  # None for a baseline (it executes no gist)

@@ -23,7 +23,7 @@ ORDER = {
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
-PIPELINE = ["glove", "gist", "policy", "sim", "refine", "replay"]
+PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay"]
 
 
 def imported_modules(path: Path) -> set[str]:
