@@ -59,11 +59,12 @@ MIN_MARGIN_DEG = 30.0
 #: thumb: +77.2 of +86.0) or turns the cap further (cap 3's middle finger: +198.5).
 CARRY_FRACTION = 0.5
 #: A digit whose gist has a confidence below this is weak. The robust preset's confidence is
-#: (E_label - E_rival) / E_label of the finger's dominant kinetic segment: below 0.1 the best
-#: rival label had more than 90% of the label's evidence, a near tie the smoothing decided.
-#: It is not a correctness score: on the 40 shipped demonstrations (20 clean, 20 with flicker)
-#: the 820 correctly labelled kinetic segments have median margin 0.00, the 140 wrong ones 0.32,
-#: so no higher threshold can be justified by accuracy; this one only rules out near ties.
+#: (E_label - E_rival) / E_label of the finger's longest kinetic segment in the executed window,
+#: the rival being idle or the opposite direction: below 0.1 the motion had barely more
+#: evidence than no motion or the reverse one. The twist segments of fingers that move in
+#: truth have 0.29 / 0.46 / 0.56 (10 / 50 / 75% quantiles, 184 finger-trials, flicker and
+#: variant sets, seeds 2024 and 7), all of them >= 0.1 (an earlier definition with quadrant
+#: rivals gave 0.00 at the median, so every twisting first finger read weak).
 MIN_CONFIDENCE = 0.1
 #: Why a refinement whose controls were skipped for speed is not certified either way.
 SKIPPED_CONTROLS = "the controls were skipped (--no-controls)"

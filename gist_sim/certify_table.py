@@ -5,7 +5,9 @@ and for each twist variant of `gist_sim.demo` (`VARIANTS` other than the paper's
 still, the tightening turn) a demonstration generated on that cap with a demonstrator seed
 apart from the committed sets' (`DEMO_SEED`), is refined with `refine_cap` and certified with
 `certify_cap` (the mirrored gist refined with the same budget, the idle gist, the ablation).
-The issue's targets: every cap certified, every variant not. `scripts/certify_table.py` prints it.
+The issue's targets: every cap certified, every variant not (`EXPECTED`: except
+`still_middle_ring`, whose first finger still makes its twist). `scripts/certify_table.py`
+prints it.
 """
 
 from __future__ import annotations
@@ -20,8 +22,15 @@ from gist_sim.certify import certify_cap
 from gist_sim.demo import DEMO_SEED, DEMO_SETS, PAPER, VARIANTS, demo_name, generate_trial, save_demo
 from gist_sim.refine import DEFAULT_ROBUST_COPIES, CapRefinement, RefineSettings, refine_cap
 
-#: The variants whose gist is not the paper's twist (each should fail certification).
+#: The variants whose gist is not the paper's twist.
 OTHER_VARIANTS: tuple[str, ...] = tuple(v for v in VARIANTS if v != PAPER)
+#: Whether a gist should be certified: the paper's twist yes; a gist whose first finger (the
+#: digit that alone turns the cap about 86 deg on this hand) is held still or that twists the
+#: other way, no; `still_middle_ring` either way: its first finger still makes its motion 5,
+#: so a success carried by that finger is the demonstrated gist's (None: no target).
+EXPECTED: dict[str, bool | None] = {
+    PAPER: True, "still_first": False, "tighten": False, "thumb_only": False, "still_middle_ring": None,
+}  # fmt: skip
 #: The demonstrator seed of the generated variants: not `DEMO_SEED`, so not the committed trials.
 TABLE_SEED = DEMO_SEED + 1
 
@@ -46,13 +55,13 @@ class TableRow:
                    refined.replay.rotation_deg, report)  # fmt: skip
 
     @property
-    def expected(self) -> bool:
-        """The target: the paper's twist is certified, a variant is not."""
-        return self.variant == PAPER
+    def expected(self) -> bool | None:
+        """The target (`EXPECTED`): certified or not; None: either."""
+        return EXPECTED[self.variant]
 
     @property
     def meets_target(self) -> bool:
-        return self.report["certified"] is self.expected
+        return self.expected is None or self.report["certified"] is self.expected
 
     def to_json(self) -> dict[str, Any]:
         return {"cap": self.cap, "variant": self.variant, "demo": self.demo, "converged": self.converged,
@@ -111,6 +120,6 @@ def table_markdown(rows: Sequence[TableRow]) -> str:
             f"{r.rotation_deg:+.1f} | {s['mirrored_deg']:+.1f} | {s['idle_deg']:+.1f} | "
             f"{s['margin_deg']:.1f} | "
             f"{_digits(why['carrying_digits'])} | {_digits(why['weak_digits'])} | {certified} | "
-            f"{'met' if r.meets_target else 'MISSED'} |"
+            f"{'n/a' if r.expected is None else 'met' if r.meets_target else 'MISSED'} |"
         )
     return "\n".join(lines)

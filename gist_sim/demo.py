@@ -26,7 +26,8 @@ paper's, drawn with the same random streams as the paper twist up to the twist: 
 ring fingers held still through it (`still_middle_ring`: thumb 7, first 5, middle, ring and
 little idle), the first finger held still (`still_first`) and the reversed, tightening turn
 (`tighten`: every twist joint moves the other way, so each motion is mirrored: thumb 1, first
-3, middle 8, ring 7).
+3, middle 8, ring 7). `thumb_only` holds every finger but the thumb still: the transfer's
+control for a gist whose twisting fingers never moved (not in the committed variant set).
 
 **Rest flicker and read noise, calibrated on still stretches of real gloves** (numbers from
 the files in `shared/glove-real`, by the measurements `tests/test_demo.py` repeats where the
@@ -115,6 +116,7 @@ VARIANTS: dict[str, TwistVariant] = {
         TwistVariant("still_middle_ring", still=("middle", "ring")),
         TwistVariant("still_first", still=("first",)),
         TwistVariant("tighten", direction=-1),
+        TwistVariant("thumb_only", still=("first", "middle", "ring", "little")),
     )
 }
 
@@ -991,7 +993,7 @@ DEMO_SETS: dict[str, DemoSet] = {
     "demos": DemoSet(DEMOS_DIR, (1, 2, 3, 4), 5, DEFAULT_SENSOR),
     "demos_flicker": DemoSet(DATA_DIR / "demos_flicker", (1, 2, 3, 4), 5, FLICKER_SENSOR),
     "demos_variants": DemoSet(
-        DATA_DIR / "demos_variants", (3,), 4, FLICKER_SENSOR, tuple(v for v in VARIANTS if v != PAPER)
+        DATA_DIR / "demos_variants", (3,), 4, FLICKER_SENSOR, ("still_middle_ring", "still_first", "tighten")
     ),
 }
 

@@ -5,13 +5,14 @@
     python scripts/certify_table.py --caps 3 --variants tighten --json certify.json
 
 For each cap (default 1-4) the bundled trial the replay executes, and for each twist variant
-(default: still_middle_ring, still_first, tighten) trial 1 generated on that cap with the
-demonstrator seed --seed (default: not the committed sets' seed), is refined (robust preset
-unless --preset, default budget) and certified (gist_sim.certify: the mirrored gist refined
-with the same budget, the idle gist, the ablation). Prints a Markdown table: cap, demo, converged, rotation,
-the mirrored and idle gists' best rotations, the margin, the digits that carry the rotation,
-the weak digits, certified, and whether the issue's target is met (each cap certified, each
-variant not). Exit status 1 when a target is missed. Writes nothing unless given --json (the
+(default: still_middle_ring, still_first, tighten, thumb_only) trial 1 generated on that cap
+with the demonstrator seed --seed (default: not the committed sets' seed), is refined (robust
+preset unless --preset, default budget) and certified (gist_sim.certify: the mirrored gist
+refined with the same budget, the idle gist, the ablation). Prints a Markdown table: cap,
+demo, converged, rotation, the mirrored and idle gists' best rotations, the margin, the digits
+that carry the rotation, the weak digits, certified, and whether the target is met (each cap
+certified; each variant not, except still_middle_ring, whose first finger still twists: n/a).
+Exit status 1 when a target is missed. Writes nothing unless given --json (the
 generated demonstrations live in a temporary folder). About 5 s per demonstration on 2 cores.
 """
 
@@ -52,12 +53,16 @@ def main(argv: list[str] | None = None) -> int:
         check_outputs({"--json": (args.json, ".json")})
         rows = certify_table(args.caps, args.variants, args.seed, preset=args.preset, progress=not args.quiet)
         print(table_markdown(rows))
-        met = sum(r.meets_target for r in rows)
-        print(f"targets met: {met} of {len(rows)} (each cap certified, each variant not)")
+        targeted = [r for r in rows if r.expected is not None]
+        met = sum(r.meets_target for r in targeted)
+        print(
+            f"targets met: {met} of {len(targeted)} (each cap certified; each variant not, but "
+            "still_middle_ring, whose first finger twists, either way)"
+        )
         if args.json is not None:
             write_text(args.json, json.dumps([r.to_json() for r in rows], indent=1) + "\n")
             print(f"wrote {args.json}")
-        return 0 if met == len(rows) else 1
+        return 0 if met == len(targeted) else 1
 
     return run_cli(run)
 

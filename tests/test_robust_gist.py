@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from gist_sim.demo import bundled_demo, load_demo
-from gist_sim.gist import IDLE, extract_finger
+from gist_sim.gist import IDLE, extract, extract_finger
 from gist_sim.gist import robust as rg
 from gist_sim.gist.potts import potts_viterbi
 from gist_sim.gist.tracking import play_operator
-from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording, load
+from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording, load
 
 #: DB-KS glove frame rate and the highest per-channel change rate on its still stretches (1/s).
 RATE_HZ = 62.5
@@ -115,6 +115,39 @@ def test_small_motion_is_found_with_its_sign(sign: float, expected: range) -> No
     assert segment.start <= 150 and segment.end > 160
     assert segment.end - segment.start < 60
     assert 0 < result.confidence <= 1
+
+
+def test_confidence_is_the_margin_over_idle_and_the_opposite_direction() -> None:
+    """A closing stroke of eight 4-count steps on v2 while v3 toggles: a quadrant neighbour is
+    no rival, so the finger is confident; a second, weaker stroke does not decide it."""
+    values = flickering_finger(600, FLICKER_PER_S, np.random.default_rng(8))
+    values[150:190, 1] += 4.0 * np.repeat(np.arange(1, 9), 5)[:40]
+    values[190:, 1] += 32.0
+    values[400:, 1] -= 4.0  # one more step and back would be jitter: two steps open
+    values[405:, 1] -= 4.0
+    result = rg.robust_finger_labels(values)
+    longest = max((s for s in result.segments if s.motion != IDLE), key=lambda s: s.end - s.start)
+    assert longest.motion in CLOSING and longest.start <= 150 and longest.end >= 185
+    assert result.confidence == longest.margin and result.confidence > 0.5
+
+
+def test_a_cut_gist_takes_the_confidence_of_its_window() -> None:
+    """Cut to the opening only, a gist's confidence is the opening's margin, not the closing's."""
+    values = flickering_finger(600, FLICKER_PER_S, np.random.default_rng(9))
+    values[100:140, 1] += 4.0 * np.repeat(np.arange(1, 9), 5)[:40]
+    values[140:, 1] += 32.0
+    values[400:420, 1] -= 4.0 * np.repeat(np.arange(1, 5), 5)[:20]
+    values[420:, 1] -= 16.0
+    raw = np.full((600, 22), 100.0)
+    for slot, channel in enumerate(CYBERGLOVE_MAP["first"]):
+        raw[:, channel.index] = channel.sign * values[:, slot]
+    recording = GloveRecording(raw, RATE_HZ, CYBERGLOVE_CHANNELS, "raw", source="test")
+    finger = extract(recording, "robust").fingers["first"]
+    opening = [s for s in finger.segments if s.motion in OPENING]
+    margins = dict(zip(finger.segments, finger.margins, strict=True))
+    assert len(opening) == 1 and finger.confidence != margins[opening[0]]
+    window = finger.cut(opening[0].start - 10, opening[0].end + 10)
+    assert window.confidence == margins[opening[0]]
 
 
 def test_viterbi_equals_brute_force_map() -> None:
@@ -230,31 +263,33 @@ def pinned_recording(n: int, seed: int, continuous: bool) -> GloveRecording:
 #: sha256 of labels and segments (motion, start, end, axes), the fingers' confidences, the sum
 #: of the segments' margins >= -1 with the count of those below (a margin over a near-zero
 #: evidence is ill-conditioned), and each finger's mean noise floor. The parameters are that
-#: commit's defaults (the still band on every channel, 16-frame windows, quantile 0.25).
+#: commit's defaults (the still band on every channel, 16-frame windows, quantile 0.25). The
+#: confidences and margins were re-pinned when the margin's rivals became idle and the opposite
+#: direction only and the confidence that of the longest kinetic segment (labels unchanged).
 PINNED_FLOOR = {"floor_window": 16, "band_quantile": 0.25, "continuous_share": 0.0}
 PINNED = {
     "counts": (
         False,
         rg.RobustParams(**PINNED_FLOOR),
         "ff15640a3bf7b931f2af9b6c2a2a822c8d60deaf55fd5ec2a71e284c64d2d7ab",
-        [-0.018768, -0.04283, -0.231574, 0.309005, 0.304062],
-        (248.660604, 86),
+        [0.427579, 0.511392, 0.455782, 0.639565, 0.589684],
+        (1406.082106, 21),
         [0.6] * 5,
     ),
     "continuous": (
         True,
         rg.RobustParams(**PINNED_FLOOR),
         "395788ece42a8c8edd0cc5150e656869575cae7998340666a02eea400b7d025c",
-        [0.493709, 0.006567, 0.239766, 0.141016, 0.363539],
-        (597.247969, 147),
+        [0.49063, 0.608189, 0.616086, 0.33389, 0.634163],
+        (1512.8156, 46),
         [0.005152043, 0.005136558, 0.005132582, 0.005201937, 0.005180662],
     ),
     "explicit-floor": (
         False,
         rg.RobustParams(noise_floor=1.0, sigma=3.0, **PINNED_FLOOR),
         "f43368c3ec1bff79856625800cc17a396cc8aba0fb389bcbf21425acb1fb3882",
-        [0.146458, -0.057988, 0.294113, 0.078284, 0.255817],
-        (469.229911, 94),
+        [0.532614, 0.889078, 0.628727, 0.522294, 0.598883],
+        (2379.293306, 14),
         [1.0] * 5,
     ),
 }

@@ -48,9 +48,15 @@ convention and evidence (Eq. 1-2) and replaces the rest:
    different frames seldom puts an abduction step on such a node, and the paper's quadrant
    then falls to the tie rule even where the axis clearly moved.) Equal neighbours merge.
 6. **Confidence**: a segment's margin is (E_label - E_rival) / E_label, E the evidence summed
-   over the segment and the rival the best label that differs in idle, direction or a
-   determined quadrant sign; a finger's confidence is the margin of its dominant kinetic
-   segment (the one with the most evidence), NaN if it never moves.
+   over the segment and the rival the best label that differs in idle or direction (open /
+   close); a finger's confidence is the margin of its longest kinetic segment
+   (`finger_confidence`; of the part kept when a gist is cut to a window, e.g. the twist),
+   NaN if it never moves. The quadrant is left out of the rivals: its doubt is what
+   `axes_determined` reports, and with it in, correct twist segments had a median margin of
+   0 (a quadrant neighbour as strong as the label), wrong ones 0.32. Without it, the twist
+   segments of fingers that move in truth have margins of 0.29 / 0.46 / 0.56 (10 / 50 / 75%
+   quantiles, 184 finger-trials of the flicker and variant sets, seeds 2024 and 7); of 62
+   still finger-trials, 60 have no kinetic segment in the twist (confidence NaN).
 
 Calibration on the real recordings (`scripts/robust_figures.py` prints every number): DB-KS
 CyberGlove values (rad) lie on per-sensor lattices of q = 0.014-0.018 rad (thumb abduction
@@ -78,6 +84,7 @@ strokes of the demonstrator's slow glove, lower ones let still-finger steps thro
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -307,12 +314,18 @@ def _canonical(motion: int, determined: tuple[bool, bool], signs: tuple[int, int
     return motion
 
 
-def _rivals(motion: int, determined: tuple[bool, bool]) -> np.ndarray:
-    """Mask (9,) of the labels that differ from `motion` in idle, direction or a determined sign."""
+def _rivals(motion: int) -> np.ndarray:
+    """Mask (9,) of the labels that differ from `motion` in idle or direction (open / close)."""
     if motion == IDLE:
         return np.arange(N_LABELS) != IDLE - 1
-    own = _canonical(motion, determined)
-    return np.array([j == IDLE or _canonical(j, determined) != own for j in range(1, N_LABELS + 1)])
+    closing = motion > 4
+    return np.array([j == IDLE or (4 < j < IDLE) != closing for j in range(1, N_LABELS + 1)])
+
+
+def finger_confidence(motions: Sequence[int], lengths: Sequence[int], margins: Sequence[float]) -> float:
+    """The margin of the longest kinetic segment (the first of equals), NaN if every one is idle."""
+    kinetic = [(length, -k) for k, (m, length) in enumerate(zip(motions, lengths, strict=True)) if m != IDLE]
+    return float(margins[-max(kinetic)[1]]) if kinetic else float("nan")
 
 
 _FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
@@ -323,8 +336,8 @@ _SEGMENT_MOTION = np.array(
     [[[0] * 4] * 4]
     + [[[_canonical(m, f, g) if m != IDLE else IDLE for g in _SIGNS] for f in _FLAGS] for m in range(1, 10)]
 )
-#: [motion, flags] -> the mask of its rivals (row 0 unused).
-_RIVALS = np.array([[[False] * N_LABELS] * 4] + [[_rivals(m, f) for f in _FLAGS] for m in range(1, 10)])
+#: [motion] -> the mask of its rivals (row 0 unused).
+_RIVALS = np.array([[False] * N_LABELS] + [_rivals(m) for m in range(1, 10)])
 
 
 def _node_segments(labels: np.ndarray, axes: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -364,11 +377,11 @@ def finger_result(
         np.add.reduceat(row, starts, dtype=np.float64, out=total)
     columns = np.arange(motions.size)
     own = totals[motions - 1, columns]
-    rival = np.where(_RIVALS[motions, flags].T, totals, -np.inf).max(axis=0)
+    rival = np.where(_RIVALS[motions].T, totals, -np.inf).max(axis=0)
     margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
-    kinetic = np.flatnonzero(motions != IDLE)
-    confidence = float(margins[kinetic[np.argmax(own[kinetic])]]) if kinetic.size else float("nan")
     frame_starts, frame_ends = np.where(starts == 0, 0, starts + 1).tolist(), (ends + 1).tolist()
+    lengths = [e - s for s, e in zip(frame_starts, frame_ends, strict=True)]
+    confidence = finger_confidence(motions.tolist(), lengths, margins.tolist())
     determined = map(_FLAGS.__getitem__, flags.tolist())
     rows = zip(motions.tolist(), frame_starts, frame_ends, determined, margins.tolist(), strict=True)
     segments = tuple(map(RobustSegment._make, rows))

@@ -24,6 +24,7 @@ from gist_sim import validate
 from gist_sim.files import write_atomically
 from gist_sim.gist.paper import IDLE
 from gist_sim.gist.params import PRESETS, Params, check_preset
+from gist_sim.gist.robust import finger_confidence
 from gist_sim.glove import FINGERS, MAX_FRAMES, RATE_RANGE_HZ
 from gist_sim.validate import InputError
 
@@ -99,13 +100,22 @@ class FingerGist:
         return tuple(s.motion for s in self.segments)
 
     def cut(self, start: int, end: int) -> FingerGist:
-        """Frames [start, end); the segments it overlaps keep their extras (those of the whole segment)."""
+        """Frames [start, end); the segments it overlaps keep their extras (those of the whole
+        segment), and a confidence becomes that of the kept part (`robust.finger_confidence`
+        over the kept segments' frames inside the window)."""
         keep = [k for k, s in enumerate(self.segments) if s.end > start and s.start < end]
         per_segment = {
             name: None if values is None else tuple(values[k] for k in keep)
             for name, values in (("axes_determined", self.axes_determined), ("margins", self.margins))
         }
-        return dataclasses.replace(self, labels=self.labels[start:end].copy(), **per_segment)
+        confidence = self.confidence
+        if confidence is not None and self.margins is not None:
+            kept = [self.segments[k] for k in keep]
+            lengths = [min(s.end, end) - max(s.start, start) for s in kept]
+            confidence = finger_confidence([s.motion for s in kept], lengths, per_segment["margins"])
+        return dataclasses.replace(
+            self, labels=self.labels[start:end].copy(), confidence=confidence, **per_segment
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The finger's JSON object: segments, and the extras that are set (NaN confidence as null)."""
