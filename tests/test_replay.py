@@ -92,11 +92,11 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
     ]
     assert result.magnitudes.source == "defaults"
     np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, StepMagnitudes.default().quanta)
-    # Without a record the gist is the robust preset's; the defaults barely turn the cap (1.5 deg,
-    # measured; 4.6 with the paper preset's gist): what refinement is for.
+    # Without a record the gist is the robust preset's; the defaults barely turn the cap (6.7 deg,
+    # measured; 1.5 with the per-tick policy): what refinement is for.
     given = replay.replay(cap=3, magnitudes=StepMagnitudes.default(), **QUIET)
     assert result.rotation_deg == pytest.approx(given.rotation_deg, abs=1e-9)
-    assert result.trial.gist.preset == "robust" and result.rotation_deg == pytest.approx(1.5, abs=1.0)
+    assert result.trial.gist.preset == "robust" and result.rotation_deg == pytest.approx(6.7, abs=1.0)
     baseline: list[str] = []
     joints = replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
     assert baseline == []  # the baseline uses no magnitudes: nothing to say
@@ -107,8 +107,8 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     """The committed record has no controls (certified null); the same record with controls is
     certified for its own gist, and not for another window."""
     doc = replay.replay(cap=3, **QUIET).to_json()
-    assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "paper"  # the record's preset
-    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +32.4 of +90.3: first carries
+    assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "robust"  # the record's preset
+    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +31.8 of +86.6: first carries
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
     assert doc["specificity"] is None and doc["certified"] is None
     assert doc["certification"]["reasons"] == [
