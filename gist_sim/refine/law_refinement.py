@@ -1,15 +1,16 @@
-"""Refine the size law once, jointly over the cap sizes: every candidate runs on all of them.
+"""Refine the size law once, jointly: every candidate on all four table caps, hits also on check sizes.
 
-A candidate is a law (`size_law.SizeLaw`: each tuned group's travel at 55 mm and the exponent
-of the diameter); it runs the law's gist on every size of `TRAINING_MM` at the travels the law
-gives there, in one batch of rollouts. The sizes are the four table caps, where the law must
-meet the target (90 +- 5 deg, held), and sizes between and beyond them, where it must stay
-within the refiner's robust window (90 +- 10): they keep the law from fitting four points with
-a grasp that fails a few millimetres away. The score is the mean of the per-size scores
-(`objective.score`: the error from 90 deg, plus the lost-grip and thumb-off penalties). The
-search: the proportional start (r * theta, `SizeLaw.proportional`) at a few gains, then CMA-ES
-(`cma`, seeded) over the travels and the exponent from the best, until a candidate meets the
-target or the rollout budget (every size counted) is spent.
+A candidate is a law (`size_law.SizeLaw`: each tuned group's travel at 55 mm and each digit's
+exponent of the diameter); it runs the law's gist on the four table caps at the travels the law
+gives there, in one batch of rollouts, where it must meet the target (90 +- 5 deg, held); a law
+that does also runs on the check sizes of `TRAINING_MM` between and just beyond them, where it
+must stay within the refiner's robust window (90 +- 10): they keep the law from fitting four
+points with a grasp that fails a few millimetres away (as verification copies do for one cap).
+The score is the mean of the per-size scores (`objective.score`: the error from 90 deg, plus the
+lost-grip and thumb-off penalties). The search: the proportional start (r * theta: every
+exponent 1) at a few gains, then CMA-ES (`cma`, seeded) over the travels and the exponents from
+the best, until a candidate meets the target or the rollout budget (every size counted) is
+spent.
 """
 
 from __future__ import annotations
