@@ -18,8 +18,10 @@ from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
 
-#: The start's gain sweep when the start is already a refined policy (a size law or a record).
-WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 0.9, 1.1, 1.2)
+#: The start's gain sweep when the start is already a refined policy (a size law or a record):
+#: chosen on the law's check sizes 27.5, 35, 47.5 and 75 mm, where it reached 90 +- 5 in 2, 4, 1
+#: and 18 rollouts (with 1, 0.9, 1.1, 1.2: 3, none, 1, 18 of 20).
+WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 1.05, 1.1, 0.95)
 
 #: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
 TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")

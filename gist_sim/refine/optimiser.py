@@ -107,6 +107,8 @@ def optimise(
     batch with the new evaluations and the rollouts spent so far.
     """
     copies = int(getattr(evaluate, "copies", 0))
+    # The lattice reaches at least the start (a size law's travels may exceed the default top).
+    settings = dataclasses.replace(settings, max_quanta=max(settings.max_quanta, int(start.quanta.max())))
     if 1 + copies > settings.budget:
         raise GistSimError(
             f"one candidate costs {1 + copies} rollouts: raise the budget above {settings.budget}"
