@@ -7,8 +7,9 @@
 
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
 was refined on, or --demo), executes its twist phase (or --frames) from the scene's
-pre-grasp with the committed refined step magnitudes (data/refined/capN.json, or
---magnitudes, or --refine), and prints the rotation and timing, the ablation (the rotation
+pre-grasp with the committed refined step magnitudes (data/refined/capN.json; at
+--cap-diameter the size law data/refined/size_law.json on the gist it was refined for; or
+--magnitudes, or --refine, which starts from the law at --cap-diameter), and prints the rotation and timing, the ablation (the rotation
 with each digit held) and whether the replay is certified against its refinement's controls
 (those of --refine, or those the refined record carries; see gist_sim.replay). All logic
 lives in gist_sim.replay.
@@ -57,7 +58,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. the Menagerie hand)")
     p.add_argument(
-        "--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the demo stays cap N's)"
+        "--cap-diameter",
+        type=float,
+        metavar="MM",
+        help="any cap size, 25-80 mm: the size law's travels there (data/refined/size_law.json) on its gist",
     )
     p.add_argument("--video", metavar="OUT.mp4", help="write a video with the gist timeline under the frames")
     p.add_argument("--json", metavar="OUT.json", help="write the result as JSON")
