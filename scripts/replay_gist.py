@@ -9,10 +9,10 @@ Extracts the gist of the bundled demonstration of cap N (the trial data/refined/
 was refined on, or --demo), executes its twist phase (or --frames) from the scene's
 pre-grasp with the committed refined step magnitudes (data/refined/capN.json; at
 --cap-diameter the size law data/refined/size_law.json on the gist it was refined for; or
---magnitudes, or --refine, which starts from the law at --cap-diameter), and prints the rotation and timing, the ablation (the rotation
-with each digit held) and whether the replay is certified against its refinement's controls
-(those of --refine, or those the refined record carries; see gist_sim.replay). All logic
-lives in gist_sim.replay.
+--magnitudes, or --refine, which starts from the law at --cap-diameter), and prints the
+rotation and timing, the ablation (the rotation with each digit held) and whether the replay
+is certified against its refinement's controls (those of --refine, or those the refined record
+carries; see gist_sim.replay). All logic lives in gist_sim.replay.
 """
 
 from __future__ import annotations

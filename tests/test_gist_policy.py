@@ -56,12 +56,12 @@ def test_a_demonstration_of_another_gist_gets_a_notice() -> None:
 
 
 def test_the_size_law_replays_an_untabled_diameter_within_the_window() -> None:
-    """42 mm is neither a table cap nor a size the law was refined on."""
+    """58 mm is neither a table cap nor a size the law was refined on (measured +88.6 deg)."""
     law = load_law()
-    assert 42.0 not in json.loads(LAW_PATH.read_text())["rotations_deg"]
-    result = replay.replay(cap=3, cap_diameter=42.0, **QUIET)
-    assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law.json at 42 mm")
-    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, law.magnitudes(42.0).quanta)
+    assert 58.0 not in json.loads(LAW_PATH.read_text())["rotations_deg"]
+    result = replay.replay(cap=3, cap_diameter=58.0, **QUIET)
+    assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law.json at 58 mm")
+    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, law.magnitudes(58.0).quanta)
     assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
     assert len(result.rotation.holding) >= 2
 

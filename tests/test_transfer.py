@@ -235,7 +235,7 @@ def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> Non
 
 def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
     """--cap-diameter 62 runs the size law's gist with the law's travels at 62 mm, a size it was
-    not refined on: 98.4 deg (measured), the same as the library call."""
+    not refined on: 93.6 deg (measured), the same as the library call."""
     out = tmp_path / "r.json"
     done = _script("--cap", "3", "--cap-diameter", "62", "--json", str(out), "--quiet")
     assert done.returncode == 0, done.stderr
@@ -243,7 +243,7 @@ def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
     doc = json.loads(out.read_text())
     assert doc["cap"] == 3 and doc["cap_diameter_mm"] == 62.0
     assert doc["rotation_deg"] == pytest.approx(replay.replay(cap=3, cap_diameter=62.0, **QUIET).rotation_deg)
-    assert doc["rotation_deg"] == pytest.approx(98.4, abs=5.0)
+    assert doc["rotation_deg"] == pytest.approx(93.6, abs=5.0)
     assert doc["magnitudes_source"] == "data/refined/size_law.json at 62 mm"
 
 

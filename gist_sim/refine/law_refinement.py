@@ -38,14 +38,17 @@ TABLE_MM: tuple[float, ...] = tuple(c.diameter_mm for c in CAPS.values())
 TRAINING_MM: tuple[float, ...] = (27.5, 30.0, 35.0, 40.0, 47.5, 55.0, 62.5, 70.0, 75.0)
 #: Gains of the proportional start tried first.
 START_GAINS: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
-#: Law candidates per CMA-ES batch.
+#: Law candidates per CMA-ES batch, and CMA-ES's initial step as a fraction of the mean start
+#: (seed 0: 2361 rollouts to the target; at 0.5, 4813; with batches of 6 or 12 at 0.5, not
+#: within 6000).
 LAW_BATCH = 8
+LAW_SIGMA_FRACTION = 0.3
 #: The exponent in CMA-ES's coordinates: this many lattice quanta per unit, so that a step of
 #: the search moves it about as far as it moves a travel.
 EXPONENT_QUANTA = 50.0
 #: Rollouts of the joint refinement by default (all sizes counted): the committed law met the
-#: target after 4813 (about 100 s on this 2-core machine, shared).
-LAW_BUDGET = 6000
+#: target after 2361 (about 50 s on this 2-core machine).
+LAW_BUDGET = 3000
 
 
 @dataclass
@@ -190,7 +193,7 @@ def refine_law(
         run([np.where(travels, x0 * g, x0) for g in START_GAINS], "start")
         mean = x_of(min(history, key=lambda c: c.score).law)
         es = cma.CMAEvolutionStrategy(
-            mean, settings.sigma_fraction * max(1.0, float(np.mean(mean))),
+            mean, LAW_SIGMA_FRACTION * max(1.0, float(np.mean(mean))),
             {"popsize": LAW_BATCH, "seed": settings.seed + 1, "verbose": -9,
              "bounds": [0, max(settings.max_quanta, EXPONENT_QUANTA * EXPONENT_RANGE[1])]},
         )  # fmt: skip
