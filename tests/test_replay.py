@@ -104,19 +104,23 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
 
 
 def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
-    """The committed record has no controls (certified null); the same record with controls is
-    certified for its own gist, and not for another window."""
+    """The committed record carries its controls: its own gist replays certified; the same record
+    without them is not certified either way, and another window is not certified."""
     doc = replay.replay(cap=3, **QUIET).to_json()
     assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "robust"  # the record's preset
     assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +31.8 of +86.6: first carries
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
-    assert doc["specificity"] is None and doc["certified"] is None
-    assert doc["certification"]["reasons"] == [
-        "data/refined/cap3.json carries no controls: run --refine or re-refine (scripts/refine_gist.py)"
-    ]
+    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 53.6
     record = json.loads(replay.refined_path(3).read_text())
-    record["specificity"] = {"mirrored_deg": 32.5, "mirrored_held_deg": None, "idle_deg": 0.2}
+    del record["specificity"]
     path = tmp_path / "cap3.json"
+    path.write_text(json.dumps(record))
+    bare = replay.replay(cap=3, magnitudes=path, **QUIET).to_json()
+    assert bare["specificity"] is None and bare["certified"] is None
+    assert bare["certification"]["reasons"] == [
+        f"{path} carries no controls: run --refine or re-refine (scripts/refine_gist.py)"
+    ]
+    record["specificity"] = {"mirrored_deg": 32.5, "mirrored_held_deg": None, "idle_deg": 0.2}
     path.write_text(json.dumps(record))
     result = replay.replay(cap=3, magnitudes=path, **QUIET)
     own = result.to_json()
