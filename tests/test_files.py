@@ -111,8 +111,9 @@ def test_write_atomically_names_its_temporary_and_removes_it_on_failure(tmp_path
 
 def _dead_pid() -> int:
     """The pid of a process that has exited."""
-    done = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    )
     return int(done.stdout)
 
 
