@@ -1,0 +1,274 @@
+"""The whole evaluation: `evaluate` runs it, `Evaluation` holds it (targets, JSON, markdown), and
+`save_json` writes it."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim import demo
+from gist_sim.demo import TWIST_GIST, kinetic_motions
+from gist_sim.evaluate.fidelity import CEILING, consensus_summary
+from gist_sim.evaluate.methods import BASELINES, ROBUST, SIGMAS, Method, default_methods, gmrf
+from gist_sim.evaluate.metrics import BOUNDARY_MARGIN
+from gist_sim.evaluate.real_data import calibration_comparison, real_data_agreement
+from gist_sim.evaluate.scores import MethodScores
+from gist_sim.evaluate.scoring import SetResult, evaluate_set, load_demos
+from gist_sim.evaluate.sweeps import (
+    NOISE_LEVELS,
+    SIGMA_SWEEP,
+    TREMOR_LEVELS,
+    WANDER_LEVELS,
+    disturbance_ablation,
+    flicker_evaluation,
+    sensor_sweep,
+    sigma_sweep,
+)
+from gist_sim.files import write_text
+
+
+@dataclass
+class Evaluation:
+    """Everything `gist-sim evaluate` reports; `to_json()` is what `--json` writes."""
+
+    directory: str
+    n_trials: int
+    methods: dict[str, MethodScores]
+    consensus: dict
+    calibration: dict | None = None
+    real_data: dict | None = None
+    sweeps: dict = field(default_factory=dict)
+    ablation: dict | None = None
+    twist: dict = field(default_factory=dict)
+    flicker: dict[str, SetResult] = field(default_factory=dict)
+
+    def targets(self) -> dict:
+        """The issue's targets at the default sensor model, each with the measured value (the
+        paper preset's only when its GMRF sigma-5 row was scored)."""
+        if gmrf(5.0).name not in self.methods:
+            return self.robust_targets()
+        main = self.methods[gmrf(5.0).name].overall().summary()
+        baselines = {
+            name: s.overall().summary()["edit"]
+            for name, s in self.methods.items()
+            if name in {b.name for b in BASELINES}
+        }
+        return {
+            "gmrf5_accuracy_ge_90": {"value": main["accuracy"], "met": main["accuracy"] >= 90.0},
+            "gmrf5_edit_ge_85": {"value": main["edit"], "met": main["edit"] >= 85.0},
+            "gmrf5_beats_every_baseline_on_edit": {
+                "value": main["edit"],
+                "baselines": baselines,
+                "met": all(main["edit"] > v for v in baselines.values()),
+            },
+            "same_consensus_for_sigma_5_10_20": {"met": bool(self.consensus["same_across_sigmas"])},
+            "consensus_recovers_paper_gist_every_cap": {
+                "met": all(all(v["recovers_paper_gist"].values()) for v in self.consensus["sigmas"].values())
+            },
+            **self.robust_targets(),
+        }
+
+    def robust_targets(self) -> dict:
+        """The gist-fidelity targets of the robust labeller on the trials re-sensed with the
+        calibrated flicker (`demo.FLICKER_PER_S`), each with the `visible_truth` ceiling's value
+        where it has one; none unless that level was evaluated."""
+        flickery = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
+        if flickery is None or ROBUST not in flickery.methods:
+            return {}
+        ceiling = flickery.methods[CEILING].overall().summary() if CEILING in flickery.methods else {}
+        r = flickery.methods[ROBUST].overall().summary()
+        twist = flickery.twist[ROBUST]
+        rows = {  # name: (summary key or None, value, met)
+            "accuracy_ge_90": ("accuracy", r["accuracy"], r["accuracy"] >= 90.0),
+            "edit_ge_85": ("edit", r["edit"], r["edit"] >= 85.0),
+            "f1@25_ge_90": ("f1@25", r["f1@25"], r["f1@25"] >= 90.0),
+            "rest_pause_idle_ge_95": ("rest_pause_idle", r["rest_pause_idle"], r["rest_pause_idle"] >= 95.0),
+            "still_finger_idle_ge_99_every_trial": (
+                "still_finger_idle_min",
+                r["still_finger_idle_min"],
+                r["still_finger_idle_min"] >= 99.0,
+            ),
+            "twist_consensus_right_pct": (
+                None,
+                100.0 * twist["right"] / twist["of"],
+                twist["right"] == twist["of"],
+            ),
+            "segments_le_1.5x_truth": (
+                "segments_per_truth_segment",
+                r["segments_per_truth_segment"],
+                r["segments_per_truth_segment"] <= 1.5,
+            ),
+        }
+        out = {}
+        for name, (key, value, met) in rows.items():
+            out[f"robust_flicker_{name}"] = {"value": value, "met": bool(met)}
+            if key in ceiling:
+                out[f"robust_flicker_{name}"]["ceiling"] = ceiling[key]
+        return out
+
+    def to_json(self) -> dict:
+        return {
+            "directory": self.directory,
+            "n_trials": self.n_trials,
+            "boundary_margin_frames": BOUNDARY_MARGIN,
+            "methods": {name: s.to_json() for name, s in self.methods.items()},
+            "targets": self.targets(),
+            "consensus": self.consensus,
+            "calibration": self.calibration,
+            "real_data": self.real_data,
+            "sweeps": self.sweeps,
+            "ablation": self.ablation,
+            "twist_consensus": self.twist,
+            "flicker": {level: r.to_json() for level, r in self.flicker.items()},
+        }
+
+    def markdown(self) -> str:
+        """The results table (overall, then per finger for GMRF sigma 5, or the robust preset
+        when the paper's was not scored) and the targets."""
+        keys = ["accuracy", "edit", "f1@10", "f1@25", "f1@50", "boundary_precision", "boundary_recall"]
+        head = "| method | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |"
+        lines = [head, "|" + "---|" * 9]
+        for name, s in self.methods.items():
+            summary = s.overall().summary()
+            cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
+            lines.append(f"| {name} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        main = gmrf(5.0).name if gmrf(5.0).name in self.methods else ROBUST
+        lines += [
+            "",
+            f"| finger ({main}) | acc % | edit | F1@10 | F1@25 | F1@50 | bnd P | bnd R | segs/true |",
+        ]
+        lines.append("|" + "---|" * 9)
+        for f, s in self.methods[main].fingers.items():
+            summary = s.summary()
+            cells = " | ".join(f"{summary[k]:.1f}" for k in keys)
+            lines.append(f"| {f} | {cells} | {summary['segments_per_truth_segment']:.2f} |")
+        lines += ["", *fidelity_table(self.methods, self.twist)]
+        for level, r in self.flicker.items():
+            lines += ["", f"Re-sensed with rest flicker {level}/s ({r.n_trials} trials):", ""]
+            lines += fidelity_table(r.methods, r.twist)
+        lines += ["", f"| target | measured | {CEILING} | met |", "|---|---|---|---|"]
+        for name, t in self.targets().items():
+            value = f"{t['value']:.1f}" if "value" in t else ""
+            ceiling = f"{t['ceiling']:.1f}" if "ceiling" in t else ""
+            lines.append(f"| {name} | {value} | {ceiling} | {'yes' if t['met'] else 'NO'} |")
+        lines += ["", "| twist consensus (kinetic motions) | " + " | ".join(TWIST_GIST) + " |"]
+        lines.append("|" + "---|" * (len(TWIST_GIST) + 1))
+        lines.append("| paper | " + " | ".join(str(m) for m in TWIST_GIST.values()) + " |")
+        for sigma, entry in self.consensus["sigmas"].items():
+            for cap, sequences in entry["caps"].items():
+                cells = [" ".join(map(str, kinetic_motions(sequences[f]))) or "idle" for f in TWIST_GIST]
+                group = f"cap {cap}" if cap.isdigit() else cap
+                lines.append(f"| sigma={sigma} {group} | " + " | ".join(cells) + " |")
+        if self.calibration is not None:
+            lines += ["", "| sensor statistics | non-zero differences | steps 1-3 | 4 | 5 | >= 6 |"]
+            lines.append("|---|---|---|---|---|---|")
+            rows = dict(self.calibration.get("real") or {})
+            rows.update({k: v for k, v in self.calibration.items() if k.startswith("synthetic")})
+            for name, row in rows.items():
+                f = row["step_fractions_1_to_9plus"]
+                cells = [sum(f[:3]), f[3], f[4], sum(f[5:])]
+                lines.append(
+                    f"| {name} | {100 * row['nonzero_fraction']:.1f}% | "
+                    + " | ".join(f"{100 * c:.0f}%" for c in cells)
+                    + " |"
+                )
+        if self.real_data:
+            lines += [
+                "",
+                "| real recording, phase (expected) | agreement first / middle / ring |",
+                "|---|---|",
+            ]
+            for phase in self.real_data.get("dbks_annotated", {}).get("phases", []):
+                if phase["expected"] is None:
+                    continue
+                values = " / ".join(f"{100 * v:.0f}%" for v in phase["first/middle/ring"].values())
+                lines.append(f"| DB-KS {phase['phase']} {phase['frames']} ({phase['expected']}) | {values} |")
+            manus = self.real_data.get("manus_fist_opening")
+            if manus:
+                for kind in ("close", "open", "idle"):
+                    values = " / ".join(
+                        f"{100 * manus['agreement'][f][kind]:.0f}%" for f in ("first", "middle", "ring")
+                    )
+                    lines.append(
+                        f"| Manus fist opening, {kind} ({manus['frames'][kind]} frames) | {values} |"
+                    )
+        return "\n".join(lines) + "\n"
+
+
+def fidelity_table(methods: dict[str, MethodScores], twist: dict[str, dict]) -> list[str]:
+    """Markdown rows: the scores the gist-fidelity targets name, per method."""
+    lines = [
+        "| method | acc % | edit | F1@25 | rest/pause idle % | still finger idle % (min) | "
+        "twist consensus right | segs per finger-trial (truth) | confidence |",
+        "|" + "---|" * 9,
+    ]
+    for name, scores in methods.items():
+        m = scores.overall().summary()
+        still = (
+            "n/a"
+            if m["still_finger_trials"] == 0
+            else f"{m['still_finger_idle']:.1f} ({m['still_finger_idle_min']:.1f})"
+        )
+        right = f"{twist[name]['right']}/{twist[name]['of']}" if name in twist else ""
+        confidence = "" if np.isnan(m["confidence"]) else f"{m['confidence']:.2f}"
+        scores = " | ".join(f"{m[k]:.1f}" for k in ("accuracy", "edit", "f1@25", "rest_pause_idle"))
+        segments = f"{m['segments_per_finger_trial']:.1f} ({m['true_segments_per_finger_trial']:.1f})"
+        lines.append(f"| {name} | {scores} | {still} | {right} | {segments} | {confidence} |")
+    return lines
+
+
+def evaluate(
+    directory: str | Path,
+    sigmas: Sequence[float] = SIGMAS,
+    shared: Path | None = None,
+    sweeps: bool = False,
+    progress: bool = False,
+    *,
+    preset: str | None = None,
+    methods: Sequence[Method] | None = None,
+    flicker_levels: Sequence[float] = (),
+) -> Evaluation:
+    """Score the methods on the demonstrations in `directory`; optionally sweep the sensor model.
+
+    `shared` (the ../shared folder, or None) adds the calibration comparison and the real data;
+    `methods` defaults to `default_methods(sigmas, preset)` (GMRF for the paper preset, the robust
+    preset, the baselines; `preset` keeps one of the two); each of `flicker_levels` re-senses the
+    trials with that rest flicker (`flicker_evaluation`).
+    """
+    demonstrations = load_demos(directory)
+    methods = default_methods(sigmas, preset) if methods is None else tuple(methods)
+    own = evaluate_set(demonstrations, methods)
+    result = Evaluation(
+        directory=str(directory),
+        n_trials=len(demonstrations),
+        methods=own.methods,
+        consensus=consensus_summary(demonstrations, sigmas),
+        calibration=calibration_comparison(shared, demonstrations),
+        real_data=real_data_agreement(shared),
+        twist=own.twist,
+        flicker=flicker_evaluation(demonstrations, flicker_levels, methods) if flicker_levels else {},
+    )
+    if sweeps:
+        result.sweeps = {
+            "noise_counts": sensor_sweep(demonstrations, "noise_counts", NOISE_LEVELS, methods, progress),
+            "tremor_deg": sensor_sweep(demonstrations, "tremor_deg", TREMOR_LEVELS, methods, progress),
+            "wander_counts": sensor_sweep(demonstrations, "wander_counts", WANDER_LEVELS, methods, progress),
+            "sigma": sigma_sweep(demonstrations, SIGMA_SWEEP),
+        }
+        result.ablation = disturbance_ablation(demonstrations, methods)
+    return result
+
+
+def save_json(evaluation: Evaluation, path: str | Path) -> Path:
+    """Write the evaluation JSON atomically."""
+    return write_text(path, json.dumps(evaluation.to_json(), indent=1, default=_json_default) + "\n")
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")

@@ -1,0 +1,90 @@
+"""Sets of demonstrations, labelled by the methods and scored against the truth."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gist_sim import demo
+from gist_sim.demo import FINGERS, Demonstration
+from gist_sim.errors import GistSimError
+from gist_sim.evaluate.fidelity import CEILING, twist_fidelity, visible_truth
+from gist_sim.evaluate.methods import Labelling, Method
+from gist_sim.evaluate.scores import MethodScores
+
+
+def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.ndarray]:
+    return method.run(demonstration.recording).labels
+
+
+def label_all(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+) -> dict[str, list[Labelling]]:
+    """Every method's labelling of every demonstration, in order."""
+    return {m.name: [m.run(d.recording) for d in demonstrations] for m in methods}
+
+
+def score_labellings(
+    demonstrations: Sequence[Demonstration], labellings: dict[str, list[Labelling]]
+) -> dict[str, MethodScores]:
+    """Each method's labellings (`label_all`) against the truth."""
+    out = {name: MethodScores() for name in labellings}
+    for name, results in labellings.items():
+        for d, result in zip(demonstrations, results, strict=True):
+            twist = d.truth.phase_range("twist")
+            for f in FINGERS:
+                confidence = None if result.confidence is None else result.confidence[f]
+                out[name].fingers[f].add(result.labels[f], d.truth.labels[f], twist, confidence)
+    return out
+
+
+def score_methods(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+) -> dict[str, MethodScores]:
+    """Every method on every demonstration against the truth."""
+    return score_labellings(demonstrations, label_all(demonstrations, methods))
+
+
+def load_demos(directory: str | Path) -> list[Demonstration]:
+    """Every demonstration (csv + truth) in `directory`; an error says what is missing."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise GistSimError(f"{directory}: no such folder of demonstrations")
+    paths = demo.bundled_demos(directory)
+    if not paths:
+        raise GistSimError(
+            f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
+            "write them with `python scripts/make_demos.py --update-committed`"
+        )
+    return [demo.load_demo(p) for p in paths]
+
+
+@dataclass
+class SetResult:
+    """Every method's scores and twist fidelity (`twist_fidelity`) on one set of demonstrations."""
+
+    n_trials: int
+    methods: dict[str, MethodScores]
+    twist: dict[str, dict]
+
+    def to_json(self) -> dict:
+        return {
+            "n_trials": self.n_trials,
+            "methods": {name: s.to_json() for name, s in self.methods.items()},
+            "twist_consensus": self.twist,
+        }
+
+
+def evaluate_set(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> SetResult:
+    """Label once, then score and check the twist consensus; the `visible_truth` ceiling is
+    scored beside the methods."""
+    labellings = label_all(demonstrations, methods)
+    labellings[CEILING] = [visible_truth(d) for d in demonstrations]
+    return SetResult(
+        len(demonstrations),
+        score_labellings(demonstrations, labellings),
+        twist_fidelity(demonstrations, labellings),
+    )
