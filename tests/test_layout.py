@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import gist_sim.evaluate
 import gist_sim.gist
 import gist_sim.glove
 import gist_sim.refine
@@ -20,6 +21,8 @@ ORDER = {
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
     "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "size_law", "refinement",
                "law_refinement", "robustness_study", "transfer", "history_plot"],
+    "evaluate": ["metrics", "scores", "methods", "fidelity", "scoring", "sweeps", "real_data", "report",
+                 "plots"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
@@ -95,7 +98,7 @@ def test_modules_import_only_lower_modules(package: str) -> None:
         assert not imports & above, f"{package}.{name} imports {sorted(imports & above)}"
 
 
-@pytest.mark.parametrize("package", [gist_sim.glove, gist_sim.gist, gist_sim.refine])
+@pytest.mark.parametrize("package", [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate])
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
     assert not missing
