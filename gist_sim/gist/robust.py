@@ -324,8 +324,10 @@ def _rivals(motion: int) -> np.ndarray:
 
 def finger_confidence(motions: Sequence[int], lengths: Sequence[int], margins: Sequence[float]) -> float:
     """The margin of the longest kinetic segment (the first of equals), NaN if every one is idle."""
-    kinetic = [(length, -k) for k, (m, length) in enumerate(zip(motions, lengths, strict=True)) if m != IDLE]
-    return float(margins[-max(kinetic)[1]]) if kinetic else float("nan")
+    kinetic_lengths = np.where(np.asarray(motions) != IDLE, np.asarray(lengths), -1)
+    if kinetic_lengths.size == 0 or kinetic_lengths.max() < 0:
+        return float("nan")
+    return float(np.asarray(margins)[np.argmax(kinetic_lengths)])
 
 
 _FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
@@ -379,9 +381,9 @@ def finger_result(
     own = totals[motions - 1, columns]
     rival = np.where(_RIVALS[motions].T, totals, -np.inf).max(axis=0)
     margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
-    frame_starts, frame_ends = np.where(starts == 0, 0, starts + 1).tolist(), (ends + 1).tolist()
-    lengths = [e - s for s, e in zip(frame_starts, frame_ends, strict=True)]
-    confidence = finger_confidence(motions.tolist(), lengths, margins.tolist())
+    first_frames = np.where(starts == 0, 0, starts + 1)
+    confidence = finger_confidence(motions, ends + 1 - first_frames, margins)
+    frame_starts, frame_ends = first_frames.tolist(), (ends + 1).tolist()
     determined = map(_FLAGS.__getitem__, flags.tolist())
     rows = zip(motions.tolist(), frame_starts, frame_ends, determined, margins.tolist(), strict=True)
     segments = tuple(map(RobustSegment._make, rows))
