@@ -70,6 +70,7 @@ import numpy as np
 
 from gist_sim import gist, glove, validate
 from gist_sim.errors import GistSimError
+from gist_sim.gist import kinetic_motions  # re-exported: the demonstrator's truth uses it (evaluate too)
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 from gist_sim.paths import DATA_DIR
 
@@ -723,15 +724,6 @@ def segments_of(labels: np.ndarray) -> list[tuple[int, int, int]]:
     starts = np.concatenate([[0], cuts])
     ends = np.concatenate([cuts, [len(labels)]])
     return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
-
-
-def kinetic_motions(sequence: Iterable[int]) -> list[int]:
-    """A motion (or frame label) sequence without idle, equal neighbours merged."""
-    out: list[int] = []
-    for m in sequence:
-        if m != IDLE and (not out or out[-1] != m):
-            out.append(int(m))
-    return out
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from gist_sim import validate
 from gist_sim.errors import GistSimError
-from gist_sim.gist import ActionGist
+from gist_sim.gist import ActionGist, kinetic_motions
 from gist_sim.gist.paper import IDLE
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GRASP_FINGERS
@@ -28,14 +28,7 @@ class GistName:
 
     @classmethod
     def of(cls, gist: ActionGist) -> GistName:
-        named = []
-        for finger in FINGERS:
-            sequence: list[int] = []
-            for motion in gist.fingers[finger].motions:
-                if motion != IDLE and (not sequence or sequence[-1] != motion):
-                    sequence.append(int(motion))
-            named.append(tuple(sequence))
-        return cls(tuple(named))
+        return cls(tuple(tuple(kinetic_motions(gist.fingers[f].motions)) for f in FINGERS))
 
     def matches(self, other: GistName) -> bool:
         """The same motions on every digit that touches the cap."""

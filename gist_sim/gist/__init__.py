@@ -43,6 +43,7 @@ from gist_sim.gist.schema import (
     FingerConsensus,
     FingerGist,
     Segment,
+    kinetic_motions,
     runs,
 )
 
@@ -51,6 +52,6 @@ __all__ = [
     "SCHEMA_VERSION", "TIE_RTOL", "TRUNCATE_SIGMAS", "ActionGist", "ConsensusInfo", "FingerConsensus",
     "FingerGist", "GistParams", "Params", "RobustParams", "Segment", "banded_likelihoods", "consensus",
     "edit_distance", "extract", "extract_finger", "fill_from_nearest", "gaussian", "idle_indicator",
-    "idle_nodes", "kinetic_intensities", "kinetic_labels", "label_finger", "lcs_pairs",
+    "idle_nodes", "kinetic_intensities", "kinetic_motions", "kinetic_labels", "label_finger", "lcs_pairs",
     "node_differences", "preset_params", "reference_finger", "reference_likelihoods", "runs", "simplify",
 ]  # fmt: skip

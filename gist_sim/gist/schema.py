@@ -12,7 +12,7 @@ import dataclasses
 import json
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -49,6 +49,15 @@ def runs(labels: np.ndarray) -> list[Segment]:
     starts = np.concatenate(([0], edges))
     ends = np.concatenate((edges, [labels.size]))
     return [Segment(int(labels[s]), int(s), int(e)) for s, e in zip(starts, ends, strict=True)]
+
+
+def kinetic_motions(sequence: Iterable[int]) -> list[int]:
+    """A motion (or frame label) sequence without idle, equal neighbours merged."""
+    out: list[int] = []
+    for m in sequence:
+        if m != IDLE and (not out or out[-1] != m):
+            out.append(int(m))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
