@@ -528,9 +528,9 @@ def test_real_manus_export_and_its_angles_only_copy_agree(shared: Path) -> None:
     assert full.rate_hz == pytest.approx(60.0, rel=1e-3)
 
 
-def test_readme_map_example_is_the_default_map(tmp_path: Path) -> None:
-    readme = (Path(__file__).parent.parent / "README.md").read_text()
-    example = re.search(r"```json\n(.*?)```", readme, re.S)
+def test_documented_map_example_is_the_default_map(tmp_path: Path) -> None:
+    page = (Path(__file__).parent.parent / "docs" / "glove.md").read_text()
+    example = re.search(r"```json\n(.*?)```", page, re.S)
     assert example is not None
-    path = write(tmp_path / "readme_map.json", example.group(1))
+    path = write(tmp_path / "documented_map.json", example.group(1))
     assert glove.load_channel_map(path) == CYBERGLOVE_MAP
