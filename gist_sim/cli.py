@@ -211,7 +211,7 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", type=Path, metavar="FILE", help="glove recording")
     p.add_argument("--format", choices=FORMATS, help="file format (default: from the content)")
     p.add_argument("--units", choices=UNITS, help="units of a csv, npz or mat (default: guessed)")
-    p.add_argument("--map", type=Path, metavar="JSON", help="per-finger channel map (README)")
+    p.add_argument("--map", type=Path, metavar="JSON", help="per-finger channel map (docs/glove.md)")
     p.add_argument("--rate", type=float, metavar="HZ", help="frame rate of files without time")
     p.add_argument("--preset", choices=tuple(PRESETS), default="paper", help="extractor (default: paper)")
     p.add_argument("--sigma", type=float, help="Gaussian width, frames (default 5)")

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Print the README's table: per cap, the gist policy's rotation beside the joint-replay baseline's.
+"""Print docs/transfer.md's table: per cap, the gist policy's rotation beside the joint-replay baseline's.
 
 python scripts/baseline_table.py
 

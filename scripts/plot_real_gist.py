@@ -1,4 +1,4 @@
-"""Draw the Fig. 5-style gist of a real recording from ../shared (README picture).
+"""Draw the Fig. 5-style gist of a real recording from ../shared (the picture in docs/gist.md).
 
     python scripts/plot_real_gist.py [--recording glove-real/...txt] [--format dbks]
                                      [--sigma 5 10] [-o OUT.png | --update-committed]

@@ -125,7 +125,7 @@ def test_the_ceiling_is_the_truth_cut_to_the_frames_the_glove_changed_in() -> No
 
 
 def test_what_holds_on_the_demos(result: ev.Evaluation):
-    """The issue's targets are not all met (see README); this pins what does hold."""
+    """The issue's targets are not all met (see docs/evaluation.md); this pins what does hold."""
     overall = {name: s.overall().summary() for name, s in result.methods.items()}
     gmrf5, signs, average = overall["GMRF sigma=5"], overall["per-frame signs"], overall["moving average"]
     # smoothing pays: GMRF beats the per-frame and moving-average baselines on every score

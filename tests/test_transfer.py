@@ -192,7 +192,7 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
     assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
 
 
-#: The joint-replay baseline's rotation per cap (measured; the README's baseline table; cap 4
+#: The joint-replay baseline's rotation per cap (measured; the baseline table of docs/transfer.md; cap 4
 #: replays trial 1 since the travel policy, 42.9 deg on trial 4).
 JOINT_REPLAY_DEG = {1: 47.0, 2: 33.6, 3: 26.2, 4: 35.2}
 

@@ -249,7 +249,7 @@ class ActionGist:
         return dataclasses.replace(self, fingers=fingers)
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON document (schema in the README): labels stored as segments."""
+        """The JSON document (schema in docs/gist.md): labels stored as segments."""
         doc: dict[str, Any] = {
             "schema": SCHEMA,
             "version": SCHEMA_VERSION,
