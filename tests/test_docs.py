@@ -122,6 +122,7 @@ def broken_links(page: Page) -> list[str]:
 
 
 def runnable_blocks(page: Page) -> list[CodeBlock]:
+    """The page's blocks marked runnable, in order."""
     return [block for block in page.blocks if block.runnable]
 
 
@@ -168,6 +169,9 @@ def run_blocks(blocks: list[CodeBlock], page: Path, folder: Path) -> list[str]:
     env["PATH"] = f"{interpreter_commands(folder)}{os.pathsep}{env.get('PATH', '')}"
     failures = []
     for block in blocks:
+        if block.info != "bash":
+            failures.append(f"{shown(page)}:{block.line}: marked runnable, but not a ```bash block")
+            continue
         done = subprocess.run(
             ["bash", "-e", "-u", "-o", "pipefail", "-c", block.text],
             cwd=root,
@@ -232,19 +236,26 @@ def test_github_slugs() -> None:
 
 
 def test_the_checks_catch_rot(tmp_path: Path) -> None:
-    """A missing file, a wrong anchor and a failing marked command are all reported; a repeated
-    heading's anchor gets its -1; an unmarked block and links in code are left alone."""
+    """A missing file, a wrong anchor, a failing marked command, a marked block that is not bash
+    and a file written into the checkout's root are all reported; a repeated heading's anchor
+    gets its -1; an unmarked block and links in code are left alone."""
     page = tmp_path / "page.md"
     page.write_text(
         "# Title\n\n## Part\n\n## Part\n\n"
         "[ok](#part-1) [gone](missing.md) [bad anchor](#nope) `[not a link](missing.md)`\n\n"
         "```bash\nfalse\n```\n\n<!-- runnable -->\n```bash\necho fine\nfalse\n```\n"
+        "\n<!-- runnable -->\n```python\nprint()\n```\n"
+        "\n<!-- runnable -->\n```bash\ntouch stray.txt\n```\n"
     )
     parsed = parse_page(page)
     assert anchors(parsed) == {"title", "part", "part-1"}
     broken = [line.split(": ", 1)[1] for line in broken_links(parsed)]
     assert broken == ["missing.md (no such file)", "#nope (no heading with anchor #nope)"]
     blocks = runnable_blocks(parsed)
-    assert [b.line for b in blocks] == [15]
+    assert [b.line for b in blocks] == [15, 21, 26]
     failures = run_blocks(blocks, page, tmp_path)
-    assert len(failures) == 1 and failures[0].startswith("page.md:15: exit status 1")
+    assert [f.split("\n")[0] for f in failures] == [
+        "page.md:15: exit status 1",
+        "page.md:21: marked runnable, but not a ```bash block",
+        "page.md: its commands write into the checkout's root: stray.txt",
+    ]
