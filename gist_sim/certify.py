@@ -42,7 +42,7 @@ from gist_sim.gist import IDLE, ActionGist, FingerGist, runs
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import DEFAULT_TIMING, MOTION_DIRECTIONS, PolicyTiming, StepMagnitudes, scene_controls
-from gist_sim.refine import DEFAULT_ROBUST_COPIES, CapRefinement, RefineResult, RefineSettings, refine
+from gist_sim.refine import CapRefinement, RefineResult, RefineSettings, refine
 from gist_sim.scene import Scene, build
 from gist_sim.sim import rollout
 
@@ -205,7 +205,7 @@ def specificity(
     timing: PolicyTiming = DEFAULT_TIMING,
     grasp: GraspParams | None = None,
     tune_grasp: bool = False,
-    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    robust_copies: int | None = None,
     nthread: int | None = None,
 ) -> Specificity:
     """Refine the mirrored gist with exactly the own refinement's inputs and budget, and run the idle one.
@@ -385,7 +385,7 @@ def certify_refinement(
     refined_scene: Scene | None = None,
     initial: StepMagnitudes | None = None,
     timing: PolicyTiming = DEFAULT_TIMING,
-    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    robust_copies: int | None = None,
     controls: bool = True,
     nthread: int | None = None,
 ) -> Certification:

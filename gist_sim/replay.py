@@ -386,7 +386,10 @@ def _refine(
     """Run the refiner (`gist_sim.refine`) from `start` on this scene (a refined start, e.g. the
     size law, with gains near 1), and certify it (`controls`: with the controls; its report has
     the keys of `gist_sim.certify`)."""
-    settings = refiner.RefineSettings(sweep_gains=refiner.WARM_SWEEP_GAINS) if start.gist else None
+    # The quick nominal search (hits verified on perturbed copies); scripts/refine_gist.py runs
+    # the robust objective, which costs about 30x the rollouts.
+    warm = refiner.RefineSettings(sweep_gains=refiner.WARM_SWEEP_GAINS)
+    settings = warm if start.gist else refiner.RefineSettings()
     outcome = refiner.refine(
         scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings, progress=progress
     )

@@ -22,6 +22,7 @@ on every size of TRAINING_MM at once) and writes size_law.json there.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -36,6 +37,9 @@ from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     LAW_BUDGET,
     LAW_PATH,
+    OBJECTIVES,
+    ROBUST_OBJECTIVE_COPIES,
+    ROBUST_REFINEMENT,
     RefineSettings,
     plot_history,
     refine_cap,
@@ -54,7 +58,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
     p.add_argument("--law", action="store_true", help="refine the size law over all cap sizes jointly")
-    p.add_argument("--budget", type=int, help=f"rollouts per cap (default 60; --law: {LAW_BUDGET} in all)")
+    p.add_argument("--objective", choices=OBJECTIVES, default="robust",
+                   help="score every candidate on the perturbed copies (robust, default) or on the "
+                        "nominal scene, the copies verifying its hits (nominal; --law: nominal)")  # fmt: skip
+    p.add_argument("--budget", type=int,
+                   help=f"rollouts per cap, every scene copy counted (default {ROBUST_REFINEMENT.budget}; "
+                        f"nominal: {RefineSettings.budget}; --law: {LAW_BUDGET} in all)")  # fmt: skip
     p.add_argument("--seed", type=random_seed, default=0, help="seed of the search (default 0)")
     p.add_argument("--trial", type=int, choices=range(1, 6), metavar="K",
                    help="bundled trial 1-5 whose gist to refine (default: the replay's, "
@@ -68,9 +77,11 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="let the declared pre-grasp options compete (placement, squeeze)",
     )
-    p.add_argument("--robust", type=int, default=DEFAULT_ROBUST_COPIES, metavar="K",
-                   help=f"verify each hit on K perturbed scenes, which must all end within 90 +- 10 "
-                        f"(K+1 rollouts a hit; default {DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
+    p.add_argument("--robust", type=int, metavar="K",
+                   help=f"perturbed scenes per candidate (K+1 rollouts each; default "
+                        f"{ROBUST_OBJECTIVE_COPIES}, of which {ROBUST_REFINEMENT.robust_share:.0%} must end "
+                        f"within 90 +- 10); nominal: per hit, all within 90 +- 10 (default "
+                        f"{DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--out-dir",
@@ -111,8 +122,9 @@ def main(argv: list[str] | None = None) -> int:
             | {f"the cap {cap} record": (path, ".json") for cap, path in records.items()},
             [args.hand_xml, *played, *map(truth_path, played)],
         )
-        settings = RefineSettings(
-            budget=RefineSettings.budget if args.budget is None else args.budget, seed=args.seed
+        base = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
+        settings = dataclasses.replace(
+            base, budget=base.budget if args.budget is None else args.budget, seed=args.seed
         )
         results, written, searches = [], [], {}
         for cap, demo in demos.items():
@@ -127,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm): "
                 f"rotation {replayed.rotation_deg:+.1f} deg, "
-                f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts, "
+                f"{'converged' if r.converged else 'NOT converged'} in {r.rollouts} rollouts"
+                f"{'' if r.robust is None else (' (robust)' if r.robust else ' (not robust)')}, "
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall, "
                 f"{args.preset} gist"
             )

@@ -144,6 +144,29 @@ def test_nominal_hits_are_verified_on_perturbed_copies_within_the_budget() -> No
         optimise(SyntheticCap(copies=3), StepMagnitudes.default(), RefineSettings(budget=2))
 
 
+def test_robust_objective_scores_every_candidate_on_the_copies() -> None:
+    # Copies at x1.05, x0.90, x1.15, x0.80 of the nominal: near 90 two of four end within 90 +- 10.
+    settings = RefineSettings(budget=200, objective="robust", robust_share=0.5)
+    cap = SyntheticCap(copies=4)
+    result = optimise(cap, StepMagnitudes.default(), settings)
+    assert result.rollouts == cap.rollouts and all(e.rollouts == 5 for e in result.history)
+    assert all(len(e.outcome.all_rotations) == 5 and e.robust is not None for e in result.history)
+    assert not any(e.stage == "verify" for e in result.history)  # nothing left to verify
+    best = result.best.outcome.all_rotations
+    assert result.converged and result.robust and abs(best[0] - 90.0) <= 5.0
+    assert sum(abs(r - 90.0) <= 10.0 for r in best[1:]) >= 2
+    # All four copies within the window is out of reach: converged nominally, not robust.
+    strict = optimise(SyntheticCap(copies=4), StepMagnitudes.default(),
+                      RefineSettings(budget=100, objective="robust"))  # fmt: skip
+    assert strict.converged and strict.robust is False and 95 < strict.rollouts <= 100
+    with pytest.raises(GistSimError, match="needs perturbed copies"):
+        optimise(SyntheticCap(), StepMagnitudes.default(), settings)
+    with pytest.raises(GistSimError, match="objective must be one of"):
+        RefineSettings(objective="best")
+    with pytest.raises(GistSimError, match="robust share"):
+        RefineSettings(robust_share=0.0)
+
+
 def test_line_search_brackets_and_stays_below_a_lost_grip() -> None:
     line = Line.through(np.array([50.0, 50.0]), 60.0)
     line.points.append((200.0, 120.0, True))
@@ -231,6 +254,7 @@ def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -
     script = str(REPO_ROOT / "scripts" / "refine_gist.py")
     out = tmp_path / "refined.json"
     args = ["--cap", str(CAP), "--out-dir", str(tmp_path), "--json", str(out), "--quiet"]
+    args += ["--objective", "nominal"]  # the quick search (the robust one costs minutes)
     done = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "converged" in done.stdout

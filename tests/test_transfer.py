@@ -26,12 +26,11 @@ from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import PolicyTiming, StepMagnitudes, build_controls, scene_controls
 from gist_sim.refine import (
     COPY_SEED_OFFSET,
-    DEFAULT_ROBUST_COPIES,
     PERTURBATIONS,
     load_refined,
     recorded_trial,
 )
-from gist_sim.sim import rollout
+from gist_sim.sim import Simulator, rollout
 
 QUIET = {"progress": False, "notify": lambda message: None}
 
@@ -44,20 +43,20 @@ REPRODUCTION_TOLERANCE_DEG = 0.5
 COPY_WINDOW_DEG = 10.0
 #: The caps whose committed refinement was accepted on its perturbed copies (gist_sim.trial's
 #: DEFAULT_TRIALS says what the others reached).
-ROBUST_RECORDS = (2, 4)
+ROBUST_RECORDS = (3, 4)
 
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
 def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -> None:
     """The record's claim, checked where it has margin: the nominal replay reproduces the
     recorded rotation (which met 90 +- 5), and where the record says its perturbed copies agreed
-    (caps 2 and 4), those copies (friction, thread friction, kp, mount) again all end within
-    90 +- 10 with the cap held."""
+    (caps 3 and 4), those copies (friction, thread friction, kp, mount) again end within
+    90 +- 10 in the recorded share (15 of 16) with the cap held."""
     path = replay.refined_path(cap)
     assert path.is_file(), "scripts/refine_gist.py --cap all --update-committed writes data/refined"
     refined = load_refined(path)
     record = refined.record
-    assert record["converged"] and record["within_tolerance"]
+    assert record["converged"] and record["within_tolerance"] and record["objective"] == "robust"
     assert record["robust"] is (cap in ROBUST_RECORDS)
     assert set(record["versions"]) >= {"python", "mujoco", "numpy", "gist-sim"}
     result = replay.replay(cap=cap, **QUIET)
@@ -69,12 +68,13 @@ def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -
     if not record["robust"]:
         return
     trial, timing = recorded_trial(record), PolicyTiming(**record["timing"])
-    copies = PERTURBATIONS.sample(DEFAULT_ROBUST_COPIES, COPY_SEED_OFFSET + record["seed"], antithetic=True)
-    for variation in copies:
-        copy_scene = scenes.build(scenes.cap_spec(cap), None, variation, refined.grasp)
-        turned = rollout(copy_scene, scene_controls(copy_scene, trial.executed, refined.magnitudes, timing))
-        error_deg = turned.rotation_deg - replay.TARGET_DEG
-        assert abs(error_deg) <= COPY_WINDOW_DEG, (variation, turned.rotation_deg)
+    copies = PERTURBATIONS.sample(record["robust_copies"], COPY_SEED_OFFSET + record["seed"], antithetic=True)
+    scenes_ = [scenes.build(scenes.cap_spec(cap), None, v, refined.grasp) for v in copies]
+    controls = [scene_controls(s, trial.executed, refined.magnitudes, timing) for s in scenes_]
+    with Simulator(scenes_[0]) as simulator:
+        turned = simulator.run(controls, scenes_)
+    within = [abs(r.rotation_deg - replay.TARGET_DEG) <= COPY_WINDOW_DEG for r in turned]
+    assert np.mean(within) >= record["robust_share"] - 1e-9, [r.rotation_deg for r in turned]
 
 
 def test_the_same_inputs_give_the_same_angle() -> None:

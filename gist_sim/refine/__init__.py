@@ -15,6 +15,7 @@ from gist_sim.refine.directions import informed_directions
 from gist_sim.refine.history_plot import STAGE_COLOURS, plot_history
 from gist_sim.refine.law_refinement import LAW_BUDGET, TRAINING_MM, LawRefinement, refine_law
 from gist_sim.refine.objective import (
+    OBJECTIVES,
     TUNED_FINGERS,
     WARM_SWEEP_GAINS,
     Candidate,
@@ -44,7 +45,10 @@ from gist_sim.refine.refinement import (
     COPY_SEED_OFFSET,
     DEFAULT_ROBUST_COPIES,
     GRASP_STEPS,
+    ROBUST_OBJECTIVE_COPIES,
+    ROBUST_REFINEMENT,
     CapRefinement,
+    default_copies,
     grasp_variants,
     refine,
     refine_cap,
@@ -57,7 +61,7 @@ from gist_sim.refine.transfer import TransferCell, off_diagonal_within, transfer
 __all__ = [
     "LAW_BUDGET", "LAW_PATH", "REFERENCE_MM", "TRAINING_MM", "WARM_SWEEP_GAINS", "LawRefinement", "SizeLaw",
     "load_law", "refine_law", "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS",
-    "REFINED_DIR",
+    "REFINED_DIR", "OBJECTIVES", "ROBUST_OBJECTIVE_COPIES", "ROBUST_REFINEMENT", "default_copies",
     "REFINED_FORMAT", "REFINED_VERSION", "STAGE_COLOURS", "TUNED_FINGERS", "CapRefinement", "Candidate",
     "EvaluateFn", "Evaluation", "Evaluator", "GistSource", "Outcome", "PerturbationRanges", "RefineResult",
     "RefineSettings", "RefinedPolicy", "RobustnessReport", "SceneEvaluator", "TransferCell",

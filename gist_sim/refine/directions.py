@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gist_sim.refine.objective import Evaluation, RefineSettings
+from gist_sim.refine.objective import Evaluation, RefineSettings, aimed_rotation_deg
 
 
 def group_effects(x: np.ndarray, rotation: float, without: Sequence[Evaluation]) -> np.ndarray:
@@ -122,13 +122,14 @@ def line_proposals(
         if len(proposals) >= settings.line_candidates:
             break
         x = quanta_of(e)
-        if np.sum(x) <= 0 or not e.outcome.rotation_deg > 0 or any(line.holds(x) for line in used):
+        rotation = aimed_rotation_deg(e.outcome, settings)
+        if np.sum(x) <= 0 or not rotation > 0 or any(line.holds(x) for line in used):
             continue
         line = next((line for line in lines.values() if line.holds(x)), None)
         if line is None:
-            line = lines.setdefault(e.index, Line.through(x, e.outcome.rotation_deg))
+            line = lines.setdefault(e.index, Line.through(x, rotation))
             line.points += [
-                (float(np.sum(quanta_of(o))), o.outcome.rotation_deg, o.held)
+                (float(np.sum(quanta_of(o))), aimed_rotation_deg(o.outcome, settings), o.held)
                 for o in ranked
                 if o.index != e.index and line.holds(quanta_of(o))
             ]

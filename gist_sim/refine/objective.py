@@ -23,6 +23,10 @@ from gist_sim.policy import StepMagnitudes
 #: and 18 rollouts (with 1, 0.9, 1.1, 1.2: 3, none, 1, 18 of 20).
 WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 1.05, 1.1, 0.95)
 
+#: What a candidate is scored on: "nominal", the nominal scene (perturbed copies only verify its
+#: hits), or "robust", the nominal scene and every perturbed copy (the mean error over them).
+OBJECTIVES: tuple[str, ...] = ("nominal", "robust")
+
 #: The digits whose magnitudes are tuned (the little finger is curled away from the cap).
 TUNED_FINGERS: tuple[str, ...] = ("thumb", "first", "middle", "ring")
 
@@ -33,7 +37,9 @@ class RefineSettings:
 
     target_deg: float = 90.0
     tolerance_deg: float = 5.0
-    robust_window_deg: float = 10.0  # with perturbed copies, every copy must end within this
+    robust_window_deg: float = 10.0  # with perturbed copies, an accepted hit's copies end within this
+    robust_share: float = 1.0  # ... this share of them at least
+    objective: str = "nominal"  # see OBJECTIVES
     budget: int = 60  # rollouts
     batch_size: int = 6  # candidates per search batch (a multiple of the rollout threads)
     line_candidates: int = 2  # line-search proposals in each search batch
@@ -56,6 +62,10 @@ class RefineSettings:
             raise GistSimError(f"the refine budget must be at least 1 rollout, got {self.budget}")
         if self.tolerance_deg <= 0:
             raise GistSimError(f"the tolerance must be positive, got {self.tolerance_deg}")
+        if self.objective not in OBJECTIVES:
+            raise GistSimError(f"the objective must be one of {list(OBJECTIVES)}, got {self.objective!r:.40}")
+        if not 0.0 < self.robust_share <= 1.0:
+            raise GistSimError(f"the robust share must be in (0, 1], got {self.robust_share}")
         if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
             raise GistSimError("the batch size must be positive and the line candidates within it")
         unknown = sorted(set(self.tuned_fingers) - set(FINGERS))
@@ -83,7 +93,6 @@ class Outcome:
     @property
     def all_rotations(self) -> tuple[float, ...]:
         return self.rotations_deg or (self.rotation_deg,)
-
 
 class Evaluator:
     """Runs a batch of candidates on the nominal scene, and with `with_copies` also on `copies`
@@ -180,6 +189,14 @@ class RefineResult:
 def is_held(outcome: Outcome, settings: RefineSettings) -> bool:
     """At least `min_digits` digits on the cap and penetration below the limit."""
     return len(outcome.digits) >= settings.min_digits and outcome.penetration_mm < settings.max_penetration_mm
+
+
+def aimed_rotation_deg(outcome: Outcome, settings: RefineSettings) -> float:
+    """The rotation the line search aims at the target: the nominal one, or with the robust
+    objective the median over every scene the candidate ran on."""
+    if settings.objective == "robust":
+        return float(np.median(outcome.all_rotations))
+    return outcome.rotation_deg
 
 
 def score(outcome: Outcome, settings: RefineSettings) -> float:

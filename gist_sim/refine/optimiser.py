@@ -21,8 +21,11 @@ zero steps. The method uses both facts, in batches that keep every rollout threa
    non-negative quanta, at most `max_quanta`); no lattice point runs twice; signs are never
    touched: they live in `gist_sim.policy.JOINT_SIGNS`.
 3. Verify (robust optima). With perturbed copies of the scene, every nominal hit (within
-   tolerance, held) is run on the copies too; it is accepted when every copy ends within the
-   robust window (90 +- 10), otherwise the search goes on (its score now includes the copies).
+   tolerance, held) is run on the copies too; it is accepted when `robust_share` of the
+   copies (default all) end within the robust window (90 +- 10), otherwise the search goes on
+   (its score now includes the copies). With the robust objective every candidate runs on
+   the copies from the start, so the whole search ranks candidates by their error under
+   perturbation, and the line search aims the copies' median rotation at the target.
 4. Stop at the first accepted hit, or when the budget (rollouts, every scene copy counted) is
    spent. A hit in the outer half of the tolerance gets one more secant step (kept if better).
    The result says converged (the target met nominally) or not, whether the copies agreed,
@@ -52,6 +55,7 @@ from gist_sim.refine.objective import (
     Outcome,
     RefineResult,
     RefineSettings,
+    aimed_rotation_deg,
     best_first,
     is_held,
     score,
@@ -87,9 +91,11 @@ def _current(history: Sequence[Evaluation]) -> list[Evaluation]:
 
 
 def _robust(outcome: Outcome, settings: RefineSettings) -> bool:
-    """Every perturbed copy (the rotations after the nominal one) within the robust window."""
+    """At least `robust_share` of the perturbed copies (the rotations after the nominal one)
+    within the robust window (an unstable copy, NaN, counts as outside)."""
     copies = np.asarray(outcome.all_rotations[1:])
-    return bool(np.all(np.abs(copies - settings.target_deg) <= settings.robust_window_deg))
+    within = np.abs(copies - settings.target_deg) <= settings.robust_window_deg
+    return bool(np.mean(within) >= settings.robust_share - 1e-9)
 
 
 def optimise(
@@ -107,6 +113,9 @@ def optimise(
     batch with the new evaluations and the rollouts spent so far.
     """
     copies = int(getattr(evaluate, "copies", 0))
+    robust_objective = settings.objective == "robust"
+    if robust_objective and not copies:
+        raise GistSimError("the robust objective needs perturbed copies of the scene (at least one)")
     # The lattice reaches at least the start (a size law's travels may exceed the default top).
     settings = dataclasses.replace(settings, max_quanta=max(settings.max_quanta, int(start.quanta.max())))
     if 1 + copies > settings.budget:
@@ -124,6 +133,7 @@ def optimise(
     def run(
         xs: Sequence[np.ndarray], grasps: Sequence[int], stages: Sequence[str], with_copies: bool = False
     ) -> list[Evaluation]:
+        with_copies = with_copies or robust_objective
         cost = 1 + (copies if with_copies else 0)
         affordable = (settings.budget - spent()) // cost
         xs, grasps, stages = list(xs)[:affordable], list(grasps)[:affordable], list(stages)[:affordable]
@@ -231,7 +241,7 @@ def optimise(
             x = quanta_of(e)
             for line in lines.values():
                 if line.holds(x):
-                    line.points.append((float(np.sum(x)), e.outcome.rotation_deg, e.held))
+                    line.points.append((float(np.sum(x)), aimed_rotation_deg(e.outcome, settings), e.held))
         if len(new) == len(xs):
             es.tell(xs, [min(e.score, 1e6) for e in new])
         verify()

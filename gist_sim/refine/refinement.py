@@ -34,6 +34,19 @@ from gist_sim.trial import Trial, load_trial
 #: on caps 1, 3, 4 (32 perturbed samples, two seeds): 4 copies raise the mean rate within
 #: 90 +- 10 from 60% (none) to 68%; 2 copies reach 65%.
 DEFAULT_ROBUST_COPIES = 4
+#: The robust objective's perturbed copies (eight antithetic pairs), the share of them an
+#: accepted hit brings within 90 +- 10 (15 of 16) and its budget (120 candidates on 17 scenes).
+#: Measured on the committed demonstrations (perturbation seeds 5 and 11, 32 samples each, not
+#: the copies' seed): see docs/transfer.md, "Robust optimisation".
+ROBUST_OBJECTIVE_COPIES = 16
+ROBUST_REFINEMENT = RefineSettings(objective="robust", robust_share=15 / 16, budget=120 * 17)
+
+
+def default_copies(settings: RefineSettings) -> int:
+    """The perturbed copies a refinement with `settings` runs when none are asked for."""
+    return ROBUST_OBJECTIVE_COPIES if settings.objective == "robust" else DEFAULT_ROBUST_COPIES
+
+
 #: Added to the refinement seed for its perturbed copies (the robustness study uses its own seed).
 COPY_SEED_OFFSET = 1000
 
@@ -65,19 +78,21 @@ def refine(
     settings: RefineSettings | None = None,
     grasp: GraspParams | None = None,
     tune_grasp: bool = False,
-    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    robust_copies: int | None = None,
     progress: bool = False,
     nthread: int | None = None,
 ) -> RefineResult:
     """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
 
-    `initial` defaults to `StepMagnitudes.default()`. With `tune_grasp`, the declared
-    `grasp_variants` compete in the screen (each is a new pre-grasp solve). Every nominal hit
-    is verified on `robust_copies` perturbed copies of the scene (`PERTURBATIONS`, antithetic,
-    seeded by the settings' seed plus `COPY_SEED_OFFSET`); each copy costs a rollout per
-    verification. `progress` shows a tqdm bar.
+    `settings` default to `ROBUST_REFINEMENT`; `initial` to `StepMagnitudes.default()`. With
+    `tune_grasp`, the declared `grasp_variants` compete in the screen (each is a new pre-grasp
+    solve). `robust_copies` perturbed copies of the scene (`PERTURBATIONS`, antithetic, seeded
+    by the settings' seed plus `COPY_SEED_OFFSET`; default `default_copies(settings)`) score
+    every candidate (robust objective) or verify every nominal hit (nominal objective); each
+    copy costs a rollout. `progress` shows a tqdm bar.
     """
-    settings = settings or RefineSettings()
+    settings = settings or ROBUST_REFINEMENT
+    robust_copies = default_copies(settings) if robust_copies is None else robust_copies
     if robust_copies < 0:
         raise GistSimError(f"the number of perturbed copies must be >= 0, got {robust_copies}")
     if robust_copies + 1 > settings.budget:
@@ -134,7 +149,7 @@ class CapRefinement:
     timing: PolicyTiming
     seed: int
     wall_time_s: float  # scene load, extraction, refinement and the confirming replay
-    robust_copies: int = DEFAULT_ROBUST_COPIES  # the perturbed copies each hit was verified on
+    robust_copies: int = DEFAULT_ROBUST_COPIES  # the perturbed copies candidates ran on
     #: The keys gist_sim.certify adds (specificity, ablation, certified, certification; see
     #: `certify_cap`) to the replay JSON and the record; None: not certified (keys absent).
     certification: dict[str, Any] | None = None
@@ -201,6 +216,8 @@ class CapRefinement:
             "rollouts": result.rollouts,
             "budget": result.settings.budget,
             "robust_copies": self.robust_copies,
+            "objective": result.settings.objective,
+            "robust_share": result.settings.robust_share,
             **(self.certification or {}),
             "wall_time_s": self.wall_time_s,
             "seed": self.seed,
@@ -226,14 +243,15 @@ def refine_cap(
     demo: str | Path | None = None,
     settings: RefineSettings | None = None,
     tune_grasp: bool = False,
-    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    robust_copies: int | None = None,
     timing: PolicyTiming = DEFAULT_TIMING,
     progress: bool = False,
     preset: str = "robust",
 ) -> CapRefinement:
     """Refine the gist (extracted with `preset`) of cap `cap`'s demonstration (the one the replay
     executes) on its scene; `gist_sim.certify.certify_cap` adds the controls and ablation."""
-    settings = settings or RefineSettings()
+    settings = settings or ROBUST_REFINEMENT
+    robust_copies = default_copies(settings) if robust_copies is None else robust_copies
     clock = time.perf_counter()
     scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
     trial = load_trial(cap, demo, preset=preset)
