@@ -191,6 +191,50 @@ def _run_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_view_arguments(p: argparse.ArgumentParser) -> None:
+    from gist_sim.replay import BASELINES
+
+    p.add_argument("--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap (default 3: 55 mm)")
+    p.add_argument("--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (the size law)")
+    p.add_argument(
+        "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
+    )
+    p.add_argument(
+        "--slowmo",
+        type=float,
+        metavar="X",
+        help="times slower than simulated (default: a twist lasts >= 5 s)",
+    )
+    p.add_argument("--once", action="store_true", help="play once and return (default: loop until closed)")
+
+
+@command(
+    "view",
+    "Play a cap's replay in MuJoCo's interactive viewer (needs a display; else see --video).",
+    _add_view_arguments,
+)
+def _run_view(args: argparse.Namespace) -> int:
+    from gist_sim import viewer
+
+    viewer.require_display(args.cap)  # before any work: one line where there is no display
+    from gist_sim.replay import replay
+    from gist_sim.replay_video import default_slowmo
+
+    result = replay(
+        cap=args.cap,
+        cap_diameter=args.cap_diameter,
+        baseline=args.baseline,
+        slowmo=args.slowmo,
+        controls=False,
+    )
+    print(result.report())
+    slowmo = args.slowmo or default_slowmo(result)
+    rotation = result.rotation
+    shown = viewer.play(result.scene, rotation.qpos, rotation.time_s, slowmo=slowmo, loop=not args.once)
+    print(f"showed {shown} frames of {rotation.sim_time_s:.2f} s simulated, slow motion {slowmo:g}x")
+    return 0
+
+
 # --- extract / consensus / plot: glove recordings to action gists --------------------------
 
 

@@ -26,8 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from gist_sim import demo as demos
 from gist_sim import refine as refiner
 from gist_sim import scene as scenes
@@ -51,9 +49,11 @@ from gist_sim.policy import (
     PolicyTiming,
     StepMagnitudes,
     scene_controls,
-    stroke_gist,
 )
 from gist_sim.refine import LAW_PATH, REFINED_DIR, load_law
+from gist_sim.replay_video import SLOWMO_RANGE, VideoInfo, write_replay_video
+from gist_sim.replay_video import VIDEO_FPS as VIDEO_FPS  # re-exported: the public names stay here
+from gist_sim.replay_video import VIDEO_SIZE as VIDEO_SIZE
 from gist_sim.signature import GistName, check_match, name_of
 from gist_sim.sim import RolloutResult, rollout
 from gist_sim.trial import Trial, demo_path, load_trial
@@ -61,8 +61,6 @@ from gist_sim.trial import Trial, demo_path, load_trial
 TARGET_DEG = 90.0
 TOLERANCE_DEG = 5.0
 BASELINES = ("joint-replay",)
-VIDEO_FPS = 30.0
-VIDEO_SIZE = (640, 480)
 
 
 def refined_path(cap: int) -> Path:
@@ -149,8 +147,10 @@ class ReplayResult:
     timing: PolicyTiming
     wall_s: dict[str, float] = field(default_factory=dict)  # load, extract, refine, simulate, ablation, video
     video: Path | None = None
+    video_info: VideoInfo | None = None  # its length and how it was written
     refine: dict[str, Any] | None = None
     certification: Certification | None = None  # None for a baseline (it executes no gist)
+    scene: scenes.Scene | None = field(default=None, repr=False)  # the scene it ran on (for a viewer)
 
     @property
     def rotation_deg(self) -> float:
@@ -196,6 +196,7 @@ class ReplayResult:
                 "hold_s": self.timing.hold_s,
             },
             "video": None if self.video is None else str(self.video),
+            "video_info": None if self.video_info is None else dataclasses.asdict(self.video_info),
         }
         empty = dict.fromkeys(("specificity", "ablation", "certified", "certification"))
         out |= empty if self.certification is None else self.certification.to_json()
@@ -227,8 +228,8 @@ class ReplayResult:
         ]
         if self.certification is not None:
             lines += report_lines(self.certification.to_json())
-        if self.video is not None:
-            lines.append(f"video {self.video} ({self.wall_s.get('video', 0.0):.1f} s)")
+        if self.video is not None and self.video_info is not None:
+            lines.append(self.video_info.line(self.video))
         return "\n".join(lines)
 
 
@@ -248,6 +249,7 @@ def replay(
     notify: Callable[[str], None] | None = None,
     preset: str | None = None,
     controls: bool = True,
+    slowmo: float | None = None,
 ) -> ReplayResult:
     """Extract, (optionally refine), simulate, and write the video and JSON if asked.
 
@@ -258,13 +260,16 @@ def replay(
     mirrored gist's refinement doubles the cost). The preset defaults to the refined record's,
     else robust. Output paths are checked before the work
     starts (never over an input: the magnitudes, the refined record, the demonstration and
-    its truth, the hand) and written only when everything succeeded.
+    its truth, the hand) and written only when everything succeeded. `slowmo` is the video's
+    slow-motion factor (default `default_slowmo`).
     """
     notify = notify or (lambda message: print(f"notice: {message}", file=sys.stderr))
     if baseline is not None and baseline not in BASELINES:
         raise GistSimError(f"unknown baseline {baseline!r}: choose {', '.join(BASELINES)}")
     if baseline is not None and (refine or magnitudes is not None):
         raise GistSimError("--baseline replays joint angles: it takes no --magnitudes or --refine")
+    if slowmo is not None:
+        validate.number(slowmo, "--slowmo", *SLOWMO_RANGE)
     wall: dict[str, float] = {}
 
     if isinstance(magnitudes, StepMagnitudes):
@@ -327,12 +332,13 @@ def replay(
         wall_s=wall,
         refine=refine_report,
         certification=verdict,
+        scene=scene,
     )
     if video_path is not None:
-        clock = time.perf_counter()
-        write_replay_video(scene, replayed, video_path, progress=progress)
-        wall["video"] = time.perf_counter() - clock
-        replayed.video = video_path
+        info = write_replay_video(scene, replayed, video_path, slowmo=slowmo, target_deg=TARGET_DEG,
+                                  tolerance_deg=TOLERANCE_DEG, progress=progress)  # fmt: skip
+        wall["video"] = info.wall_s
+        replayed.video, replayed.video_info = video_path, info
     if json_out is not None:
         write_text(json_out, json.dumps(replayed.to_json(), indent=2) + "\n")
     return replayed
@@ -398,40 +404,6 @@ def _refine(
     choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing,
                              specificity=verdict.specificity)  # fmt: skip
     return refined, choice, outcome.to_json() | verdict.to_json()
-
-
-def write_replay_video(
-    scene: scenes.Scene, replayed: ReplayResult, path: Path, *, fps: float = VIDEO_FPS, progress: bool = True
-) -> int:
-    """Render the rollout at `fps` with the gist timeline strip under the frames."""
-    from gist_sim import render
-
-    r = replayed.rotation
-    width, height = VIDEO_SIZE
-    times = r.time_s
-    picks = np.unique(np.round(np.arange(0.0, times[-1] + 1e-9, 1.0 / fps) / r.timestep).astype(int))
-    picks = picks[picks < len(times)]
-    trial, timing = replayed.trial, replayed.timing
-    if replayed.method == "gist":  # the policy executes the gist's stroke
-        strip = render.TimelineStrip.from_gist(
-            stroke_gist(trial.executed, timing), width, time_scale=timing.time_scale
-        )
-    else:
-        strip = render.TimelineStrip.from_gist(
-            trial.gist, width, frames=trial.frames, time_scale=timing.time_scale
-        )
-    return render.render_qpos_video(
-        scene.model,
-        r.qpos[picks],
-        path,
-        times=times[picks],
-        fps=fps,
-        width=width,
-        height=height,
-        camera=scenes.CAMERA,
-        strip=strip,
-        progress=progress,
-    )
 
 
 def baseline_table(caps: tuple[int, ...] = (1, 2, 3, 4)) -> str:

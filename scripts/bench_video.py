@@ -50,11 +50,11 @@ def _bench(args: argparse.Namespace, folder: Path) -> int:
     import mujoco
 
     from gist_sim import replay, scene
-    from gist_sim.replay_video import CAP_VIEW_GAP, CAP_VIEW_SIZE, VIDEO_SIZE, write_replay_video
+    from gist_sim.replay_video import VIDEO_SIZE, cap_view, write_replay_video
 
     print(_load(), f"({render.BACKEND_NAMES[render.gl_backend()]})")
     result = replay.replay(cap=args.cap, progress=False, notify=lambda message: None)
-    cap = scene.load(cap=args.cap, grasp_params=replay.choose_magnitudes(args.cap).grasp)
+    cap = result.scene
     info = write_replay_video(cap, result, folder / "replay.mp4", progress=False)
     parts = info.breakdown_s
     per_frame = {k: 1000 * parts[k] / info.frames for k in ("advance", "render", "strip", "encode")}
@@ -67,9 +67,7 @@ def _bench(args: argparse.Namespace, folder: Path) -> int:
     width, height = VIDEO_SIZE
     data = mujoco.MjData(cap.model)
     picks = np.linspace(0, len(result.rotation.qpos) - 1, args.frames).astype(int)
-    view = render.CapView(
-        cap, (width - CAP_VIEW_SIZE - CAP_VIEW_GAP, CAP_VIEW_GAP, CAP_VIEW_SIZE, CAP_VIEW_SIZE)
-    )
+    view = cap_view(cap, 0.0, replay.TARGET_DEG, replay.TOLERANCE_DEG)
     configurations = {
         "before: model settings, no inset": ({}, []),
         "now: VIDEO_QUALITY, no inset": (render.VIDEO_QUALITY, []),

@@ -3,6 +3,7 @@
 
     python scripts/replay_gist.py --cap 3
     python scripts/replay_gist.py --cap 3 --video cap3.mp4 --json cap3.json
+    python scripts/replay_gist.py --cap 1 --video cap1.mp4 --slowmo 10
     python scripts/replay_gist.py --cap 2 --baseline joint-replay
 
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
@@ -23,6 +24,7 @@ import sys
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.gist import PRESETS
 from gist_sim.replay import BASELINES, replay
+from gist_sim.replay_video import MIN_TWIST_VIDEO_S, SLOWMO_RANGE
 
 
 def frame_range(text: str) -> tuple[int, int]:
@@ -63,7 +65,19 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="MM",
         help="any cap size, 25-80 mm: the size law's travels there (data/refined/size_law.json) on its gist",
     )
-    p.add_argument("--video", metavar="OUT.mp4", help="write a video with the gist timeline under the frames")
+    p.add_argument(
+        "--video",
+        metavar="OUT.mp4",
+        help="write a video: the hand, the cap from above with its angle against the target, the gist "
+        "timeline (joint trajectories for --baseline) under the frames",
+    )
+    p.add_argument(
+        "--slowmo",
+        type=float,
+        metavar="X",
+        help=f"video slow motion, {SLOWMO_RANGE[0]:g}-{SLOWMO_RANGE[1]:g} (default: a twist lasts at least "
+        f"{MIN_TWIST_VIDEO_S:g} s of video)",
+    )
     p.add_argument("--json", metavar="OUT.json", help="write the result as JSON")
     p.add_argument(
         "--baseline", choices=BASELINES, help="replay the glove's joint angles instead of the gist"
@@ -94,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
             notify=(lambda message: None) if args.quiet else None,
             preset=args.preset,
             controls=not args.no_controls,
+            slowmo=args.slowmo,
         )
         print(result.report())
         return 0

@@ -151,15 +151,17 @@ def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
 
     monkeypatch.setattr(render, "render_qpos_video", capture)
     timing = PolicyTiming(time_scale=2.0)
-    result = replay.replay(cap=2, frames=(350, 420), timing=timing, video=tmp_path / "slow.mp4", **QUIET)
+    result = replay.replay(
+        cap=2, frames=(350, 420), timing=timing, video=tmp_path / "slow.mp4", slowmo=1.0, **QUIET
+    )
     strip, executed = seen["strip"], stroke_gist(result.trial.executed, timing)
-    assert strip.span == pytest.approx((0.0, 2.0), abs=1e-9)
+    assert strip.span == pytest.approx((0.0, 2.2), abs=1e-9)  # the whole video: the hold too
     ticks = tick_motions({f: executed.fingers[f].labels for f in FINGERS}, executed.rate_hz, timing)
     assert len(ticks) == 110  # 100 ticks of the stroke, 10 of hold
     assert set(ticks[:100].ravel().tolist()) - {9}  # the window holds motion, not only idle
     for k in range(100):
         shown = strip.current_motions((k + 0.5) * timing.tick_s)
         assert shown == dict(zip(FINGERS, ticks[k].tolist(), strict=True)), f"tick {k}"
-    # One video frame per 1/30 s of the whole rollout, the hold included.
+    # One video frame per 1/30 s of the whole rollout, the hold included (no slow motion).
     assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 67
     assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(2.2)

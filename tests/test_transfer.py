@@ -217,7 +217,8 @@ def _script(*args: str, cwd: Path = REPO_ROOT) -> subprocess.CompletedProcess:
 
 def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> None:
     out, video = tmp_path / "r.json", tmp_path / "r.mp4"
-    done = _script("--cap", "2", "--frames", "300:340", "--json", str(out), "--video", str(video), "--quiet")
+    done = _script("--cap", "2", "--frames", "300:340", "--json", str(out), "--video", str(video),
+                   "--slowmo", "2", "--quiet")  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "rotation" in done.stdout and "deg" in done.stdout
     doc = json.loads(out.read_text())
@@ -230,7 +231,8 @@ def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> Non
 
     frames = iio.imread(video)
     assert frames.shape[1] > replay.VIDEO_SIZE[1]  # the gist strip sits under the 480-px frames
-    assert frames.shape[0] == pytest.approx(doc["sim_time_s"] * replay.VIDEO_FPS, abs=2)
+    assert frames.shape[0] == pytest.approx(doc["sim_time_s"] * replay.VIDEO_FPS * 2, abs=2)  # --slowmo 2
+    assert doc["video_info"]["frames"] == frames.shape[0] and doc["video_info"]["slowmo"] == 2
 
 
 def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:

@@ -45,6 +45,7 @@ class JointStrip(Strip):
             if values.ndim != 2 or len(values) != len(times):
                 raise GistSimError(f"{finger}: expected ({len(times)}, joints) angles, got {values.shape}")
         super().__init__(width, span or (float(times[0]), float(times[-1])), len(rows), row_height)
+        self.digits = list(rows)
         changes = {f: v - v[0] for f, v in rows.items()}
         self.scale_deg = max(1.0, max(float(np.abs(v).max()) for v in changes.values()))
         self._image = self._draw_static(times, changes)
