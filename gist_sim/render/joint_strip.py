@@ -35,7 +35,7 @@ class JointStrip(Strip):
         width: int,
         *,
         span: tuple[float, float] | None = None,
-        row_height: int = 28,
+        row_height: int = 32,
     ) -> None:
         times = np.asarray(times, dtype=float)
         rows = {f: np.asarray(angles_deg[f], dtype=float) for f in FINGERS if f in angles_deg}
@@ -68,7 +68,11 @@ class JointStrip(Strip):
             pen.line((self.LABEL_WIDTH, middle, self.width - 1, middle), fill=(220, 220, 220))
             for j in range(values.shape[1]):
                 ys = middle - values[:, j] / self.scale_deg * half
-                pen.line(list(zip(xs, ys.tolist(), strict=True)), fill=JOINT_COLOURS[j % len(JOINT_COLOURS)])
+                pen.line(
+                    list(zip(xs, ys.tolist(), strict=True)),
+                    fill=JOINT_COLOURS[j % len(JOINT_COLOURS)],
+                    width=2,
+                )
         scale = f"rows +-{self.scale_deg:.0f} deg"  # over the lines' top right corner, on white
         pen.rectangle(pen.textbbox((self.width - 3, 1), scale, font=self.font, anchor="rt"), fill="white")
         pen.text((self.width - 3, 1), scale, fill="grey", font=self.font, anchor="rt")
