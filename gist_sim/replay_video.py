@@ -4,7 +4,7 @@
 `gist_sim.replay.replay`). Every frame is the closeup camera's view with the cap seen from
 above inset in its top right corner (`gist_sim.render.CapView`: the marker in sight on every
 cap, the angle against the target drawn on it), over a strip whose time axis is the whole
-rollout, hold included: the gist the policy executes, or for the joint-replay baseline, which
+rollout: the gist the policy executes and its hold (idle), or for the joint-replay baseline, which
 executes no gist, the digits' joint trajectories (`gist_sim.render.JointStrip`). The video runs
 `slowmo` times slower than simulated time; by default a twist lasts at least
 `MIN_TWIST_VIDEO_S` seconds of video.
@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from gist_sim import scene as scenes
-from gist_sim.policy import PolicyTiming, stroke_gist
+from gist_sim.policy import IDLE_MOTION, PolicyTiming, stroke_gist
 from gist_sim.sim import RolloutResult
 from gist_sim.trial import Trial
 
@@ -115,10 +115,12 @@ def write_replay_video(
     shown = np.arange(int(np.floor(times[-1] * fps * slowmo + 1e-9)) + 1) / (fps * slowmo)
     picks = np.minimum(np.round(shown / r.timestep).astype(int), len(times) - 1)
     span = (0.0, float(times[-1]))
-    if replayed.method == "gist":  # the policy executes the gist's stroke
-        strip = render.TimelineStrip.from_gist(
-            stroke_gist(trial.executed, timing), width, time_scale=timing.time_scale, end_s=span[1]
+    if replayed.method == "gist":  # the policy executes the gist's stroke, then holds (idle)
+        stroke = render.TimelineStrip.from_gist(
+            stroke_gist(trial.executed, timing), width, time_scale=timing.time_scale
         )
+        hold = [render.TimedSegment(IDLE_MOTION, stroke.span[1], span[1])] if span[1] > stroke.span[1] else []
+        strip = render.TimelineStrip({f: row + hold for f, row in stroke.segments.items()}, width, span=span)
     else:
         qpos_of = scene.model.jnt_qposadr
         joints = {f: [int(qpos_of[j]) for j in g.joints] for f, g in scene.finger_groups.items()}

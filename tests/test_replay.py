@@ -159,7 +159,7 @@ def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
     ticks = tick_motions({f: executed.fingers[f].labels for f in FINGERS}, executed.rate_hz, timing)
     assert len(ticks) == 110  # 100 ticks of the stroke, 10 of hold
     assert set(ticks[:100].ravel().tolist()) - {9}  # the window holds motion, not only idle
-    for k in range(100):
+    for k in range(110):  # the hold too: idle
         shown = strip.current_motions((k + 0.5) * timing.tick_s)
         assert shown == dict(zip(FINGERS, ticks[k].tolist(), strict=True)), f"tick {k}"
     # One video frame per 1/30 s of the whole rollout, the hold included (no slow motion).

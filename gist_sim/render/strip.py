@@ -118,15 +118,13 @@ class TimelineStrip(Strip):
         frames: tuple[int, int] | None = None,
         time_scale: float = 1.0,
         offset_s: float = 0.0,
-        end_s: float | None = None,
         **options: Any,
     ) -> TimelineStrip:
         """A strip from an `ActionGist` (segments in glove frames), in simulated seconds.
 
         Glove frame f maps to `offset_s + time_scale * (f - first) / rate_hz`, `first` being
         the start of the `frames` window [first, last) (default the whole gist); segments are
-        clipped to that window. The axis runs to the window's end, or to `end_s` if later
-        (e.g. the end of a rollout whose hold follows the gist).
+        clipped to that window.
         """
         first, last = frames if frames is not None else (0, gist.n_frames)
         scale = time_scale / gist.rate_hz
@@ -142,8 +140,7 @@ class TimelineStrip(Strip):
             ]
             for finger, track in gist.fingers.items()
         }
-        span = (seconds(first), max(seconds(last), end_s if end_s is not None else -np.inf))
-        return cls(rows, width, span=span, **options)
+        return cls(rows, width, span=(seconds(first), seconds(last)), **options)
 
     def current_motions(self, t: float) -> dict[str, int | None]:
         """Each finger's meta motion at time `t` (None between or outside segments)."""
