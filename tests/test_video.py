@@ -13,6 +13,7 @@ import pytest
 
 from gist_sim import render, replay, replay_video, viewer
 from gist_sim.cli import main
+from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.render import JointStrip, OffscreenRenderer, TimelineStrip
 from gist_sim.render.cap_view import START_COLOUR, TARGET_COLOUR, TURN_COLOUR
@@ -174,6 +175,23 @@ def test_view_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch, cap
     assert out == "" and err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("error: gist-sim view needs a display (DISPLAY and WAYLAND_DISPLAY are unset)")
     assert "scripts/replay_gist.py --cap 3 --video cap3.mp4" in err
+
+
+def test_view_with_a_display_that_cannot_open_is_one_line(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    monkeypatch.setenv("DISPLAY", ":4321")  # no X server there
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", "--cap", "2"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err
+    assert (
+        err.startswith("error: gist-sim view cannot open the display (") and "--cap 2 --video cap2.mp4" in err
+    )
+
+
+def test_a_slow_motion_out_of_range_is_refused_before_any_work(tmp_path: Path) -> None:
+    with pytest.raises(GistSimError, match=r"--slowmo must be >= 0\.1, got 0\.0"):
+        replay.replay(cap=3, video=tmp_path / "v.mp4", slowmo=0.0, **QUIET)
+    assert list(tmp_path.iterdir()) == []
 
 
 class FakeViewer:
