@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from gist_sim.errors import GistSimError
 from gist_sim.render.backend import import_mujoco
 
 if TYPE_CHECKING:
@@ -50,6 +51,8 @@ class CapView:
         tolerance_deg: float = 5.0,
         start_deg: float | None = None,
     ) -> None:
+        if rect[2] != rect[3]:
+            raise GistSimError(f"the cap view is square; got {rect[2]}x{rect[3]} px")
         mj = import_mujoco()
         model = scene.model
         self.rect, self.target_deg, self.tolerance_deg = rect, target_deg, tolerance_deg
