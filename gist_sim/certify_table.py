@@ -20,7 +20,7 @@ from typing import Any
 
 from gist_sim.certify import certify_cap
 from gist_sim.demo import DEMO_SEED, DEMO_SETS, PAPER, VARIANTS, demo_name, generate_trial, save_demo
-from gist_sim.refine import DEFAULT_ROBUST_COPIES, CapRefinement, RefineSettings, refine_cap
+from gist_sim.refine import CapRefinement, RefineSettings, refine_cap
 
 #: The variants whose gist is not the paper's twist.
 OTHER_VARIANTS: tuple[str, ...] = tuple(v for v in VARIANTS if v != PAPER)
@@ -75,7 +75,7 @@ def certify_table(
     seed: int = TABLE_SEED,
     settings: RefineSettings | None = None,
     preset: str = "robust",
-    robust_copies: int = DEFAULT_ROBUST_COPIES,
+    robust_copies: int | None = None,
     progress: bool = False,
 ) -> list[TableRow]:
     """Refine (`settings`, `preset`, `robust_copies`: as `refine_cap`) and certify each cap's

@@ -7,13 +7,15 @@
 For each cap (default 1-4) the bundled trial the replay executes, and for each twist variant
 (default: still_middle_ring, still_first, tighten, thumb_only) trial 1 generated on that cap
 with the demonstrator seed --seed (default: not the committed sets' seed), is refined (robust
-preset unless --preset, default budget) and certified (gist_sim.certify: the mirrored gist
-refined with the same budget, the idle gist, the ablation). Prints a Markdown table: cap,
-demo, converged, rotation, the mirrored and idle gists' best rotations, the margin, the digits
-that carry the rotation, the weak digits, certified, and whether the target is met (each cap
-certified; each variant not, except still_middle_ring, whose first finger still twists: n/a).
+preset unless --preset; the robust objective's budget unless --objective nominal) and certified
+(gist_sim.certify: the mirrored gist refined with the same budget, the idle gist, the ablation).
+Prints a Markdown table: cap, demo, converged, rotation, the mirrored and idle gists' best
+rotations, the margin, the digits that carry the rotation, the weak digits, certified, and
+whether the target is met (each cap certified; each variant not, except still_middle_ring,
+whose first finger still twists: n/a).
 Exit status 1 when a target is missed. Writes nothing unless given --json (the
-generated demonstrations live in a temporary folder). About 5 s per demonstration on 2 cores.
+generated demonstrations live in a temporary folder). About 5 s per demonstration on 2 cores
+with --objective nominal, minutes with the robust objective.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from gist_sim.certify_table import OTHER_VARIANTS, TABLE_SEED, certify_table, ta
 from gist_sim.cli import ArgumentParser, random_seed, run_cli
 from gist_sim.files import check_outputs, write_text
 from gist_sim.gist import PRESETS
+from gist_sim.refine import OBJECTIVES, ROBUST_REFINEMENT, RefineSettings
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -41,6 +44,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--preset", choices=tuple(PRESETS), default="robust", help="gist extractor (default: robust)"
     )
+    p.add_argument("--objective", choices=OBJECTIVES, default="robust",
+                   help="the refiner's objective, as scripts/refine_gist.py's (default robust)")  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write the rows (with the reasons) as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
@@ -51,7 +56,9 @@ def main(argv: list[str] | None = None) -> int:
 
     def run() -> int:
         check_outputs({"--json": (args.json, ".json")})
-        rows = certify_table(args.caps, args.variants, args.seed, preset=args.preset, progress=not args.quiet)
+        settings = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
+        rows = certify_table(args.caps, args.variants, args.seed, settings=settings, preset=args.preset,
+                             progress=not args.quiet)  # fmt: skip
         print(table_markdown(rows))
         targeted = [r for r in rows if r.expected is not None]
         met = sum(r.meets_target for r in targeted)
