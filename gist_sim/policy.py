@@ -294,16 +294,23 @@ def kinetic_ticks(motions: np.ndarray) -> np.ndarray:
     return np.count_nonzero(np.asarray(motions) != IDLE_MOTION, axis=0)
 
 
-def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
-    """(ntick, 5, 3) signed joint-target step in radians per tick, digit and group.
+def group_steps_deg(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
+    """(ntick, 5, 3) signed joint-target step in degrees per tick, digit and group.
 
     Each digit's travel is divided evenly over its kinetic ticks; the tick's motion gives the sign.
+    Degrees are the unit of the environment's group-step actions (`gist_sim.env`), so the gist
+    agent's actions convert to exactly the policy's radians.
     """
     directions = np.array([MOTION_DIRECTIONS[int(m)] for m in range(1, 10)])  # (9, 3)
     glove_sign = directions[motions - 1]  # (ntick, 5, 3)
     joint_sign = np.array([JOINT_SIGNS[f] for f in FINGERS])  # (5, 3)
-    per_tick = np.deg2rad(magnitudes.degrees) / np.maximum(kinetic_ticks(motions), 1)[:, None]
+    per_tick = magnitudes.degrees / np.maximum(kinetic_ticks(motions), 1)[:, None]
     return glove_sign * joint_sign * per_tick
+
+
+def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
+    """(ntick, 5, 3) `group_steps_deg` in radians: what the targets move by per tick."""
+    return np.deg2rad(group_steps_deg(motions, magnitudes))
 
 
 #: Simulation timesteps a policy may run at. MuJoCo steps nothing at 0 and integrates backwards
@@ -318,6 +325,60 @@ def check_timestep(timestep: float, where: str = "the model's opt.timestep") -> 
     return validate.number(timestep, where, *TIMESTEP_RANGE_S, unit="s", error=GistSimError)
 
 
+def step_targets(
+    target: np.ndarray, steps: np.ndarray, finger_groups: Mapping, low: np.ndarray, high: np.ndarray
+) -> np.ndarray:
+    """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to [low, high].
+
+    Every actuator of a group moves by its group's step; a zero step leaves the group as it is.
+    Returns the (5, 3) mask of groups whose target hit its range. The policy's controls and the
+    environment's group-step actions (`gist_sim.env`) both step targets here.
+    """
+    clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
+    for i, finger in enumerate(FINGERS):
+        groups = finger_groups[finger]
+        for j, group in enumerate(GROUPS):
+            delta = steps[i, j]
+            if delta == 0.0:
+                continue
+            ids = np.asarray(getattr(groups, group))
+            wanted = target[ids] + delta
+            target[ids] = np.clip(wanted, low[ids], high[ids])
+            clipped[i, j] = bool(np.any(target[ids] != wanted))
+    return clipped
+
+
+def integrate_steps(
+    steps: np.ndarray,
+    motions: np.ndarray,
+    finger_groups: Mapping,
+    initial_ctrl: np.ndarray,
+    ctrlrange: np.ndarray,
+    timestep: float,
+    timing: PolicyTiming = DEFAULT_TIMING,
+) -> ControlSequence:
+    """Integrate (ntick, 5, 3) group steps in radians per tick into actuator targets (`step_targets`).
+
+    Targets move at the start of each tick and are held for `tick_s / timestep` simulation
+    steps; `motions` (ntick, 5) is recorded as the sequence's `tick_motions`.
+    """
+    steps_per_tick = max(1, int(round(timing.tick_s / check_timestep(timestep))))
+    if len(steps) * steps_per_tick > MAX_SIM_STEPS:
+        raise GistSimError(
+            f"{len(steps)} ticks of {steps_per_tick} simulation steps exceed {MAX_SIM_STEPS} steps; "
+            "cut the gist or use shorter ticks"
+        )
+    target = np.array(initial_ctrl, dtype=float)
+    lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
+    per_tick = np.empty((len(steps), target.size))
+    clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
+    for t in range(len(steps)):
+        clipped += step_targets(target, steps[t], finger_groups, lo, hi)
+        per_tick[t] = target
+    ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
+    return ControlSequence(ctrl, np.asarray(motions), clipped, steps_per_tick)
+
+
 def build_controls(
     motions: np.ndarray,
     magnitudes: StepMagnitudes,
@@ -327,36 +388,20 @@ def build_controls(
     timestep: float,
     timing: PolicyTiming = DEFAULT_TIMING,
 ) -> ControlSequence:
-    """Integrate the per-tick steps into actuator targets, clipped to `ctrlrange` (nu, 2).
+    """The controls of per-tick meta motions (ntick, 5) at `magnitudes`: `group_steps` integrated.
 
-    `finger_groups[finger]` has `flexion`, `v3` and `v4`: tuples of actuator ids. Targets
-    move at the start of each tick and are held for `tick_s / timestep` simulation steps.
+    `finger_groups[finger]` has `flexion`, `v3` and `v4`: tuples of actuator ids; targets are
+    clipped to `ctrlrange` (nu, 2).
     """
-    steps_per_tick = max(1, int(round(timing.tick_s / check_timestep(timestep))))
-    if len(motions) * steps_per_tick > MAX_SIM_STEPS:
-        raise GistSimError(
-            f"{len(motions)} ticks of {steps_per_tick} simulation steps exceed {MAX_SIM_STEPS} steps; "
-            "cut the gist or use shorter ticks"
-        )
-    steps = group_steps(motions, magnitudes)
-    target = np.array(initial_ctrl, dtype=float)
-    lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
-    per_tick = np.empty((len(motions), target.size))
-    clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
-    for t in range(len(motions)):
-        for i, finger in enumerate(FINGERS):
-            groups = finger_groups[finger]
-            for j, group in enumerate(GROUPS):
-                delta = steps[t, i, j]
-                if delta == 0.0:
-                    continue
-                ids = np.asarray(getattr(groups, group))
-                wanted = target[ids] + delta
-                target[ids] = np.clip(wanted, lo[ids], hi[ids])
-                clipped[i, j] += bool(np.any(target[ids] != wanted))
-        per_tick[t] = target
-    ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
-    return ControlSequence(ctrl, motions, clipped, steps_per_tick)
+    return integrate_steps(
+        group_steps(motions, magnitudes), motions, finger_groups, initial_ctrl, ctrlrange, timestep, timing
+    )
+
+
+def executed_motions(gist: ActionGist, timing: PolicyTiming = DEFAULT_TIMING) -> np.ndarray:
+    """(ntick, 5) meta motions the policy executes for `gist`: its stroke (`stroke_gist`), then the hold."""
+    stroke = stroke_gist(gist, timing)
+    return tick_motions({f: stroke.fingers[f].labels for f in FINGERS}, stroke.rate_hz, timing)
 
 
 def scene_controls(
@@ -364,11 +409,8 @@ def scene_controls(
 ) -> ControlSequence:
     """The controls that execute `gist` (already cut to the part to execute) in `scene`: its stroke
     (`stroke_gist`), from the scene's pre-grasp with its squeeze targets."""
-    stroke = stroke_gist(gist, timing)
-    labels = {f: stroke.fingers[f].labels for f in FINGERS}
-    motions = tick_motions(labels, stroke.rate_hz, timing)
     return build_controls(
-        motions, magnitudes, scene.finger_groups, scene.pregrasp_ctrl,
+        executed_motions(gist, timing), magnitudes, scene.finger_groups, scene.pregrasp_ctrl,
         scene.model.actuator_ctrlrange, scene.model.opt.timestep, timing,
     )  # fmt: skip
 

@@ -132,6 +132,18 @@ def _joint_of_qpos(model: mujoco.MjModel, index: int) -> int:
     return int(np.searchsorted(model.jnt_qposadr, index, side="right") - 1)
 
 
+def pregrasp_state(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
+    """The pre-grasp every rollout starts from: (FULLPHYSICS state, qacc warm start).
+
+    `mujoco.rollout` sets exactly these before its first step; `gist_sim.env` does the same.
+    """
+    data = mujoco.MjData(scene.model)
+    scene.reset(data)
+    state = np.empty(mujoco.mj_stateSize(scene.model, FULLPHYSICS))
+    mujoco.mj_getState(scene.model, data, state, FULLPHYSICS)
+    return state, data.qacc_warmstart.copy()
+
+
 @dataclass(frozen=True)
 class RolloutResult:
     """What one rollout did. Arrays have one row per state: the initial one, then every step."""
@@ -225,12 +237,8 @@ class Simulator:
         """The pre-grasp as (FULLPHYSICS state, qacc warm start) for `scene` (cached per scene)."""
         key = id(scene)
         if key not in self._initial:
-            data = mujoco.MjData(scene.model)
-            scene.reset(data)
-            state = np.empty(mujoco.mj_stateSize(scene.model, FULLPHYSICS))
-            mujoco.mj_getState(scene.model, data, state, FULLPHYSICS)
             # The scene is kept with its state so that its id cannot be reused by another scene.
-            self._initial[key] = (scene, state, data.qacc_warmstart.copy())
+            self._initial[key] = (scene, *pregrasp_state(scene))
         _, state, warmstart = self._initial[key]
         return state, warmstart
 

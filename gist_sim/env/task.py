@@ -1,0 +1,235 @@
+"""The cap task as a dm_control environment (dm_env API) on the project's own scene and physics.
+
+`cap_environment(cap=3)` gives a `CapEnvironment` (a `dm_control.rl.control.Environment`):
+`reset()` puts the scene at its pre-grasp exactly as a `gist_sim.sim` rollout starts (the same
+FULLPHYSICS state and qacc warm start, `gist_sim.sim.pregrasp_state`); one `step(action)` is one
+control tick of the policy (`PolicyTiming.tick_s`, 10 simulation steps of 2 ms by default): the
+action sets the targets, then `mj_step` runs with them on every sub-step, as `mujoco.rollout`
+does, so an agent emitting the policy's steps reproduces the replay (`GistAgent`).
+
+Reward: the tick's progress toward the target, (|target - angle before| - |target - angle
+after|) / target, so an episode's return is 1 - (final error) / target. The episode ends
+(discount 0) at the target (within `tolerance_deg` and turning slower than `settle_deg_s`), on a
+lost grasp (fewer than `min_digits` distal links on the cap for `lost_grasp_s`) or an
+instability (a MuJoCo warning, a non-finite state or a blow-up, `gist_sim.sim.blow_up`), and is
+cut (discount 1) at `time_limit_s`. `CapEnvironment.outcome` says which, `message` why.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import dm_env
+import mujoco
+import numpy as np
+from dm_control.rl import control
+
+from gist_sim.env.spaces import Observer, action_spec
+from gist_sim.errors import GistSimError
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, check_timestep, step_targets
+from gist_sim.glove import FINGERS
+from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, choose_magnitudes
+from gist_sim.scene import Scene
+from gist_sim.scene import load as load_scene
+from gist_sim.sim import FULLPHYSICS, StateLayout, blow_up, pregrasp_state
+
+#: Why an episode ended (None while it runs).
+OUTCOMES = ("target", "lost grasp", "unstable", "time limit")
+
+
+class CapPhysics(control.Physics):
+    """A scene's model with one `MjData`, stepped by plain `mj_step` (no dm_control render stack)."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        self.model = scene.model
+        self.data = mujoco.MjData(scene.model)
+
+    def step(self, n_sub_steps: int = 1) -> None:
+        """`n_sub_steps` of `mj_step` with the current controls; instabilities are the task's to report."""
+        for _ in range(n_sub_steps):
+            mujoco.mj_step(self.model, self.data)
+
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def set_control(self, control: np.ndarray) -> None:
+        self.data.ctrl[:] = control
+
+    def reset(self) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+
+    def after_reset(self) -> None:
+        """Nothing: the task sets the state a rollout starts from, and a forward pass would add nothing."""
+
+
+class CapTask(control.Task):
+    """Turn the cap `target_deg` from the pre-grasp with group steps or raw targets (see the module)."""
+
+    def __init__(
+        self,
+        scene: Scene,
+        action: str = "steps",
+        max_step_deg: float | None = None,
+        target_deg: float = TARGET_DEG,
+        tolerance_deg: float = TOLERANCE_DEG,
+        settle_deg_s: float = 30.0,
+        end_at_target: bool = True,
+        min_digits: int = 1,
+        lost_grasp_s: float = 0.1,
+        tick_s: float = DEFAULT_TIMING.tick_s,
+    ) -> None:
+        self.scene, self.mode = scene, action
+        self._action_spec = action_spec(scene, action, max_step_deg)
+        self.target_deg, self.tolerance_deg, self.settle_deg_s = target_deg, tolerance_deg, settle_deg_s
+        self.end_at_target, self.min_digits = end_at_target, min_digits
+        self.lost_grasp_ticks = max(1, int(round(lost_grasp_s / tick_s)))
+        self.observer = Observer.of(scene)
+        self._state0, self._warm0 = pregrasp_state(scene)
+        self._layout = StateLayout.of(scene.model)
+        self._state = np.empty(self._layout.size)
+        self._low, self._high = scene.model.actuator_ctrlrange.T.copy()
+        self.outcome: str | None = None
+        self.message = ""
+        self.clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
+        self._targets = scene.pregrasp_ctrl.astype(float)
+        self._angle = self._previous = 0.0
+        self._off_ticks = 0
+
+    def initialize_episode(self, physics: CapPhysics) -> None:
+        """The rollouts' start: the pre-grasp's FULLPHYSICS state, its warm start and squeeze targets."""
+        data = physics.data
+        mujoco.mj_setState(physics.model, data, self._state0, FULLPHYSICS)
+        data.qacc_warmstart[:] = self._warm0
+        self._targets = self.scene.pregrasp_ctrl.astype(float)
+        data.ctrl[:] = self._targets
+        mujoco.mj_forward(physics.model, data)  # contacts and sensors for the first observation
+        self.outcome, self.message, self._off_ticks = None, "", 0
+        self.clipped[:] = 0
+        self._angle = self._previous = float(np.degrees(data.qpos[self.observer.cap_qpos]))
+
+    def action_spec(self, physics: CapPhysics) -> dm_env.specs.BoundedArray:
+        return self._action_spec
+
+    def observation_spec(self, physics: CapPhysics) -> dict[str, dm_env.specs.Array]:
+        return self.observer.specs(physics.model.nu)
+
+    def before_step(self, action: np.ndarray, physics: CapPhysics) -> None:
+        """Set the tick's targets: clip the action to its spec, then step or set the targets."""
+        spec = self._action_spec
+        action = np.asarray(action, dtype=float)
+        if action.shape != spec.shape or not np.all(np.isfinite(action)):
+            raise GistSimError(f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}")
+        action = np.clip(action, spec.minimum, spec.maximum)
+        if self.mode == "steps":
+            self.clipped += step_targets(
+                self._targets, np.deg2rad(action), self.scene.finger_groups, self._low, self._high
+            )
+        else:
+            self._targets = action
+        physics.set_control(self._targets)
+
+    def after_step(self, physics: CapPhysics) -> None:
+        """Judge the new state: an instability first, then the target and the grasp."""
+        data, model = physics.data, physics.model
+        self._previous, self._angle = self._angle, float(np.degrees(data.qpos[self.observer.cap_qpos]))
+        fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
+        if fired or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+            self._end("unstable", f"MuJoCo {', '.join(fired) or 'non-finite state'} at t = {data.time:.3f} s")
+            return
+        mujoco.mj_getState(model, data, self._state, FULLPHYSICS)
+        blown = blow_up(model, self._state[None], self._layout, self.observer.cap_qpos)
+        if blown is not None:
+            self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
+            return
+        speed = abs(float(np.degrees(data.qvel[self.observer.cap_dof])))
+        if (self.end_at_target and abs(self._angle - self.target_deg) <= self.tolerance_deg
+                and speed <= self.settle_deg_s):  # fmt: skip
+            self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s")
+            return
+        held = int(self.observer.touching(data).sum())
+        self._off_ticks = self._off_ticks + 1 if held < self.min_digits else 0
+        if self._off_ticks >= self.lost_grasp_ticks:
+            self._end("lost grasp", f"{held} digit(s) on the cap for {self._off_ticks} ticks at t = {data.time:.3f} s")
+
+    def _end(self, outcome: str, message: str) -> None:
+        self.outcome, self.message = outcome, message
+
+    def get_observation(self, physics: CapPhysics) -> dict[str, np.ndarray]:
+        return self.observer.observe(physics.data)
+
+    def get_reward(self, physics: CapPhysics) -> float:
+        progress = abs(self.target_deg - self._previous) - abs(self.target_deg - self._angle)
+        return float(progress / self.target_deg)
+
+    def get_termination(self, physics: CapPhysics) -> float | None:
+        return None if self.outcome is None else 0.0
+
+
+class CapEnvironment(control.Environment):
+    """The dm_control environment of a `CapTask`; `outcome` and `message` say how the episode ended."""
+
+    def __init__(self, task: CapTask, time_limit_s: float, timing: PolicyTiming = DEFAULT_TIMING) -> None:
+        physics = CapPhysics(task.scene)
+        substeps = max(1, int(round(timing.tick_s / check_timestep(physics.timestep()))))
+        super().__init__(physics, task, time_limit=time_limit_s, n_sub_steps=substeps)
+        self.timing = timing
+
+    @property
+    def scene(self) -> Scene:
+        return self.task.scene
+
+    @property
+    def outcome(self) -> str | None:
+        return self.task.outcome
+
+    @property
+    def message(self) -> str:
+        return self.task.message
+
+    def step(self, action: np.ndarray) -> dm_env.TimeStep:
+        timestep = super().step(action)
+        if timestep.last() and self.task.outcome is None:
+            self.task.outcome, self.task.message = "time limit", f"{self.physics.time():.3f} s simulated"
+        return timestep
+
+    def info(self) -> Mapping[str, object]:
+        """How the episode stands: outcome, message, cap angle, digits on the cap, clipped group ticks."""
+        touching = self.task.observer.touching(self.physics.data)
+        return {
+            "outcome": self.task.outcome,
+            "message": self.task.message,
+            "cap_angle_deg": self.task._angle,
+            "holding": tuple(f for f, on in zip(FINGERS, touching, strict=True) if on),
+            "clipped_ticks": self.task.clipped.copy(),
+        }
+
+
+def cap_environment(
+    cap: int = 3,
+    *,
+    hand_xml: str | None = None,
+    cap_diameter: float | None = None,
+    scene: Scene | None = None,
+    action: str = "steps",
+    time_limit_s: float = 2.0,
+    timing: PolicyTiming | None = None,
+    **task: object,
+) -> CapEnvironment:
+    """The environment of table cap `cap` (or a cap of `cap_diameter` mm, 25-80), either hand.
+
+    The pre-grasp and timing are the replay's for that cap (`gist_sim.replay.choose_magnitudes`:
+    the committed refined record, or the size law at another diameter), unless `scene` (e.g. a
+    perturbed copy) or `timing` is given. `task` holds `CapTask`'s options (max_step_deg,
+    target_deg, tolerance_deg, settle_deg_s, end_at_target, min_digits, lost_grasp_s).
+    """
+    choice = choose_magnitudes(cap, None, cap_diameter)
+    timing = timing or choice.timing or DEFAULT_TIMING
+    if not np.isfinite(time_limit_s) or time_limit_s < timing.tick_s:
+        raise GistSimError(f"time_limit_s must be at least one tick ({timing.tick_s:g} s), got {time_limit_s}")
+    if scene is None:
+        scene = load_scene(cap, hand_xml, cap_diameter, grasp_params=choice.grasp)
+    return CapEnvironment(CapTask(scene, action, tick_s=timing.tick_s, **task), time_limit_s, timing)
