@@ -7,19 +7,18 @@ registers `gist_sim/CapUnscrew-v0` with Gymnasium where Gymnasium is installed; 
 gist_sim` alone never imports Gymnasium.
 """
 
-import importlib.util
-
 from gist_sim.env.agent import GistAgent, run_episode
 from gist_sim.env.spaces import ACTION_MODES, OBSERVATIONS, Observer, action_spec, group_ranges
 from gist_sim.env.task import OUTCOMES, CapEnvironment, CapPhysics, CapTask, cap_environment
 
 GYM_ID = "gist_sim/CapUnscrew-v0"
 
-if importlib.util.find_spec("gymnasium") is not None:
+try:
     import gymnasium
-
-    if GYM_ID not in gymnasium.registry:
-        gymnasium.register(id=GYM_ID, entry_point="gist_sim.env.gym_env:CapUnscrewEnv")
+except ImportError:  # the environment's dm_env side works without it
+    gymnasium = None
+if gymnasium is not None and GYM_ID not in gymnasium.registry:
+    gymnasium.register(id=GYM_ID, entry_point="gist_sim.env.gym_env:CapUnscrewEnv")
 
 __all__ = [
     "ACTION_MODES", "GYM_ID", "OBSERVATIONS", "OUTCOMES", "CapEnvironment", "CapPhysics", "CapTask",

@@ -75,7 +75,9 @@ class Observer:
         model = scene.model
         cap_joint = model.joint(CAP_JOINT).id
         hinges = [
-            j for j in range(model.njnt) if j != cap_joint and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
+            j
+            for j in range(model.njnt)
+            if j != cap_joint and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
         ]
         geom_digit = np.full(model.ngeom, -1)
         for k, finger in enumerate(FINGERS):
@@ -100,7 +102,9 @@ class Observer:
         if data.ncon:
             geoms = data.contact.geom
             a, b = geoms[:, 0], geoms[:, 1]
-            digit = np.concatenate([self.geom_digit[b][self.cap_geom[a]], self.geom_digit[a][self.cap_geom[b]]])
+            digit = np.concatenate(
+                [self.geom_digit[b][self.cap_geom[a]], self.geom_digit[a][self.cap_geom[b]]]
+            )
             out[digit[digit >= 0]] = 1.0
         return out
 

@@ -26,8 +26,8 @@ from dm_control.rl import control
 
 from gist_sim.env.spaces import Observer, action_spec
 from gist_sim.errors import GistSimError
-from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, check_timestep, step_targets
 from gist_sim.glove import FINGERS
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, check_timestep, step_targets
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, choose_magnitudes
 from gist_sim.scene import Scene
 from gist_sim.scene import load as load_scene
@@ -122,7 +122,9 @@ class CapTask(control.Task):
         spec = self._action_spec
         action = np.asarray(action, dtype=float)
         if action.shape != spec.shape or not np.all(np.isfinite(action)):
-            raise GistSimError(f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}")
+            raise GistSimError(
+                f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}"
+            )
         action = np.clip(action, spec.minimum, spec.maximum)
         if self.mode == "steps":
             self.clipped += step_targets(
@@ -153,7 +155,10 @@ class CapTask(control.Task):
         held = int(self.observer.touching(data).sum())
         self._off_ticks = self._off_ticks + 1 if held < self.min_digits else 0
         if self._off_ticks >= self.lost_grasp_ticks:
-            self._end("lost grasp", f"{held} digit(s) on the cap for {self._off_ticks} ticks at t = {data.time:.3f} s")
+            self._end(
+                "lost grasp",
+                f"{held} digit(s) on the cap for {self._off_ticks} ticks at t = {data.time:.3f} s",
+            )
 
     def _end(self, outcome: str, message: str) -> None:
         self.outcome, self.message = outcome, message
@@ -194,6 +199,8 @@ class CapEnvironment(control.Environment):
         timestep = super().step(action)
         if timestep.last() and self.task.outcome is None:
             self.task.outcome, self.task.message = "time limit", f"{self.physics.time():.3f} s simulated"
+        elif timestep.last() and timestep.discount != 0.0:  # the task ended on the time limit's tick
+            timestep = timestep._replace(discount=0.0)
         return timestep
 
     def info(self) -> Mapping[str, object]:
@@ -229,7 +236,9 @@ def cap_environment(
     choice = choose_magnitudes(cap, None, cap_diameter)
     timing = timing or choice.timing or DEFAULT_TIMING
     if not np.isfinite(time_limit_s) or time_limit_s < timing.tick_s:
-        raise GistSimError(f"time_limit_s must be at least one tick ({timing.tick_s:g} s), got {time_limit_s}")
+        raise GistSimError(
+            f"time_limit_s must be at least one tick ({timing.tick_s:g} s), got {time_limit_s}"
+        )
     if scene is None:
         scene = load_scene(cap, hand_xml, cap_diameter, grasp_params=choice.grasp)
     return CapEnvironment(CapTask(scene, action, tick_s=timing.tick_s, **task), time_limit_s, timing)

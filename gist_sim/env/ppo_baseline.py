@@ -1,0 +1,106 @@
+"""PPO (stable-baselines3, the `[rl]` extra) on the Gymnasium cap environment, for a stated budget.
+
+The policy sees the flattened observation (normalised by `VecNormalize`) and outputs group steps
+in "steps" mode, at most `max_step_deg` per tick; episodes last the gist's stroke and hold
+(1.2 s, 60 ticks) and end early at the target. "Reached" is the first training episode that
+ends within 90 +- 5 deg with at least two digits on the cap; the answer is the final
+deterministic policy, run on the nominal scene and on the robustness study's perturbed scenes.
+Runs on one CPU thread (`torch.set_num_threads(1)`).
+"""
+
+from __future__ import annotations
+
+import time
+
+from gist_sim.env.baselines import ROBUST_WINDOW_DEG, BaselineResult, perturbed_scenes
+from gist_sim.errors import GistSimError
+from gist_sim.refine import RefineSettings
+from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
+
+#: The episode and action settings PPO trains with (see the module).
+PPO_ENV = {"action": "steps", "max_step_deg": 2.0, "time_limit_s": 1.2}
+
+
+def require_sb3() -> None:
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError as error:
+        raise GistSimError("PPO needs stable-baselines3: pip install -e '.[rl]'") from error
+
+
+def episode_angle(env, model, normaliser) -> tuple[float, int]:  # noqa: ANN001 (SB3 types are optional)
+    """Final cap angle and digits on the cap of one deterministic episode of `model` in `env`."""
+    from gymnasium.spaces import flatten
+
+    obs, info = env.reset(seed=0)
+    done = False
+    while not done:
+        flat = normaliser.normalize_obs(flatten(env.observation_space, obs)[None])
+        action, _ = model.predict(flat, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action[0].reshape(env.action_space.shape))
+        done = terminated or truncated
+    return float(info["cap_angle_deg"]), len(info["holding"])
+
+
+def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 32,
+                 progress: bool = False) -> BaselineResult:  # fmt: skip
+    """Train PPO for `budget` environment steps on cap `cap`; see the module for what is counted."""
+    require_sb3()
+    import torch
+    from gymnasium.wrappers import FlattenObservation
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from gist_sim.env.gym_env import CapUnscrewEnv
+
+    torch.set_num_threads(1)
+    clock = time.perf_counter()
+    min_digits = RefineSettings().min_digits
+    train = VecNormalize(DummyVecEnv([lambda: FlattenObservation(CapUnscrewEnv(cap=cap, **PPO_ENV))]),
+                         norm_obs=True, norm_reward=False)  # fmt: skip
+    train.seed(seed)
+
+    class FirstReached(BaseCallback):
+        """Notes the environment steps taken when an episode first ends within 90 +- 5, held."""
+
+        steps: int | None = None
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                ok = (
+                    abs(info["cap_angle_deg"] - TARGET_DEG) <= TOLERANCE_DEG
+                    and len(info["holding"]) >= min_digits
+                )
+                if done and ok and self.steps is None:
+                    self.steps = self.num_timesteps
+            return True
+
+    first = FirstReached()
+    model = PPO("MlpPolicy", train, seed=seed, n_steps=1024, batch_size=64, device="cpu", verbose=0)
+    model.learn(total_timesteps=budget, callback=first, progress_bar=progress)
+    train.training = False
+    angle, _ = episode_angle(CapUnscrewEnv(cap=cap, **PPO_ENV), model, train)
+    within = 0
+    for scene in perturbed_scenes(cap, samples):
+        turned, _ = episode_angle(CapUnscrewEnv(cap=cap, scene=scene, **PPO_ENV), model, train)
+        within += abs(turned - TARGET_DEG) <= ROBUST_WINDOW_DEG
+    return BaselineResult(
+        cap=cap, method="PPO, no gist", budget=budget, to_reach=first.steps, rotation_deg=angle,
+        robust_within=within, robust_samples=samples, wall_s=time.perf_counter() - clock, unit="steps",
+    )  # fmt: skip
+
+
+def steps_per_second(cap: int = 3, steps: int = 2000) -> float:
+    """Environment steps per second of random actions in the PPO settings (for the stated budget)."""
+    from gist_sim.env.gym_env import CapUnscrewEnv
+
+    env = CapUnscrewEnv(cap=cap, **PPO_ENV)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    clock = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - clock)

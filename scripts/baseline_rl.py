@@ -1,0 +1,108 @@
+#!/usr/bin/env python
+"""What is the gist worth? The gist refiner beside CMA-ES and PPO without the gist, per cap.
+
+    python scripts/baseline_rl.py --cap 3 --methods gist,cma
+    python scripts/baseline_rl.py --cap all --ppo-steps 20000 --out docs/baselines.md
+
+Per cap: rollouts (CMA-ES, the refiner) or environment steps (PPO) until the first rollout
+ends within 90 +- 5 deg held by two digits, the rotation of the answer, and how many of the
+robustness study's 32 perturbed scenes it turns within 90 +- 10 deg (gist_sim.env.baselines).
+PPO needs the [rl] extra (pip install -e '.[rl]'). Writes a Markdown table (default
+out/docs/baselines.md) and, with --json, every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from tqdm import tqdm
+
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
+from gist_sim.env.baselines import cma_baseline, gist_refiner_figures, markdown
+from gist_sim.files import check_outputs, write_text
+from gist_sim.paths import REPO_ROOT, regenerated_path
+
+METHODS = ("gist", "cma", "ppo")
+
+
+def methods(text: str) -> list[str]:
+    """argparse type for --methods: a comma list of gist, cma, ppo."""
+    chosen = [m.strip() for m in text.split(",") if m.strip()]
+    unknown = [m for m in chosen if m not in METHODS]
+    if unknown or not chosen:
+        raise argparse.ArgumentTypeError(f"expected a comma list of {', '.join(METHODS)}, got {text!r}")
+    return chosen
+
+
+def positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument(
+        "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
+    )
+    p.add_argument(
+        "--methods", type=methods, default=list(METHODS), help="comma list of gist, cma, ppo (default all)"
+    )
+    p.add_argument("--cma-budget", type=positive, default=600, help="CMA-ES rollouts per cap (default 600)")
+    p.add_argument(
+        "--ppo-steps", type=positive, default=20_000, help="PPO environment steps per cap (default 20000)"
+    )
+    p.add_argument("--samples", type=positive, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument("--seed", type=random_seed, default=0, help="seed of CMA-ES and PPO (default 0)")
+    p.add_argument(
+        "--out", help="Markdown table (default out/docs/baselines.md; docs/baselines.md is committed)"
+    )
+    p.add_argument("--json", metavar="OUT.json", help="also write every figure as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        out = args.out or regenerated_path(REPO_ROOT / "docs" / "baselines.md", update_committed=False)
+        outputs = check_outputs({"--out": (out, ".md"), "--json": (args.json, ".json")})
+        if "ppo" in args.methods:
+            from gist_sim.env.ppo_baseline import ppo_baseline, require_sb3
+
+            require_sb3()
+        results = []
+        for cap in tqdm(args.cap, desc="caps", disable=args.quiet or len(args.cap) == 1):
+            for method in args.methods:
+                if method == "gist":
+                    result = gist_refiner_figures(cap, args.samples)
+                elif method == "cma":
+                    result = cma_baseline(cap, args.cma_budget, args.seed, samples=args.samples,
+                                          progress=not args.quiet)  # fmt: skip
+                else:
+                    result = ppo_baseline(
+                        cap, args.ppo_steps, args.seed, args.samples, progress=not args.quiet
+                    )
+                results.append(result)
+                reach = "not reached" if result.to_reach is None else f"reached after {result.to_reach}"
+                print(f"cap {cap} {result.method}: {reach} {result.unit} (budget {result.budget}), "
+                      f"rotation {result.rotation_deg:+.1f} deg, robust {result.robust_within}/"
+                      f"{result.robust_samples}, {result.wall_s:.0f} s")  # fmt: skip
+        table = markdown(results)
+        write_text(outputs["--out"], table + "\n")
+        print(f"wrote {outputs['--out']}")
+        if outputs["--json"] is not None:
+            write_text(outputs["--json"], json.dumps([r.to_json() for r in results], indent=1) + "\n")
+            print(f"wrote {outputs['--json']}")
+        return 0
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,117 @@
+"""gist_sim.env: dm_env conformance, Gymnasium's checker, the gist agent against the replay, episode ends."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import unittest
+
+import numpy as np
+import pytest
+from dm_env import test_utils
+
+from gist_sim.env import GistAgent, cap_environment, run_episode
+from gist_sim.errors import GistSimError
+from gist_sim.paths import REPO_ROOT
+from gist_sim.replay import replay
+
+QUIET = {"progress": False, "notify": lambda message: None, "controls": False}
+
+
+@pytest.fixture(scope="module")
+def env3():
+    return cap_environment(3, time_limit_s=0.2)
+
+
+class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
+    """dm_env's own checks (specs against every timestep, reset and step order) with random actions."""
+
+    def make_object_under_test(self):
+        return cap_environment(3, time_limit_s=0.1)
+
+    def make_action_sequence(self):  # short episodes: 3 of 5 ticks each
+        spec = self.environment.action_spec()
+        rng = np.random.default_rng(0)
+        for _ in range(15):
+            yield rng.uniform(spec.minimum, spec.maximum) * 0.02
+
+
+@pytest.mark.parametrize("cap", [1, 2, 3, 4])
+def test_gist_agent_through_the_env_gives_the_replays_rotation(cap: int) -> None:
+    replayed = replay(cap=cap, **QUIET)
+    agent = GistAgent.for_cap(cap)
+    env = cap_environment(cap, end_at_target=False, time_limit_s=agent.duration_s)
+    timesteps = run_episode(env, agent)
+    angles = np.array([t.observation["cap_angle_deg"][0] for t in timesteps])
+    assert len(timesteps) - 1 == agent.ticks == replayed.rotation.steps // 10
+    assert angles[-1] == pytest.approx(replayed.rotation_deg, abs=1e-9)
+    np.testing.assert_allclose(angles, replayed.rotation.cap_angle_deg[::10], rtol=0, atol=1e-9)
+    assert env.outcome == "time limit" and timesteps[-1].discount == 1.0
+
+
+def test_episode_ends_at_the_target() -> None:
+    agent = GistAgent.for_cap(1)  # the replay turns cap 1 by 90.4 deg
+    env = cap_environment(1, time_limit_s=agent.duration_s)
+    timesteps = run_episode(env, agent)
+    last = timesteps[-1]
+    assert env.outcome == "target" and last.discount == 0.0, env.message
+    assert abs(last.observation["cap_angle_deg"][0] - 90.0) <= 5.0
+    assert len(timesteps) - 1 <= agent.ticks
+    rewards = sum(t.reward for t in timesteps[1:])
+    assert rewards == pytest.approx(1.0 - abs(90.0 - last.observation["cap_angle_deg"][0]) / 90.0)
+
+
+def test_opening_the_hand_ends_the_episode_on_a_lost_grasp() -> None:
+    env = cap_environment(3, action="targets", time_limit_s=1.0)
+    timestep = env.reset()
+    assert timestep.observation["touching"].sum() >= 2
+    low = env.action_spec().minimum  # every joint to the open (low) end of its range
+    while not timestep.last():
+        timestep = env.step(low)
+    assert env.outcome == "lost grasp" and timestep.discount == 0.0, env.message
+    assert timestep.observation["touching"].sum() == 0
+    assert env.info()["holding"] == ()
+
+
+def test_a_bad_action_is_a_one_line_error(env3) -> None:
+    env3.reset()
+    with pytest.raises(GistSimError, match=r"an action must be \(5, 3\) finite numbers"):
+        env3.step(np.full((5, 3), np.nan))
+    with pytest.raises(GistSimError, match="unknown action mode 'joints'"):
+        cap_environment(3, action="joints")
+
+
+def test_gymnasium_env_passes_the_checker_and_is_seeded() -> None:
+    gymnasium = pytest.importorskip("gymnasium")
+    from gymnasium.utils.env_checker import check_env
+
+    env = gymnasium.make("gist_sim/CapUnscrew-v0", cap=3, time_limit_s=0.1)
+    check_env(env.unwrapped, skip_render_check=True)
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=7)
+        env.action_space.seed(7)
+        for _ in range(3):
+            obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        runs.append((obs["cap_angle_deg"][0], obs["joint_pos"].copy(), reward))
+    assert runs[0][0] == runs[1][0] and runs[0][2] == runs[1][2]
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert truncated is False or info["outcome"] == "time limit"
+
+
+def test_import_gist_sim_does_not_import_gymnasium_and_env_works_without_it() -> None:
+    code = (
+        "import sys; import gist_sim; assert 'gymnasium' not in sys.modules; "
+        "sys.modules['gymnasium'] = None; import gist_sim.env; print(gist_sim.env.gymnasium)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "None", done.stderr
+
+
+def test_baseline_script_refuses_an_unknown_method_in_one_line() -> None:
+    done = subprocess.run(
+        [sys.executable, "scripts/baseline_rl.py", "--methods", "gist,sac"],
+        cwd=REPO_ROOT, capture_output=True, text=True,
+    )  # fmt: skip
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
+    assert "expected a comma list of gist, cma, ppo" in done.stderr
