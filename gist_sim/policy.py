@@ -325,27 +325,42 @@ def check_timestep(timestep: float, where: str = "the model's opt.timestep") -> 
     return validate.number(timestep, where, *TIMESTEP_RANGE_S, unit="s", error=GistSimError)
 
 
-def step_targets(
-    target: np.ndarray, steps: np.ndarray, finger_groups: Mapping, low: np.ndarray, high: np.ndarray
-) -> np.ndarray:
-    """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to [low, high].
+@dataclass(frozen=True)
+class GroupMap:
+    """Which actuators each digit's groups drive, flattened once for stepping targets fast.
 
-    Every actuator of a group moves by its group's step; a zero step leaves the group as it is.
-    Returns the (5, 3) mask of groups whose target hit its range. The policy's controls and the
-    environment's group-step actions (`gist_sim.env`) both step targets here.
+    `actuators` lists every group's actuator ids, group by group; `group` is the flat group
+    index (digit * 3 + group) of each. The policy's controls and the environment's group-step
+    actions (`gist_sim.env`) both step targets with `step`.
     """
-    clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
-    for i, finger in enumerate(FINGERS):
-        groups = finger_groups[finger]
-        for j, group in enumerate(GROUPS):
-            delta = steps[i, j]
-            if delta == 0.0:
-                continue
-            ids = np.asarray(getattr(groups, group))
-            wanted = target[ids] + delta
-            target[ids] = np.clip(wanted, low[ids], high[ids])
-            clipped[i, j] = bool(np.any(target[ids] != wanted))
-    return clipped
+
+    actuators: np.ndarray
+    group: np.ndarray
+
+    @classmethod
+    def of(cls, finger_groups: Mapping) -> GroupMap:
+        """From `finger_groups[finger]` with `flexion`, `v3`, `v4` (tuples of actuator ids)."""
+        ids = [(a, i * len(GROUPS) + j) for i, finger in enumerate(FINGERS)
+               for j, group in enumerate(GROUPS) for a in getattr(finger_groups[finger], group)]  # fmt: skip
+        actuators = np.array([a for a, _ in ids], dtype=np.int64)
+        if len(set(actuators.tolist())) != len(actuators):
+            raise GistSimError("an actuator belongs to two digit groups: the hand's groups must be disjoint")
+        return cls(actuators, np.array([g for _, g in ids], dtype=np.int64))
+
+    def step(self, target: np.ndarray, steps: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to [low, high].
+
+        Every actuator of a group moves by its group's step; a zero step leaves the group as it
+        is (unclipped). Returns the (5, 3) mask of groups whose target hit its range.
+        """
+        delta = np.asarray(steps).reshape(-1)[self.group]
+        moving = delta != 0.0
+        ids, groups = self.actuators[moving], self.group[moving]
+        wanted = target[ids] + delta[moving]
+        target[ids] = np.clip(wanted, low[ids], high[ids])
+        clipped = np.zeros(len(FINGERS) * len(GROUPS), dtype=bool)
+        clipped[groups[target[ids] != wanted]] = True
+        return clipped.reshape(len(FINGERS), len(GROUPS))
 
 
 def integrate_steps(
@@ -357,10 +372,10 @@ def integrate_steps(
     timestep: float,
     timing: PolicyTiming = DEFAULT_TIMING,
 ) -> ControlSequence:
-    """Integrate (ntick, 5, 3) group steps in radians per tick into actuator targets (`step_targets`).
+    """Integrate (ntick, 5, 3) group steps in radians per tick into actuator targets.
 
-    Targets move at the start of each tick and are held for `tick_s / timestep` simulation
-    steps; `motions` (ntick, 5) is recorded as the sequence's `tick_motions`.
+    Targets move at the start of each tick (`GroupMap.step`) and are held for `tick_s / timestep`
+    simulation steps; `motions` (ntick, 5) is recorded as the sequence's `tick_motions`.
     """
     steps_per_tick = max(1, int(round(timing.tick_s / check_timestep(timestep))))
     if len(steps) * steps_per_tick > MAX_SIM_STEPS:
@@ -372,8 +387,9 @@ def integrate_steps(
     lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
     per_tick = np.empty((len(steps), target.size))
     clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
+    groups = GroupMap.of(finger_groups)
     for t in range(len(steps)):
-        clipped += step_targets(target, steps[t], finger_groups, lo, hi)
+        clipped += groups.step(target, steps[t], lo, hi)
         per_tick[t] = target
     ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
     return ControlSequence(ctrl, np.asarray(motions), clipped, steps_per_tick)

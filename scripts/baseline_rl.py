@@ -89,8 +89,12 @@ def main(argv: list[str] | None = None) -> int:
                         cap, args.ppo_steps, args.seed, args.samples, progress=not args.quiet
                     )
                 results.append(result)
-                reach = "not reached" if result.to_reach is None else f"reached after {result.to_reach}"
-                print(f"cap {cap} {result.method}: {reach} {result.unit} (budget {result.budget}), "
+                reach = (
+                    "not reached"
+                    if result.to_reach is None
+                    else f"reached after {result.to_reach} {result.unit}"
+                )
+                print(f"cap {cap} {result.method}: {reach} (budget {result.budget} {result.unit}), "
                       f"rotation {result.rotation_deg:+.1f} deg, robust {result.robust_within}/"
                       f"{result.robust_samples}, {result.wall_s:.0f} s")  # fmt: skip
         table = markdown(results)

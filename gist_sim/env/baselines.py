@@ -11,7 +11,8 @@ same seeded samples as `gist_sim.refine.robustness`) ending within 90 +- 10 deg.
   the gist), batch-evaluated with `Simulator`; it stops at the first reached rollout.
 - `ppo_baseline`: PPO (stable-baselines3, the `[rl]` extra) on `CapUnscrewEnv` in "steps" mode,
   for a stated budget of environment steps; "reached" counts training episodes.
-- `gist_refiner_figures`: the committed record's rollouts and its robustness study.
+- `gist_refiner_figures`: the committed record's history (rollouts to its first reached
+  evaluation) and its robustness study.
 """
 
 from __future__ import annotations
@@ -146,24 +147,43 @@ def cma_baseline(
     )  # fmt: skip
 
 
+def first_reached_rollout(record: dict) -> int | None:
+    """Rollouts a refined record's history took up to its first evaluation within tolerance and held."""
+    used = 0
+    for evaluation in sorted(record.get("history", []), key=lambda e: e["index"]):
+        used += int(evaluation["rollouts"])
+        if evaluation["within_tolerance"] and evaluation["held"]:
+            return used
+    return None
+
+
 def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
-    """The committed refined record's rollouts and rotation, and its robustness study (seed 0)."""
+    """The committed refined record (first reached rollout in its history, its rotation) and its
+    robustness study (seed 0)."""
     clock = time.perf_counter()
     refined = load_refined(refined_path(cap))
     record = refined.record
     report = robustness(cap, refined, recorded_trial(record).executed, samples=samples,
                         window_deg=ROBUST_WINDOW_DEG)  # fmt: skip
     return BaselineResult(
-        cap=cap, method="gist refiner", budget=int(record["budget"]),
-        to_reach=int(record["rollouts"]) if record["within_tolerance"] else None,
+        cap=cap, method="gist refiner", budget=int(record["budget"]), to_reach=first_reached_rollout(record),
         rotation_deg=float(record["rotation_deg"]), robust_within=sum(report.within),
         robust_samples=samples, wall_s=time.perf_counter() - clock, unit="rollouts",
     )  # fmt: skip
 
 
 def markdown(results: list[BaselineResult]) -> str:
-    """The table: per cap and method, effort to 90 +- 5, the answer's rotation, robustness."""
+    """The page: what is counted, then per cap and method the effort to 90 +- 5, the answer's
+    rotation and its robustness."""
     lines = [
+        "# Baselines: the gist refiner beside CMA-ES and PPO without the gist",
+        "",
+        'Written by `scripts/baseline_rl.py` (see [environment.md](environment.md)). "to reach": rollouts',
+        "(the refiner: its committed history; CMA-ES) or environment steps (PPO: training episodes) until",
+        'the first rollout ends within 90 +- 5 deg held by two digits. "robust": perturbed scenes of the',
+        "robustness study (seed 0) that the answer (the refined record, CMA-ES's first reached or best",
+        'candidate, PPO\'s final deterministic policy) turns within 90 +- 10 deg. "wall": this machine.',
+        "",
         "| cap | method | to reach 90 +- 5 | budget | rotation of the answer | robust (90 +- 10) | wall |",
         "|---|---|---|---|---|---|---|",
     ]

@@ -9,7 +9,7 @@ Observations (a dict of float64 arrays, the same in dm_env and Gymnasium):
 
 Actions are one of `ACTION_MODES`: "steps", the policy's per-digit group steps (5, 3) in degrees
 per tick (rows `FINGERS`, columns `GROUPS`; every actuator of a group moves by its step, the
-targets clipped to the control ranges, as `gist_sim.policy.step_targets` does for the policy);
+targets clipped to the control ranges, as `gist_sim.policy.GroupMap.step` does for the policy);
 or "targets", raw actuator targets (nu,) in radians within the control ranges.
 """
 
@@ -108,12 +108,13 @@ class Observer:
             out[digit[digit >= 0]] = 1.0
         return out
 
-    def observe(self, data: mujoco.MjData) -> dict[str, np.ndarray]:
+    def observe(self, data: mujoco.MjData, touching: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The observation of `data`; `touching` where the caller has just computed it."""
         return {
             "joint_pos": data.qpos[self.hand_qpos],
             "joint_vel": data.qvel[self.hand_dof],
             "actuator_targets": data.ctrl.copy(),
             "cap_angle_deg": np.degrees(data.qpos[[self.cap_qpos]]),
             "cap_speed_deg_s": np.degrees(data.qvel[[self.cap_dof]]),
-            "touching": self.touching(data),
+            "touching": self.touching(data) if touching is None else touching.copy(),
         }

@@ -11,7 +11,7 @@ Reward: the tick's progress toward the target, (|target - angle before| - |targe
 after|) / target, so an episode's return is 1 - (final error) / target. The episode ends
 (discount 0) at the target (within `tolerance_deg` and turning slower than `settle_deg_s`), on a
 lost grasp (fewer than `min_digits` distal links on the cap for `lost_grasp_s`) or an
-instability (a MuJoCo warning, a non-finite state or a blow-up, `gist_sim.sim.blow_up`), and is
+instability (a MuJoCo warning, a non-finite state or a blow-up, `gist_sim.sim.BlowUpCheck`), and is
 cut (discount 1) at `time_limit_s`. `CapEnvironment.outcome` says which, `message` why.
 """
 
@@ -27,11 +27,11 @@ from dm_control.rl import control
 from gist_sim.env.spaces import Observer, action_spec
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
-from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, check_timestep, step_targets
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, GroupMap, PolicyTiming, check_timestep
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, choose_magnitudes
 from gist_sim.scene import Scene
 from gist_sim.scene import load as load_scene
-from gist_sim.sim import FULLPHYSICS, StateLayout, blow_up, pregrasp_state
+from gist_sim.sim import FULLPHYSICS, BlowUpCheck, StateLayout, pregrasp_state
 
 #: Why an episode ended (None while it runs).
 OUTCOMES = ("target", "lost grasp", "unstable", "time limit")
@@ -90,8 +90,11 @@ class CapTask(control.Task):
         self.observer = Observer.of(scene)
         self._state0, self._warm0 = pregrasp_state(scene)
         self._layout = StateLayout.of(scene.model)
+        self._blow_up = BlowUpCheck.of(scene.model, self.observer.cap_qpos)
         self._state = np.empty(self._layout.size)
         self._low, self._high = scene.model.actuator_ctrlrange.T.copy()
+        self._groups = GroupMap.of(scene.finger_groups)
+        self._touching = np.zeros(len(FINGERS))
         self.outcome: str | None = None
         self.message = ""
         self.clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
@@ -110,6 +113,7 @@ class CapTask(control.Task):
         self.outcome, self.message, self._off_ticks = None, "", 0
         self.clipped[:] = 0
         self._angle = self._previous = float(np.degrees(data.qpos[self.observer.cap_qpos]))
+        self._touching = self.observer.touching(data)
 
     def action_spec(self, physics: CapPhysics) -> dm_env.specs.BoundedArray:
         return self._action_spec
@@ -127,9 +131,7 @@ class CapTask(control.Task):
             )
         action = np.clip(action, spec.minimum, spec.maximum)
         if self.mode == "steps":
-            self.clipped += step_targets(
-                self._targets, np.deg2rad(action), self.scene.finger_groups, self._low, self._high
-            )
+            self.clipped += self._groups.step(self._targets, np.deg2rad(action), self._low, self._high)
         else:
             self._targets = action
         physics.set_control(self._targets)
@@ -138,13 +140,15 @@ class CapTask(control.Task):
         """Judge the new state: an instability first, then the target and the grasp."""
         data, model = physics.data, physics.model
         self._previous, self._angle = self._angle, float(np.degrees(data.qpos[self.observer.cap_qpos]))
-        fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
-        if fired or not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        self._touching = self.observer.touching(data)
+        warned = np.any(data.warning.number)
+        fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number] if warned else []
+        if fired or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             self._end("unstable", f"MuJoCo {', '.join(fired) or 'non-finite state'} at t = {data.time:.3f} s")
             return
-        mujoco.mj_getState(model, data, self._state, FULLPHYSICS)
-        blown = blow_up(model, self._state[None], self._layout, self.observer.cap_qpos)
-        if blown is not None:
+        if not self._blow_up.within(data.qpos, data.qvel):
+            mujoco.mj_getState(model, data, self._state, FULLPHYSICS)
+            blown = self._blow_up(self._state[None], self._layout)
             self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
             return
         speed = abs(float(np.degrees(data.qvel[self.observer.cap_dof])))
@@ -152,7 +156,7 @@ class CapTask(control.Task):
                 and speed <= self.settle_deg_s):  # fmt: skip
             self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s")
             return
-        held = int(self.observer.touching(data).sum())
+        held = int(self._touching.sum())
         self._off_ticks = self._off_ticks + 1 if held < self.min_digits else 0
         if self._off_ticks >= self.lost_grasp_ticks:
             self._end(
@@ -164,7 +168,7 @@ class CapTask(control.Task):
         self.outcome, self.message = outcome, message
 
     def get_observation(self, physics: CapPhysics) -> dict[str, np.ndarray]:
-        return self.observer.observe(physics.data)
+        return self.observer.observe(physics.data, self._touching)
 
     def get_reward(self, physics: CapPhysics) -> float:
         progress = abs(self.target_deg - self._previous) - abs(self.target_deg - self._angle)
