@@ -3,7 +3,8 @@
 The package reads like the pipeline:
 glove recording (`glove`) -> gist (`gist`; the executed window of a demonstration: `trial`)
 -> policy (`policy`) -> simulation (`scene`, `sim`) -> refiner (`refine`) -> certification
-(`certify`; its benchmark `certify_table`) -> replay (`replay`) -> video/report (`render`, `plot`).
+(`certify`; its benchmark `certify_table`) -> replay (`replay`) -> video/report (`render`, `plot`);
+the task as a dm_control / Gymnasium environment with RL baselines: `env`.
 """
 
 from gist_sim.errors import GistSimError

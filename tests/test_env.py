@@ -73,6 +73,18 @@ def test_opening_the_hand_ends_the_episode_on_a_lost_grasp() -> None:
     assert env.info()["holding"] == ()
 
 
+def test_an_instability_ends_the_episode_and_says_what(env3) -> None:
+    env3.reset()
+    env3.physics.data.qpos[env3.task.observer.cap_qpos] = np.radians(4000.0)  # past BlowUpBounds' ten turns
+    timestep = env3.step(np.zeros((5, 3)))
+    assert env3.outcome == "unstable" and timestep.last() and timestep.discount == 0.0
+    assert env3.message == "blew up at t = 0.020 s: the cap angle 4000 deg (bound 3600 deg)"
+    env3.reset()
+    env3.physics.data.qvel[0] = np.nan  # MuJoCo warns and resets the data
+    env3.step(np.zeros((5, 3)))
+    assert env3.outcome == "unstable" and "mjWARN_BADQVEL" in env3.message
+
+
 def test_a_bad_action_is_a_one_line_error(env3) -> None:
     env3.reset()
     with pytest.raises(GistSimError, match=r"an action must be \(5, 3\) finite numbers"):
