@@ -127,3 +127,13 @@ def test_baseline_script_refuses_an_unknown_method_in_one_line() -> None:
     )  # fmt: skip
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "expected a comma list of gist, cma, ppo" in done.stderr
+
+
+def test_ppo_baseline_runs_within_its_budget_and_is_judged_on_the_perturbed_scenes() -> None:
+    pytest.importorskip("stable_baselines3")
+    from gist_sim.env.ppo_baseline import ppo_baseline
+
+    result = ppo_baseline(3, budget=128, samples=2)
+    assert result.unit == "steps" and result.budget == 128 and result.robust_samples == 2
+    assert result.to_reach is None or 1 <= result.to_reach <= 128
+    assert np.isfinite(result.rotation_deg) and 0 <= result.robust_within <= 2

@@ -133,6 +133,7 @@ def cma_baseline(
             bar.update(len(candidates))
             if len(candidates) == strategy.popsize:
                 strategy.tell(candidates, scores)
+        bar.close()
         answer = (found[1], found[2]) if found else (best[1], best[2])
         scenes = perturbed_scenes(cap, samples)
         perturbed = safe_rollouts(

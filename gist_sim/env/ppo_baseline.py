@@ -51,6 +51,7 @@ def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 3
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from tqdm import tqdm
 
     from gist_sim.env.gym_env import CapUnscrewEnv
 
@@ -67,6 +68,7 @@ def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 3
         steps: int | None = None
 
         def _on_step(self) -> bool:
+            bar.update(len(self.locals["dones"]))
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
                 ok = (
                     abs(info["cap_angle_deg"] - TARGET_DEG) <= TOLERANCE_DEG
@@ -77,8 +79,10 @@ def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 3
             return True
 
     first = FirstReached()
-    model = PPO("MlpPolicy", train, seed=seed, n_steps=1024, batch_size=64, device="cpu", verbose=0)
-    model.learn(total_timesteps=budget, callback=first, progress_bar=progress)
+    rollout = max(64, min(1024, budget // 64 * 64))  # steps per update: SB3 never runs less than one
+    model = PPO("MlpPolicy", train, seed=seed, n_steps=rollout, batch_size=64, device="cpu", verbose=0)
+    with tqdm(total=budget, desc=f"PPO cap{cap}", unit="step", disable=not progress) as bar:
+        model.learn(total_timesteps=budget, callback=first)
     train.training = False
     angle, _ = episode_angle(CapUnscrewEnv(cap=cap, **PPO_ENV), model, train)
     within = 0
