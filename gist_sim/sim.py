@@ -114,7 +114,7 @@ class BlowUpCheck:
         return cls(model, cap_qpos, bounds, limited, model.jnt_qposadr[limited].copy(), low, high)
 
     def within(self, qpos: np.ndarray, qvel: np.ndarray) -> bool:
-        """Whether one finite state is inside every bound but the per-step motion (a quick yes/no)."""
+        """Whether one state is inside every bound but the per-step motion (False if non-finite)."""
         bounds = self.bounds
         ranged = qpos[self.limited_qpos]
         return bool(

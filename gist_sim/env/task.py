@@ -143,10 +143,12 @@ class CapTask(control.Task):
         self._touching = self.observer.touching(data)
         warned = np.any(data.warning.number)
         fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number] if warned else []
-        if fired or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
-            self._end("unstable", f"MuJoCo {', '.join(fired) or 'non-finite state'} at t = {data.time:.3f} s")
-            return
-        if not self._blow_up.within(data.qpos, data.qvel):
+        if fired or not self._blow_up.within(data.qpos, data.qvel):  # NaN is never within
+            finite = np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
+            if fired or not finite:
+                what = ", ".join(fired) or "non-finite state"
+                self._end("unstable", f"MuJoCo {what} at t = {data.time:.3f} s")
+                return
             mujoco.mj_getState(model, data, self._state, FULLPHYSICS)
             blown = self._blow_up(self._state[None], self._layout)
             self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
