@@ -33,6 +33,7 @@ What a `RolloutResult` holds and how it is measured:
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -120,7 +121,7 @@ class BlowUpCheck:
         return bool(
             np.abs(qvel).max() <= bounds.speed
             and np.maximum(ranged - self.high, self.low - ranged).max() <= bounds.overshoot
-            and abs(np.degrees(qpos[self.cap_qpos])) <= bounds.cap_deg
+            and abs(math.degrees(qpos[self.cap_qpos])) <= bounds.cap_deg
         )
 
     def __call__(self, states: np.ndarray, layout: StateLayout) -> str | None:

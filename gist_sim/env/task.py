@@ -17,6 +17,7 @@ cut (discount 1) at `time_limit_s`. `CapEnvironment.outcome` says which, `messag
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import dm_env
@@ -125,11 +126,11 @@ class CapTask(control.Task):
         """Set the tick's targets: clip the action to its spec, then step or set the targets."""
         spec = self._action_spec
         action = np.asarray(action, dtype=float)
-        if action.shape != spec.shape or not np.all(np.isfinite(action)):
+        if action.shape != spec.shape or not np.isfinite(action).all():
             raise GistSimError(
                 f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}"
             )
-        action = np.clip(action, spec.minimum, spec.maximum)
+        action = action.clip(spec.minimum, spec.maximum)
         if self.mode == "steps":
             self.clipped += self._groups.step(self._targets, np.deg2rad(action), self._low, self._high)
         else:
@@ -139,12 +140,13 @@ class CapTask(control.Task):
     def after_step(self, physics: CapPhysics) -> None:
         """Judge the new state: an instability first, then the target and the grasp."""
         data, model = physics.data, physics.model
-        self._previous, self._angle = self._angle, float(np.degrees(data.qpos[self.observer.cap_qpos]))
+        qpos, qvel = data.qpos, data.qvel
+        self._previous, self._angle = self._angle, math.degrees(qpos[self.observer.cap_qpos])
         self._touching = self.observer.touching(data)
         warned = np.any(data.warning.number)
         fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number] if warned else []
-        if fired or not self._blow_up.within(data.qpos, data.qvel):  # NaN is never within
-            finite = np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
+        if fired or not self._blow_up.within(qpos, qvel):  # NaN is never within
+            finite = np.isfinite(qpos).all() and np.isfinite(qvel).all()
             if fired or not finite:
                 what = ", ".join(fired) or "non-finite state"
                 self._end("unstable", f"MuJoCo {what} at t = {data.time:.3f} s")
@@ -153,7 +155,7 @@ class CapTask(control.Task):
             blown = self._blow_up(self._state[None], self._layout)
             self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
             return
-        speed = abs(float(np.degrees(data.qvel[self.observer.cap_dof])))
+        speed = abs(math.degrees(qvel[self.observer.cap_dof]))
         if (self.end_at_target and abs(self._angle - self.target_deg) <= self.tolerance_deg
                 and speed <= self.settle_deg_s):  # fmt: skip
             self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s")
