@@ -49,6 +49,18 @@ def test_gist_agent_through_the_env_gives_the_replays_rotation(cap: int) -> None
     assert env.outcome == "time limit" and timesteps[-1].discount == 1.0
 
 
+@pytest.mark.parametrize("where", ["50 mm cap", "Menagerie hand"])
+def test_gist_agent_equals_the_replay_at_any_size_and_on_either_hand(where: str, request) -> None:
+    options: dict = {"cap_diameter": 50.0}
+    if where == "Menagerie hand":
+        options = {"hand_xml": request.getfixturevalue("shared") / "menagerie_shadow_hand" / "right_hand.xml"}
+    agent = GistAgent.for_cap(3, cap_diameter=options.get("cap_diameter"))
+    env = cap_environment(3, end_at_target=False, time_limit_s=agent.duration_s, **options)
+    angle = run_episode(env, agent)[-1].observation["cap_angle_deg"][0]
+    assert env.scene.cap.diameter_mm == options.get("cap_diameter", env.scene.cap.diameter_mm)
+    assert angle == pytest.approx(replay(cap=3, **options, **QUIET).rotation_deg, abs=1e-9)
+
+
 def test_episode_ends_at_the_target() -> None:
     agent = GistAgent.for_cap(1)  # the replay turns cap 1 by 90.4 deg
     env = cap_environment(1, time_limit_s=agent.duration_s)

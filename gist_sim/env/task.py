@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path
 
 import dm_env
 import mujoco
@@ -226,7 +227,7 @@ class CapEnvironment(control.Environment):
 def cap_environment(
     cap: int = 3,
     *,
-    hand_xml: str | None = None,
+    hand_xml: str | Path | None = None,
     cap_diameter: float | None = None,
     scene: Scene | None = None,
     action: str = "steps",
