@@ -301,7 +301,7 @@ def replay(
     refine_report = None
     if refine:
         clock = time.perf_counter()
-        scene, choice, refine_report = _refine(scene, trial, timing, choice, progress, controls)
+        scene, choice, refine_report = refine_on_scene(scene, trial, timing, choice, progress, controls)
         wall["refine"] = time.perf_counter() - clock
         own_gist = True
     elif baseline is None and choice.notice:
@@ -375,26 +375,32 @@ def _certify(
     return certify(own, held, trial.executed)
 
 
-def _refine(
+def refine_on_scene(
     scene: scenes.Scene,
     trial: Trial,
     timing: PolicyTiming,
     start: MagnitudeChoice,
     progress: bool,
     controls: bool,
+    settings: refiner.RefineSettings | None = None,
+    nthread: int | None = None,
 ) -> tuple[scenes.Scene, MagnitudeChoice, dict[str, Any]]:
     """Run the refiner (`gist_sim.refine`) from `start` on this scene (a refined start, e.g. the
     size law, with gains near 1), and certify it (`controls`: with the controls; its report has
-    the keys of `gist_sim.certify`)."""
-    settings = refiner.RefineSettings(sweep_gains=refiner.WARM_SWEEP_GAINS) if start.gist else None
-    outcome = refiner.refine(
-        scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings, progress=progress
-    )
+    the keys of `gist_sim.certify`). `settings` default to the refiner's, with the warm gain
+    sweep for a refined start; `nthread` rollout threads (default: the cores)."""
+    if settings is None:
+        settings = refiner.RefineSettings()
+    if start.gist:
+        settings = dataclasses.replace(settings, sweep_gains=refiner.WARM_SWEEP_GAINS)
+    outcome = refiner.refine(scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings,
+                             progress=progress, nthread=nthread)  # fmt: skip
     refined = scene
     if outcome.best.candidate.grasp != 0:  # the refiner chose another pre-grasp: replay on it
         refined = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)
     verdict = certify_refinement(scene, trial.executed, outcome, refined_scene=refined,
-                                 initial=start.magnitudes, timing=timing, controls=controls)  # fmt: skip
+                                 initial=start.magnitudes, timing=timing, controls=controls,
+                                 nthread=nthread)  # fmt: skip
     choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing,
                              specificity=verdict.specificity)  # fmt: skip
     return refined, choice, outcome.to_json() | verdict.to_json()

@@ -1,0 +1,31 @@
+"""Sweeps: demonstrations x cap diameters x hands x perturbation seeds, one row per cell in Parquet.
+
+`load_config(path)` reads a sweep TOML file (`config`), `run_sweep(config, out, backend)` runs the
+cells `out` has no row for, on this machine or a Ray cluster, and keeps every finished row
+(`store`, `backends`, `runner`); `report` summarises results, `compare` is the regression gate.
+Modules, down the package: `config`, `extra` (the optional pyarrow and ray), `cells`, `store`,
+`backends`, `runner`, `report`, `compare`. pyarrow and ray come with `pip install -e '.[sweep]'`.
+"""
+
+from gist_sim.sweep.backends import BACKENDS, BATCH, run_local, run_ray
+from gist_sim.sweep.cells import COLUMNS, CellRunner, build_scene, demo_trial, hand_path, scene_key
+from gist_sim.sweep.config import (
+    EXAMPLE,
+    MODES,
+    NOMINAL,
+    RECORDS,
+    Cell,
+    SweepConfig,
+    load_config,
+    parse_config,
+)
+from gist_sim.sweep.extra import INSTALL, require
+from gist_sim.sweep.runner import SweepRun, run_sweep, scene_groups
+from gist_sim.sweep.store import FORMAT, ResultStore, read_results
+
+__all__ = [
+    "BACKENDS", "BATCH", "COLUMNS", "EXAMPLE", "FORMAT", "INSTALL", "MODES", "NOMINAL", "RECORDS", "Cell",
+    "CellRunner", "ResultStore", "SweepConfig", "SweepRun", "build_scene", "demo_trial", "hand_path",
+    "load_config", "parse_config", "read_results", "require", "run_local", "run_ray", "run_sweep",
+    "scene_groups", "scene_key",
+]  # fmt: skip

@@ -1,0 +1,92 @@
+"""Where the cells run: `local` (this process, the `Simulator`'s threads) or `ray` (a Ray cluster).
+
+Both get the cells grouped by scene key and hand back rows batch by batch through `on_rows`, in
+any order. Local builds each scene once and runs its cells in batches of `BATCH` on all cores.
+Ray builds each scene once in a task (the scene, about 0.8 MB pickled, then lives in the object
+store and every batch task on it receives the same object) and runs one task per batch, each on
+one core (`nthread = 1`): parallel over batches instead of over threads. A rollout does not
+depend on its batch or thread, so both backends give the same rows bit for bit but for the wall
+times. `ray.init()` starts a local cluster (as many CPUs as this process may use) unless Ray is
+already initialised or `address` names a cluster to join (every node needs gist-sim installed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from gist_sim.scene import Scene
+from gist_sim.sim import default_threads
+from gist_sim.sweep.cells import CellRunner, SceneKey, build_scene
+from gist_sim.sweep.config import Cell, SweepConfig
+from gist_sim.sweep.extra import require
+
+BACKENDS = ("local", "ray")
+#: Cells per batch: per batch one `Simulator.run` (local) or one Ray task, and one part file.
+BATCH = 16
+Groups = Sequence[tuple[SceneKey, Sequence[Cell]]]
+OnRows = Callable[[list[dict[str, Any]]], None]
+
+
+def batches(groups: Groups, size: int = BATCH) -> list[tuple[SceneKey, Sequence[Cell]]]:
+    """Each scene's cells cut into batches of at most `size`."""
+    return [(key, cells[k : k + size]) for key, cells in groups for k in range(0, len(cells), size)]
+
+
+def run_local(config: SweepConfig, groups: Groups, on_rows: OnRows, nthread: int | None = None) -> None:
+    """Build each scene once and run its batches on `nthread` threads (default: every core)."""
+    runner, nthread = CellRunner(config), nthread or default_threads()
+    scenes: dict[SceneKey, Scene] = {}
+    for key, cells in batches(groups):
+        if key not in scenes:
+            scenes.clear()  # one scene at a time: the groups arrive scene by scene
+            scenes[key] = build_scene(key)
+        on_rows(runner.run(scenes[key], cells, nthread))
+
+
+def _build_task(key: SceneKey) -> Scene:
+    return build_scene(key)
+
+
+def _cells_task(config: SweepConfig, scene: Scene, cells: Sequence[Cell]) -> list[dict[str, Any]]:
+    return CellRunner(config).run(scene, cells, nthread=1)
+
+
+def run_ray(config: SweepConfig, groups: Groups, on_rows: OnRows, address: str | None = None) -> None:
+    """One task per scene build and per batch; rows handed on as each batch task finishes."""
+    ray = require("ray")
+    started = not ray.is_initialized()
+    if started:
+        options = {"address": address} if address else {"num_cpus": default_threads()}
+        ray.init(**options, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    build = ray.remote(num_cpus=1)(_build_task)
+    run = ray.remote(num_cpus=1)(_cells_task)
+    pending: list[Any] = []
+    try:
+        shared_config = ray.put(config)
+        scenes: dict[SceneKey, Any] = {}
+        for key, cells in batches(groups):
+            if key not in scenes:
+                scenes[key] = build.remote(key)
+            pending.append(run.remote(shared_config, scenes[key], list(cells)))
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            on_rows(_get(ray, done[0]))
+    finally:
+        for task in pending:
+            ray.cancel(task, force=True)
+        if started:
+            ray.shutdown()
+
+
+def _get(ray: Any, ref: Any) -> list[dict[str, Any]]:
+    """A task's rows; a task's `GistSimError` arrives as itself (Ray wraps it as a subclass)."""
+    from gist_sim.errors import GistSimError
+
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as error:
+        cause = error.as_instanceof_cause()
+        if isinstance(cause, GistSimError):
+            raise GistSimError(str(cause.args[0]) if cause.args else str(cause)) from None
+        raise

@@ -1,0 +1,80 @@
+"""`run_sweep`: resume a sweep's results, run the cells that have no row, consolidate."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from gist_sim.errors import GistSimError
+from gist_sim.sweep.backends import BACKENDS, run_local, run_ray
+from gist_sim.sweep.cells import SceneKey, scene_key
+from gist_sim.sweep.config import Cell, SweepConfig
+from gist_sim.sweep.store import ResultStore
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """What a call of `run_sweep` did."""
+
+    cells: int  # in the config
+    resumed: int  # rows that were already there
+    ran: int  # rows this call added
+    out: Path
+
+    @property
+    def complete(self) -> bool:
+        return self.resumed + self.ran == self.cells
+
+
+def scene_groups(cells: list[Cell]) -> list[tuple[SceneKey, list[Cell]]]:
+    """Cells grouped by scene key, groups in the order their first cell appears."""
+    groups: dict[SceneKey, list[Cell]] = {}
+    for cell in cells:
+        groups.setdefault(scene_key(cell), []).append(cell)
+    return list(groups.items())
+
+
+def run_sweep(
+    config: SweepConfig,
+    out: str | Path,
+    backend: str = "local",
+    address: str | None = None,
+    nthread: int | None = None,
+    progress: Callable[[int], None] | None = None,
+    on_start: Callable[[int, int], None] | None = None,
+) -> SweepRun:
+    """Run every cell of `config` that `out` has no row for, journaling each batch as it finishes.
+
+    `progress(n)` is called with each batch's row count, `on_start(total, resumed)` once before
+    the work. However the call ends (done, Ctrl-C, SIGTERM, an error), the rows so far are
+    consolidated into `out`; after a SIGKILL the next call finds them in the journal.
+    """
+    if backend not in BACKENDS:
+        raise GistSimError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise GistSimError("--address joins a Ray cluster: use it with --backend ray")
+    store = ResultStore(out, config.fingerprint, len(config.cells))
+    with store.locked():
+        rows: dict[str, dict[str, Any]] = store.finished()
+        resumed = len(rows)
+        todo = [c for c in config.cells if c.cell_id not in rows]
+        if on_start is not None:
+            on_start(len(config.cells), resumed)
+
+        def keep(batch: list[dict[str, Any]]) -> None:
+            store.append(batch)
+            rows.update((r["cell_id"], r) for r in batch)
+            if progress is not None:
+                progress(len(batch))
+
+        try:
+            if todo and backend == "local":
+                run_local(config, scene_groups(todo), keep, nthread)
+            elif todo:
+                run_ray(config, scene_groups(todo), keep, address)
+        finally:
+            store.consolidate(rows.values())
+        store.remove_journal()
+    return SweepRun(len(config.cells), resumed, len(rows) - resumed, store.out)

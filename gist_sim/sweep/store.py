@@ -1,0 +1,149 @@
+"""Resumable sweep results: a journal of small Parquet part files, consolidated into one file.
+
+`RESULTS.parquet` is written only whole (temporary file + rename). While a sweep runs, each
+finished batch of rows becomes one part file in `RESULTS.parquet.parts/`, written under a
+temporary name, flushed to disk and renamed: a part is complete or absent, so a SIGKILL at any
+moment loses at most the batch being simulated and never a finished row. A restart reads the
+results file and every part, keeps each cell once (by `cell_id`), removes temporaries the killed
+run left, and runs only the cells with no row. Consolidation writes the results file, then
+deletes the parts; a kill between the two leaves rows in both, and they are merged again.
+A file that is not Parquet, not a sweep's results, or another sweep's (its config fingerprint
+differs) is refused in one line. An exclusive lock on the parts folder keeps two sweeps apart.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import json
+import os
+from collections.abc import Iterable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
+from gist_sim.sweep.cells import COLUMNS
+from gist_sim.sweep.extra import require
+
+FORMAT = "gist-sim-sweep"
+VERSION = 1
+META_KEY = b"gist_sim_sweep"
+PART_SUFFIX = ".parquet"
+TEMP_PREFIX = ".tmp-"
+
+
+def schema(meta: dict[str, Any]):  # -> pyarrow.Schema
+    """The results' Arrow schema (`COLUMNS`), carrying `meta` (format, version, fingerprint, cells)."""
+    pa = require("pyarrow")
+    fields = [pa.field(name, getattr(pa, kind)()) for name, kind in COLUMNS.items()]
+    return pa.schema(fields, metadata={META_KEY: json.dumps(meta).encode()})
+
+
+def read_results(path: str | Path, fingerprint: str | None = None) -> tuple[list[dict[str, Any]], dict]:
+    """The rows and metadata of a results (or part) file; refused in one line when it is not a
+    sweep's, or (with `fingerprint`) not this sweep's."""
+    pq = require("pyarrow.parquet")
+    pa = require("pyarrow")
+    path = Path(path)
+    try:
+        table = pq.read_table(path)
+    except FileNotFoundError:
+        raise GistSimError(f"{path}: no such results file") from None
+    except (pa.ArrowException, OSError) as error:
+        raise GistSimError(
+            f"{path}: not a readable Parquet file ({str(error).splitlines()[0]}): "
+            "corrupt or not a results file; move it away or pass another --out"
+        ) from None
+    meta = (table.schema.metadata or {}).get(META_KEY)
+    try:
+        info = json.loads(meta) if meta else {}
+    except ValueError:
+        info = {}
+    if info.get("format") != FORMAT or table.schema.names != list(COLUMNS):
+        raise GistSimError(f"{path}: a Parquet file, but not gist-sim sweep results: move it away or pass "
+                           "another --out")  # fmt: skip
+    if info.get("version") != VERSION:
+        raise GistSimError(
+            f"{path}: sweep results version {info.get('version')!r}, this gist-sim reads {VERSION}"
+        )
+    if fingerprint is not None and info.get("fingerprint") != fingerprint:
+        raise GistSimError(f"{path}: written by another sweep config (fingerprint {info.get('fingerprint')}, "
+                           f"this config's {fingerprint}): pass another --out")  # fmt: skip
+    return table.to_pylist(), info
+
+
+class ResultStore:
+    """The results file of one sweep and its journal of parts (use inside `with store.locked():`)."""
+
+    def __init__(self, out: str | Path, fingerprint: str, cells: int) -> None:
+        self.out = Path(out)
+        self.parts = self.out.with_name(self.out.name + ".parts")
+        self.meta = {"format": FORMAT, "version": VERSION, "fingerprint": fingerprint, "cells": cells}
+        self._written = 0
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold the parts folder's lock (released by the kernel if the process dies)."""
+        if not self.out.parent.is_dir():
+            raise GistSimError(f"--out {self.out}: the folder {self.out.parent} does not exist")
+        self.parts.mkdir(exist_ok=True)
+        with open(self.parts / "lock", "w") as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise GistSimError(
+                    f"{self.out}: another sweep is writing it (lock {self.parts / 'lock'})"
+                ) from None
+            yield
+
+    def finished(self) -> dict[str, dict[str, Any]]:
+        """Every finished row, once per cell: the results file's, then the parts'."""
+        rows: dict[str, dict[str, Any]] = {}
+        sources = [self.out] if self.out.exists() else []
+        for temporary in self.parts.glob(TEMP_PREFIX + "*"):  # a killed run's half-written part
+            temporary.unlink()
+        sources += sorted(self.parts.glob("*" + PART_SUFFIX))
+        for path in sources:
+            for row in read_results(path, self.meta["fingerprint"])[0]:
+                rows.setdefault(row["cell_id"], row)
+        return rows
+
+    def append(self, rows: Sequence[dict[str, Any]]) -> Path:
+        """Journal `rows` as one part file, durably: temporary name, fsync, rename, fsync the folder."""
+        pq = require("pyarrow.parquet")
+        pa = require("pyarrow")
+        self._written += 1
+        name = f"part-{os.getpid()}-{self._written:06d}{PART_SUFFIX}"
+        temporary, final = self.parts / (TEMP_PREFIX + name), self.parts / name
+        pq.write_table(pa.Table.from_pylist(list(rows), schema=schema(self.meta)), temporary)
+        _fsync(temporary)
+        os.replace(temporary, final)
+        _fsync(self.parts)
+        return final
+
+    def consolidate(self, rows: Iterable[dict[str, Any]]) -> Path:
+        """Write every row (in cell order) into the results file whole, then drop the parts."""
+        pq = require("pyarrow.parquet")
+        pa = require("pyarrow")
+        table = pa.Table.from_pylist(sorted(rows, key=lambda r: r["cell_index"]), schema=schema(self.meta))
+        write_atomically(self.out, lambda temporary: pq.write_table(table, temporary))
+        _fsync(self.out.parent)
+        for part in self.parts.glob("*" + PART_SUFFIX):
+            part.unlink()
+        return self.out
+
+    def remove_journal(self) -> None:
+        """Remove the (empty) parts folder and its lock once the results file holds everything."""
+        for leftover in (self.parts / "lock",):
+            leftover.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            self.parts.rmdir()
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
