@@ -12,6 +12,7 @@ import gist_sim.evaluate
 import gist_sim.gist
 import gist_sim.glove
 import gist_sim.refine
+import gist_sim.sweep
 from gist_sim.paths import REPO_ROOT
 
 #: Each package's modules, lowest first: a module may import only modules before it.
@@ -23,10 +24,11 @@ ORDER = {
                "law_refinement", "robustness_study", "transfer", "history_plot"],
     "evaluate": ["metrics", "scores", "methods", "fidelity", "scoring", "sweeps", "real_data", "report",
                  "plots"],
+    "sweep": ["config", "extra", "cells", "store", "backends", "runner", "report", "compare"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
-PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay"]
+PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "sweep"]
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -98,7 +100,7 @@ def test_modules_import_only_lower_modules(package: str) -> None:
         assert not imports & above, f"{package}.{name} imports {sorted(imports & above)}"
 
 
-@pytest.mark.parametrize("package", [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate])
+@pytest.mark.parametrize("package", [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.sweep])
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
     assert not missing

@@ -9,6 +9,7 @@ Modules, down the package: `config`, `extra` (the optional pyarrow and ray), `ce
 
 from gist_sim.sweep.backends import BACKENDS, BATCH, run_local, run_ray
 from gist_sim.sweep.cells import COLUMNS, CellRunner, build_scene, demo_trial, hand_path, scene_key
+from gist_sim.sweep.compare import Comparison, compare_rows
 from gist_sim.sweep.config import (
     EXAMPLE,
     MODES,
@@ -20,12 +21,13 @@ from gist_sim.sweep.config import (
     parse_config,
 )
 from gist_sim.sweep.extra import INSTALL, require
+from gist_sim.sweep.report import AXES, success_table, write_figures
 from gist_sim.sweep.runner import SweepRun, run_sweep, scene_groups
 from gist_sim.sweep.store import FORMAT, ResultStore, read_results
 
 __all__ = [
-    "BACKENDS", "BATCH", "COLUMNS", "EXAMPLE", "FORMAT", "INSTALL", "MODES", "NOMINAL", "RECORDS", "Cell",
-    "CellRunner", "ResultStore", "SweepConfig", "SweepRun", "build_scene", "demo_trial", "hand_path",
-    "load_config", "parse_config", "read_results", "require", "run_local", "run_ray", "run_sweep",
-    "scene_groups", "scene_key",
+    "AXES", "BACKENDS", "BATCH", "COLUMNS", "EXAMPLE", "FORMAT", "INSTALL", "MODES", "NOMINAL", "RECORDS",
+    "Cell", "CellRunner", "Comparison", "ResultStore", "SweepConfig", "SweepRun", "build_scene",
+    "compare_rows", "demo_trial", "hand_path", "load_config", "parse_config", "read_results", "require",
+    "run_local", "run_ray", "run_sweep", "scene_groups", "scene_key", "success_table", "write_figures",
 ]  # fmt: skip

@@ -1,0 +1,147 @@
+#!/usr/bin/env python
+"""Run a sweep of replays or refinements declared in TOML; one row per cell in a Parquet file.
+
+    python scripts/sweep.py --example > example.toml
+    python scripts/sweep.py example.toml --out example.parquet                 # local: every core
+    python scripts/sweep.py example.toml --backend ray --out example.parquet   # a local Ray cluster
+    python scripts/sweep.py example.toml --backend ray --address HOST:6379 --out example.parquet
+    python scripts/sweep.py --report example.parquet                           # table + figures
+    python scripts/sweep.py example.toml --compare baseline.parquet            # the regression gate
+
+Interrupted (Ctrl-C, SIGTERM, even SIGKILL), the same command resumes: finished cells are kept
+(journal RESULTS.parquet.parts/) and none is run twice. --compare exits 1 and lists every cell
+whose certified verdict flipped or whose rotation moved by more than the tolerance (without
+--out it runs the sweep afresh into a temporary file, so stale rows can never pass the gate).
+Needs the [sweep] extra: pip install -e '.[sweep]'. All logic lives in gist_sim.sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.files import check_outputs, make_folders
+from gist_sim.sweep import (
+    BACKENDS,
+    EXAMPLE,
+    compare_rows,
+    load_config,
+    read_results,
+    run_sweep,
+    success_table,
+    write_figures,
+)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 1)[1],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("config", nargs="?", metavar="CONFIG", help="the sweep's TOML file (see --example)")
+    p.add_argument(
+        "--backend", choices=BACKENDS, default="local", help="where cells run (default: %(default)s)"
+    )
+    p.add_argument("--address", metavar="HOST:PORT", help="with --backend ray: join this Ray cluster")
+    p.add_argument("--out", metavar="RESULTS.parquet",
+                   help="results file (default: out/sweeps/<config name>.parquet; with --compare a "
+                   "temporary file)")  # fmt: skip
+    p.add_argument("--threads", type=int, metavar="N", help="local backend: rollout threads (default: cores)")
+    p.add_argument("--example", action="store_true", help="print a small example config (about a minute)")
+    p.add_argument("--report", metavar="RESULTS", help="print the success table of RESULTS, write figures")
+    p.add_argument("--figures", metavar="STEM",
+                   help="--report: figure path stem (default: RESULTS without .parquet; _rotation.png, "
+                   "_heatmap.png, _rates.png are added)")  # fmt: skip
+    p.add_argument("--compare", metavar="BASELINE.parquet", help="run CONFIG, then gate it against BASELINE")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        metavar="DEG",
+        help="--compare: allowed rotation change (default: the config's compare.tolerance_deg, 1)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = p.parse_args(argv)
+    chosen = sum(x is not None and x is not False for x in (args.config, args.report, args.example or None))
+    if chosen != 1:
+        p.error("give exactly one of CONFIG, --report RESULTS or --example")
+    if args.threads is not None and args.threads < 1:
+        p.error(f"--threads must be >= 1, got {args.threads}")
+    return args
+
+
+def report(args: argparse.Namespace) -> int:
+    rows, meta = read_results(args.report)
+    print(f"{args.report}: {len(rows)} of {meta.get('cells', '?')} cells")
+    print(success_table(rows))
+    stem = Path(args.figures) if args.figures else Path(args.report).with_suffix("")
+    if not stem.parent.is_dir():
+        raise GistSimError(f"--figures {stem}: the folder {stem.parent} does not exist")
+    for path in write_figures(rows, stem):
+        print(f"wrote {path}")
+    return 0
+
+
+def sweep(args: argparse.Namespace, out: Path) -> int:
+    from tqdm import tqdm
+
+    config = load_config(args.config)
+    if args.compare is not None:
+        baseline, _ = read_results(args.compare)  # refuse a bad baseline before the work
+    bar = tqdm(total=len(config.cells), unit="cell", disable=args.no_progress, file=sys.stderr)
+
+    def started(total: int, resumed: int) -> None:
+        if resumed:
+            print(f"resuming {out}: {resumed} of {total} cells done", file=sys.stderr)
+        bar.update(resumed)
+
+    clock = time.perf_counter()
+    try:
+        run = run_sweep(config, out, args.backend, args.address, args.threads, bar.update, started)
+    except BaseException:  # interrupted or failed: what finished is kept
+        bar.close()
+        if out.exists():
+            print(
+                f"stopped: the finished rows are in {out}; rerun the same command to resume", file=sys.stderr
+            )
+        raise
+    bar.close()
+    wall = time.perf_counter() - clock
+    print(f"{run.cells} cells ({run.resumed} resumed, {run.ran} run) in {wall:.1f} s on {args.backend}; "
+          f"wrote {run.out}")  # fmt: skip
+    rows, _ = read_results(out)
+    print(success_table(rows))
+    if args.compare is None:
+        return 0
+    tolerance = config.tolerance_deg if args.tolerance is None else args.tolerance
+    verdict = compare_rows(rows, baseline, tolerance)
+    print(verdict.report())
+    return 0 if verdict.passed else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        if args.example:
+            print(EXAMPLE, end="")
+            return 0
+        if args.report is not None:
+            return report(args)
+        if args.out is None and args.compare is not None:
+            with tempfile.TemporaryDirectory(prefix="gist-sim-gate-") as folder:
+                return sweep(args, Path(folder) / "results.parquet")
+        out = Path(args.out) if args.out else Path("out/sweeps") / f"{Path(args.config).stem}.parquet"
+        if args.out is None:
+            make_folders(out.parent)
+        inputs = [args.config] + ([args.compare] if args.compare else [])
+        check_outputs({"--out": (out, ".parquet")}, inputs)
+        return sweep(args, out)
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
