@@ -1,0 +1,172 @@
+"""Sweeps: the config, resuming after SIGKILL, local == Ray, the regression gate, the report."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gist_sim.errors import GistSimError
+from gist_sim.paths import REPO_ROOT
+
+pq = pytest.importorskip("pyarrow.parquet", reason="the [sweep] extra (pyarrow) is not installed")
+pa = pytest.importorskip("pyarrow")
+
+from gist_sim.sweep import (  # noqa: E402
+    NOMINAL,
+    ResultStore,
+    load_config,
+    parse_config,
+    read_results,
+    require,
+    run_sweep,
+)
+
+SCRIPT = REPO_ROOT / "scripts" / "sweep.py"
+GATE = REPO_ROOT / "tests" / "data" / "sweep_gate.toml"
+BASELINE = REPO_ROOT / "tests" / "data" / "sweep_gate_baseline.parquet"
+#: Six scenes of two cells each: six batches, so a kill lands between part files.
+KILLED = """
+[axes]
+demos = ["data/demos/cap3_trial1.csv", "data/demos/cap4_trial1.csv"]
+cap_diameters_mm = [35, 45, 55]
+perturbation_seeds = [-1, 3]
+"""
+
+
+def write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def environment() -> dict[str, str]:
+    return os.environ | {"PYTHONPATH": str(REPO_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
+def without_wall(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "wall_time_s"} for r in rows]
+
+
+def test_config_grid_and_one_line_errors(tmp_path: Path) -> None:
+    config = parse_config(
+        {"axes": {"demonstrator": {"seeds": {"start": 2, "stop": 4}, "variant": "tighten"},
+                  "cap_diameters_mm": {"start": 30, "stop": 70, "count": 3}, "perturbation_seeds": [-1, 0]}},
+        "t.toml",
+    )  # fmt: skip
+    assert len(config.cells) == 2 * 3 * 2
+    assert config.cells[0].demo == "demonstrator seed=2 cap=3 trial=1 variant=tighten"
+    assert [c.cap_diameter_mm for c in config.cells[:6:2]] == [30.0, 50.0, 70.0]
+    assert config.cells[0].perturbation_seed == NOMINAL
+    assert len({c.cell_id for c in config.cells}) == 12
+    bad = {
+        "[axes]\ncap_diameters_mm = [90]": "axes.cap_diameters_mm must be <= 80",
+        "[axes]\ndemos = ['nowhere/*.csv']": "no file matches 'nowhere/*.csv'",
+        "mode = 'fast'": "mode must be one of 'replay', 'refine'",
+        "[axs]": "unknown key 'axs'",
+        "[axes]\nhands = ['left.xml']": "is not 'project', 'menagerie' or an existing hand MJCF file",
+        "[axes\n": "not valid TOML",
+    }
+    for text, message in bad.items():
+        with pytest.raises(GistSimError, match=message.replace("(", r"\(").replace("*", r"\*")):
+            load_config(write(tmp_path / "bad.toml", text))
+    with pytest.raises(GistSimError, match=r"pip install -e '\.\[sweep\]'"):
+        require("gist_sim_no_such_module")
+
+
+def test_sigkill_mid_sweep_loses_and_duplicates_no_row(tmp_path: Path) -> None:
+    config_path = write(tmp_path / "killed.toml", KILLED)
+    out = tmp_path / "killed.parquet"
+    parts = tmp_path / "killed.parquet.parts"
+    command = [sys.executable, str(SCRIPT), str(config_path), "--out", str(out), "--no-progress"]
+    process = subprocess.Popen(command, env=environment(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while not list(parts.glob("part-*.parquet")) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert process.returncode == -signal.SIGKILL, process.stderr.read().decode()
+    journal = [row for part in sorted(parts.glob("part-*.parquet")) for row in read_results(part)[0]]
+    assert 0 < len(journal) < 12 and not out.exists()  # killed mid-sweep, with finished batches
+    config = load_config(config_path)
+    run = run_sweep(config, out)
+    assert (run.resumed, run.resumed + run.ran) == (len(journal), 12)  # nothing redone, nothing missing
+    rows, meta = read_results(out, config.fingerprint)
+    assert sorted(r["cell_id"] for r in rows) == sorted(c.cell_id for c in config.cells)
+    assert [r["cell_index"] for r in rows] == list(range(12))
+    kept = {r["cell_id"]: r for r in rows}
+    assert all(kept[r["cell_id"]] == r for r in journal)  # the killed run's rows, unchanged
+    assert all(math.isfinite(r["rotation_deg"]) and r["error"] is None for r in rows)
+    assert not parts.exists() and meta["cells"] == 12
+    again = run_sweep(config, out)  # complete: the same command runs nothing
+    assert (again.resumed, again.ran) == (12, 0)
+
+
+def test_corrupt_foreign_and_other_sweeps_results_are_refused(tmp_path: Path) -> None:
+    config = load_config(GATE)
+    out = tmp_path / "r.parquet"
+    out.write_bytes(b"PAR1 not really")
+    with pytest.raises(GistSimError, match="not a readable Parquet file"):
+        run_sweep(config, out)
+    pq.write_table(pa.table({"x": [1, 2]}), out)
+    with pytest.raises(GistSimError, match="not gist-sim sweep results"):
+        run_sweep(config, out)
+    other = parse_config({"axes": {"cap_diameters_mm": [40]}}, "other")
+    rows, _ = read_results(BASELINE)
+    ResultStore(out, other.fingerprint, 1).consolidate(rows)
+    with pytest.raises(GistSimError, match="written by another sweep config"):
+        run_sweep(config, out)
+
+
+def test_gate_passes_on_its_baseline_and_lists_every_regression(tmp_path: Path, capsys) -> None:
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        import sweep as script
+    finally:
+        sys.path.remove(str(SCRIPT.parent))
+    out = tmp_path / "gate.parquet"
+    assert script.main([str(GATE), "--compare", str(BASELINE), "--out", str(out), "--no-progress"]) == 0
+    assert (
+        "compared 4 cells against the baseline (rotation tolerance 1 deg, 0 new): passed"
+        in capsys.readouterr().out
+    )
+    rows, meta = read_results(BASELINE)
+    assert {r["certified"] for r in rows} == {None, False}  # the tightening gist misses: False
+    rows[0]["rotation_deg"] += 1.5
+    rows[1]["certified"] = True
+    moved = tmp_path / "moved.parquet"
+    ResultStore(moved, meta["fingerprint"], meta["cells"]).consolidate(rows)
+    assert script.main([str(GATE), "--compare", str(moved), "--out", str(out), "--no-progress"]) == 1
+    printed = capsys.readouterr().out
+    assert "FAILED: 2 cells regressed" in printed
+    assert "cell 0 (data/demos/cap3_trial1.csv, 40 mm, project hand, seed -1): rotation" in printed
+    assert "moved -1.50" in printed and "cell 1 " in printed and "certified True -> " in printed
+    assert script.main(["--report", str(out), "--figures", str(tmp_path / "fig")]) == 0
+    printed = capsys.readouterr().out
+    assert "| demo | data/demos_variants/tighten_cap3_trial1.csv | 2 | 0% |" in printed
+    for name in ("rotation", "heatmap", "rates"):
+        assert (tmp_path / f"fig_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_local_and_ray_give_the_same_rows(tmp_path: Path) -> None:
+    ray = pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")
+    config = parse_config(  # a perturbed and a nominal scene; the ablation for the certified verdicts
+        {"record": ["ablation"], "axes": {"demonstrator": {"seeds": [5]}, "cap_diameters_mm": [45, 60],
+                                          "perturbation_seeds": [7]}},
+        "small",
+    )  # fmt: skip
+    run_sweep(config, tmp_path / "local.parquet", "local")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    try:
+        run_sweep(config, tmp_path / "ray.parquet", "ray")
+    finally:
+        ray.shutdown()
+    local, _ = read_results(tmp_path / "local.parquet")
+    remote, _ = read_results(tmp_path / "ray.parquet")
+    assert len(local) == 2 and repr(without_wall(local)) == repr(without_wall(remote))  # repr: NaN == NaN
+    assert local[0]["rotation_deg"] != local[1]["rotation_deg"] and local[0]["reasons"]
