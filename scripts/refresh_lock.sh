@@ -14,7 +14,7 @@ trap 'rm -rf "$venv"' EXIT
 
 "$python" -m venv "$venv"
 "$venv/bin/python" -m pip install -q --upgrade pip
-"$venv/bin/python" -m pip install -q -e '.[test]'
+"$venv/bin/python" -m pip install -q -e '.[test,sweep]'
 "$venv/bin/python" -m pytest -q -p no:cacheprovider
 
 {
