@@ -48,8 +48,15 @@ def _build_task(key: SceneKey) -> Scene:
     return build_scene(key)
 
 
+#: A Ray worker process runs many batch tasks: it keeps one runner (its demonstrations' trials) per sweep.
+_RUNNERS: dict[str, CellRunner] = {}
+
+
 def _cells_task(config: SweepConfig, scene: Scene, cells: Sequence[Cell]) -> list[dict[str, Any]]:
-    return CellRunner(config).run(scene, cells, nthread=1)
+    if config.fingerprint not in _RUNNERS:
+        _RUNNERS.clear()
+        _RUNNERS[config.fingerprint] = CellRunner(config)
+    return _RUNNERS[config.fingerprint].run(scene, cells, nthread=1)
 
 
 def run_ray(config: SweepConfig, groups: Groups, on_rows: OnRows, address: str | None = None) -> None:
