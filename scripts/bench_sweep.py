@@ -5,7 +5,8 @@
    1,000 cells, 50 scenes) on the local backend, every core. Target: <= 120 s on 2 cores.
 2. The same grid cut to its first diameters (--ray-cells, default 200: 2 diameters, every demo and
    seed, the full grid's 20 cells per scene), on local and on Ray with 2 workers
-   (`ray.init(num_cpus=2)`, started before the clock), timed one after the other in this run.
+   (`ray.init(num_cpus=2)` and a 2-cell warm-up sweep before the clock: the start-up is printed
+   apart), --repeat runs of each interleaved in this run; the best of each counts.
    Target: Ray's wall time per cell <= 1.1x local's.
 3. A projection for N nodes of --cores-per-node cores: the measured core-seconds per cell
    (scene builds included) spread over N x cores, times the measured Ray/local ratio, plus the
@@ -13,7 +14,7 @@
 
 The machine may be shared: the load average is printed before and after; compare only the
 figures of one run. Usage:
-    python scripts/bench_sweep.py [--ray-cells 200] [--nodes 1 2 4 8 16] [--no-ray]
+    python scripts/bench_sweep.py [--ray-cells 200] [--repeat 3] [--nodes 1 2 4 8 16] [--no-ray]
 """
 
 from __future__ import annotations
@@ -63,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="Ray comparison: about this many cells, whole diameters (200)")  # fmt: skip
     parser.add_argument("--nodes", type=positive_int, nargs="+", default=[1, 2, 4, 8, 16, 64])
     parser.add_argument("--cores-per-node", type=positive_int, default=2, help="for the projection (2)")
+    parser.add_argument(
+        "--repeat", type=positive_int, default=3, help="Ray comparison: runs each, best counts"
+    )
     parser.add_argument("--no-ray", action="store_true", help="only the local sweep")
     args = parser.parse_args(argv)
 
@@ -84,19 +88,27 @@ def main(argv: list[str] | None = None) -> int:
             small = first_sizes(config, args.ray_cells)
             clock = time.perf_counter()
             ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
-            start_up = time.perf_counter() - clock
-            try:
-                local = timed(small, Path(folder), "local")
-                remote = timed(small, Path(folder), "ray", "ray")
+            try:  # warm-up: both workers import gist-sim and build a scene (a one-off per worker process)
+                two = dataclasses.replace(config, cells=config.cells[:: len(config.cells) // 2])
+                timed(two, Path(folder), "warm-up", "ray")
+                start_up = time.perf_counter() - clock
+                runs: dict[str, list[float]] = {"local": [], "ray": []}
+                for k in range(args.repeat):  # interleaved, so that a change of load hits both
+                    for backend, times in runs.items():
+                        times.append(timed(small, Path(folder), f"{backend}{k}", backend))
             finally:
                 ray.shutdown()
+            local, remote = min(runs["local"]), min(runs["ray"])
             ratio = remote / local
             m = len(small.cells)
+            print("   runs, interleaved (s): " + "; ".join(
+                f"{b} {', '.join(f'{t:.2f}' for t in times)}" for b, times in runs.items()))  # fmt: skip
             verdict = "met" if ratio <= 1.10 else "NOT met"
             print(f"2. {m} cells: local {local:.2f} s ({local / m * 1000:.0f} ms/cell), Ray with 2 workers "
                   f"{remote:.2f} s ({remote / m * 1000:.0f} ms/cell): Ray/local {ratio:.2f}x, overhead "
                   f"{(ratio - 1) * 100:+.0f}% per cell (target <= +10%: {verdict}); "
-                  f"ray.init {start_up:.1f} s, not counted")  # fmt: skip
+                  f"start-up (ray.init, the workers' imports, a warm-up batch) {start_up:.1f} s, "
+                  "not counted")  # fmt: skip
             print(f"3. projection from {per_cell * 1000:.0f} core-ms per cell x {ratio:.2f} (Ray/local) "
                   f"+ {start_up:.0f} s start-up, {args.cores_per_node} cores per node:")  # fmt: skip
             sizes = (1_000, 10_000, 100_000)

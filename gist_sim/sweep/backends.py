@@ -12,6 +12,7 @@ already initialised or `address` names a cluster to join (every node needs gist-
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -29,8 +30,13 @@ OnRows = Callable[[list[dict[str, Any]]], None]
 
 
 def batches(groups: Groups, size: int = BATCH) -> list[tuple[SceneKey, Sequence[Cell]]]:
-    """Each scene's cells cut into batches of at most `size`."""
-    return [(key, cells[k : k + size]) for key, cells in groups for k in range(0, len(cells), size)]
+    """Each scene's cells cut into the fewest batches of at most `size`, of equal sizes (+-1)."""
+    cut = []
+    for key, cells in groups:
+        count = -(-len(cells) // size)
+        bounds = [round(k * len(cells) / count) for k in range(count + 1)]
+        cut += [(key, cells[a:b]) for a, b in itertools.pairwise(bounds)]
+    return cut
 
 
 def run_local(config: SweepConfig, groups: Groups, on_rows: OnRows, nthread: int | None = None) -> None:
