@@ -6,6 +6,7 @@
 # prints rollouts per second for both and the largest difference in the final cap angle.
 #
 #     bash scripts/device_check.sh                  # 1024 cells of 600 steps; CELLS=4096 for more
+#     NCONMAX=200000 NJMAX=2000 bash scripts/device_check.sh   # if mujoco-warp reports full buffers
 #
 # The cells: the shipped demonstrations' gists on the 55 mm cap (the size law's travels and
 # pre-grasp), each at travel gains 0.8-1.2, so every world runs its own control sequence on
@@ -54,8 +55,10 @@ cpu_angle = np.degrees([s[-1, qpos][cap] for s in states])
 mjm, mjd = scene.model, mujoco.MjData(scene.model)
 scene.reset(mjd)
 m = mjw.put_model(mjm)
-sizes = {k: v for k, v in {"nconmax": 64 * cells, "njmax": 512}.items()
-         if k in inspect.signature(mjw.put_data).parameters}
+# Contact and constraint buffers: mujoco-warp's defaults unless NCONMAX / NJMAX are set (names differ
+# between its versions; only those put_data takes are passed).
+sizes = {k.lower(): int(os.environ[k]) for k in ("NCONMAX", "NJMAX", "NACONMAX")
+         if k in os.environ and k.lower() in inspect.signature(mjw.put_data).parameters}
 d = mjw.put_data(mjm, mjd, nworld=cells, **sizes)
 ctrl_gpu = wp.array(np.ascontiguousarray(ctrl.transpose(1, 0, 2)), dtype=float)  # (nstep, world, nu)
 for t in range(3):  # compile the kernels
