@@ -43,6 +43,14 @@ def _rates(rows: Sequence[Row]) -> dict[str, float]:
     }
 
 
+def demo_label(demo: str) -> str:
+    """A short name of a demo axis value: a file's stem, or "demonstrator S (variant)"."""
+    if not demo.startswith("demonstrator "):
+        return Path(demo).stem
+    fields = dict(part.split("=", 1) for part in demo.split()[1:])
+    return f"demonstrator {fields['seed']} ({fields['variant']}, cap {fields['cap']})"
+
+
 def _by(rows: Sequence[Row], axis: str) -> dict[Any, list[Row]]:
     groups: dict[Any, list[Row]] = {}
     for row in sorted(rows, key=lambda r: r[axis]):
@@ -120,10 +128,10 @@ def _heatmap_figure(plt: Any, rows: Sequence[Row]) -> Any:
     for (i, j), value in np.ndenumerate(grid):
         ax.text(j, i, "" if np.isnan(value) else f"{value:.0f}", ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(sizes)), [f"{s:g}" for s in sizes])
-    ax.set_yticks(range(len(demos)), [Path(d).stem if "=" not in d else d for d in demos], fontsize=7)
+    ax.set_yticks(range(len(demos)), [demo_label(d) for d in demos], fontsize=7)
     ax.set_xlabel(AXES["cap_diameter_mm"])
     fig.colorbar(image, ax=ax, label="mean rotation (deg)")
-    ax.set_title("Mean rotation: demonstration x diameter")
+    ax.set_title("Mean rotation (deg)")
     return fig
 
 
@@ -136,7 +144,7 @@ def _rates_figure(plt: Any, rows: Sequence[Row]) -> Any:
         x = np.arange(len(groups))
         ax.bar(x - 0.2, [s["within"] for s in stats], 0.4, label="within tolerance")
         ax.bar(x + 0.2, [s["certified"] for s in stats], 0.4, label="certified")
-        names = [Path(str(v)).stem if axis == "demo" and "=" not in str(v) else str(v) for v in groups]
+        names = [demo_label(v) if axis == "demo" else str(v) for v in groups]
         ax.set_xticks(x, names, fontsize=7, rotation=20 if axis == "demo" else 0)
         ax.set_ylim(0, 1)
         ax.set_ylabel("rate")
