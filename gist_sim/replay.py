@@ -393,8 +393,10 @@ def refine_on_scene(
         settings = refiner.RefineSettings()
     if start.gist:
         settings = dataclasses.replace(settings, sweep_gains=refiner.WARM_SWEEP_GAINS)
-    outcome = refiner.refine(scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings,
-                             progress=progress, nthread=nthread)  # fmt: skip
+    outcome = refiner.refine(
+        scene, trial.executed, initial=start.magnitudes, timing=timing, settings=settings, progress=progress,
+        nthread=nthread,
+    )  # fmt: skip
     refined = scene
     if outcome.best.candidate.grasp != 0:  # the refiner chose another pre-grasp: replay on it
         refined = scenes.build(scene.cap, scene.hand_xml, scene.variation, outcome.grasp)

@@ -100,7 +100,9 @@ def test_modules_import_only_lower_modules(package: str) -> None:
         assert not imports & above, f"{package}.{name} imports {sorted(imports & above)}"
 
 
-@pytest.mark.parametrize("package", [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.sweep])
+@pytest.mark.parametrize(
+    "package", [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.sweep]
+)
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
     assert not missing
