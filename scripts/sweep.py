@@ -67,6 +67,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     chosen = sum(x is not None and x is not False for x in (args.config, args.report, args.example or None))
     if chosen != 1:
         p.error("give exactly one of CONFIG, --report RESULTS or --example")
+    if args.address is not None and args.backend != "ray":
+        p.error("--address joins a Ray cluster: use it with --backend ray")
     if args.threads is not None and args.threads < 1:
         p.error(f"--threads must be >= 1, got {args.threads}")
     return args

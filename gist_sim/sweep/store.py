@@ -40,9 +40,11 @@ def schema(meta: dict[str, Any]):  # -> pyarrow.Schema
     return pa.schema(fields, metadata={META_KEY: json.dumps(meta).encode()})
 
 
-def read_results(path: str | Path, fingerprint: str | None = None) -> tuple[list[dict[str, Any]], dict]:
-    """The rows and metadata of a results (or part) file; refused in one line when it is not a
-    sweep's, or (with `fingerprint`) not this sweep's."""
+def read_results(
+    path: str | Path, fingerprint: str | None = None, hint: str = ""
+) -> tuple[list[dict[str, Any]], dict]:
+    """The rows and metadata of a results (or part) file; refused in one line (ending in `hint`)
+    when it is not a sweep's, or (with `fingerprint`) not this sweep's."""
     pq = require("pyarrow.parquet")
     pa = require("pyarrow")
     path = Path(path)
@@ -53,7 +55,7 @@ def read_results(path: str | Path, fingerprint: str | None = None) -> tuple[list
     except (pa.ArrowException, OSError) as error:
         raise GistSimError(
             f"{path}: not a readable Parquet file ({str(error).splitlines()[0]}): "
-            "corrupt or not a results file; move it away or pass another --out"
+            f"corrupt or not sweep results{hint}"
         ) from None
     meta = (table.schema.metadata or {}).get(META_KEY)
     try:
@@ -61,8 +63,7 @@ def read_results(path: str | Path, fingerprint: str | None = None) -> tuple[list
     except ValueError:
         info = {}
     if info.get("format") != FORMAT or table.schema.names != list(COLUMNS):
-        raise GistSimError(f"{path}: a Parquet file, but not gist-sim sweep results: move it away or pass "
-                           "another --out")  # fmt: skip
+        raise GistSimError(f"{path}: a Parquet file, but not gist-sim sweep results{hint}")
     if info.get("version") != VERSION:
         raise GistSimError(
             f"{path}: sweep results version {info.get('version')!r}, this gist-sim reads {VERSION}"
@@ -105,7 +106,9 @@ class ResultStore:
             temporary.unlink()
         sources += sorted(self.parts.glob("*" + PART_SUFFIX))
         for path in sources:
-            for row in read_results(path, self.meta["fingerprint"])[0]:
+            for row in read_results(path, self.meta["fingerprint"], "; move it away or pass another --out")[
+                0
+            ]:
                 rows.setdefault(row["cell_id"], row)
         return rows
 
