@@ -24,7 +24,7 @@ ORDER = {
                "law_refinement", "robustness_study", "transfer", "history_plot"],
     "evaluate": ["metrics", "scores", "methods", "fidelity", "scoring", "sweeps", "real_data", "report",
                  "plots"],
-    "sweep": ["config", "extra", "cells", "store", "backends", "runner", "report", "compare"],
+    "sweep": ["extra", "config", "cells", "store", "backends", "runner", "report", "compare"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.

@@ -3,7 +3,7 @@
 `load_config(path)` reads a sweep TOML file (`config`), `run_sweep(config, out, backend)` runs the
 cells `out` has no row for, on this machine or a Ray cluster, and keeps every finished row
 (`store`, `backends`, `runner`); `report` summarises results, `compare` is the regression gate.
-Modules, down the package: `config`, `extra` (the optional pyarrow and ray), `cells`, `store`,
+Modules, down the package: `extra` (the optional pyarrow, ray and tomli), `config`, `cells`, `store`,
 `backends`, `runner`, `report`, `compare`. pyarrow and ray come with `pip install -e '.[sweep]'`.
 """
 

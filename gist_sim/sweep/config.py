@@ -18,17 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: the [sweep] extra installs tomli, the same parser
-    import tomli as tomllib  # type: ignore[no-redef]
-
 from gist_sim import validate
 from gist_sim.demo import VARIANTS
 from gist_sim.errors import GistSimError
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT
 from gist_sim.scene import DIAMETER_RANGE_MM
+from gist_sim.sweep.extra import require
 
 MODES = ("replay", "refine")
 #: Extras a cell may record beyond its rotation: the ablation (5 rollouts more per replay cell)
@@ -84,6 +80,10 @@ class SweepConfig:
 def load_config(path: str | Path) -> SweepConfig:
     """Read and check a sweep TOML file; every problem is one `GistSimError` line naming the key."""
     path = Path(path)
+    try:  # Python 3.11's parser; on 3.10 the [sweep] extra installs tomli, the same one
+        import tomllib
+    except ModuleNotFoundError:
+        tomllib = require("tomli")
     try:
         doc = tomllib.loads(validate.read_text(path, "sweep config", MAX_CONFIG_BYTES))
     except tomllib.TOMLDecodeError as error:

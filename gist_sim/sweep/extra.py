@@ -1,4 +1,4 @@
-"""The optional `[sweep]` extra: pyarrow and ray are imported on first use, never by the core install."""
+"""The optional `[sweep]` extra: pyarrow, ray (and tomli on Python 3.10) are imported on first use only."""
 
 from __future__ import annotations
 
