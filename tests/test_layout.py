@@ -14,6 +14,7 @@ import gist_sim.gist
 import gist_sim.glove
 import gist_sim.refine
 import gist_sim.render
+import gist_sim.sweep
 from gist_sim.paths import REPO_ROOT
 
 #: Each package's modules, lowest first: a module may import only modules before it.
@@ -27,10 +28,11 @@ ORDER = {
                  "plots"],
     "render": ["backend", "frames", "strip", "joint_strip", "video", "cap_view"],
     "env": ["spaces", "task", "agent", "gym_env", "baselines", "ppo_baseline"],
+    "sweep": ["extra", "config", "cells", "store", "backends", "runner", "report", "compare"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
-PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "env"]
+PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "env", "sweep"]
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -104,7 +106,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.render, gist_sim.env],
+    [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.render, gist_sim.env,
+     gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
