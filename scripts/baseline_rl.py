@@ -20,7 +20,13 @@ import sys
 from tqdm import tqdm
 
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
-from gist_sim.env.baselines import cma_baseline, gist_refiner_figures, markdown
+from gist_sim.env.baselines import (
+    BaselineResult,
+    cma_baseline,
+    gist_nominal_figures,
+    gist_refiner_figures,
+    markdown,
+)
 from gist_sim.files import check_outputs, write_text
 from gist_sim.paths import REPO_ROOT, regenerated_path
 
@@ -66,6 +72,15 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def _report(cap: int, result: BaselineResult) -> BaselineResult:
+    """Print one method's line and return it."""
+    reach = "not reached" if result.to_reach is None else f"reached after {result.to_reach} {result.unit}"
+    print(f"cap {cap} {result.method}: {reach} (budget {result.budget} {result.unit}), "
+          f"rotation {result.rotation_deg:+.1f} deg, robust {result.robust_within}/"
+          f"{result.robust_samples}, {result.wall_s:.0f} s")  # fmt: skip
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
@@ -80,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         for cap in tqdm(args.cap, desc="caps", disable=args.quiet or len(args.cap) == 1):
             for method in args.methods:
                 if method == "gist":
+                    results.append(_report(cap, gist_nominal_figures(cap, args.samples)))
                     result = gist_refiner_figures(cap, args.samples)
                 elif method == "cma":
                     result = cma_baseline(cap, args.cma_budget, args.seed, samples=args.samples,
@@ -88,15 +104,7 @@ def main(argv: list[str] | None = None) -> int:
                     result = ppo_baseline(
                         cap, args.ppo_steps, args.seed, args.samples, progress=not args.quiet
                     )
-                results.append(result)
-                reach = (
-                    "not reached"
-                    if result.to_reach is None
-                    else f"reached after {result.to_reach} {result.unit}"
-                )
-                print(f"cap {cap} {result.method}: {reach} (budget {result.budget} {result.unit}), "
-                      f"rotation {result.rotation_deg:+.1f} deg, robust {result.robust_within}/"
-                      f"{result.robust_samples}, {result.wall_s:.0f} s")  # fmt: skip
+                results.append(_report(cap, result))
         table = markdown(results)
         write_text(outputs["--out"], table + "\n")
         print(f"wrote {outputs['--out']}")

@@ -192,7 +192,8 @@ def test_replay_executes_the_preset_gist(tmp_path: Path) -> None:
 
 def test_refine_records_and_replays_the_preset(tmp_path: Path) -> None:
     script = str(REPO_ROOT / "scripts" / "refine_gist.py")
-    args = ["--cap", "3", "--budget", "2", "--robust", "0", "--preset", "robust", "--quiet"]
+    args = ["--cap", "3", "--objective", "nominal", "--budget", "2", "--robust", "0", "--preset", "robust"]
+    args += ["--quiet"]
     args += ["--out-dir", str(tmp_path), "--json", str(tmp_path / "caps.json")]
     done = subprocess.run([sys.executable, script, *args], capture_output=True, text=True, timeout=120)
     assert done.returncode == 1, done.stderr  # 2 rollouts do not converge; the record is written

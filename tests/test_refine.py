@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import dataclasses
 import importlib.util
 import json
 import subprocess
@@ -22,6 +23,7 @@ from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import StepMagnitudes
 from gist_sim.refine import (
     PERTURBATIONS,
+    ROBUST_REFINEMENT,
     Candidate,
     Outcome,
     RefineSettings,
@@ -288,7 +290,7 @@ def _script(*args: str) -> subprocess.CompletedProcess:
 def test_refine_script_exits_1_when_not_converged_and_names_a_sized_cap_apart(tmp_path) -> None:
     """Three rollouts cannot reach 90 deg on a 62 mm cap: exit status 1, the record still written."""
     out = tmp_path / "refined.json"
-    args = ["--cap", "3", "--cap-diameter", "62", "--budget", "3", "--robust", "0"]
+    args = ["--cap", "3", "--cap-diameter", "62", "--objective", "nominal", "--budget", "3", "--robust", "0"]
     done = _script(*args, "--out-dir", str(tmp_path), "--json", str(out), "--quiet")
     assert done.returncode == 1, done.stderr
     assert "cap 3 (62 mm): rotation " in done.stdout and "NOT converged in 3 rollouts" in done.stdout
@@ -316,8 +318,21 @@ def test_cap_selection_takes_1_to_4_or_all_and_the_scripts_say_what_else(capsys)
     assert "argument --cap: expected 1, 2, 3, 4 or all, got 'five'" in capsys.readouterr().err
 
 
+def test_the_robust_objective_runs_every_candidate_on_the_copies_of_a_real_scene() -> None:
+    scene = scenes.load(cap=CAP)
+    gist = replay.load_trial(CAP).executed
+    settings = dataclasses.replace(ROBUST_REFINEMENT, budget=18)
+    result = refine(scene, gist, settings=settings, robust_copies=2)
+    assert result.rollouts == 18 and [e.rollouts for e in result.history] == [3] * 6
+    for e in result.history:
+        nominal, *copies = e.outcome.all_rotations
+        assert nominal == e.outcome.rotation_deg and len(copies) == 2 and len(set(copies)) == 2
+        # a share of 15/16 of two copies: both within the window
+        assert e.robust == all(abs(r - 90.0) <= settings.robust_window_deg for r in copies)
+
+
 def test_more_copies_than_the_budget_is_refused_before_any_scene_is_built() -> None:
     scene = scenes.load(cap=CAP)
     gist = replay.load_trial(CAP).executed
     with pytest.raises(GistSimError, match=r"costs 100001 rollouts, more than the budget of 60: lower"):
-        refine(scene, gist, robust_copies=100_000)
+        refine(scene, gist, settings=RefineSettings(), robust_copies=100_000)

@@ -12,7 +12,9 @@ same seeded samples as `gist_sim.refine.robustness`) ending within 90 +- 10 deg.
 - `ppo_baseline`: PPO (stable-baselines3, the `[rl]` extra) on `CapUnscrewEnv` in "steps" mode,
   for a stated budget of environment steps; "reached" counts training episodes.
 - `gist_refiner_figures`: the committed record's history (rollouts to its first reached
-  evaluation) and its robustness study.
+  evaluation; the robust objective, every perturbed copy counted) and its robustness study;
+  `gist_nominal_figures`: the refiner run now with the nominal objective (hits verified on 4
+  perturbed copies), the same kind of search as the CMA-ES baseline's.
 """
 
 from __future__ import annotations
@@ -26,7 +28,15 @@ from gist_sim.env.task import cap_environment
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import GROUPS, ControlSequence, PolicyTiming, integrate_steps
-from gist_sim.refine import PERTURBATIONS, RefineSettings, load_refined, recorded_trial, robustness
+from gist_sim.refine import (
+    PERTURBATIONS,
+    RefinedPolicy,
+    RefineSettings,
+    load_refined,
+    recorded_trial,
+    refine_cap,
+    robustness,
+)
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, refined_path
 from gist_sim.scene import Scene, build, cap_spec
 from gist_sim.sim import RolloutResult, Simulator
@@ -164,11 +174,27 @@ def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
     clock = time.perf_counter()
     refined = load_refined(refined_path(cap))
     record = refined.record
-    report = robustness(cap, refined, recorded_trial(record).executed, samples=samples,
+    return _refiner_result(cap, f"gist refiner ({record.get('objective', 'nominal')} objective)", refined,
+                           int(record["budget"]), first_reached_rollout(record), samples, clock)  # fmt: skip
+
+
+def gist_nominal_figures(cap: int, samples: int = 32) -> BaselineResult:
+    """The gist refiner run now with the nominal objective from the default magnitudes (first
+    reached rollout in its history, its answer's rotation and robustness study, seed 0)."""
+    clock = time.perf_counter()
+    refinement = refine_cap(cap, settings=RefineSettings())
+    policy = refinement.policy()
+    return _refiner_result(cap, "gist refiner (nominal objective)", policy, refinement.result.settings.budget,
+                           first_reached_rollout(policy.record), samples, clock)  # fmt: skip
+
+
+def _refiner_result(cap: int, method: str, refined: RefinedPolicy, budget: int, to_reach: int | None,
+                    samples: int, clock: float) -> BaselineResult:  # fmt: skip
+    report = robustness(cap, refined, recorded_trial(refined.record).executed, samples=samples,
                         window_deg=ROBUST_WINDOW_DEG)  # fmt: skip
     return BaselineResult(
-        cap=cap, method="gist refiner", budget=int(record["budget"]), to_reach=first_reached_rollout(record),
-        rotation_deg=float(record["rotation_deg"]), robust_within=sum(report.within),
+        cap=cap, method=method, budget=budget, to_reach=to_reach,
+        rotation_deg=float(refined.record["rotation_deg"]), robust_within=sum(report.within),
         robust_samples=samples, wall_s=time.perf_counter() - clock, unit="rollouts",
     )  # fmt: skip
 
@@ -180,7 +206,8 @@ def markdown(results: list[BaselineResult]) -> str:
         "# Baselines: the gist refiner beside CMA-ES and PPO without the gist",
         "",
         'Written by `scripts/baseline_rl.py` (see [environment.md](environment.md)). "to reach": rollouts',
-        "(the refiner: its committed history; CMA-ES) or environment steps (PPO: training episodes) until",
+        "(the refiner: its history, every perturbed copy counted; CMA-ES) or environment steps (PPO:",
+        "training episodes) until",
         'the first rollout ends within 90 +- 5 deg held by two digits. "robust": perturbed scenes of the',
         "robustness study (seed 0) that the answer (the refined record, CMA-ES's first reached or best",
         'candidate, PPO\'s final deterministic policy) turns within 90 +- 10 deg. "wall": this machine.',
