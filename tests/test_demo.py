@@ -176,15 +176,15 @@ def test_twist_moves_the_channels_the_way_the_gist_says():
 
 def test_larger_caps_open_the_hand_wider():
     small, large = demo.preshape_posture(0.0), demo.preshape_posture(1.0)
-    aperture = demo._J["thumb_abduction"]
+    aperture = demo.JOINT_INDEX["thumb_abduction"]
     assert large[aperture] > small[aperture]
     for joint in ("index_mcp", "index_pip", "middle_pip"):
-        assert large[demo._J[joint]] < small[demo._J[joint]]
+        assert large[demo.JOINT_INDEX[joint]] < small[demo.JOINT_INDEX[joint]]
 
 
 def test_abduction_sensors_measure_the_angle_between_neighbours():
     q = np.zeros((2, len(demo.JOINTS)))
-    q[1, demo._J["ring_abduction"]] = 10.0
+    q[1, demo.JOINT_INDEX["ring_abduction"]] = 10.0
     moved = np.flatnonzero(np.abs(np.diff(demo.counts_of_joints(q), axis=0)[0]) > 1e-9)
     assert set(moved) == {CH["ring_middle_abduction"], CH["little_ring_abduction"]}
 

@@ -1,0 +1,100 @@
+"""Demonstration files: a cyberglove-csv recording (raw counts) with its `.truth.json` beside
+it; writing them, reading them back and finding the shipped ones in `data/demos`."""
+
+from __future__ import annotations
+
+import json
+import re
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+
+from gist_sim import glove, validate
+from gist_sim.demo.demonstration import DEMO_SEED, Demonstration, demo_name, generate_trial
+from gist_sim.demo.sensor import DEFAULT_SENSOR, SensorModel
+from gist_sim.demo.truth import GroundTruth
+from gist_sim.demo.variants import PAPER
+from gist_sim.errors import GistSimError
+from gist_sim.paths import DATA_DIR
+
+DEMOS_DIR = DATA_DIR / "demos"
+
+
+def truth_path(csv_path: Path) -> Path:
+    """The `.truth.json` beside a demonstration's csv."""
+    return csv_path.with_name(csv_path.name.removesuffix(".csv") + ".truth.json")
+
+
+def save_demo(demo: Demonstration, csv_path: str | Path) -> tuple[Path, Path]:
+    """Write the recording (cyberglove-csv, raw) and its `.truth.json` beside it."""
+    csv_path = Path(csv_path)
+    glove.save_csv(demo.recording, csv_path)
+    truth_file = truth_path(csv_path)
+    truth_file.write_text(_compact_json(demo.truth.to_json()), encoding="utf-8")
+    return csv_path, truth_file
+
+
+def _compact_json(data: dict) -> str:
+    """Indented JSON with every innermost list on one line (one segment or phase per line)."""
+    text = json.dumps(data, indent=1)
+    return re.sub(r"\[\s+([^\[\]{}]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text) + "\n"
+
+
+def write_demos(
+    out_dir: str | Path = DEMOS_DIR,
+    caps: Iterable[int] = (1, 2, 3, 4),
+    trials: int = 5,
+    seed: int = DEMO_SEED,
+    sensor: SensorModel = DEFAULT_SENSOR,
+    variants: Iterable[str] = (PAPER,),
+) -> list[Path]:
+    """Generate and write `[variant_]capN_trialK.csv` + `.truth.json` for every variant, cap and trial."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for variant in variants:
+        for cap in caps:
+            for trial in range(1, trials + 1):
+                demo = generate_trial(cap, trial, sensor=sensor, seed=seed, variant=variant)
+                written += save_demo(demo, out_dir / f"{demo_name(cap, trial, variant)}.csv")
+    return written
+
+
+def load_demo(path: str | Path) -> Demonstration:
+    """Read a demonstration: the `.csv` (or its `.truth.json`) and the truth beside it."""
+    path = Path(path)
+    csv_path = (
+        path.with_name(path.name.removesuffix(".truth.json") + ".csv")
+        if path.name.endswith(".truth.json")
+        else path
+    )
+    truth_file = truth_path(csv_path)
+    if not truth_file.is_file():
+        raise GistSimError(f"{csv_path}: no ground truth beside it ({truth_file.name})")
+    with warnings.catch_warnings():
+        # Repeated frames are the over-polling the demonstrator models on purpose.
+        warnings.simplefilter("ignore", glove.GloveDataWarning)
+        recording = glove.load(csv_path, format="cyberglove-csv", units="raw")
+    truth = GroundTruth.from_json(validate.read_json(truth_file, "demonstration truth file"), str(truth_file))
+    if truth.n_frames != recording.n_frames:
+        raise GistSimError(
+            f"{truth_file}: {truth.n_frames} frames of truth for {recording.n_frames} recorded"
+        )
+    return Demonstration(recording, truth)
+
+
+def bundled_demo(cap: int, trial: int = 1) -> Path:
+    """Path of the shipped demonstration `data/demos/capN_trialK.csv`."""
+    path = DEMOS_DIR / f"{demo_name(cap, trial)}.csv"
+    if not path.is_file():
+        raise GistSimError(
+            f"no bundled demonstration {path.name} (caps 1-4, trials 1-5); "
+            "run `python scripts/make_demos.py --update-committed` to write them"
+        )
+    return path
+
+
+def bundled_demos(directory: str | Path = DEMOS_DIR) -> list[Path]:
+    """Every demonstration csv in `directory` that has a truth file, sorted by name."""
+    directory = Path(directory)
+    return sorted(p for p in directory.glob("*.csv") if truth_path(p).is_file())
