@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import gist_sim.demo
 import gist_sim.env
 import gist_sim.evaluate
 import gist_sim.gist
@@ -22,6 +23,8 @@ ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
+    "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
+             "sets", "recording_statistics"],
     "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "size_law", "refinement",
                "law_refinement", "robustness_study", "transfer", "history_plot"],
     "evaluate": ["metrics", "scores", "methods", "fidelity", "scoring", "sweeps", "real_data", "report",
@@ -106,8 +109,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.refine, gist_sim.evaluate, gist_sim.render, gist_sim.env,
-     gist_sim.sweep],  # fmt: skip
+    [gist_sim.glove, gist_sim.gist, gist_sim.demo, gist_sim.refine, gist_sim.evaluate, gist_sim.render,
+     gist_sim.env, gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
