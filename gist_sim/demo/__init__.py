@@ -53,7 +53,7 @@ from gist_sim.demo.postures import grasp_posture, preshape_posture, rest_posture
 from gist_sim.demo.recording_statistics import SensorStatistics, channel_quantum, sensor_statistics
 from gist_sim.demo.sensor import DEFAULT_SENSOR, FLICKER_PER_S, MAX_SENSOR_SCALE, SensorModel, sense
 from gist_sim.demo.sets import DEMO_SETS, FLICKER_SENSOR, DemoSet
-from gist_sim.demo.truth import GroundTruth, classify_velocities, segments_of, truth_labels
+from gist_sim.demo.truth import GroundTruth, classify_velocities, truth_labels
 from gist_sim.demo.variants import PAPER, TWIST_GIST, VARIANTS, TwistVariant
 from gist_sim.gist import IDLE, kinetic_motions
 from gist_sim.glove import FINGERS
@@ -67,6 +67,6 @@ __all__ = [
     "TwistVariant", "bundled_demo", "bundled_demos", "calibration_gain_offset", "channel_quantum",
     "classify_velocities", "counts_of_joints", "demo_name", "generate_trial", "grasp_posture",
     "kinetic_motions", "load_demo", "minimum_jerk", "plan_trial", "preshape_posture", "rest_posture",
-    "save_demo", "segments_of", "sense", "sensor_statistics", "trial_rngs", "truth_labels", "truth_path",
-    "twist_delta", "write_demos",
+    "save_demo", "sense", "sensor_statistics", "trial_rngs", "truth_labels", "truth_path", "twist_delta",
+    "write_demos",
 ]  # fmt: skip

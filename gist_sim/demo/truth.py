@@ -16,7 +16,7 @@ from gist_sim.demo.plan import PHASES
 from gist_sim.demo.sensor import SensorModel
 from gist_sim.demo.variants import PAPER, VARIANTS
 from gist_sim.errors import GistSimError
-from gist_sim.gist import IDLE, kinetic_motions
+from gist_sim.gist import IDLE, Segment, kinetic_motions, runs
 from gist_sim.glove import FINGERS
 
 
@@ -56,17 +56,6 @@ def truth_labels(intended: np.ndarray) -> np.ndarray:
     return labels
 
 
-def segments_of(labels: np.ndarray) -> list[tuple[int, int, int]]:
-    """Maximal runs of one label as (label, start, end) with half-open frame ranges."""
-    labels = np.asarray(labels)
-    if len(labels) == 0:
-        return []
-    cuts = np.flatnonzero(np.diff(labels)) + 1
-    starts = np.concatenate([[0], cuts])
-    ends = np.concatenate([cuts, [len(labels)]])
-    return [(int(labels[a]), int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
-
-
 @dataclass(frozen=True)
 class GroundTruth:
     """What a trial should be labelled: per finger the intended meta motion of every frame, and
@@ -88,8 +77,9 @@ class GroundTruth:
     def n_frames(self) -> int:
         return int(len(next(iter(self.labels.values()))))
 
-    def segments(self, finger: str) -> list[tuple[int, int, int]]:
-        return segments_of(self.labels[finger])
+    def segments(self, finger: str) -> list[Segment]:
+        """`finger`'s truth as maximal runs of one motion (motion, start, end), half-open."""
+        return runs(self.labels[finger])
 
     def phase_range(self, name: str) -> tuple[int, int]:
         """The half-open frame range of phase `name` (e.g. "twist": what the transfer executes)."""

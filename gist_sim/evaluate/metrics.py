@@ -8,16 +8,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gist_sim import demo
 from gist_sim.demo import IDLE
+from gist_sim.gist import Segment, runs
 
 BOUNDARY_MARGIN = 10
 F1_OVERLAPS: tuple[float, ...] = (0.10, 0.25, 0.50)
 
 
-def segments(labels: np.ndarray) -> list[tuple[int, int, int]]:
+def segments(labels: np.ndarray) -> list[Segment]:
     """Maximal runs (label, start, end)."""
-    return demo.segments_of(labels)
+    return runs(np.asarray(labels))
 
 
 def frame_accuracy(predicted: np.ndarray, truth: np.ndarray) -> float:
