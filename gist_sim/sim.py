@@ -313,17 +313,7 @@ class Simulator:
             raise GistSimError(f"{len(scenes)} scenes for {len(controls)} control sequences: give one each")
         for k, scene in enumerate(scenes):
             check_timestep(scene.model.opt.timestep, f"scene {k}: the model's opt.timestep")
-        nu = self.scene.model.nu
-        for k, c in enumerate(controls):
-            if c.ctrl.ndim != 2 or c.ctrl.shape[1] != nu or c.nstep < 1:
-                raise GistSimError(
-                    f"control sequence {k} has shape {c.ctrl.shape}, expected (nstep >= 1, {nu})"
-                )
-        nstep = max(c.nstep for c in controls)
-        ctrl = np.empty((len(controls), nstep, nu))
-        for k, c in enumerate(controls):
-            ctrl[k, : c.nstep] = c.ctrl
-            ctrl[k, c.nstep :] = c.ctrl[-1]
+        ctrl = padded_controls(controls, self.scene.model.nu)
         initial = [self.initial_state(s) for s in scenes]
         state0 = np.stack([s for s, _ in initial])
         warm0 = np.stack([w for _, w in initial])
@@ -407,6 +397,19 @@ class Simulator:
                 f"check the model's timestep ({dt:g} s; the scenes use {TIMESTEP_S:g}) and its actuator "
                 "gains, or use smaller step magnitudes"
             )
+
+
+def padded_controls(controls: Sequence[ControlSequence], nu: int) -> np.ndarray:
+    """(sequence, step, nu) targets, each sequence padded to the longest by holding its last targets."""
+    for k, c in enumerate(controls):
+        if c.ctrl.ndim != 2 or c.ctrl.shape[1] != nu or c.nstep < 1:
+            raise GistSimError(f"control sequence {k} has shape {c.ctrl.shape}, expected (nstep >= 1, {nu})")
+    nstep = max(c.nstep for c in controls)
+    ctrl = np.empty((len(controls), nstep, nu))
+    for k, c in enumerate(controls):
+        ctrl[k, : c.nstep] = c.ctrl
+        ctrl[k, c.nstep :] = c.ctrl[-1]
+    return ctrl
 
 
 def diagnose_instability(

@@ -12,9 +12,15 @@
    (scene builds included) spread over N x cores, times the measured Ray/local ratio, plus the
    Ray start-up measured here.
 
+With --warp DEVICE it measures instead the warp backend (MuJoCo Warp on DEVICE: cuda, or cpu to
+try it here, slowly) against local on --warp-cells replay cells on one scene (generated trials at
+55 mm): rollouts per second of both and the largest difference in final cap angle
+(`gist_sim.sweep.warp_check`; scripts/device_check.sh runs it on a GPU machine).
+
 The machine may be shared: the load average is printed before and after; compare only the
 figures of one run. Usage:
     python scripts/bench_sweep.py [--ray-cells 200] [--repeat 3] [--nodes 1 2 4 8 16] [--no-ray]
+    python scripts/bench_sweep.py --warp cpu --warp-cells 8     # MJWarp on this CPU: minutes
 """
 
 from __future__ import annotations
@@ -27,7 +33,8 @@ from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, positive_int, run_cli
 from gist_sim.sim import default_threads
-from gist_sim.sweep import SweepConfig, parse_config, require, run_sweep
+from gist_sim.sweep import DEVICES, SweepConfig, WarpSettings, parse_config, require, run_sweep
+from gist_sim.sweep.warp_check import compare_backends, many_cells
 
 
 def grid(demos: str, diameters: int, seeds: int) -> SweepConfig:
@@ -68,9 +75,26 @@ def main(argv: list[str] | None = None) -> int:
         "--repeat", type=positive_int, default=3, help="Ray comparison: runs each, best counts"
     )
     parser.add_argument("--no-ray", action="store_true", help="only the local sweep")
+    parser.add_argument("--warp", choices=DEVICES, metavar="DEVICE",
+                        help="instead: the warp backend on DEVICE (cuda or cpu) against local")  # fmt: skip
+    parser.add_argument("--warp-cells", type=positive_int, default=1024,
+                        help="--warp: cells on one scene, one world each (default %(default)s)")  # fmt: skip
+    parser.add_argument("--nconmax", type=positive_int, help="--warp: contacts per world (default: MJWarp)")
+    parser.add_argument("--njmax", type=positive_int,
+                        help="--warp: constraint rows per world (default: MJWarp)")  # fmt: skip
     args = parser.parse_args(argv)
 
+    def warp() -> int:
+        settings = WarpSettings(args.warp, args.nconmax, args.njmax, worlds=args.warp_cells)
+        print(f"{default_threads()} cores, load average {load()} (1, 5, 15 min)")
+        with tempfile.TemporaryDirectory(prefix="gist-sim-bench-") as folder:
+            print(compare_backends(many_cells(args.warp_cells), settings, Path(folder)).report())
+        print(f"load average after: {load()}")
+        return 0
+
     def run() -> int:
+        if args.warp is not None:
+            return warp()
         cores = default_threads()
         config = grid(args.demos, args.diameters, args.seeds)
         scenes = len({(c.cap_diameter_mm, c.hand, c.perturbation_seed) for c in config.cells})

@@ -5,6 +5,7 @@
     python scripts/sweep.py example.toml --out example.parquet                 # local: every core
     python scripts/sweep.py example.toml --backend ray --out example.parquet   # a local Ray cluster
     python scripts/sweep.py example.toml --backend ray --address HOST:6379 --out example.parquet
+    python scripts/sweep.py example.toml --backend warp --out example.parquet  # MuJoCo Warp on the GPU
     python scripts/sweep.py --report example.parquet                           # table + figures
     python scripts/sweep.py example.toml --compare baseline.parquet            # the regression gate
 
@@ -12,7 +13,8 @@ Interrupted (Ctrl-C, SIGTERM, even SIGKILL), the same command resumes: finished 
 (journal RESULTS.parquet.parts/) and none is run twice. --compare exits 1 and lists every cell
 whose certified verdict flipped or whose rotation moved by more than the tolerance (without
 --out it runs the sweep afresh into a temporary file, so stale rows can never pass the gate).
-Needs the [sweep] extra: pip install -e '.[sweep]'. All logic lives in gist_sim.sweep.
+Needs the [sweep] extra: pip install -e '.[sweep]' (--backend warp also '.[warp]', and a CUDA
+device unless --device cpu). All logic lives in gist_sim.sweep.
 """
 
 from __future__ import annotations
@@ -28,7 +30,9 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, make_folders
 from gist_sim.sweep import (
     BACKENDS,
+    DEVICES,
     EXAMPLE,
+    WarpSettings,
     compare_rows,
     load_config,
     read_results,
@@ -36,6 +40,9 @@ from gist_sim.sweep import (
     success_table,
     write_figures,
 )
+
+#: The warp backend's options, named as `WarpSettings` fields.
+WARP_OPTIONS = ("device", "nconmax", "njmax", "worlds")
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -50,6 +57,19 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help="results file (default: out/sweeps/<config name>.parquet; with --compare a "
                    "temporary file)")  # fmt: skip
     p.add_argument("--threads", type=int, metavar="N", help="local backend: rollout threads (default: cores)")
+    p.add_argument(
+        "--device", choices=DEVICES, help="warp backend: where MJWarp runs (default: cuda; cpu: for tests)"
+    )
+    p.add_argument(
+        "--nconmax", type=int, metavar="N", help="warp backend: contacts per world (default: MJWarp)"
+    )
+    p.add_argument(
+        "--njmax", type=int, metavar="N", help="warp backend: constraint rows per world (default: MJWarp)"
+    )
+    p.add_argument(
+        "--worlds", type=int, metavar="N",
+        help=f"warp backend: rollouts per launch at most (default: {WarpSettings.worlds})",
+    )  # fmt: skip
     p.add_argument("--example", action="store_true", help="print a small example config (about a minute)")
     p.add_argument("--report", metavar="RESULTS", help="print the success table of RESULTS, write figures")
     p.add_argument("--figures", metavar="STEM",
@@ -71,7 +91,18 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--address joins a Ray cluster: use it with --backend ray")
     if args.threads is not None and args.threads < 1:
         p.error(f"--threads must be >= 1, got {args.threads}")
+    warp_options = [f"--{k}" for k in WARP_OPTIONS if getattr(args, k) is not None]
+    if warp_options and args.backend != "warp":
+        p.error(f"{', '.join(warp_options)}: MJWarp settings go with --backend warp")
     return args
+
+
+def warp_settings(args: argparse.Namespace) -> WarpSettings | None:
+    """The warp backend's settings from the command line (None for the other backends)."""
+    if args.backend != "warp":
+        return None
+    given = {k: getattr(args, k) for k in WARP_OPTIONS if getattr(args, k) is not None}
+    return WarpSettings(**given)
 
 
 def report(args: argparse.Namespace) -> int:
@@ -101,7 +132,8 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
 
     clock = time.perf_counter()
     try:
-        run = run_sweep(config, out, args.backend, args.address, args.threads, bar.update, started)
+        run = run_sweep(config, out, args.backend, args.address, args.threads, bar.update, started,
+                        warp_settings(args))  # fmt: skip
     except BaseException:  # interrupted or failed: what finished is kept
         bar.close()
         if out.exists():

@@ -28,7 +28,8 @@ ORDER = {
                  "plots"],
     "render": ["backend", "frames", "strip", "joint_strip", "video", "cap_view"],
     "env": ["spaces", "task", "agent", "gym_env", "baselines", "ppo_baseline"],
-    "sweep": ["extra", "config", "cells", "store", "backends", "runner", "report", "compare"],
+    "sweep": ["extra", "config", "cells", "store", "warp", "backends", "runner", "report", "compare",
+              "warp_check"],
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.

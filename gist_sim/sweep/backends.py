@@ -1,4 +1,4 @@
-"""Where the cells run: `local` (this process, the `Simulator`'s threads) or `ray` (a Ray cluster).
+"""Where the cells run: `local` (the `Simulator`'s threads), `ray` (a Ray cluster) or `warp` (MJWarp).
 
 Both get the cells grouped by scene key and hand back rows batch by batch through `on_rows`, in
 any order. Local builds each scene once and runs its cells in batches of `BATCH` on all cores.
@@ -8,6 +8,8 @@ one core (`nthread = 1`): parallel over batches instead of over threads. A rollo
 depend on its batch or thread, so both backends give the same rows bit for bit but for the wall
 times. `ray.init()` starts a local cluster (as many CPUs as this process may use) unless Ray is
 already initialised or `address` names a cluster to join (every node needs gist-sim installed).
+Warp builds each scene once, puts it on the device once (`WarpSimulator`) and runs its replay
+cells in batches of up to `WarpSettings.worlds` rollouts, one MJWarp world each.
 """
 
 from __future__ import annotations
@@ -16,13 +18,15 @@ import itertools
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from gist_sim.errors import GistSimError
 from gist_sim.scene import Scene
 from gist_sim.sim import default_threads
 from gist_sim.sweep.cells import CellRunner, SceneKey, build_scene
 from gist_sim.sweep.config import Cell, SweepConfig
 from gist_sim.sweep.extra import require
+from gist_sim.sweep.warp import WarpSettings, WarpSimulator, warp_modules
 
-BACKENDS = ("local", "ray")
+BACKENDS = ("local", "ray", "warp")
 #: Cells per batch: per batch one `Simulator.run` (local) or one Ray task, and one part file.
 BATCH = 16
 Groups = Sequence[tuple[SceneKey, Sequence[Cell]]]
@@ -48,6 +52,20 @@ def run_local(config: SweepConfig, groups: Groups, on_rows: OnRows, nthread: int
             scenes.clear()  # one scene at a time: the groups arrive scene by scene
             scenes[key] = build_scene(key)
         on_rows(runner.run(scenes[key], cells, nthread))
+
+
+def run_warp(config: SweepConfig, groups: Groups, on_rows: OnRows, settings: WarpSettings) -> None:
+    """Each scene built and put on the device once; its cells' rollouts as the worlds of few batches."""
+    if any(c.mode != "replay" for _, cells in groups for c in cells):
+        raise GistSimError('--backend warp runs replay cells only: mode "refine" needs local or ray')
+    warp_modules(settings.device)  # a missing install or device: one line before any scene is built
+    runner = CellRunner(config)
+    simulators: dict[SceneKey, WarpSimulator] = {}
+    for key, cells in batches(groups, max(1, settings.worlds // runner.rollouts_per_replay)):
+        if key not in simulators:
+            simulators.clear()  # one scene at a time: the groups arrive scene by scene
+            simulators[key] = WarpSimulator(build_scene(key), settings)
+        on_rows(runner.replay(simulators[key], cells))
 
 
 def _build_task(key: SceneKey) -> Scene:

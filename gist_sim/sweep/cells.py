@@ -92,6 +92,11 @@ class CellRunner:
         self._laws: dict[float, MagnitudeChoice] = {}
         self._index = {c.cell_id: k for k, c in enumerate(config.cells)}
 
+    @property
+    def rollouts_per_replay(self) -> int:
+        """Rollouts of one replay cell: its own, and with the ablation one per held digit."""
+        return 1 + (len(FINGERS) if "ablation" in self.config.record else 0)
+
     def trial(self, cell: Cell) -> Trial:
         key = (cell.demo, cell.preset)
         if key not in self._trials:
@@ -107,13 +112,14 @@ class CellRunner:
         """The rows of `cells`, all on `scene` (their scene key's), with `nthread` rollout threads."""
         if all(c.mode == "replay" for c in cells):
             with Simulator(scene, nthread=nthread) as simulator:
-                return self._replay(simulator, cells)
+                return self.replay(simulator, cells)
         return [self._refine(scene, c, nthread) for c in cells]
 
-    def _replay(self, simulator: Simulator, cells: Sequence[Cell]) -> list[dict[str, Any]]:
+    def replay(self, simulator: Simulator, cells: Sequence[Cell]) -> list[dict[str, Any]]:
+        """The rows of replay `cells` on `simulator`'s scene: their rollouts (and ablations) in one batch."""
         clock = time.perf_counter()
         held = "ablation" in self.config.record
-        per_cell = 1 + (len(FINGERS) if held else 0)
+        per_cell = self.rollouts_per_replay
         controls = []
         for cell in cells:
             gist, law = self.trial(cell).executed, self.law(cell.cap_diameter_mm)

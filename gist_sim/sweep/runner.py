@@ -8,10 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from gist_sim.errors import GistSimError
-from gist_sim.sweep.backends import BACKENDS, run_local, run_ray
+from gist_sim.sweep.backends import BACKENDS, run_local, run_ray, run_warp
 from gist_sim.sweep.cells import SceneKey, scene_key
 from gist_sim.sweep.config import Cell, SweepConfig
 from gist_sim.sweep.store import ResultStore
+from gist_sim.sweep.warp import WarpSettings, warp_modules
 
 
 @dataclass(frozen=True)
@@ -44,17 +45,23 @@ def run_sweep(
     nthread: int | None = None,
     progress: Callable[[int], None] | None = None,
     on_start: Callable[[int, int], None] | None = None,
+    warp: WarpSettings | None = None,
 ) -> SweepRun:
     """Run every cell of `config` that `out` has no row for, journaling each batch as it finishes.
 
     `progress(n)` is called with each batch's row count, `on_start(total, resumed)` once before
-    the work. However the call ends (done, Ctrl-C, SIGTERM, an error), the rows so far are
+    the work. `warp` sets the warp backend's device and buffers (default: CUDA, MJWarp's sizes).
+    However the call ends (done, Ctrl-C, SIGTERM, an error), the rows so far are
     consolidated into `out`; after a SIGKILL the next call finds them in the journal.
     """
     if backend not in BACKENDS:
         raise GistSimError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise GistSimError("--address joins a Ray cluster: use it with --backend ray")
+    if warp is not None and backend != "warp":
+        raise GistSimError("MJWarp settings (--device, --nconmax, --njmax, --worlds) go with --backend warp")
+    if backend == "warp":  # a missing install or CUDA device: one line, and no results file written
+        warp_modules((warp or WarpSettings()).device)
     store = ResultStore(out, config.fingerprint, len(config.cells))
     with store.locked():
         rows: dict[str, dict[str, Any]] = store.finished()
@@ -72,8 +79,10 @@ def run_sweep(
         try:
             if todo and backend == "local":
                 run_local(config, scene_groups(todo), keep, nthread)
-            elif todo:
+            elif todo and backend == "ray":
                 run_ray(config, scene_groups(todo), keep, address)
+            elif todo:
+                run_warp(config, scene_groups(todo), keep, warp or WarpSettings())
         finally:
             store.consolidate(rows.values())
         store.remove_journal()
