@@ -39,10 +39,11 @@ from gist_sim.sweep import (  # noqa: E402
 needs_warp = pytest.mark.skipif(
     importlib.util.find_spec("mujoco_warp") is None, reason="mujoco_warp is not installed (the [warp] extra)"
 )
-#: The largest |final cap angle, MJWarp - MuJoCo C| allowed: measured 1.55 deg at most (cap3_trial1 here)
-#: (MJWarp's float32 solver against MuJoCo C's float64 one); docs/sweeps.md gives the figures.
+#: The largest |final cap angle, MJWarp - MuJoCo C| allowed. Measured on the 20 shipped demonstrations
+#: at 35, 55 and 70 mm: at most 1.55 deg (cap3_trial1 at 55 mm, used here: -1.55; cap2_trial4: +0.79),
+#: median 0.15-0.44 deg; MJWarp's float32 solver is not MuJoCo C's. docs/sweeps.md gives the figures.
 ANGLE_TOLERANCE_DEG = 2.0
-TWO_CELLS = {"axes": {"demos": ["data/demos/cap3_trial1.csv", "data/demos/cap4_trial2.csv"],
+TWO_CELLS = {"axes": {"demos": ["data/demos/cap3_trial1.csv", "data/demos/cap2_trial4.csv"],
                       "cap_diameters_mm": [55]}}  # fmt: skip
 CPU = WarpSettings(device="cpu")
 

@@ -1,15 +1,16 @@
 """Where the cells run: `local` (the `Simulator`'s threads), `ray` (a Ray cluster) or `warp` (MJWarp).
 
-Both get the cells grouped by scene key and hand back rows batch by batch through `on_rows`, in
+All get the cells grouped by scene key and hand back rows batch by batch through `on_rows`, in
 any order. Local builds each scene once and runs its cells in batches of `BATCH` on all cores.
 Ray builds each scene once in a task (the scene, about 0.8 MB pickled, then lives in the object
 store and every batch task on it receives the same object) and runs one task per batch, each on
 one core (`nthread = 1`): parallel over batches instead of over threads. A rollout does not
-depend on its batch or thread, so both backends give the same rows bit for bit but for the wall
+depend on its batch or thread, so these two give the same rows bit for bit but for the wall
 times. `ray.init()` starts a local cluster (as many CPUs as this process may use) unless Ray is
 already initialised or `address` names a cluster to join (every node needs gist-sim installed).
 Warp builds each scene once, puts it on the device once (`WarpSimulator`) and runs its replay
-cells in batches of up to `WarpSettings.worlds` rollouts, one MJWarp world each.
+cells in batches of up to `WarpSettings.worlds` rollouts, one MJWarp world each; its solver is
+not MuJoCo C's, so its final angles differ slightly (docs/sweeps.md gives the measured spread).
 """
 
 from __future__ import annotations
@@ -60,12 +61,17 @@ def run_warp(config: SweepConfig, groups: Groups, on_rows: OnRows, settings: War
         raise GistSimError('--backend warp runs replay cells only: mode "refine" needs local or ray')
     warp_modules(settings.device)  # a missing install or device: one line before any scene is built
     runner = CellRunner(config)
-    simulators: dict[SceneKey, WarpSimulator] = {}
-    for key, cells in batches(groups, max(1, settings.worlds // runner.rollouts_per_replay)):
-        if key not in simulators:
-            simulators.clear()  # one scene at a time: the groups arrive scene by scene
-            simulators[key] = WarpSimulator(build_scene(key), settings)
-        on_rows(runner.replay(simulators[key], cells))
+    current: tuple[SceneKey, WarpSimulator] | None = None  # one scene at a time: groups come scene by scene
+    try:
+        for key, cells in batches(groups, max(1, settings.worlds // runner.rollouts_per_replay)):
+            if current is None or current[0] != key:
+                if current is not None:
+                    current[1].close()
+                current = (key, WarpSimulator(build_scene(key), settings))
+            on_rows(runner.replay(current[1], cells))
+    finally:
+        if current is not None:
+            current[1].close()
 
 
 def _build_task(key: SceneKey) -> Scene:

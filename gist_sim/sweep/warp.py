@@ -57,11 +57,15 @@ def warp_modules(device: str) -> tuple[ModuleType, ModuleType]:
     """(warp, mujoco_warp), with `device` usable; else one line saying what to install or pass."""
     try:
         wp = importlib.import_module("warp")
+        # No banner, no line per kernel module loaded (importing mujoco_warp initialises warp).
+        if hasattr(wp, "LOG_WARNING"):  # warp-lang 1.20 has log levels; older ones config.quiet
+            wp.config.log_level = wp.LOG_WARNING
+        else:
+            wp.config.quiet = True
         mjw = importlib.import_module("mujoco_warp")
     except ImportError as error:
         raise GistSimError(f"--backend warp needs mujoco_warp and warp-lang ({error.name} is missing): "
                            f"{WARP_INSTALL}") from None  # fmt: skip
-    wp.config.quiet = True  # no banner, no line per kernel module loaded
     if device == "cuda" and wp.get_cuda_device_count() == 0:
         raise GistSimError("--backend warp: no CUDA device here; --device cpu runs MJWarp on the CPU "
                            "(slow, for testing)")  # fmt: skip
@@ -110,7 +114,14 @@ class WarpSimulator(Simulator):
                     wp.copy(kept[f][step], getattr(data, f))
             self._check_overflow(data.overflow.numpy(), data)
             trajectory = {f: array.numpy().astype(np.float64) for f, array in kept.items()}
-        return [self._assemble(state0, trajectory, k, c.nstep) for k, c in enumerate(controls)]
+        states = [self._assemble(state0, trajectory, k, c.nstep) for k, c in enumerate(controls)]
+        for k, world in enumerate(states):  # MuJoCo C stops at a warning; MJWarp steps on
+            bad = np.flatnonzero(~np.isfinite(world).all(axis=1))
+            if bad.size:
+                step, t = int(bad[0]), bad[0] * model.opt.timestep
+                raise GistSimError(f"rollout {k} went non-finite on MJWarp at step {step} (t = {t:.3f} s): "
+                                   "use smaller step magnitudes or a smaller squeeze")  # fmt: skip
+        return states
 
     def _assemble(self, state0: np.ndarray, trajectory: dict[str, np.ndarray], world: int,
                   nstep: int) -> np.ndarray:  # fmt: skip
