@@ -1,8 +1,9 @@
 """The warp backend: MJWarp (on the CPU device) against the local backend, its errors and buffers.
 
 The MJWarp tests are skipped where mujoco_warp is not installed (the test extra leaves it out).
-The first MJWarp run on a machine compiles its kernels (1-3 minutes, then cached in ~/.cache/warp);
-once cached, the tests here take about 20 s on 2 cores.
+The first MJWarp run on a machine compiles its kernels (about 2 minutes here, then cached in
+~/.cache/warp; `pytest -m "not warp"` leaves these tests out); once cached, this file takes about
+20 s on 2 cores.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import dataclasses
 import importlib.util
 import subprocess
 import sys
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -36,9 +38,14 @@ from gist_sim.sweep import (  # noqa: E402
     warp_modules,
 )
 
-needs_warp = pytest.mark.skipif(
+_skip_without_warp = pytest.mark.skipif(
     importlib.util.find_spec("mujoco_warp") is None, reason="mujoco_warp is not installed (the [warp] extra)"
 )
+
+
+def needs_warp(test: Callable[..., None]) -> Callable[..., None]:
+    """Skipped without mujoco_warp; marked `warp` (`pytest -m "not warp"` leaves them out)."""
+    return pytest.mark.warp(_skip_without_warp(test))
 #: The largest |final cap angle, MJWarp - MuJoCo C| allowed. Measured on the 20 shipped demonstrations
 #: at 35, 55 and 70 mm: at most 1.55 deg (cap3_trial1 at 55 mm, used here: -1.55; cap2_trial4: +0.79),
 #: median 0.15-0.44 deg; MJWarp's float32 solver is not MuJoCo C's. docs/sweeps.md gives the figures.
@@ -73,10 +80,12 @@ def test_warp_options_need_the_warp_backend() -> None:
         run_sweep(parse_config(TWO_CELLS, "two"), REPO_ROOT / "out" / "never.parquet", "local", warp=CPU)
 
 
-def test_refine_cells_are_refused(tmp_path) -> None:
+def test_refine_cells_are_refused(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # refused first, installed or not
     config = parse_config({"mode": "refine", **TWO_CELLS}, "refine")
     with pytest.raises(GistSimError, match='replay cells only: mode "refine" needs local or ray'):
         run_sweep(config, tmp_path / "refine.parquet", "warp", warp=CPU)
+    assert not (tmp_path / "refine.parquet").exists()
 
 
 @needs_warp

@@ -55,11 +55,16 @@ def run_local(config: SweepConfig, groups: Groups, on_rows: OnRows, nthread: int
         on_rows(runner.run(scenes[key], cells, nthread))
 
 
+def check_warp(cells: Sequence[Cell], settings: WarpSettings) -> None:
+    """One line if the warp backend cannot run `cells`: refine cells, no mujoco_warp, no such device."""
+    if any(c.mode != "replay" for c in cells):
+        raise GistSimError('--backend warp runs replay cells only: mode "refine" needs local or ray')
+    warp_modules(settings.device)
+
+
 def run_warp(config: SweepConfig, groups: Groups, on_rows: OnRows, settings: WarpSettings) -> None:
     """Each scene built and put on the device once; its cells' rollouts as the worlds of few batches."""
-    if any(c.mode != "replay" for _, cells in groups for c in cells):
-        raise GistSimError('--backend warp runs replay cells only: mode "refine" needs local or ray')
-    warp_modules(settings.device)  # a missing install or device: one line before any scene is built
+    check_warp([c for _, cells in groups for c in cells], settings)  # before any scene is built
     runner = CellRunner(config)
     current: tuple[SceneKey, WarpSimulator] | None = None  # one scene at a time: groups come scene by scene
     try:

@@ -8,11 +8,11 @@ from pathlib import Path
 from typing import Any
 
 from gist_sim.errors import GistSimError
-from gist_sim.sweep.backends import BACKENDS, run_local, run_ray, run_warp
+from gist_sim.sweep.backends import BACKENDS, check_warp, run_local, run_ray, run_warp
 from gist_sim.sweep.cells import SceneKey, scene_key
 from gist_sim.sweep.config import Cell, SweepConfig
 from gist_sim.sweep.store import ResultStore
-from gist_sim.sweep.warp import WarpSettings, warp_modules
+from gist_sim.sweep.warp import WarpSettings
 
 
 @dataclass(frozen=True)
@@ -60,8 +60,8 @@ def run_sweep(
         raise GistSimError("--address joins a Ray cluster: use it with --backend ray")
     if warp is not None and backend != "warp":
         raise GistSimError("MJWarp settings (--device, --nconmax, --njmax, --worlds) go with --backend warp")
-    if backend == "warp":  # a missing install or CUDA device: one line, and no results file written
-        warp_modules((warp or WarpSettings()).device)
+    if backend == "warp":  # refine cells, a missing install or CUDA device: one line, no results file
+        check_warp(config.cells, warp or WarpSettings())
     store = ResultStore(out, config.fingerprint, len(config.cells))
     with store.locked():
         rows: dict[str, dict[str, Any]] = store.finished()
