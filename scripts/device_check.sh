@@ -20,7 +20,7 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader || {
     echo "device_check: no NVIDIA GPU here (nvidia-smi failed)" >&2; exit 2; }
-"$python" -m pip install -q -e '.[sweep,warp]' || {
+"$python" -m pip install -q -c constraints.txt -e '.[sweep,warp]' || {
     echo "device_check: could not install gist-sim[sweep,warp] (no PyPI? set PIP_FIND_LINKS)" >&2; exit 2; }
 
 args=(--warp cuda --warp-cells "${CELLS:-1024}")
