@@ -46,6 +46,8 @@ _skip_without_warp = pytest.mark.skipif(
 def needs_warp(test: Callable[..., None]) -> Callable[..., None]:
     """Skipped without mujoco_warp; marked `warp` (`pytest -m "not warp"` leaves them out)."""
     return pytest.mark.warp(_skip_without_warp(test))
+
+
 #: The largest |final cap angle, MJWarp - MuJoCo C| allowed. Measured on the 20 shipped demonstrations
 #: at 35, 55 and 70 mm: at most 1.55 deg (cap3_trial1 at 55 mm, used here: -1.55; cap2_trial4: +0.79),
 #: median 0.15-0.44 deg; MJWarp's float32 solver is not MuJoCo C's. docs/sweeps.md gives the figures.
@@ -65,8 +67,9 @@ def first_steps(steps: list[int]) -> tuple[Scene, list[ControlSequence]]:
 
 
 def test_a_missing_mujoco_warp_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(sys.modules, "mujoco_warp", None)  # import fails as if not installed
-    with pytest.raises(GistSimError, match="mujoco_warp is missing") as error:
+    for module in ("warp", "mujoco_warp"):  # imports fail as if not installed
+        monkeypatch.setitem(sys.modules, module, None)
+    with pytest.raises(GistSimError, match=r"needs mujoco_warp and warp-lang \(warp is missing\)") as error:
         warp_modules("cpu")
     assert WARP_INSTALL in str(error.value)
 
