@@ -8,7 +8,7 @@ Modules, down the package: `extra` (the optional pyarrow, ray and tomli), `confi
 `pip install -e '.[sweep]'`, mujoco_warp and warp-lang with `pip install -e '.[warp]'`.
 """
 
-from gist_sim.sweep.backends import BACKENDS, BATCH, run_local, run_ray, run_warp
+from gist_sim.sweep.backends import BACKENDS, BATCH, check_warp, run_local, run_ray, run_warp
 from gist_sim.sweep.cells import COLUMNS, CellRunner, build_scene, demo_trial, hand_path, scene_key
 from gist_sim.sweep.compare import Comparison, compare_rows
 from gist_sim.sweep.config import (
@@ -30,7 +30,7 @@ from gist_sim.sweep.warp import DEVICES, WARP_INSTALL, WarpSettings, WarpSimulat
 __all__ = [
     "AXES", "BACKENDS", "BATCH", "COLUMNS", "DEVICES", "EXAMPLE", "FORMAT", "INSTALL", "MODES", "NOMINAL",
     "RECORDS", "WARP_INSTALL", "Cell", "CellRunner", "Comparison", "ResultStore", "SweepConfig", "SweepRun",
-    "WarpSettings", "WarpSimulator", "build_scene", "compare_rows", "demo_trial", "hand_path", "load_config",
+    "WarpSettings", "WarpSimulator", "build_scene", "check_warp", "compare_rows", "demo_trial", "hand_path", "load_config",
     "parse_config", "read_results", "require", "run_local", "run_ray", "run_sweep", "run_warp",
     "scene_groups", "scene_key", "success_table", "warp_modules", "write_figures",
 ]  # fmt: skip
