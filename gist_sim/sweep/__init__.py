@@ -30,7 +30,7 @@ from gist_sim.sweep.warp import DEVICES, WARP_INSTALL, WarpSettings, WarpSimulat
 __all__ = [
     "AXES", "BACKENDS", "BATCH", "COLUMNS", "DEVICES", "EXAMPLE", "FORMAT", "INSTALL", "MODES", "NOMINAL",
     "RECORDS", "WARP_INSTALL", "Cell", "CellRunner", "Comparison", "ResultStore", "SweepConfig", "SweepRun",
-    "WarpSettings", "WarpSimulator", "build_scene", "check_warp", "compare_rows", "demo_trial", "hand_path", "load_config",
-    "parse_config", "read_results", "require", "run_local", "run_ray", "run_sweep", "run_warp",
-    "scene_groups", "scene_key", "success_table", "warp_modules", "write_figures",
+    "WarpSettings", "WarpSimulator", "build_scene", "check_warp", "compare_rows", "demo_trial", "hand_path",
+    "load_config", "parse_config", "read_results", "require", "run_local", "run_ray", "run_sweep",
+    "run_warp", "scene_groups", "scene_key", "success_table", "warp_modules", "write_figures",
 ]  # fmt: skip
