@@ -40,8 +40,8 @@ class Trial:
 #: 86.6, 56, yes (trial 4's gist, middle 1 then 2, did not converge: 77.9). Trials 1 of caps 3
 #: and 4 carry the paper's common twist gist (thumb 7, first 5, middle 2, ring 1). The committed
 #: records use the robust objective (16 copies, 2,040 rollouts): cap 1 91.0 deg, 2,040, 13 of 16
-#: copies within 90 +- 10 (15 needed); cap 2 90.3, 2,040, 14 of 16; cap 3 90.4, 1,020, yes;
-#: cap 4 85.8, 731, yes.
+#: copies within 90 +- 10 (15 needed); cap 2 90.3, 2,040, 14 of 16; cap 3 89.2, 1,938, 15 of 16;
+#: cap 4 86.3, 833, 16 of 16.
 DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 1}
 
 
