@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from gist_sim import demo as demos
 from gist_sim import refine as refiner
 from gist_sim import scene as scenes
@@ -278,10 +280,10 @@ def replay(
         choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
     else:  # --refine at another size starts from the size law
         choice = choose_magnitudes(cap, magnitudes, cap_diameter)
-    # The record's controls stand only for the record's own gist on its scene.
-    own_gist = all(a is None for a in (demo, frames, timing, hand_xml, cap_diameter)) and preset in (
-        None, choice.preset,
-    )  # fmt: skip
+    # The record's controls stand only for the record's own gist on its scene (or for a replay that
+    # executes exactly its controls: another demonstration or window of the same gist, below).
+    records_scene = all(a is None for a in (timing, hand_xml, cap_diameter))
+    own_gist = records_scene and all(a is None for a in (demo, frames)) and preset in (None, choice.preset)
     timing = timing or choice.timing or DEFAULT_TIMING
     if demo is None and frames is None:  # a refined record replays the gist it was refined on
         demo, frames = choice.demo, choice.frames
@@ -302,6 +304,8 @@ def replay(
     mismatch = None if choice.gist is None else check_match(choice.gist, trial.executed, choice.source)
     if mismatch is not None and baseline is None:
         notify(mismatch)
+    if not own_gist and records_scene and mismatch is None and choice.specificity is not None:
+        own_gist = _executes_the_records_controls(cap, scene, trial, choice, timing)
 
     refine_report = None
     if refine:
@@ -354,6 +358,20 @@ def _controls(
     return scene_controls(scene, trial.executed, choice.magnitudes, timing)
 
 
+def _executes_the_records_controls(
+    cap: int, scene: scenes.Scene, trial: Trial, choice: MagnitudeChoice, timing: PolicyTiming
+) -> bool:
+    """Whether `trial` executes exactly the controls of the demonstration `choice`'s record was
+    refined and certified on (the travel policy gives every demonstration of one gist name the
+    same controls, so the record's controls then stand for this replay too)."""
+    if choice.demo is None:
+        return False
+    recorded = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust")
+    ours = scene_controls(scene, trial.executed, choice.magnitudes, timing).ctrl
+    theirs = scene_controls(scene, recorded.executed, choice.magnitudes, timing).ctrl
+    return ours.shape == theirs.shape and bool(np.array_equal(ours, theirs))
+
+
 def _certify(
     scene: scenes.Scene,
     trial: Trial,
@@ -374,7 +392,7 @@ def _certify(
     if not own_gist:
         missing = (
             f"the controls of {choice.source} were run on its own gist and scene, not on this replay's "
-            "(--demo, --frames, --preset, timing, --hand-xml or --cap-diameter)"
+            "(--demo, --frames or --preset executing other controls, timing, --hand-xml or --cap-diameter)"
         )
         return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing)
     own = dataclasses.replace(choice.specificity, own_deg=rotation_deg)

@@ -105,12 +105,13 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
 
 def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
     """The committed record carries its controls: its own gist replays certified; the same record
-    without them is not certified either way, and another window is not certified."""
+    without them is not certified either way; a window whose gist differs (250:350 reaches into
+    the grasp) is not certified on them, while one that executes the same controls is."""
     doc = replay.replay(cap=3, **QUIET).to_json()
     assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "robust"  # the record's preset
-    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +31.8 of +86.6: first carries
+    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +28.5 of +89.2: first carries
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
-    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 53.6
+    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 56.3
     record = json.loads(replay.refined_path(3).read_text())
     del record["specificity"]
     path = tmp_path / "cap3.json"
@@ -127,7 +128,9 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     assert own["specificity"]["margin_deg"] == pytest.approx(own["rotation_deg"] - 32.5)
     assert own["certified"] is True and own["certification"]["reasons"] == []
     assert result.report().splitlines()[-1] == "certified"
-    other = replay.replay(cap=3, magnitudes=path, frames=(300, 400), **QUIET).to_json()
+    shifted = replay.replay(cap=3, magnitudes=path, frames=(300, 400), **QUIET).to_json()
+    assert shifted["rotation_deg"] == own["rotation_deg"] and shifted["certified"] is True
+    other = replay.replay(cap=3, magnitudes=path, frames=(250, 350), **QUIET).to_json()
     assert other["specificity"] is None and other["certified"] is not True
     why = "run on its own gist and scene, not on this replay's"
     assert any(why in reason for reason in other["certification"]["reasons"])
@@ -135,6 +138,26 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     path.write_text(json.dumps(record))
     with pytest.raises(GistSimError, match=r"cap3\.json: specificity\.mirrored_deg must be a finite number"):
         replay.replay(cap=3, magnitudes=path, **QUIET)
+
+
+def test_another_demonstration_of_the_records_gist_carries_its_controls(tmp_path: Path) -> None:
+    """A new demonstration (demonstrator seed 2, not the committed 2024) whose gist has the record's
+    name executes the record's controls, so the record's controls certify it; one whose gist
+    differs (seed 1, trial 3: the ring finger idle) is not certified on them."""
+    record = json.loads(replay.refined_path(3).read_text())
+    same, _ = demo.save_demo(demo.generate_trial(3, 1, seed=2), tmp_path / "same.csv")
+    other, _ = demo.save_demo(demo.generate_trial(3, 3, seed=1), tmp_path / "other.csv")
+    notes: list[str] = []
+    carried = replay.replay(cap=3, demo=same, progress=False, notify=notes.append).to_json()
+    assert notes == [] and carried["certified"] is True
+    assert carried["specificity"]["mirrored_deg"] == record["specificity"]["mirrored_deg"]
+    assert carried["specificity"]["margin_deg"] == pytest.approx(
+        carried["rotation_deg"] - record["specificity"]["mirrored_deg"]
+    )
+    differs = replay.replay(cap=3, demo=other, progress=False, notify=notes.append).to_json()
+    assert len(notes) == 1 and "is not the gist" in notes[0]
+    assert differs["specificity"] is None and differs["certified"] is not True
+    assert any("not on this replay's" in reason for reason in differs["certification"]["reasons"])
 
 
 def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
