@@ -13,6 +13,7 @@ import gist_sim.env
 import gist_sim.evaluate
 import gist_sim.gist
 import gist_sim.glove
+import gist_sim.policy
 import gist_sim.refine
 import gist_sim.render
 import gist_sim.sweep
@@ -23,6 +24,7 @@ ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
+    "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
     "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
              "sets", "recording_statistics"],
     "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "size_law", "refinement",
@@ -110,8 +112,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.demo, gist_sim.refine, gist_sim.evaluate, gist_sim.render,
-     gist_sim.env, gist_sim.sweep],  # fmt: skip
+    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.demo, gist_sim.refine, gist_sim.evaluate,
+     gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]

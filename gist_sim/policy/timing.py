@@ -1,0 +1,61 @@
+"""How gist time maps to simulated time: the policy's tick, time scale, hold and stroke, and the
+limits on ticks, simulation steps and the model's timestep that keep an execution trustworthy."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gist_sim import validate
+from gist_sim.errors import GistSimError
+
+DEFAULT_TICK_S = 0.02
+DEFAULT_HOLD_S = 0.2
+#: The executed stroke: 1 s, the paper's twist (the demonstrations' 90 degree strokes take 0.5-1.5 s).
+DEFAULT_STROKE_S = 1.0
+
+#: Timing ranges: tick (s), time scale, hold (s). They bound the tick count of any gist.
+TICK_RANGE_S: tuple[float, float] = (1e-4, 1.0)
+TIME_SCALE_RANGE: tuple[float, float] = (1e-2, 100.0)
+MAX_HOLD_S = 60.0
+STROKE_RANGE_S: tuple[float, float] = (0.05, 60.0)
+#: Most control ticks, and simulation steps, one execution may take (about 5.5 h at 20 ms ticks and
+#: 2 ms steps): the control array (steps x actuators, float64) stays under 200 MB.
+MAX_TICKS = 1_000_000
+MAX_SIM_STEPS = 10_000_000
+
+
+@dataclass(frozen=True)
+class PolicyTiming:
+    """How gist time maps to simulated time.
+
+    The policy executes the gist's stroke of `stroke_s` (`stroke_gist`); `time_scale`
+    stretches the executed gist's duration; every `tick_s` the targets take one step; after
+    the gist the hand holds its last targets (idle, motion 9) for `hold_s`, so that the
+    measured cap angle is the one the grasp keeps, not a transient.
+    """
+
+    tick_s: float = DEFAULT_TICK_S
+    time_scale: float = 1.0
+    hold_s: float = DEFAULT_HOLD_S
+    stroke_s: float = DEFAULT_STROKE_S
+
+    def __post_init__(self) -> None:
+        validate.number(self.tick_s, "tick_s", *TICK_RANGE_S, unit="s")
+        validate.number(self.time_scale, "time_scale", *TIME_SCALE_RANGE)
+        validate.number(self.hold_s, "hold_s", 0.0, MAX_HOLD_S, unit="s")
+        validate.number(self.stroke_s, "stroke_s", *STROKE_RANGE_S, unit="s")
+
+
+#: The default timing (20 ms ticks, real time, 0.2 s hold).
+DEFAULT_TIMING = PolicyTiming()
+
+#: Simulation timesteps a policy may run at. MuJoCo steps nothing at 0 and integrates backwards
+#: below it. The scenes use 2 ms; cap 3's committed policy turns the cap 88 deg at 10 ms, 85 at
+#: 20 ms, and 375 deg at 50 ms with no warning and nothing out of bounds, so beyond 10 ms the
+#: numbers are not trusted.
+TIMESTEP_RANGE_S = (1e-5, 0.01)
+
+
+def check_timestep(timestep: float, where: str = "the model's opt.timestep") -> float:
+    """`timestep` if it is finite and in `TIMESTEP_RANGE_S`, else a one-line `GistSimError`."""
+    return validate.number(timestep, where, *TIMESTEP_RANGE_S, unit="s", error=GistSimError)
