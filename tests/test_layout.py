@@ -16,6 +16,7 @@ import gist_sim.glove
 import gist_sim.policy
 import gist_sim.refine
 import gist_sim.render
+import gist_sim.sim
 import gist_sim.sweep
 from gist_sim.paths import REPO_ROOT
 
@@ -25,6 +26,7 @@ ORDER = {
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
+    "sim": ["state", "stability", "result", "simulator"],
     "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
              "sets", "recording_statistics"],
     "refine": ["objective", "directions", "optimiser", "scene_evaluator", "record", "size_law", "refinement",
@@ -112,8 +114,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.demo, gist_sim.refine, gist_sim.evaluate,
-     gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
+    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.sim, gist_sim.demo, gist_sim.refine,
+     gist_sim.evaluate, gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]
