@@ -41,7 +41,14 @@ from gist_sim.errors import GistSimError
 from gist_sim.gist import IDLE, ActionGist, FingerGist, runs
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
-from gist_sim.policy import DEFAULT_TIMING, MOTION_DIRECTIONS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.policy import (
+    DEFAULT_TIMING,
+    MOTION_DIRECTIONS,
+    ControlSequence,
+    PolicyTiming,
+    StepMagnitudes,
+    scene_controls,
+)
 from gist_sim.refine import CapRefinement, RefineResult, RefineSettings, refine
 from gist_sim.scene import Scene, build
 from gist_sim.sim import rollout
@@ -241,6 +248,13 @@ def specificity(
 # Ablation: the refined policy with each digit held
 
 
+def ablation_controls(
+    scene: Scene, gist: ActionGist, magnitudes: StepMagnitudes, timing: PolicyTiming = DEFAULT_TIMING
+) -> list[ControlSequence]:
+    """The controls of `gist` with each digit held in turn, in `FINGERS` order (the ablation's rollouts)."""
+    return [scene_controls(scene, held_gist(gist, digit), magnitudes, timing) for digit in FINGERS]
+
+
 def ablation(
     scene: Scene,
     gist: ActionGist,
@@ -252,8 +266,7 @@ def ablation(
 
     `scene` is built with the refined pre-grasp; `magnitudes` and `timing` are the refined ones.
     """
-    controls = [scene_controls(scene, held_gist(gist, digit), magnitudes, timing) for digit in FINGERS]
-    results = rollout(scene, controls, nthread=nthread)
+    results = rollout(scene, ablation_controls(scene, gist, magnitudes, timing), nthread=nthread)
     return {digit: r.rotation_deg for digit, r in zip(FINGERS, results, strict=True)}
 
 

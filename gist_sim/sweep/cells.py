@@ -17,7 +17,7 @@ from typing import Any
 
 from gist_sim import demo as demos
 from gist_sim import gist as gists
-from gist_sim.certify import certify, held_gist
+from gist_sim.certify import ablation_controls, certify
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT, shared_dir
@@ -123,8 +123,9 @@ class CellRunner:
         controls = []
         for cell in cells:
             gist, law = self.trial(cell).executed, self.law(cell.cap_diameter_mm)
-            gists_run = [gist] + ([held_gist(gist, d) for d in FINGERS] if held else [])
-            controls += [scene_controls(simulator.scene, g, law.magnitudes, law.timing) for g in gists_run]
+            controls.append(scene_controls(simulator.scene, gist, law.magnitudes, law.timing))
+            if held:
+                controls += ablation_controls(simulator.scene, gist, law.magnitudes, law.timing)
         try:
             results: list[RolloutResult | None] = list(simulator.run(controls))
             errors: list[str | None] = [None] * len(cells)
