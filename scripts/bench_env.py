@@ -2,9 +2,11 @@
 
 Each cap runs the gist agent's episode (gist_sim.env.GistAgent, 60 ticks of 10 steps) through
 the dm_env environment, and the same controls through a bare loop of `data.ctrl = target;
-mj_step` from the same pre-grasp; the best of --repeats timings counts. Also prints how far the
-environment's final cap angle is from the replay's (target: 0 within 1e-9 deg).
-Target: environment step <= 1.2x the raw ticks.
+mj_step` from the same pre-grasp, one right after the other, --repeats times. The verdict is the
+median of the pairs' ratios: a pair shares the machine's state, so a burst of load on this
+shared machine moves both of its timings and not their ratio. The best timings of each are
+printed too. Also prints how far the environment's final cap angle is from the replay's
+(target: 0 within 1e-9 deg). Target: environment step <= 1.2x the raw ticks.
 """
 
 from __future__ import annotations
@@ -40,10 +42,13 @@ def raw_seconds(env, ctrl: np.ndarray) -> float:  # noqa: ANN001
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5, help="timings per cap; the best counts (default 5)")
+    parser.add_argument("--repeats", type=int, default=21, help="timed pairs per cap (default 21)")
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error(f"--repeats must be at least 1, got {args.repeats}")
     print(
-        f"{'cap':>4} {'env us/tick':>12} {'raw us/tick':>12} {'ratio':>6} {'env - replay (deg)':>19}  verdict"
+        f"{'cap':>4} {'env us/tick':>12} {'raw us/tick':>12} {'ratio of bests':>15}"
+        f" {'median ratio':>13} {'env - replay (deg)':>19}  verdict"
     )
     ok = True
     for cap in (1, 2, 3, 4):
@@ -52,23 +57,29 @@ def main(argv: list[str] | None = None) -> int:
         choice = choose_magnitudes(cap)
         trial = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust")
         ctrl = scene_controls(env.scene, trial.executed, choice.magnitudes, choice.timing).ctrl
-        env_s, raw_s = [], []
-        for _ in range(args.repeats):
+        env_s, raw_s = np.empty(args.repeats), np.empty(args.repeats)
+        for i in range(args.repeats):
             clock = time.perf_counter()
             timesteps = run_episode(env, agent)
-            env_s.append(time.perf_counter() - clock)
-            raw_s.append(raw_seconds(env, ctrl))
+            env_s[i] = time.perf_counter() - clock
+            raw_s[i] = raw_seconds(env, ctrl)
         drift = (
             timesteps[-1].observation["cap_angle_deg"][0]
             - replay(cap=cap, progress=False, notify=lambda message: None, controls=False).rotation_deg
         )
-        per_env, per_raw = 1e6 * min(env_s) / agent.ticks, 1e6 * min(raw_s) / agent.ticks
-        ratio = per_env / per_raw
+        per_env, per_raw = 1e6 * env_s.min() / agent.ticks, 1e6 * raw_s.min() / agent.ticks
+        ratio = float(np.median(env_s / raw_s))
         passed = ratio <= TARGET_RATIO and abs(drift) <= 1e-9
         ok &= passed
         verdict = "ok" if passed else "MISS"
-        print(f"{cap:>4} {per_env:>12.0f} {per_raw:>12.0f} {ratio:>6.2f} {drift:>19.2e}  {verdict}")
-    print(f"target: environment <= {TARGET_RATIO}x raw mj_step per tick; final angle equal to the replay's")
+        print(
+            f"{cap:>4} {per_env:>12.0f} {per_raw:>12.0f} {per_env / per_raw:>15.2f} {ratio:>13.2f}"
+            f" {drift:>19.2e}  {verdict}"
+        )
+    print(
+        f"target: environment <= {TARGET_RATIO}x raw mj_step per tick (median of the pairs' ratios);"
+        " final angle equal to the replay's"
+    )
     return 0 if ok else 1
 
 

@@ -63,12 +63,13 @@ def action_spec(scene: Scene, mode: str, max_step_deg: float | None = None) -> s
 class Observer:
     """Reads the observation of an `MjData` of one scene's model; indices found once."""
 
-    hand_qpos: np.ndarray  # qpos addresses of the hand's hinges
-    hand_dof: np.ndarray  # their dof addresses
+    hinges: int  # the hand's hinge joints
+    hand_qpos: np.ndarray | slice  # their qpos addresses (a slice where contiguous: a view is faster)
+    hand_dof: np.ndarray | slice  # their dof addresses
     cap_qpos: int
     cap_dof: int
-    geom_digit: np.ndarray  # (ngeom,) digit index of a distal link's geom, else -1
-    cap_geom: np.ndarray  # (ngeom,) the geom belongs to the cap body
+    pair_digit: np.ndarray  # (ngeom * ngeom,) digit of a (cap geom, distal geom) pair, either order, else -1
+    pair_index: np.ndarray  # (2,) a contact's flat pair index: geom pair @ pair_index
 
     @classmethod
     def of(cls, scene: Scene) -> Observer:
@@ -79,20 +80,23 @@ class Observer:
             for j in range(model.njnt)
             if j != cap_joint and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
         ]
-        geom_digit = np.full(model.ngeom, -1)
+        pair_digit = np.full((model.ngeom, model.ngeom), -1, dtype=np.int64)
+        cap = model.geom_bodyid == scene.cap_body_id
         for k, finger in enumerate(FINGERS):
-            geom_digit[model.geom_bodyid == model.body(distal_body_name(finger)).id] = k
+            distal = model.geom_bodyid == model.body(distal_body_name(finger)).id
+            pair_digit[np.ix_(cap, distal)] = pair_digit[np.ix_(distal, cap)] = k
         return cls(
-            hand_qpos=model.jnt_qposadr[hinges].copy(),
-            hand_dof=model.jnt_dofadr[hinges].copy(),
+            hinges=len(hinges),
+            hand_qpos=_contiguous(model.jnt_qposadr[hinges]),
+            hand_dof=_contiguous(model.jnt_dofadr[hinges]),
             cap_qpos=int(model.jnt_qposadr[cap_joint]),
             cap_dof=int(model.jnt_dofadr[cap_joint]),
-            geom_digit=geom_digit,
-            cap_geom=model.geom_bodyid == scene.cap_body_id,
+            pair_digit=pair_digit.reshape(-1),
+            pair_index=np.array([model.ngeom, 1]),
         )
 
     def specs(self, nu: int) -> dict[str, specs.Array]:
-        sizes = {"joint_pos": self.hand_qpos.size, "joint_vel": self.hand_dof.size, "actuator_targets": nu,
+        sizes = {"joint_pos": self.hinges, "joint_vel": self.hinges, "actuator_targets": nu,
                  "cap_angle_deg": 1, "cap_speed_deg_s": 1, "touching": len(FINGERS)}  # fmt: skip
         return {name: specs.Array((sizes[name],), np.float64, name=name) for name in OBSERVATIONS}
 
@@ -100,21 +104,26 @@ class Observer:
         """(5,) 1.0 per digit whose distal link touches the cap (`Scene.cap_contacts`' distal, vectorised)."""
         out = np.zeros(len(FINGERS))
         if data.ncon:
-            geoms = data.contact.geom
-            a, b = geoms[:, 0], geoms[:, 1]
-            digit = np.concatenate(
-                [self.geom_digit[b][self.cap_geom[a]], self.geom_digit[a][self.cap_geom[b]]]
-            )
+            digit = self.pair_digit[data.contact.geom @ self.pair_index]
             out[digit[digit >= 0]] = 1.0
         return out
 
     def observe(self, data: mujoco.MjData, touching: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The observation of `data`; `touching` where the caller has just computed it."""
+        """The observation of `data` (fresh arrays); `touching` where the caller has just computed it."""
+        cap_qpos, cap_dof = self.cap_qpos, self.cap_dof
         return {
-            "joint_pos": data.qpos[self.hand_qpos],
-            "joint_vel": data.qvel[self.hand_dof],
+            "joint_pos": data.qpos[self.hand_qpos].copy(),
+            "joint_vel": data.qvel[self.hand_dof].copy(),
             "actuator_targets": data.ctrl.copy(),
-            "cap_angle_deg": np.degrees(data.qpos[[self.cap_qpos]]),
-            "cap_speed_deg_s": np.degrees(data.qvel[[self.cap_dof]]),
+            "cap_angle_deg": np.degrees(data.qpos[cap_qpos : cap_qpos + 1]),
+            "cap_speed_deg_s": np.degrees(data.qvel[cap_dof : cap_dof + 1]),
             "touching": self.touching(data) if touching is None else touching.copy(),
         }
+
+
+def _contiguous(addresses: np.ndarray) -> np.ndarray | slice:
+    """`addresses` as a slice where they are consecutive, else a copy of the index array."""
+    first = int(addresses[0]) if len(addresses) else 0
+    if np.array_equal(addresses, np.arange(first, first + len(addresses))):
+        return slice(first, first + len(addresses))
+    return addresses.copy()

@@ -49,8 +49,7 @@ class CapPhysics(control.Physics):
 
     def step(self, n_sub_steps: int = 1) -> None:
         """`n_sub_steps` of `mj_step` with the current controls; instabilities are the task's to report."""
-        for _ in range(n_sub_steps):
-            mujoco.mj_step(self.model, self.data)
+        mujoco.mj_step(self.model, self.data, nstep=n_sub_steps)
 
     def time(self) -> float:
         return float(self.data.time)
@@ -94,8 +93,7 @@ class CapTask(control.Task):
         self._layout = StateLayout.of(scene.model)
         self._blow_up = BlowUpCheck.of(scene.model, self.observer.cap_qpos)
         self._state = np.empty(self._layout.size)
-        self._low, self._high = scene.model.actuator_ctrlrange.T.copy()
-        self._groups = GroupMap.of(scene.finger_groups)
+        self._groups = GroupMap.of(scene.finger_groups, scene.model.actuator_ctrlrange)
         self._touching = np.zeros(len(FINGERS))
         self.outcome: str | None = None
         self.message = ""
@@ -131,43 +129,47 @@ class CapTask(control.Task):
             raise GistSimError(
                 f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}"
             )
-        action = action.clip(spec.minimum, spec.maximum)
+        action = np.minimum(np.maximum(action, spec.minimum), spec.maximum)  # np.clip, without its wrapper
         if self.mode == "steps":
-            self.clipped += self._groups.step(self._targets, np.deg2rad(action), self._low, self._high)
+            self._groups.step(self._targets, np.deg2rad(action), self.clipped)
         else:
             self._targets = action
         physics.set_control(self._targets)
 
     def after_step(self, physics: CapPhysics) -> None:
         """Judge the new state: an instability first, then the target and the grasp."""
-        data, model = physics.data, physics.model
+        data, observer = physics.data, self.observer
         qpos, qvel = data.qpos, data.qvel
-        self._previous, self._angle = self._angle, math.degrees(qpos[self.observer.cap_qpos])
-        self._touching = self.observer.touching(data)
-        warned = np.any(data.warning.number)
-        fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number] if warned else []
-        if fired or not self._blow_up.within(qpos, qvel):  # NaN is never within
-            finite = np.isfinite(qpos).all() and np.isfinite(qvel).all()
-            if fired or not finite:
-                what = ", ".join(fired) or "non-finite state"
-                self._end("unstable", f"MuJoCo {what} at t = {data.time:.3f} s")
-                return
-            mujoco.mj_getState(model, data, self._state, FULLPHYSICS)
-            blown = self._blow_up(self._state[None], self._layout)
-            self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
+        self._previous, self._angle = self._angle, math.degrees(qpos[observer.cap_qpos])
+        self._touching = observer.touching(data)
+        warned = np.count_nonzero(data.warning.number)
+        if warned or not self._blow_up.within(qpos, qvel):  # NaN is never within
+            self._end_unstable(physics)
             return
-        speed = abs(math.degrees(qvel[self.observer.cap_dof]))
+        speed = abs(math.degrees(qvel[observer.cap_dof]))
         if (self.end_at_target and abs(self._angle - self.target_deg) <= self.tolerance_deg
                 and speed <= self.settle_deg_s):  # fmt: skip
             self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s")
             return
-        held = int(self._touching.sum())
+        held = np.count_nonzero(self._touching)
         self._off_ticks = self._off_ticks + 1 if held < self.min_digits else 0
         if self._off_ticks >= self.lost_grasp_ticks:
             self._end(
                 "lost grasp",
                 f"{held} digit(s) on the cap for {self._off_ticks} ticks at t = {data.time:.3f} s",
             )
+
+    def _end_unstable(self, physics: CapPhysics) -> None:
+        """End on the MuJoCo warning, the non-finite state or the blow-up that `after_step` saw."""
+        data = physics.data
+        fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
+        if fired or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+            what = ", ".join(fired) or "non-finite state"
+            self._end("unstable", f"MuJoCo {what} at t = {data.time:.3f} s")
+            return
+        mujoco.mj_getState(physics.model, data, self._state, FULLPHYSICS)
+        blown = self._blow_up(self._state[None], self._layout)
+        self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
 
     def _end(self, outcome: str, message: str) -> None:
         self.outcome, self.message = outcome, message

@@ -62,40 +62,46 @@ def group_steps(motions: np.ndarray, magnitudes: StepMagnitudes) -> np.ndarray:
 
 @dataclass(frozen=True)
 class GroupMap:
-    """Which actuators each digit's groups drive, flattened once for stepping targets fast.
+    """Which actuators each digit's groups drive, and their control ranges, flattened once for
+    stepping targets fast.
 
     `actuators` lists every group's actuator ids, group by group; `group` is the flat group
-    index (digit * 3 + group) of each. The policy's controls and the environment's group-step
-    actions (`gist_sim.env`) both step targets with `step`.
+    index (digit * 3 + group) of each; `low` and `high` are their control ranges. The policy's
+    controls and the environment's group-step actions (`gist_sim.env`) both step targets with
+    `step`.
     """
 
     actuators: np.ndarray
     group: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
 
     @classmethod
-    def of(cls, finger_groups: Mapping) -> GroupMap:
-        """From `finger_groups[finger]` with `flexion`, `v3`, `v4` (tuples of actuator ids)."""
+    def of(cls, finger_groups: Mapping, ctrlrange: np.ndarray) -> GroupMap:
+        """From `finger_groups[finger]` with `flexion`, `v3`, `v4` (tuples of actuator ids) and
+        the (nu, 2) control ranges."""
         ids = [(a, i * len(GROUPS) + j) for i, finger in enumerate(FINGERS)
                for j, group in enumerate(GROUPS) for a in getattr(finger_groups[finger], group)]  # fmt: skip
         actuators = np.array([a for a, _ in ids], dtype=np.int64)
         if len(set(actuators.tolist())) != len(actuators):
             raise GistSimError("an actuator belongs to two digit groups: the hand's groups must be disjoint")
-        return cls(actuators, np.array([g for _, g in ids], dtype=np.int64))
+        low, high = np.asarray(ctrlrange, dtype=float)[actuators].T.copy()
+        return cls(actuators, np.array([g for _, g in ids], dtype=np.int64), low, high)
 
-    def step(self, target: np.ndarray, steps: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-        """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to [low, high].
+    def step(self, target: np.ndarray, steps: np.ndarray, clipped: np.ndarray) -> None:
+        """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to the ranges.
 
         Every actuator of a group moves by its group's step; a zero step leaves the group as it
-        is (unclipped). Returns the (5, 3) mask of groups whose target hit its range.
+        is (unclipped). Adds 1 to the (5, 3) int counter `clipped` for each group whose target
+        hit its range (once per group: a fancy-index `+=` adds once per repeated index).
         """
         delta = np.asarray(steps).reshape(-1)[self.group]
-        moving = delta != 0.0
-        ids, groups = self.actuators[moving], self.group[moving]
-        wanted = target[ids] + delta[moving]
-        target[ids] = np.clip(wanted, low[ids], high[ids])
-        clipped = np.zeros(len(FINGERS) * len(GROUPS), dtype=bool)
-        clipped[groups[target[ids] != wanted]] = True
-        return clipped.reshape(len(FINGERS), len(GROUPS))
+        current = target[self.actuators]
+        wanted = current + delta
+        in_range = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
+        moved = np.where(delta != 0.0, in_range, current)
+        target[self.actuators] = moved
+        clipped.reshape(-1)[self.group[moved != wanted]] += 1
 
 
 def integrate_steps(
@@ -119,12 +125,11 @@ def integrate_steps(
             "cut the gist or use shorter ticks"
         )
     target = np.array(initial_ctrl, dtype=float)
-    lo, hi = ctrlrange[:, 0], ctrlrange[:, 1]
     per_tick = np.empty((len(steps), target.size))
     clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
-    groups = GroupMap.of(finger_groups)
+    groups = GroupMap.of(finger_groups, ctrlrange)
     for t in range(len(steps)):
-        clipped += groups.step(target, steps[t], lo, hi)
+        groups.step(target, steps[t], clipped)
         per_tick[t] = target
     ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
     return ControlSequence(ctrl, np.asarray(motions), clipped, steps_per_tick)

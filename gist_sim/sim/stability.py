@@ -52,7 +52,8 @@ class BlowUpCheck:
         bounds = self.bounds
         ranged = qpos[self.limited_qpos]
         return bool(
-            np.abs(qvel).max() <= bounds.speed
+            # the 2-norm bounds every |qvel| from above: one cheap C call decides the usual case
+            (mujoco.mju_norm(qvel) <= bounds.speed or np.abs(qvel).max() <= bounds.speed)
             and np.maximum(ranged - self.high, self.low - ranged).max() <= bounds.overshoot
             and abs(math.degrees(qpos[self.cap_qpos])) <= bounds.cap_deg
         )
