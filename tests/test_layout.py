@@ -40,7 +40,7 @@ ORDER = {
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
-PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "env", "sweep"]
+PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "env", "thumb", "sweep"]
 
 
 def imported_modules(path: Path) -> set[str]:
