@@ -22,6 +22,7 @@ from gist_sim.policy import (
     GROUPS,
     JOINT_SIGNS,
     MOTION_DIRECTIONS,
+    GroupMap,
     PolicyTiming,
     StepMagnitudes,
     build_controls,
@@ -162,6 +163,32 @@ def test_clipping_is_counted_per_group_and_tick() -> None:
     assert controls.clipped.sum() == 5
     assert controls.ctrl[-1, flexion] == pytest.approx(np.deg2rad(1.5))
     assert controls.clipping_report()["middle"]["flexion"] == 5
+
+
+def test_a_group_step_clips_moving_groups_only_and_counts_each_group_once() -> None:
+    """GroupMap.step against the rule written out per actuator, on targets in and out of range."""
+    low, high = np.full(NU, -0.5), np.full(NU, 0.5)
+    groups = GroupMap.of(GROUPS_OF, np.stack([low, high], axis=1))
+    owner = {
+        a: (i, j)
+        for i, f in enumerate(FINGERS)
+        for j, g in enumerate(GROUPS)
+        for a in getattr(GROUPS_OF[f], g)
+    }
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        target = rng.uniform(-0.7, 0.7, NU)
+        steps = rng.normal(0.0, 0.3, (len(FINGERS), len(GROUPS)))
+        steps[rng.random(steps.shape) < 0.4] = 0.0
+        expected, hits = target.copy(), np.zeros(steps.shape, dtype=bool)
+        for a, (i, j) in owner.items():
+            if steps[i, j] != 0.0:
+                expected[a] = min(max(target[a] + steps[i, j], low[a]), high[a])
+                hits[i, j] |= expected[a] != target[a] + steps[i, j]
+        clipped = np.zeros(steps.shape, dtype=np.int64)
+        groups.step(target, steps, clipped)
+        np.testing.assert_array_equal(target, expected)
+        np.testing.assert_array_equal(clipped, hits.astype(np.int64))
 
 
 def test_travel_is_spread_over_each_digits_kinetic_ticks() -> None:

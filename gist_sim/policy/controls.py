@@ -96,12 +96,14 @@ class GroupMap:
         hit its range (once per group: a fancy-index `+=` adds once per repeated index).
         """
         delta = np.asarray(steps).reshape(-1)[self.group]
-        current = target[self.actuators]
-        wanted = current + delta
-        in_range = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
-        moved = np.where(delta != 0.0, in_range, current)
+        wanted = target[self.actuators] + delta
+        moved = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
+        hit = moved != wanted
+        if hit.any():  # rare: keep the groups that did not move as they were, count the clipped
+            moved = np.where(delta != 0.0, moved, target[self.actuators])
+            hit = moved != wanted
+            clipped.reshape(-1)[self.group[hit]] += 1
         target[self.actuators] = moved
-        clipped.reshape(-1)[self.group[moved != wanted]] += 1
 
 
 def integrate_steps(
