@@ -52,7 +52,7 @@ from gist_sim.policy import (
     StepMagnitudes,
     scene_controls,
 )
-from gist_sim.refine import LAW_PATH, REFINED_DIR, load_law
+from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, load_law
 from gist_sim.replay_video import SLOWMO_RANGE, VideoInfo, write_replay_video
 from gist_sim.replay_video import VIDEO_FPS as VIDEO_FPS  # re-exported: the public names stay here
 from gist_sim.replay_video import VIDEO_SIZE as VIDEO_SIZE
@@ -117,14 +117,17 @@ def law_magnitudes(diameter_mm: float, path: str | Path = LAW_PATH) -> Magnitude
 
 
 def choose_magnitudes(
-    cap: int, path: str | Path | None = None, cap_diameter: float | None = None
+    cap: int, path: str | Path | None = None, cap_diameter: float | None = None, gist: GistName | None = None
 ) -> MagnitudeChoice:
-    """The magnitudes in `path`; for another size the committed size law; else the committed
-    `data/refined/capN.json`, else the defaults."""
+    """The magnitudes in `path`; for another size the committed size law of `gist` (the paper's
+    common twist's, `size_law.json`, when `gist` is None or has no law of its own); else the
+    committed `data/refined/capN.json`, else the defaults."""
     if path is not None:
         return read_magnitudes(path)
     if cap_diameter is not None and LAW_PATH.is_file():
-        return law_magnitudes(cap_diameter)
+        laws = [(p, load_law(p)) for p in law_files()] if gist is not None else []
+        own = law_for(gist, laws) if gist is not None else None
+        return law_magnitudes(cap_diameter, LAW_PATH if own is None else own[0])
     committed = refined_path(cap)
     if committed.is_file():
         return read_magnitudes(committed, str(committed.relative_to(DATA_DIR.parent)))
@@ -278,8 +281,11 @@ def replay(
         choice = MagnitudeChoice(magnitudes, "given")
     elif refine and magnitudes is None and (cap_diameter is None or not LAW_PATH.is_file()):
         choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
-    else:  # --refine at another size starts from the size law
-        choice = choose_magnitudes(cap, magnitudes, cap_diameter)
+    else:  # --refine at another size starts from the size law (of the demonstration's gist)
+        played_gist = None
+        if cap_diameter is not None and magnitudes is None and demo is not None:
+            played_gist = GistName.of(load_trial(cap, demo, frames, preset or "robust").executed)
+        choice = choose_magnitudes(cap, magnitudes, cap_diameter, played_gist)
     # The record's controls stand only for the record's own gist on its scene (or for a replay that
     # executes exactly its controls: another demonstration or window of the same gist, below).
     records_scene = all(a is None for a in (timing, hand_xml, cap_diameter))
@@ -289,7 +295,7 @@ def replay(
         demo, frames = choice.demo, choice.frames
     preset = preset or choice.preset or "robust"
     played = demo_path(cap, demo)
-    read = [played, demos.truth_path(played), hand_xml, refined_path(cap), LAW_PATH,
+    read = [played, demos.truth_path(played), hand_xml, refined_path(cap), *law_files(),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
     video_path, json_out = outputs["--video"], outputs["--json"]

@@ -7,10 +7,11 @@
    demonstrator's seeds --seeds, written to a temporary folder; the committed demos use seed
    2024): per cap, of the demonstrations whose gist (gist_sim.signature) matches the record's,
    how many end within 90 +- 10 with no refinement. Target: >= 80% on each cap.
-2. The committed size law at --diameters (none a table cap or a size the law was refined on):
+2. Each committed size law at --diameters (none a table cap or a size the law was refined on):
    within 90 +- 10 with no refinement (target >= 80%), and the refiner warm-started from the law
    (replay --refine): rollouts until 90 +- 5 (target <= 20).
-3. The cross-size table with the law: off-diagonal cells within 90 +- 10 (target >= 10 of 12).
+3. The cross-size table with the laws (each gist the law of its name, else size_law.json):
+   off-diagonal cells within 90 +- 10 (target >= 10 of 12).
 4. With --refine-law, the joint refinement itself: wall time (target <= 60 s on 2 cores) and rollouts.
 """
 
@@ -29,6 +30,7 @@ from gist_sim.refine import (
     TRAINING_MM,
     WARM_SWEEP_GAINS,
     RefineSettings,
+    law_files,
     load_law,
     load_refined,
     off_diagonal_within,
@@ -88,44 +90,44 @@ def new_demonstrations(seeds: list[int], folder: Path) -> None:
 
 
 def untabled_sizes(diameters: list[float]) -> None:
-    """2. The law at untabled diameters, without and with a warm-started refinement."""
-    law = load_law()
-    trial = load_trial(3, law.demo, preset=law.preset)
-    print(f"2. the size law at untabled diameters ({law.preset} gist of {trial.path.name})")
-    without, rollouts = [], []
-    for d in diameters:
-        scene = build(cap_spec(3, d), grasp_params=law.grasp)
-        with Simulator(scene) as simulator:
-            rotation = simulator.run([scene_controls(scene, trial.executed, law.magnitudes(d), law.timing)])[
-                0
-            ]
-        without.append(rotation.rotation_deg)
-        settings = RefineSettings(budget=WARM_BUDGET, sweep_gains=WARM_SWEEP_GAINS)
-        warm = refine(scene, trial.executed, initial=law.magnitudes(d), timing=law.timing, settings=settings,
-                      robust_copies=0)  # fmt: skip
-        first = next((e.index + 1 for e in warm.history if e.converged), None)
-        rollouts.append(first)
-        print(
-            f"   {d:g} mm: law {rotation.rotation_deg:+6.1f} deg "
-            f"({'within' if within(rotation.rotation_deg) else 'outside'} 90 +- 10); warm-started: "
-            + (
-                f"90 +- 5 after {first} rollouts"
-                if first
-                else f"not within 90 +- 5 in {WARM_BUDGET} rollouts"
+    """2. Each committed law at untabled diameters, without and with a warm-started refinement."""
+    for path in law_files():
+        law = load_law(path)
+        trial = load_trial(3, law.demo, preset=law.preset)
+        print(f"2. the size law {path.name} at untabled diameters ({law.preset} gist of {trial.path.name})")
+        without, rollouts = [], []
+        for d in diameters:
+            scene = build(cap_spec(3, d), grasp_params=law.grasp)
+            with Simulator(scene) as simulator:
+                controls = scene_controls(scene, trial.executed, law.magnitudes(d), law.timing)
+                rotation = simulator.run([controls])[0].rotation_deg
+            without.append(rotation)
+            settings = RefineSettings(budget=WARM_BUDGET, sweep_gains=WARM_SWEEP_GAINS)
+            warm = refine(scene, trial.executed, initial=law.magnitudes(d), timing=law.timing,
+                          settings=settings, robust_copies=0)  # fmt: skip
+            first = next((e.index + 1 for e in warm.history if e.converged), None)
+            rollouts.append(first)
+            print(
+                f"   {d:g} mm: law {rotation:+6.1f} deg ({'within' if within(rotation) else 'outside'} "
+                "90 +- 10); warm-started: "
+                + (
+                    f"90 +- 5 after {first} rollouts"
+                    if first
+                    else f"not within 90 +- 5 in {WARM_BUDGET} rollouts"
+                )
             )
+        hits = sum(map(within, without))
+        refined = sum(r is not None for r in rollouts)
+        print(
+            f"   {path.name} without refinement: {hits}/{len(diameters)} within 90 +- 10 "
+            f"{verdict(hits >= 0.8 * len(diameters))}; warm-started within 90 +- 5 in <= {WARM_BUDGET} "
+            f"rollouts: {refined}/{len(diameters)} {verdict(refined == len(diameters))}"
         )
-    hits = sum(map(within, without))
-    refined = sum(r is not None for r in rollouts)
-    print(
-        f"   law without refinement: {hits}/{len(diameters)} within 90 +- 10 "
-        f"{verdict(hits >= 0.8 * len(diameters))}; warm-started within 90 +- 5 in <= {WARM_BUDGET} rollouts: "
-        f"{refined}/{len(diameters)} {verdict(refined == len(diameters))}"
-    )
 
 
 def cross_size() -> None:
     """3. The cross-size table's off-diagonal cells with the law."""
-    counts = off_diagonal_within(transfer_table(law=load_law()), WINDOW_DEG)
+    counts = off_diagonal_within(transfer_table(laws=[(p, load_law(p)) for p in law_files()]), WINDOW_DEG)
     print(
         f"3. cross-size table, off-diagonal cells within 90 +- 10: own {counts['own']}, scene's "
         f"{counts['scene']}, law {counts['law']} of {counts['cells']} {verdict(counts['law'] >= 10)}"

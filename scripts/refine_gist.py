@@ -15,8 +15,9 @@ out/data/refined/capN.json (magnitudes, the pre-grasp used, rotation, converged,
 ablation, certified, rollouts, history, seed, versions), or into --out-dir. Only
 --update-committed rewrites the committed data/refined/capN.json that the replay reads. Other
 hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
---law refines the size law instead (gist_sim.refine.refine_law: the gist of cap 3's bundled trial
-on every size of TRAINING_MM at once) and writes size_law.json there.
+--law refines the size law of each --cap's gist instead (gist_sim.refine.refine_law: the gist
+of that cap's bundled trial on every size of TRAINING_MM at once) and writes size_law.json
+there for cap 3's gist (the paper's common twist), size_law_capN.json for another cap's.
 """
 
 from __future__ import annotations
@@ -36,11 +37,11 @@ from gist_sim.paths import REPO_ROOT, regenerated_path
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     LAW_BUDGET,
-    LAW_PATH,
     OBJECTIVES,
     ROBUST_OBJECTIVE_COPIES,
     ROBUST_REFINEMENT,
     RefineSettings,
+    law_path,
     plot_history,
     refine_cap,
     refine_law,
@@ -57,7 +58,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--cap", type=cap_selection, default=[3], metavar="N|all", help="table cap 1-4 or all (default 3)"
     )
-    p.add_argument("--law", action="store_true", help="refine the size law over all cap sizes jointly")
+    p.add_argument("--law", action="store_true",
+                   help="refine the size law of each --cap's gist over all cap sizes jointly")  # fmt: skip
+    p.add_argument("--every-size", action="store_true",
+                   help="--law: run every candidate on every size, not the check sizes only for laws "
+                        "that meet the table caps (2.25x the rollouts a candidate; for a gist whose "
+                        "search does not meet the table)")  # fmt: skip
     p.add_argument("--objective", choices=OBJECTIVES, default="robust",
                    help="score every candidate on the perturbed copies (robust, default) or on the "
                         "nominal scene, the copies verifying its hits (nominal; --law: nominal)")  # fmt: skip
@@ -158,25 +164,30 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def refine_size_law(args: argparse.Namespace, out_dir: Path) -> int:
-    """`--law`: refine the size law on the gist of cap 3's bundled trial and write size_law.json."""
-    demo = None if args.trial is None else bundled_demo(3, args.trial)
-    played = demo_path(3, demo)
-    path = out_dir / LAW_PATH.name
+    """`--law`: refine the size law of each `--cap`'s bundled trial and write its law file."""
+    demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
+    played = {cap: demo_path(cap, demo) for cap, demo in demos.items()}
+    paths = {cap: law_path(cap, out_dir) for cap in args.cap}
     check_outputs(
-        {"--out-dir": (out_dir, "/"), "the size law": (path, ".json")}, [played, truth_path(played)]
+        {"--out-dir": (out_dir, "/")} | {f"cap {c}'s size law": (p, ".json") for c, p in paths.items()},
+        [f for path in played.values() for f in (path, truth_path(path))],
     )
-    trial = load_trial(3, demo, preset=args.preset)
     settings = RefineSettings(budget=LAW_BUDGET if args.budget is None else args.budget, seed=args.seed)
-    refined = refine_law(trial.executed, args.preset, settings=settings)
-    refined.gist_source = {"demo": str(played.relative_to(REPO_ROOT)), "frames": list(trial.frames)}
-    law = refined.best.law
-    print(
-        f"size law ({args.preset} gist: {law.gist}): {'converged' if refined.converged else 'NOT converged'} "
-        f"in {refined.rollouts} rollouts, {refined.wall_time_s:.1f} s wall"
-    )
-    print("  " + ", ".join(f"{d:g} mm {o.rotation_deg:+.1f}" for d, o in refined.best.outcomes.items()))
-    print(f"wrote {save_refined(refined.record(), path)}")
-    return 0 if refined.converged else 1
+    converged = True
+    for cap, demo in demos.items():
+        trial = load_trial(cap, demo, preset=args.preset)
+        refined = refine_law(trial.executed, args.preset, settings=settings, screen=not args.every_size)
+        refined.gist_source = {"demo": str(played[cap].relative_to(REPO_ROOT)), "frames": list(trial.frames)}
+        law = refined.best.law
+        print(
+            f"size law of cap {cap}'s gist ({args.preset}: {law.gist}): "
+            f"{'converged' if refined.converged else 'NOT converged'} in {refined.rollouts} rollouts, "
+            f"{refined.wall_time_s:.1f} s wall"
+        )
+        print("  " + ", ".join(f"{d:g} mm {o.rotation_deg:+.1f}" for d, o in refined.best.outcomes.items()))
+        print(f"wrote {save_refined(refined.record(), paths[cap])}")
+        converged &= refined.converged
+    return 0 if converged else 1
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@
 
 Each cell is the final cap rotation in degrees as "A / B / C": A with the step magnitudes refined
 on cap k (the gist's own cap), B with those refined on cap m (the cap it runs on), C with the
-size law (data/refined/size_law.json, or --law) at cap m's diameter. Each scene
+size law of cap k's gist (data/refined/size_law.json for the paper's common twist,
+size_law_capN.json for another cap's gist; or the --law files) at cap m's diameter. Each scene
 uses the pre-grasp stored in its data/refined/capM.json; the gist is the twist phase of the
 bundled trial that capK.json was refined on. The diagonal is the refined result itself.
 """
@@ -21,8 +22,9 @@ from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMOS_DIR
+from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_text
-from gist_sim.refine import LAW_PATH, load_law, off_diagonal_within, transfer_markdown, transfer_table
+from gist_sim.refine import law_files, load_law, off_diagonal_within, transfer_markdown, transfer_table
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
 
@@ -34,7 +36,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
     p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
-    p.add_argument("--law", type=Path, default=LAW_PATH, help="the size law (default: the committed one)")
+    p.add_argument("--law", type=Path, action="append", metavar="PATH",
+                   help="a size law (repeat for several: each gist takes the law of its name, else "
+                        "the first; default: the committed laws)")  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write the cells as JSON")
     return p.parse_args(argv)
 
@@ -43,9 +47,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        read = [*(args.refined_dir / f"cap{cap}.json" for cap in CAPS), *folder_files(DEMOS_DIR), args.law]
+        law_paths = args.law or law_files()
+        if not law_paths:
+            raise GistSimError(
+                f"no size law in {REFINED_DIR}: run scripts/refine_gist.py --law --update-committed"
+            )
+        read = [*(args.refined_dir / f"cap{cap}.json" for cap in CAPS), *folder_files(DEMOS_DIR), *law_paths]
         check_outputs({"--json": (args.json, ".json")}, read)
-        cells = transfer_table(refined_dir=args.refined_dir, law=load_law(args.law))
+        cells = transfer_table(refined_dir=args.refined_dir, laws=[(p, load_law(p)) for p in law_paths])
+        print("laws: " + ", ".join(f"cap {c.gist_cap}'s gist {c.law}" for c in cells if c.scene_cap == 1))
         print(transfer_markdown(cells, {cap: spec.diameter_mm for cap, spec in CAPS.items()}))
         counts = off_diagonal_within(cells, WINDOW_DEG)
         print(

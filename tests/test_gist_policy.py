@@ -11,7 +11,16 @@ import pytest
 
 from gist_sim import demo, replay
 from gist_sim.errors import GistSimError
-from gist_sim.refine import LAW_PATH, SizeLaw, load_law, load_refined, recorded_trial
+from gist_sim.refine import (
+    LAW_PATH,
+    SizeLaw,
+    law_files,
+    law_for,
+    law_path,
+    load_law,
+    load_refined,
+    recorded_trial,
+)
 from gist_sim.signature import GistName, check_match
 from gist_sim.trial import load_trial
 
@@ -64,6 +73,27 @@ def test_the_size_law_replays_an_untabled_diameter_within_the_window() -> None:
     np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, law.magnitudes(58.0).quanta)
     assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
     assert len(result.rotation.holding) >= 2
+
+
+def test_each_gist_takes_the_size_law_of_its_name() -> None:
+    """Caps 1 and 2's gists lack a digit of the common twist and have laws of their own; cap 4's
+    gist is the common twist's (size_law.json)."""
+    laws = [(path, load_law(path)) for path in law_files()]
+    assert laws[0][0] == LAW_PATH
+    for cap, expected in ((1, "size_law_cap1.json"), (2, "size_law_cap2.json"), (4, LAW_PATH.name)):
+        gist = recorded_trial(load_refined(replay.refined_path(cap)).record).executed
+        chosen = law_for(GistName.of(gist), laws)
+        assert chosen is not None and chosen[0].name == expected, cap
+    assert law_for(GistName(((),) * 5), laws) is None
+
+
+def test_a_demonstration_at_another_size_replays_with_its_gists_law() -> None:
+    """Cap 1's demonstration at 40 mm: the replay picks cap 1's gist's law, and turns the cap as
+    far as that law's refinement measured at 40 mm (there on its own batch of rollouts)."""
+    record = json.loads(law_path(1).read_text())
+    result = replay.replay(cap=3, demo=demo.bundled_demo(1, 1), cap_diameter=40.0, **QUIET)
+    assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law_cap1.json at 40 mm")
+    assert result.rotation_deg == pytest.approx(record["rotations_deg"]["40"], abs=1e-6)
 
 
 def test_the_law_grows_with_the_diameter_and_round_trips(tmp_path: Path) -> None:

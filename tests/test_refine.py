@@ -24,10 +24,13 @@ from gist_sim.policy import StepMagnitudes
 from gist_sim.refine import (
     PERTURBATIONS,
     ROBUST_REFINEMENT,
+    TRAINING_MM,
     Candidate,
     Outcome,
     RefineSettings,
     TransferCell,
+    law_path,
+    load_law,
     load_refined,
     optimise,
     plot_history,
@@ -39,6 +42,7 @@ from gist_sim.refine import (
     transfer_markdown,
 )
 from gist_sim.refine.directions import Line
+from gist_sim.signature import GistName
 
 #: Per (digit, group), the degrees of cap rotation `PER` quanta add: some groups work against
 #: unscrewing (negative), as on the real hand. (`PER`: the default start is 4 such units.)
@@ -336,3 +340,16 @@ def test_more_copies_than_the_budget_is_refused_before_any_scene_is_built() -> N
     gist = replay.load_trial(CAP).executed
     with pytest.raises(GistSimError, match=r"costs 100001 rollouts, more than the budget of 60: lower"):
         refine(scene, gist, settings=RefineSettings(), robust_copies=100_000)
+
+
+def test_the_law_of_another_caps_gist_is_refined_on_every_size(tmp_path) -> None:
+    """`--law --cap 1 --every-size` writes size_law_cap1.json, every candidate run on all nine
+    training sizes (a budget of two candidates: not converged, exit 1)."""
+    done = _script("--law", "--cap", "1", "--every-size", "--budget", "18", "--out-dir", str(tmp_path))
+    assert done.returncode == 1, done.stderr
+    assert "size law of cap 1's gist" in done.stdout and "NOT converged in 18 rollouts" in done.stdout
+    record = json.loads((tmp_path / "size_law_cap1.json").read_text())
+    assert record["screen"] is False and len(record["history"]) == 2
+    assert len(record["rotations_deg"]) == len(TRAINING_MM)
+    assert GistName.from_dict(record["gist"]).matches(load_law(law_path(1)).gist)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["size_law_cap1.json"]

@@ -55,12 +55,13 @@ from gist_sim.refine.refinement import (
 )
 from gist_sim.refine.robustness_study import RobustnessReport, robustness
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
-from gist_sim.refine.size_law import LAW_PATH, REFERENCE_MM, SizeLaw, load_law
+from gist_sim.refine.size_law import LAW_PATH, REFERENCE_MM, SizeLaw, law_files, law_for, law_path, load_law
 from gist_sim.refine.transfer import TransferCell, off_diagonal_within, transfer_markdown, transfer_table
 
 __all__ = [
     "LAW_BUDGET", "LAW_PATH", "REFERENCE_MM", "TRAINING_MM", "WARM_SWEEP_GAINS", "LawRefinement", "SizeLaw",
-    "load_law", "refine_law", "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS",
+    "law_files", "law_for", "law_path", "load_law", "refine_law",
+    "COPY_SEED_OFFSET", "DEFAULT_ROBUST_COPIES", "GRASP_STEPS", "PERTURBATIONS",
     "REFINED_DIR", "OBJECTIVES", "ROBUST_OBJECTIVE_COPIES", "ROBUST_REFINEMENT", "default_copies",
     "REFINED_FORMAT", "REFINED_VERSION", "STAGE_COLOURS", "TUNED_FINGERS", "CapRefinement", "Candidate",
     "EvaluateFn", "Evaluation", "Evaluator", "GistSource", "Outcome", "PerturbationRanges", "RefineResult",

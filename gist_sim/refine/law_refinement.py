@@ -7,10 +7,13 @@ that does also runs on the check sizes of `TRAINING_MM` between and just beyond 
 must stay within the refiner's robust window (90 +- 10): they keep the law from fitting four
 points with a grasp that fails a few millimetres away (as verification copies do for one cap).
 The score is the mean of the per-size scores (`objective.score`: the error from 90 deg, plus the
-lost-grip and thumb-off penalties). The search: the proportional start (r * theta: every
-exponent 1) at a few gains, then CMA-ES (`cma`, seeded) over the travels and the exponents from
-the best, until a candidate meets the target or the rollout budget (every size counted) is
-spent.
+lost-grip and thumb-off penalties). With `screen=False` every candidate runs on every size
+(2.25 times the rollouts of a candidate): slower, but a search that never meets the table then
+still scores its laws between the table's sizes, instead of fitting the four table caps alone
+(the laws of the gists that lack a digit of the common twist, caps 1 and 2's). The search: the
+proportional start (r * theta: every exponent 1) at a few gains, then CMA-ES (`cma`, seeded)
+over the travels and the exponents from the best, until a candidate meets the target or the
+rollout budget (every size counted) is spent.
 """
 
 from __future__ import annotations
@@ -82,6 +85,7 @@ class LawRefinement:
     wall_time_s: float
     settings: RefineSettings
     gist_source: dict = field(default_factory=dict)  # the demonstration window the gist came from
+    screen: bool = True  # the check sizes ran only for laws that met the table caps
 
     @property
     def converged(self) -> bool:
@@ -102,6 +106,7 @@ class LawRefinement:
             "gist_source": self.gist_source,
             "versions": software_versions(),
             "method": "r*theta start at a few gains, then CMA-ES over travels and exponent on every size",
+            "screen": self.screen,
             "history": [c.to_dict() for c in self.history],
         }
 
@@ -120,8 +125,10 @@ def refine_law(
     settings: RefineSettings | None = None,
     diameters_mm: Sequence[float] = TRAINING_MM,
     nthread: int | None = None,
+    screen: bool = True,
 ) -> LawRefinement:
-    """Refine the size law of `gist` jointly on `diameters_mm` (see the module docstring).
+    """Refine the size law of `gist` jointly on `diameters_mm` (see the module docstring; `screen`:
+    the check sizes only for laws that meet the table caps).
 
     `start` (default `StepMagnitudes.default()`) is the travel at 55 mm of the proportional
     start; `settings.budget` counts rollouts (default `LAW_BUDGET` when `settings` is None).
@@ -155,8 +162,8 @@ def refine_law(
             law.travel.quanta[mask].astype(float), EXPONENT_QUANTA * np.asarray(law.exponents)[tuned]
         ]
 
-    table = [d for d in scenes if d in TABLE_MM]
-    checks = [d for d in scenes if d not in TABLE_MM]
+    table = [d for d in scenes if d in TABLE_MM or not screen]
+    checks = [d for d in scenes if d not in table]
     spent = [0]
 
     with Simulator(next(iter(scenes.values())), nthread=nthread) as simulator:
@@ -203,4 +210,4 @@ def refine_law(
             if len(new) == len(xs):
                 es.tell(xs, [min(c.score, 1e6) for c in new])
     best = min(history, key=lambda c: (not c.converged, c.score))
-    return LawRefinement(best, history, spent[0], time.perf_counter() - clock, settings)
+    return LawRefinement(best, history, spent[0], time.perf_counter() - clock, settings, screen=screen)

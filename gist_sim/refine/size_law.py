@@ -16,6 +16,7 @@ The record, `data/refined/size_law.json`, names the gist the law was refined for
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,7 +40,7 @@ REFERENCE_MM = 55.0
 EXPONENT_RANGE: tuple[float, float] = (0.0, 4.0)
 LAW_FORMAT = "gist-sim-size-law"
 LAW_VERSION = 1
-#: The committed law.
+#: The committed law of the paper's common twist (the gist of cap 3's trial), the default law.
 LAW_PATH = REFINED_DIR / "size_law.json"
 
 
@@ -118,3 +119,21 @@ def load_law(path: str | Path = LAW_PATH) -> SizeLaw:
     if not path.is_file():
         raise GistSimError(f"no size law at {path}: run scripts/refine_gist.py --law --update-committed")
     return SizeLaw.from_dict(validate.read_json(path, "size law"), str(path))
+
+
+def law_path(cap: int, folder: str | Path = REFINED_DIR) -> Path:
+    """Where the size law of table cap `cap`'s gist lives in `folder`: cap 3's (the paper's common
+    twist) is `size_law.json`, another cap's `size_law_capN.json`."""
+    return Path(folder) / (LAW_PATH.name if cap == 3 else f"size_law_cap{cap}.json")
+
+
+def law_files(folder: str | Path = REFINED_DIR) -> list[Path]:
+    """The size laws in `folder`: `size_law.json` first, then every `size_law_capN.json`."""
+    folder = Path(folder)
+    common = [folder / LAW_PATH.name] if (folder / LAW_PATH.name).is_file() else []
+    return common + sorted(folder.glob("size_law_cap*.json"))
+
+
+def law_for(gist: GistName, laws: Sequence[tuple[Path, SizeLaw]]) -> tuple[Path, SizeLaw] | None:
+    """The first of `laws` refined for a gist of the name `gist` (None: no law of that gist)."""
+    return next(((path, law) for path, law in laws if law.gist.matches(gist)), None)

@@ -1,5 +1,5 @@
 """Cross-size transfer: the gist of cap k executed on cap m, with both caps' refined magnitudes
-and with the size law's at cap m's diameter."""
+and with the size law of that gist (`law_for`; else the first law given) at cap m's diameter."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ from pathlib import Path
 from gist_sim.errors import GistSimError
 from gist_sim.policy import PolicyTiming, scene_controls
 from gist_sim.refine.record import REFINED_DIR, load_refined, recorded_trial
-from gist_sim.refine.size_law import SizeLaw
+from gist_sim.refine.size_law import SizeLaw, law_for
 from gist_sim.scene import load as load_scene
+from gist_sim.signature import GistName
 from gist_sim.sim import Simulator
 
 
@@ -24,13 +25,16 @@ class TransferCell:
     rotation_own_deg: float  # magnitudes refined on the gist's cap k
     rotation_scene_deg: float  # magnitudes refined on the scene's cap m
     rotation_law_deg: float | None = None  # the size law at cap m's diameter (None: no law given)
+    law: str | None = None  # the file name of that law
 
 
 def transfer_table(
-    caps: Sequence[int] = (1, 2, 3, 4), refined_dir: str | Path = REFINED_DIR, law: SizeLaw | None = None
+    caps: Sequence[int] = (1, 2, 3, 4),
+    refined_dir: str | Path = REFINED_DIR,
+    laws: Sequence[tuple[Path, SizeLaw]] = (),
 ) -> list[TransferCell]:
     """Every (gist cap, scene cap) pair, each scene on the pre-grasp refined for it (2 rollouts per
-    pair, 3 with a law; the law runs on its own pre-grasp)."""
+    pair, 3 with laws: the law of the gist's name, else the first, on its own pre-grasp)."""
     refined = {}
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
@@ -40,6 +44,8 @@ def transfer_table(
             )
         refined[cap] = load_refined(path)
     gists = {cap: recorded_trial(r.record).executed for cap, r in refined.items()}
+    chosen = {k: law_for(GistName.of(gists[k]), laws) or laws[0] for k in caps} if laws else {}
+    law_of = {k: law for k, (_, law) in chosen.items()}
     cells = []
     for m in caps:
         scene = load_scene(m, grasp_params=refined[m].grasp)
@@ -48,15 +54,17 @@ def transfer_table(
             jobs = [(k, mags) for k in caps for mags in (refined[k].magnitudes, refined[m].magnitudes)]
             controls = [scene_controls(scene, gists[k], mags, timing) for k, mags in jobs]
             rotations = [r.rotation_deg for r in simulator.run(controls)]
-            laws: list[float | None] = [None] * len(caps)
-            if law is not None:
-                on_law = scene if law.grasp == refined[m].grasp else load_scene(m, grasp_params=law.grasp)
-                magnitudes = law.magnitudes(on_law.cap.diameter_mm)
-                controls = [scene_controls(on_law, gists[k], magnitudes, law.timing) for k in caps]
-                laws = [r.rotation_deg for r in simulator.run(controls, [on_law] * len(caps))]
-        cells += [
-            TransferCell(k, m, rotations[2 * i], rotations[2 * i + 1], laws[i]) for i, k in enumerate(caps)
-        ]
+            on_law = {k: scene if law.grasp == refined[m].grasp else load_scene(m, grasp_params=law.grasp)
+                      for k, law in law_of.items()}  # fmt: skip
+            by_law: dict[int, float] = {}
+            if law_of:
+                controls = [scene_controls(on_law[k], gists[k], law.magnitudes(on_law[k].cap.diameter_mm),
+                                           law.timing) for k, law in law_of.items()]  # fmt: skip
+                results = simulator.run(controls, list(on_law.values()))
+                by_law = {k: r.rotation_deg for k, r in zip(law_of, results, strict=True)}
+        for i, k in enumerate(caps):
+            law = (by_law[k], chosen[k][0].name) if k in by_law else ()
+            cells.append(TransferCell(k, m, rotations[2 * i], rotations[2 * i + 1], *law))
     return cells
 
 
