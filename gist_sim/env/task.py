@@ -125,7 +125,7 @@ class CapTask(control.Task):
         """Set the tick's targets: clip the action to its spec, then step or set the targets."""
         spec = self._action_spec
         action = np.asarray(action, dtype=float)
-        if action.shape != spec.shape or not np.isfinite(action).all():
+        if action.shape != spec.shape or np.count_nonzero(np.isfinite(action)) != action.size:
             raise GistSimError(
                 f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}"
             )

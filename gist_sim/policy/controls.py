@@ -99,7 +99,7 @@ class GroupMap:
         wanted = target[self.actuators] + delta
         moved = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
         hit = moved != wanted
-        if hit.any():  # rare: keep the groups that did not move as they were, count the clipped
+        if np.count_nonzero(hit):  # rare: keep the groups that did not move as they were, count the clipped
             moved = np.where(delta != 0.0, moved, target[self.actuators])
             hit = moved != wanted
             clipped.reshape(-1)[self.group[hit]] += 1
