@@ -35,16 +35,18 @@ from gist_sim import validate
 from gist_sim.certify import (
     SKIPPED_CONTROLS,
     Certification,
-    Specificity,
     ablation,
     certify,
     certify_refinement,
     report_lines,
 )
+from gist_sim.choice import MagnitudeChoice, choose_magnitudes, refined_path
+
+# re-exported: which magnitudes a replay executes lives in gist_sim.choice, the names stay here
+from gist_sim.choice import law_magnitudes as law_magnitudes
+from gist_sim.choice import read_magnitudes as read_magnitudes
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
-from gist_sim.grasp import GraspParams
-from gist_sim.paths import DATA_DIR
 from gist_sim.policy import (
     DEFAULT_TIMING,
     ControlSequence,
@@ -52,91 +54,18 @@ from gist_sim.policy import (
     StepMagnitudes,
     scene_controls,
 )
-from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, load_law
+from gist_sim.refine import LAW_PATH, law_files
+from gist_sim.refine import REFINED_DIR as REFINED_DIR
 from gist_sim.replay_video import SLOWMO_RANGE, VideoInfo, write_replay_video
 from gist_sim.replay_video import VIDEO_FPS as VIDEO_FPS  # re-exported: the public names stay here
 from gist_sim.replay_video import VIDEO_SIZE as VIDEO_SIZE
-from gist_sim.signature import GistName, check_match, name_of
+from gist_sim.signature import GistName, check_match
 from gist_sim.sim import RolloutResult, rollout
 from gist_sim.trial import Trial, demo_path, load_trial
 
 TARGET_DEG = 90.0
 TOLERANCE_DEG = 5.0
 BASELINES = ("joint-replay",)
-
-
-def refined_path(cap: int) -> Path:
-    """Where the committed refined magnitudes of table cap `cap` live."""
-    return REFINED_DIR / f"cap{cap}.json"
-
-
-@dataclass(frozen=True)
-class MagnitudeChoice:
-    """The step magnitudes of a replay, where they came from, and what they were refined with."""
-
-    magnitudes: StepMagnitudes
-    source: str  # a file path, "given", "refined now" or "defaults"
-    notice: str | None = None  # said to the user when the defaults stand in for a missing file
-    grasp: GraspParams | None = None  # the pre-grasp a refined record was refined with
-    timing: PolicyTiming | None = None  # and its timing
-    demo: Path | None = None  # and the demonstration whose gist it executes
-    frames: tuple[int, int] | None = None  # its window, when not the annotated twist
-    preset: str | None = None  # and the extractor preset of that gist
-    gist: GistName | None = None  # the gist the magnitudes were refined for
-    specificity: Specificity | None = None  # the controls of the refinement (None: not run)
-
-
-def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
-    """Magnitudes from a JSON file: a refined record (with its pre-grasp and timing) or plain."""
-    path = Path(path)
-    record = validate.read_json(path, "step magnitudes file")
-    source = source or str(path)
-    if not isinstance(record, dict) or "grasp" not in record:
-        return MagnitudeChoice(StepMagnitudes.from_document(record, str(path)), source)
-    refined = refiner.refined_policy(record, str(path))
-    trial = refined.gist_source
-    controls = None
-    if record.get("specificity") is not None:  # records from before certification have none
-        own = validate.number(record.get("rotation_deg"), f"{path}: rotation_deg")
-        controls = Specificity.from_json(record["specificity"], own, f"{path}: specificity")
-    return MagnitudeChoice(
-        refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing,
-        demo=trial.demo, frames=trial.frames, preset=trial.preset, gist=name_of(record, str(path)),
-        specificity=controls,
-    )  # fmt: skip
-
-
-def law_magnitudes(diameter_mm: float, path: str | Path = LAW_PATH) -> MagnitudeChoice:
-    """The size law's travels and pre-grasp at `diameter_mm`, with the gist and preset it names."""
-    law, where = load_law(path), Path(path).resolve()
-    where = where.relative_to(DATA_DIR.parent) if where.is_relative_to(DATA_DIR.parent) else where
-    return MagnitudeChoice(
-        law.magnitudes(diameter_mm), f"{where} at {diameter_mm:g} mm", grasp=law.grasp,
-        timing=law.timing, demo=law.demo, preset=law.preset, gist=law.gist,
-    )  # fmt: skip
-
-
-def choose_magnitudes(
-    cap: int, path: str | Path | None = None, cap_diameter: float | None = None, gist: GistName | None = None
-) -> MagnitudeChoice:
-    """The magnitudes in `path`; for another size the committed size law of `gist` (the paper's
-    common twist's, `size_law.json`, when `gist` is None or has no law of its own); else the
-    committed `data/refined/capN.json`, else the defaults."""
-    if path is not None:
-        return read_magnitudes(path)
-    if cap_diameter is not None and LAW_PATH.is_file():
-        laws = [(p, load_law(p)) for p in law_files()] if gist is not None else []
-        own = law_for(gist, laws) if gist is not None else None
-        return law_magnitudes(cap_diameter, LAW_PATH if own is None else own[0])
-    committed = refined_path(cap)
-    if committed.is_file():
-        return read_magnitudes(committed, str(committed.relative_to(DATA_DIR.parent)))
-    notice = (
-        f"no refined magnitudes for cap {cap} ({committed.relative_to(DATA_DIR.parent)} is absent): "
-        f"using the defaults, {StepMagnitudes.default().degrees[0, 0]:g} deg of travel for every group; "
-        "run scripts/refine_gist.py --update-committed or pass --refine"
-    )
-    return MagnitudeChoice(StepMagnitudes.default(), "defaults", notice)
 
 
 @dataclass

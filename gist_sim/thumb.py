@@ -186,12 +186,10 @@ def commanded_travel(scene: Scene, agent: GistAgent) -> dict[str, dict[str, floa
         radial, tangential, axial = 1000.0 * frame @ (data.site_xpos[geometry.tip_site] - start)
         out[name] = {"radial_mm": round(float(radial), 2), "tangential_mm": round(float(tangential), 2),
                      "axial_mm": round(float(axial), 2)}  # fmt: skip
-        if len(groups) == 1:
-            change = (
-                targets[list(geometry.group_actuators[groups[0]])]
-                - scene.pregrasp_ctrl[list(geometry.group_actuators[groups[0]])]
-            )
-            out[name]["target_change_deg"] = round(float(np.degrees(change).mean()), 2)
+        if len(groups) == 1:  # a group's actuators move together: their mean change is its step sum
+            ids = list(geometry.group_actuators[groups[0]])
+            change = np.degrees(targets[ids] - scene.pregrasp_ctrl[ids]).mean()
+            out[name]["target_change_deg"] = round(float(change), 2)
     return out
 
 

@@ -16,6 +16,7 @@ import gist_sim.glove
 import gist_sim.policy
 import gist_sim.refine
 import gist_sim.render
+import gist_sim.scene
 import gist_sim.sim
 import gist_sim.sweep
 from gist_sim.paths import REPO_ROOT
@@ -26,6 +27,7 @@ ORDER = {
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
+    "scene": ["caps", "compose", "groups", "cap_scene", "scene_files"],
     "sim": ["state", "stability", "result", "simulator"],
     "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
              "sets", "recording_statistics"],
@@ -40,7 +42,9 @@ ORDER = {
 }  # fmt: skip
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
-PIPELINE = ["glove", "gist", "policy", "sim", "refine", "certify", "replay", "env", "thumb", "sweep"]
+PIPELINE = [
+    "glove", "gist", "policy", "sim", "refine", "certify", "choice", "replay", "env", "thumb", "sweep",
+]  # fmt: skip
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -114,8 +118,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.sim, gist_sim.demo, gist_sim.refine,
-     gist_sim.evaluate, gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
+    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.scene, gist_sim.sim, gist_sim.demo,
+     gist_sim.refine, gist_sim.evaluate, gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]

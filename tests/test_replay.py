@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gist_sim import demo, render, replay
+from gist_sim import choice, demo, render, replay
 from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
@@ -82,8 +82,8 @@ def test_a_refined_record_replays_its_own_window_and_preset(tmp_path: Path) -> N
 def test_without_a_refined_record_the_defaults_run_with_a_notice(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(replay, "DATA_DIR", tmp_path / "data")
-    monkeypatch.setattr(replay, "REFINED_DIR", tmp_path / "data" / "refined")
+    monkeypatch.setattr(choice, "DATA_DIR", tmp_path / "data")
+    monkeypatch.setattr(choice, "REFINED_DIR", tmp_path / "data" / "refined")
     notices: list[str] = []
     result = replay.replay(cap=3, progress=False, notify=notices.append)
     assert notices == [
