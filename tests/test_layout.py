@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+import gist_sim.certify
 import gist_sim.demo
 import gist_sim.env
 import gist_sim.evaluate
@@ -28,6 +29,7 @@ ORDER = {
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
     "scene": ["caps", "compose", "groups", "cap_scene", "scene_files"],
+    "certify": ["controls", "specificity", "ablation", "decision", "refinement"],
     "sim": ["state", "stability", "result", "simulator"],
     "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
              "sets", "recording_statistics"],
@@ -119,7 +121,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 @pytest.mark.parametrize(
     "package",
     [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.scene, gist_sim.sim, gist_sim.demo,
-     gist_sim.refine, gist_sim.evaluate, gist_sim.render, gist_sim.env, gist_sim.sweep],  # fmt: skip
+     gist_sim.refine, gist_sim.certify, gist_sim.evaluate, gist_sim.render, gist_sim.env,
+     gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
     missing = [name for name in package.__all__ if not hasattr(package, name)]

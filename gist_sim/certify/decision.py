@@ -1,0 +1,152 @@
+"""The certification decision: within the target, a margin of at least `MIN_MARGIN_DEG` over the
+best control, and no weak digit (idle, or below `MIN_CONFIDENCE`) carrying the rotation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from gist_sim.certify.specificity import Specificity
+from gist_sim.errors import GistSimError
+from gist_sim.gist import IDLE, ActionGist, FingerGist
+from gist_sim.glove import FINGERS
+from gist_sim.refine import RefineSettings
+
+#: The least margin (deg) of the own rotation over the best control (the issue's number): a third
+#: of the 90 deg target, six times the +-5 deg tolerance. Measured on the committed caps 1-4 at
+#: the default budget (60 rollouts), the mirrored gist's furthest rotation is +23.7 / +54.1 /
+#: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg; held only: +23.7 / +37.0 / none
+#: / none (on caps 2-4 the furthest mirrored candidates ended with at most the thumb on the cap).
+MIN_MARGIN_DEG = 30.0
+#: A digit carries the rotation when holding it loses at least this fraction of it (90 -> 45 deg
+#: or less). Measured on the committed caps 1-4 the losses fall in two groups with a gap between:
+#: holding the first finger leaves 36% (cap 3, +32.4 of +90.3 deg) or turns the cap backwards
+#: (caps 1, 2, 4: -2.8, -4.8, -9.6 deg); holding any other digit loses at most 11% (cap 2's
+#: thumb: +77.2 of +86.0) or turns the cap further (cap 3's middle finger: +198.5).
+CARRY_FRACTION = 0.5
+#: A digit whose gist has a confidence below this is weak. The robust preset's confidence is
+#: (E_label - E_rival) / E_label of the finger's longest kinetic segment in the executed window,
+#: the rival being idle or the opposite direction: below 0.1 the motion had barely more
+#: evidence than no motion or the reverse one. The twist segments of fingers that move in
+#: truth have 0.29 / 0.46 / 0.56 (10 / 50 / 75% quantiles, 184 finger-trials, flicker and
+#: variant sets, seeds 2024 and 7), all of them >= 0.1 (an earlier definition with quadrant
+#: rivals gave 0.00 at the median, so every twisting first finger read weak).
+MIN_CONFIDENCE = 0.1
+#: Why a refinement whose controls were skipped for speed is not certified either way.
+SKIPPED_CONTROLS = "the controls were skipped (--no-controls)"
+
+
+@dataclass(frozen=True)
+class Certification:
+    """Whether the demonstrated gist turns the cap, and in words each condition that failed."""
+
+    certified: bool | None  # None: the controls were not run and nothing else failed
+    reasons: tuple[str, ...]  # empty when certified
+    specificity: Specificity | None  # None: the controls were not run
+    ablation: dict[str, float]
+    weak_digits: tuple[str, ...]  # idle in the gist, or below the confidence threshold
+    carrying_digits: tuple[str, ...]  # holding them loses at least CARRY_FRACTION of the rotation
+
+    def to_json(self) -> dict[str, Any]:
+        """The report keys `specificity`, `ablation`, `certified`, and `certification` (why)."""
+        return {
+            "specificity": None if self.specificity is None else self.specificity.to_json(),
+            "ablation": dict(self.ablation),
+            "certified": self.certified,
+            "certification": {
+                "reasons": list(self.reasons),
+                "weak_digits": list(self.weak_digits),
+                "carrying_digits": list(self.carrying_digits),
+            },
+        }
+
+
+def _is_idle(finger: FingerGist) -> bool:
+    return bool(np.all(finger.labels == IDLE))
+
+
+def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tuple[str, ...]:
+    """Digits idle throughout `gist`, or with a confidence below `min_confidence`.
+
+    Only a recorded confidence counts (the paper preset records none; NaN marks a finger that
+    never moves, which is idle anyway).
+    """
+    weak = []
+    for name in FINGERS:
+        finger = gist.fingers[name]
+        confidence = finger.confidence
+        unsure = confidence is not None and not math.isnan(confidence) and confidence < min_confidence
+        if unsure or _is_idle(finger):
+            weak.append(name)
+    return tuple(weak)
+
+
+def carrying_digits(
+    rotation_deg: float, held: Mapping[str, float], carry_fraction: float = CARRY_FRACTION
+) -> tuple[str, ...]:
+    """Digits whose holding leaves at most (1 - `carry_fraction`) of a positive `rotation_deg`."""
+    if not rotation_deg > 0:
+        return ()
+    return tuple(d for d in FINGERS if not held[d] > (1.0 - carry_fraction) * rotation_deg)
+
+
+def certify(
+    specificity: Specificity | None,
+    ablation: Mapping[str, float],
+    gist: ActionGist,
+    *,
+    rotation_deg: float | None = None,
+    missing_controls: str = "the controls were not run",
+    target_deg: float = RefineSettings.target_deg,
+    tolerance_deg: float = RefineSettings.tolerance_deg,
+    min_margin_deg: float = MIN_MARGIN_DEG,
+    carry_fraction: float = CARRY_FRACTION,
+    min_confidence: float = MIN_CONFIDENCE,
+) -> Certification:
+    """Certified when the own rotation (`specificity.own_deg`) is within `target_deg` +-
+    `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, and no weak
+    digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held).
+
+    Without `specificity` (the controls were not run) the own rotation is `rotation_deg` and the
+    margin is unknown: `certified` is False when another condition fails, else None, with
+    `missing_controls` (why there are none) among the reasons.
+
+    With hold-ablation a digit idle in the gist can never carry: holding it changes no control
+    (a still digit that braces the cap is not measured; only the motions are attributed).
+    """
+    missing = [d for d in FINGERS if d not in ablation]
+    if missing:
+        raise GistSimError(f"the ablation has no rotation for {', '.join(missing)}: run ablation() first")
+    if specificity is None and rotation_deg is None:
+        raise GistSimError("certify needs the own rotation: pass the specificity or rotation_deg")
+    rotation = specificity.own_deg if specificity is not None else float(rotation_deg)
+    reasons = []
+    if not abs(rotation - target_deg) <= tolerance_deg:
+        reasons.append(f"rotation {rotation:+.1f} deg is outside {target_deg:g} +- {tolerance_deg:g} deg")
+    if specificity is None:
+        reasons.append(missing_controls)
+    elif not specificity.margin_deg >= min_margin_deg:
+        control, best = max(("mirrored", specificity.mirrored_deg), ("idle", specificity.idle_deg),
+                            key=lambda c: c[1])  # fmt: skip
+        reasons.append(
+            f"margin {specificity.margin_deg:.1f} deg over the best control ({control} gist "
+            f"{best:+.1f} deg) is below {min_margin_deg:g} deg"
+        )
+    weak = weak_digits(gist, min_confidence)
+    carrying = carrying_digits(rotation, ablation, carry_fraction)
+    for digit in carrying:
+        if digit in weak:
+            finger = gist.fingers[digit]
+            why = (
+                "its gist is idle"
+                if _is_idle(finger)
+                else f"its confidence {finger.confidence:.2f} is below {min_confidence:g}"
+            )
+            held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
+            reasons.append(f"{digit} carries the rotation ({held}) but {why}")
+    certified = None if reasons == [missing_controls] and specificity is None else not reasons
+    return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying)

@@ -1,0 +1,126 @@
+"""Specificity: the two control gists under the same refiner budget as the own gist; the margin
+is the own rotation minus the best control's."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from gist_sim import validate
+from gist_sim.certify.controls import (
+    idle_gist,
+    mirrored_gist,
+)
+from gist_sim.errors import GistSimError
+from gist_sim.gist import ActionGist
+from gist_sim.grasp import GraspParams
+from gist_sim.policy import (
+    DEFAULT_TIMING,
+    PolicyTiming,
+    StepMagnitudes,
+    scene_controls,
+)
+from gist_sim.refine import RefineResult, RefineSettings, refine
+from gist_sim.scene import Scene
+from gist_sim.sim import rollout
+
+
+@dataclass(frozen=True)
+class Specificity:
+    """The own rotation beside the best rotation of each control (deg).
+
+    `mirrored_held_deg` is the mirrored gist's furthest rotation among the candidates that
+    kept the cap held (None: none did); it is reported, the margin uses `mirrored_deg`.
+    """
+
+    own_deg: float
+    mirrored_deg: float
+    idle_deg: float
+    mirrored_held_deg: float | None = None
+
+    @property
+    def margin_deg(self) -> float:
+        """Own rotation minus the best control's."""
+        return self.own_deg - max(self.mirrored_deg, self.idle_deg)
+
+    def to_json(self) -> dict[str, float | None]:
+        return {
+            "mirrored_deg": self.mirrored_deg,
+            "mirrored_held_deg": self.mirrored_held_deg,
+            "idle_deg": self.idle_deg,
+            "margin_deg": self.margin_deg,
+        }
+
+    @classmethod
+    def from_json(cls, doc: object, own_deg: float, where: str) -> Specificity:
+        """A report's controls (`to_json`, named under `where`) beside another own rotation.
+
+        The margin is recomputed from `own_deg`: a replay compares its own rotation with the
+        controls its refined record ran.
+        """
+        doc = validate.mapping(doc, where, ("mirrored_deg", "idle_deg"))
+        held = doc.get("mirrored_held_deg")
+        return cls(
+            float(own_deg),
+            validate.number(doc["mirrored_deg"], f"{where}.mirrored_deg"),
+            validate.number(doc["idle_deg"], f"{where}.idle_deg"),
+            None if held is None else validate.number(held, f"{where}.mirrored_held_deg"),
+        )
+
+
+def furthest_rotation_deg(result: RefineResult, held_only: bool = False) -> float | None:
+    """The most positive nominal rotation among the candidates a refinement ran (None: no candidate).
+
+    A control succeeds if the refiner can make it turn the cap at all, so its strongest
+    attempt counts, not the one the refiner reports as closest to the target; by default held
+    or not (a cap turned and dropped was still turned), with `held_only` only those that kept
+    the cap held (the refiner's own rule for a success). Unstable candidates (NaN) are skipped.
+    """
+    rotations = [
+        e.outcome.rotation_deg
+        for e in result.history
+        if math.isfinite(e.outcome.rotation_deg) and (e.held or not held_only)
+    ]
+    return max(rotations, default=None)
+
+
+def specificity(
+    scene: Scene,
+    gist: ActionGist,
+    own_rotation_deg: float,
+    settings: RefineSettings | None = None,
+    *,
+    initial: StepMagnitudes | None = None,
+    timing: PolicyTiming = DEFAULT_TIMING,
+    grasp: GraspParams | None = None,
+    tune_grasp: bool = False,
+    robust_copies: int | None = None,
+    nthread: int | None = None,
+) -> Specificity:
+    """Refine the mirrored gist with exactly the own refinement's inputs and budget, and run the idle one.
+
+    `scene`, `initial`, `timing`, `settings`, `grasp`, `tune_grasp` and `robust_copies` are
+    what the own refinement of `gist` (the executed gist) was given; the mirrored gist's
+    rotation is its `furthest_rotation_deg`, held or not (and, reported, held only). The idle
+    gist moves no actuator whatever the magnitudes, so refining it would spend the budget on
+    one outcome: its rotation is one rollout on `scene` (the pre-grasp settling under the
+    squeeze).
+    """
+    mirrored = refine(
+        scene,
+        mirrored_gist(gist),
+        initial=initial,
+        timing=timing,
+        settings=settings,
+        grasp=grasp,
+        tune_grasp=tune_grasp,
+        robust_copies=robust_copies,
+        nthread=nthread,
+    )
+    furthest = furthest_rotation_deg(mirrored)
+    if furthest is None:
+        raise GistSimError("every candidate of the mirrored gist's refinement went unstable: no rotation")
+    still = scene_controls(scene, idle_gist(gist), initial or StepMagnitudes.default(), timing)
+    idle_deg = rollout(scene, still).rotation_deg
+    held = furthest_rotation_deg(mirrored, held_only=True)
+    return Specificity(float(own_rotation_deg), furthest, idle_deg, held)
