@@ -30,6 +30,7 @@ ORDER = {
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
     "scene": ["caps", "compose", "groups", "cap_scene", "scene_files"],
     "certify": ["controls", "specificity", "ablation", "decision", "refinement"],
+    "cli": ["arguments", "running", "commands", "__main__"],
     "sim": ["state", "stability", "result", "simulator"],
     "demo": ["kinematics", "postures", "variants", "plan", "sensor", "truth", "demonstration", "files",
              "sets", "recording_statistics"],

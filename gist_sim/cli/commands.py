@@ -1,30 +1,21 @@
-"""`gist-sim`: the command line. Each subcommand parses its arguments and calls the package.
-
-Every failure reaches the user as one line on stderr with exit status 2: a bad argument
-(`ArgumentParser`, which the scripts in scripts/ use too), a `GistSimError` (bad input,
-unstable simulation, missing renderer) or an OSError (`run_cli`). Outputs are checked before
-any work (`gist_sim.files.check_outputs`: never over an input) and nothing is written on failure.
-"""
+"""The subcommands of `gist-sim` (render, view, extract, consensus, plot, evaluate): each parses
+its arguments and calls the package; `command` registers one in `COMMANDS`, `build_parser` makes
+the parser of them all, `main` runs one."""
 
 from __future__ import annotations
 
 import argparse
-import os
-import sys
-import traceback
-import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
+from gist_sim.cli.arguments import ArgumentParser
+from gist_sim.cli.running import run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import (
-    Terminated,
     check_output,
     check_outputs,
     folder_files,
-    remove_made_folders,
-    terminate_cleanly,
 )
 
 if TYPE_CHECKING:
@@ -43,122 +34,6 @@ def command(name: str, help: str, arguments: Callable[[argparse.ArgumentParser],
         return run
 
     return register
-
-
-def cap_selection(text: str) -> list[int]:
-    """argparse type for `--cap N|all`: `all` or a table cap 1-4 -> the caps to run."""
-    if text == "all":
-        return [1, 2, 3, 4]
-    if text in {"1", "2", "3", "4"}:
-        return [int(text)]
-    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
-
-
-def _whole_at_least(text: str, lowest: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}") from None
-    if value < lowest:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}")
-    return value
-
-
-def positive_int(text: str) -> int:
-    """argparse type for a count: a whole number >= 1."""
-    return _whole_at_least(text, 1)
-
-
-def random_seed(text: str) -> int:
-    """argparse type for a random seed: a whole number >= 0 (numpy's generators take no other)."""
-    return _whole_at_least(text, 0)
-
-
-class ArgumentParser(argparse.ArgumentParser):
-    """argparse with one-line errors for `gist-sim` and every script; `--help` stays full.
-
-    `prog: error: <argparse's message> (see prog --help)` on stderr, exit status 2. Its
-    subcommand parsers are of this class too.
-    """
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
-
-
-def add_update_committed(parser: argparse.ArgumentParser, committed: str) -> None:
-    """`--update-committed`: write into the checkout's committed `committed` instead of out/."""
-    parser.add_argument(
-        "--update-committed",
-        action="store_true",
-        help=f"rewrite the committed {committed} (default: the same path under out/)",
-    )
-
-
-def build_parser() -> ArgumentParser:
-    parser = ArgumentParser(
-        prog="gist-sim",
-        description="Data-glove action gists transferred to a simulated Shadow hand.",
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, (help_text, arguments, run) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
-        arguments(p)
-        p.set_defaults(run=run)
-    return parser
-
-
-#: Set this environment variable to get the traceback of an unexpected error (a bug).
-TRACEBACK_VARIABLE = "GIST_SIM_TRACEBACK"
-
-
-def run_cli(run: Callable[[], int]) -> int:
-    """Run a command body; every failure becomes one line on stderr and status 2.
-
-    `GistSimError` and OSError are printed as they are; any other exception is a bug, named
-    in one line with the hint to rerun with GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
-    SIGTERM 143, both after the temporary files being written are removed. Warnings (e.g. a
-    glove recording with repeated frames) are printed as one line each. Output folders the
-    command created and left empty are removed when it fails.
-    """
-    status = _run_reporting(run)
-    remove_made_folders(keep=status == 0)
-    return status
-
-
-def _run_reporting(run: Callable[[], int]) -> int:
-    """`run()`'s status, or the status of the failure it raised, reported in one line."""
-    with warnings.catch_warnings(), terminate_cleanly():
-        warnings.simplefilter("always")
-        warnings.showwarning = _print_warning
-        try:
-            return run()
-        except GistSimError as error:
-            return _fail(str(error))
-        except OSError as error:
-            where = f"{error.filename}: " if error.filename else ""
-            return _fail(f"{where}{error.strerror or error}")
-        except KeyboardInterrupt:
-            print("interrupted", file=sys.stderr)
-            return 130
-        except Terminated:
-            print("terminated", file=sys.stderr)
-            return 143
-        except Exception as error:  # a bug: still one line, the traceback on request
-            if os.environ.get(TRACEBACK_VARIABLE):
-                traceback.print_exc()
-            return _fail(
-                f"unexpected {type(error).__name__}: {error} (a bug: rerun with {TRACEBACK_VARIABLE}=1 "
-                "and report the traceback)"
-            )
-
-
-def _fail(message: str) -> int:
-    print(f"error: {' '.join(message.split())}", file=sys.stderr)
-    return 2
-
-
-def _print_warning(message: Warning | str, *_: object, **__: object) -> None:
-    print(f"warning: {message}", file=sys.stderr)
 
 
 def _add_render_arguments(p: argparse.ArgumentParser) -> None:
@@ -415,11 +290,20 @@ def _print_agreement(popular: ActionGist) -> None:
         print(f"{name:<7} {finger.agreement:>9.0%}  {distances}")
 
 
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
+        prog="gist-sim",
+        description="Data-glove action gists transferred to a simulated Shadow hand.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (help_text, arguments, run) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        arguments(p)
+        p.set_defaults(run=run)
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """`gist-sim COMMAND ...`: parse, then run the command under `run_cli`."""
     args = build_parser().parse_args(argv)
     return run_cli(lambda: args.run(args))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,0 +1,27 @@
+"""`gist-sim`: the command line. Each subcommand parses its arguments and calls the package.
+
+Every failure reaches the user as one line on stderr with exit status 2: a bad argument
+(`ArgumentParser`, which the scripts in scripts/ use too), a `GistSimError` (bad input,
+unstable simulation, missing renderer) or an OSError (`run_cli`). Outputs are checked before
+any work (`gist_sim.files.check_outputs`: never over an input) and nothing is written on failure.
+
+Modules: `arguments` (`ArgumentParser`, the shared argument types), `running` (`run_cli`),
+`commands` (the subcommands); every name is importable from `gist_sim.cli`.
+"""
+
+from __future__ import annotations
+
+from gist_sim.cli.arguments import (
+    ArgumentParser,
+    add_update_committed,
+    cap_selection,
+    positive_int,
+    random_seed,
+)
+from gist_sim.cli.commands import COMMANDS, SUMMARY_MOTIONS, build_parser, command, main
+from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
+
+__all__ = [
+    "COMMANDS", "SUMMARY_MOTIONS", "TRACEBACK_VARIABLE", "ArgumentParser", "add_update_committed",
+    "build_parser", "cap_selection", "command", "main", "positive_int", "random_seed", "run_cli",
+]  # fmt: skip

@@ -1,0 +1,59 @@
+"""The argument side of every command line here (`gist-sim` and the scripts): one-line argparse
+errors (`ArgumentParser`) and the argument types the commands share."""
+
+from __future__ import annotations
+
+import argparse
+from typing import TYPE_CHECKING, NoReturn
+
+if TYPE_CHECKING:
+    pass
+
+
+def cap_selection(text: str) -> list[int]:
+    """argparse type for `--cap N|all`: `all` or a table cap 1-4 -> the caps to run."""
+    if text == "all":
+        return [1, 2, 3, 4]
+    if text in {"1", "2", "3", "4"}:
+        return [int(text)]
+    raise argparse.ArgumentTypeError(f"expected 1, 2, 3, 4 or all, got {text!r}")
+
+
+def _whole_at_least(text: str, lowest: int) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}") from None
+    if value < lowest:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= {lowest}, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type for a count: a whole number >= 1."""
+    return _whole_at_least(text, 1)
+
+
+def random_seed(text: str) -> int:
+    """argparse type for a random seed: a whole number >= 0 (numpy's generators take no other)."""
+    return _whole_at_least(text, 0)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors for `gist-sim` and every script; `--help` stays full.
+
+    `prog: error: <argparse's message> (see prog --help)` on stderr, exit status 2. Its
+    subcommand parsers are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
+def add_update_committed(parser: argparse.ArgumentParser, committed: str) -> None:
+    """`--update-committed`: write into the checkout's committed `committed` instead of out/."""
+    parser.add_argument(
+        "--update-committed",
+        action="store_true",
+        help=f"rewrite the committed {committed} (default: the same path under out/)",
+    )
