@@ -88,12 +88,13 @@ def test_each_gist_takes_the_size_law_of_its_name() -> None:
 
 
 def test_a_demonstration_at_another_size_replays_with_its_gists_law() -> None:
-    """Cap 1's demonstration at 40 mm: the replay picks cap 1's gist's law, and turns the cap as
-    far as that law's refinement measured at 40 mm (there on its own batch of rollouts)."""
-    record = json.loads(law_path(1).read_text())
+    """Cap 1's demonstration at 40 mm: the replay executes cap 1's gist's law there (measured +90.3
+    deg, as that law's refinement measured at 40 mm), not the common twist's (+150.8)."""
     result = replay.replay(cap=3, demo=demo.bundled_demo(1, 1), cap_diameter=40.0, **QUIET)
     assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law_cap1.json at 40 mm")
-    assert result.rotation_deg == pytest.approx(record["rotations_deg"]["40"], abs=1e-6)
+    law = load_law(law_path(1))
+    np.testing.assert_array_equal(result.magnitudes.magnitudes.quanta, law.magnitudes(40.0).quanta)
+    assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
 
 
 def test_the_law_grows_with_the_diameter_and_round_trips(tmp_path: Path) -> None:
