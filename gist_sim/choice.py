@@ -1,8 +1,9 @@
 """Which step magnitudes a replay executes (`MagnitudeChoice`), and what they bring with them.
 
 `choose_magnitudes`: a given JSON file (a refined record, a size law or plain magnitudes); for
-another size the committed size law of the demonstration's gist (`gist_sim.refine.law_for`, the
-common twist's `size_law.json` when it has none); else the committed `data/refined/capN.json`;
+another size the committed size law of the demonstration's gist (`gist_sim.refine.law_for`) or of
+the table cap's, the common twist's `size_law.json` when it has none; else the committed
+`data/refined/capN.json`;
 else the documented defaults, with a notice. A refined record brings the pre-grasp, the timing,
 the demonstration window and the controls (`gist_sim.certify.Specificity`) it was refined with.
 """
@@ -18,7 +19,7 @@ from gist_sim.certify import Specificity
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
 from gist_sim.policy import PolicyTiming, StepMagnitudes
-from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, load_law
+from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, law_path, load_law
 from gist_sim.signature import GistName, name_of
 
 
@@ -76,14 +77,16 @@ def law_magnitudes(diameter_mm: float, path: str | Path = LAW_PATH) -> Magnitude
 def choose_magnitudes(
     cap: int, path: str | Path | None = None, cap_diameter: float | None = None, gist: GistName | None = None
 ) -> MagnitudeChoice:
-    """The magnitudes in `path`; for another size the committed size law of `gist` (the paper's
-    common twist's, `size_law.json`, when `gist` is None or has no law of its own); else the
-    committed `data/refined/capN.json`, else the defaults."""
+    """The magnitudes in `path`; for another size a committed size law: the law of `gist` where
+    given, else the law of table cap `cap`'s gist (`size_law_capN.json`), else, and for a gist with
+    no law of its own, the paper's common twist's (`size_law.json`); else the committed
+    `data/refined/capN.json`, else the defaults."""
     if path is not None:
         return read_magnitudes(path)
     if cap_diameter is not None and LAW_PATH.is_file():
-        laws = [(p, load_law(p)) for p in law_files()] if gist is not None else []
-        own = law_for(gist, laws) if gist is not None else None
+        if gist is None:
+            return law_magnitudes(cap_diameter, law_path(cap) if law_path(cap).is_file() else LAW_PATH)
+        own = law_for(gist, [(p, load_law(p)) for p in law_files()])
         return law_magnitudes(cap_diameter, LAW_PATH if own is None else own[0])
     committed = refined_path(cap)
     if committed.is_file():

@@ -9,8 +9,9 @@
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json
 was refined on, or --demo), executes its twist phase (or --frames) from the scene's
 pre-grasp with the committed refined step magnitudes (data/refined/capN.json; at
---cap-diameter the size law data/refined/size_law.json on the gist it was refined for, or with
---demo the law of that demonstration's gist where one is committed, size_law_capN.json; or
+--cap-diameter the size law of cap N's gist on the demonstration it was refined on
+(data/refined/size_law_capN.json where one is committed, else size_law.json, the common
+twist's), or with --demo the law of that demonstration's gist; or
 --magnitudes, or --refine, which starts from the law at --cap-diameter), and prints the
 rotation and timing, the ablation (the rotation with each digit held) and whether the replay
 is certified against its refinement's controls (those of --refine, or those the refined record

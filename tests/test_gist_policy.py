@@ -97,6 +97,17 @@ def test_a_demonstration_at_another_size_replays_with_its_gists_law() -> None:
     assert abs(result.rotation_deg - replay.TARGET_DEG) <= WINDOW_DEG, result.report()
 
 
+def test_a_table_caps_gist_at_another_size_takes_its_own_law() -> None:
+    """`--cap 2 --cap-diameter 51`: cap 2's gist on the demonstration its law was refined on, with
+    that law; cap 4 has no law of its own and takes the common twist's, which its gist shares."""
+    choice = replay.choose_magnitudes(2, cap_diameter=51.0)
+    assert choice.source.endswith("size_law_cap2.json at 51 mm")
+    assert choice.demo == demo.bundled_demo(2, 2)
+    assert replay.choose_magnitudes(4, cap_diameter=51.0).source.endswith(
+        "data/refined/size_law.json at 51 mm"
+    )
+
+
 def test_the_law_grows_with_the_diameter_and_round_trips(tmp_path: Path) -> None:
     law = load_law()
     assert np.all(law.magnitudes(30.0).quanta <= law.magnitudes(70.0).quanta)
