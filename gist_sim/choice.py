@@ -1,9 +1,9 @@
 """Which step magnitudes a replay executes (`MagnitudeChoice`), and what they bring with them.
 
 `choose_magnitudes`: a given JSON file (a refined record, a size law or plain magnitudes); for
-another size the committed size law of the demonstration's gist (`gist_sim.refine.law_for`) or of
-the table cap's, the common twist's `size_law.json` when it has none; else the committed
-`data/refined/capN.json`;
+another size a committed size law (the demonstration's gist's, `gist_sim.refine.law_for`, or the
+table cap's gist's; the common twist's `size_law.json` when there is none of its own); else the
+committed `data/refined/capN.json`;
 else the documented defaults, with a notice. A refined record brings the pre-grasp, the timing,
 the demonstration window and the controls (`gist_sim.certify.Specificity`) it was refined with.
 """
@@ -83,11 +83,15 @@ def choose_magnitudes(
     `data/refined/capN.json`, else the defaults."""
     if path is not None:
         return read_magnitudes(path)
-    if cap_diameter is not None and LAW_PATH.is_file():
-        if gist is None:
-            return law_magnitudes(cap_diameter, law_path(cap) if law_path(cap).is_file() else LAW_PATH)
-        own = law_for(gist, [(p, load_law(p)) for p in law_files()])
-        return law_magnitudes(cap_diameter, LAW_PATH if own is None else own[0])
+    if cap_diameter is not None:
+        if gist is not None:
+            own = law_for(gist, [(p, load_law(p)) for p in law_files()])
+            law = None if own is None else own[0]
+        else:
+            law = law_path(cap) if law_path(cap).is_file() else None
+        law = law or (LAW_PATH if LAW_PATH.is_file() else None)
+        if law is not None:
+            return law_magnitudes(cap_diameter, law)
     committed = refined_path(cap)
     if committed.is_file():
         return read_magnitudes(committed, str(committed.relative_to(DATA_DIR.parent)))

@@ -54,8 +54,8 @@ from gist_sim.policy import (
     StepMagnitudes,
     scene_controls,
 )
-from gist_sim.refine import LAW_PATH, law_files
 from gist_sim.refine import REFINED_DIR as REFINED_DIR
+from gist_sim.refine import law_files
 from gist_sim.replay_video import SLOWMO_RANGE, VideoInfo, write_replay_video
 from gist_sim.replay_video import VIDEO_FPS as VIDEO_FPS  # re-exported: the public names stay here
 from gist_sim.replay_video import VIDEO_SIZE as VIDEO_SIZE
@@ -208,7 +208,7 @@ def replay(
 
     if isinstance(magnitudes, StepMagnitudes):
         choice = MagnitudeChoice(magnitudes, "given")
-    elif refine and magnitudes is None and (cap_diameter is None or not LAW_PATH.is_file()):
+    elif refine and magnitudes is None and (cap_diameter is None or not law_files()):
         choice = MagnitudeChoice(StepMagnitudes.default(), "defaults")
     else:  # --refine at another size starts from the size law (of the demonstration's gist)
         played_gist = None

@@ -31,6 +31,7 @@ from pathlib import Path
 from gist_sim.certify import certify_cap, report_lines
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
+from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT, regenerated_path
@@ -117,6 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
+        if args.every_size and not args.law:
+            raise GistSimError("--every-size belongs to --law: add --law, or leave --every-size out")
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         if args.law:
             return refine_size_law(args, out_dir)

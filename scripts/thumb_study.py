@@ -20,9 +20,10 @@ import json
 import sys
 
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
+from gist_sim.demo import truth_path
 from gist_sim.env import GistAgent, cap_environment
 from gist_sim.files import check_outputs, write_text
-from gist_sim.replay import REFINED_DIR
+from gist_sim.replay import REFINED_DIR, choose_magnitudes, demo_path
 from gist_sim.thumb import commanded_travel, contact_course, interventions
 
 
@@ -78,7 +79,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        check_outputs({"--json": (args.json, ".json")}, [REFINED_DIR / f"cap{cap}.json" for cap in args.cap])
+        played = [demo_path(cap, choose_magnitudes(cap).demo) for cap in args.cap]
+        read = [*(REFINED_DIR / f"cap{cap}.json" for cap in args.cap), *played, *map(truth_path, played)]
+        check_outputs({"--json": (args.json, ".json")}, read)
         reports = [study(cap) for cap in args.cap]
         if args.json is not None:
             write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")

@@ -176,15 +176,17 @@ def test_a_group_step_clips_moving_groups_only_and_counts_each_group_once() -> N
         for a in getattr(GROUPS_OF[f], g)
     }
     rng = np.random.default_rng(7)
-    for _ in range(300):
-        target = rng.uniform(-0.7, 0.7, NU)
-        steps = rng.normal(0.0, 0.3, (len(FINGERS), len(GROUPS)))
+    # wide targets and steps: mostly ticks that clip (the exact rule); narrow ones: none clips
+    for reach, size in [(0.7, 0.3)] * 300 + [(0.4, 0.02)] * 100:
+        target = rng.uniform(-reach, reach, NU)
+        target[rng.integers(NU)] = np.nan  # a NaN target of a group that does not move stays uncounted
+        steps = rng.normal(0.0, size, (len(FINGERS), len(GROUPS)))
         steps[rng.random(steps.shape) < 0.4] = 0.0
         expected, hits = target.copy(), np.zeros(steps.shape, dtype=bool)
         for a, (i, j) in owner.items():
             if steps[i, j] != 0.0:
                 expected[a] = min(max(target[a] + steps[i, j], low[a]), high[a])
-                hits[i, j] |= expected[a] != target[a] + steps[i, j]
+                hits[i, j] |= expected[a] != target[a] + steps[i, j]  # a NaN is never equal: clipped
         clipped = np.zeros(steps.shape, dtype=np.int64)
         groups.step(target, steps, clipped)
         np.testing.assert_array_equal(target, expected)

@@ -11,10 +11,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from gist_sim.demo import truth_path
 from gist_sim.env import GistAgent, cap_environment
 from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import GROUPS
-from gist_sim.replay import REFINED_DIR
+from gist_sim.replay import REFINED_DIR, choose_magnitudes, demo_path
 from gist_sim.thumb import ThumbGeometry, commanded_travel, contact_course, interventions, squeezed
 
 
@@ -44,19 +45,26 @@ def test_the_thumbs_rotation_travel_carries_its_tip_off_and_against_the_twist(ca
 
 
 def test_the_cylinder_frame_is_the_caps(cap3: tuple) -> None:
+    """Orthonormal, and unscrewing the cap (its hinge angle up) carries a point fixed on its rim
+    along +tangential, not radially, at the height of the cap."""
     _, env = cap3
-    geometry = ThumbGeometry.of(env.scene)
-    data = env.scene.reset(mujoco.MjData(env.scene.model))
-    tip = data.site_xpos[geometry.tip_site]
-    frame = geometry.cylinder_frame(data, tip)
+    scene = env.scene
+    geometry = ThumbGeometry.of(scene)
+    data = scene.reset(mujoco.MjData(scene.model))
+    cap = scene.cap_body_id
+    on_rim = np.array([scene.cap.radius_m, 0.0, 0.0])  # in the cap body's frame
+
+    def rim_point() -> np.ndarray:
+        return data.xpos[cap] + data.xmat[cap].reshape(3, 3) @ on_rim
+
+    start, angle = rim_point(), scene.cap_angle(data)
+    frame = geometry.cylinder_frame(data, start)
     np.testing.assert_allclose(frame @ frame.T, np.eye(3), atol=1e-12)
-    # turning the tip's position about the cap axis by a small +angle moves it along +tangential
-    offset = tip - data.xanchor[geometry.cap_joint]
-    turned = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(turned, data.xaxis[geometry.cap_joint], 1e-3)
-    moved = np.zeros(3)
-    mujoco.mju_rotVecQuat(moved, offset, turned)
-    assert (moved - offset) @ frame[1] > 0.0 and abs((moved - offset) @ frame[0]) < 1e-6
+    data.qpos[scene.cap_qpos_index] += 0.01
+    mujoco.mj_kinematics(scene.model, data)
+    moved = rim_point() - start
+    assert scene.cap_angle(data) > angle
+    assert moved @ frame[1] > 0.9 * np.linalg.norm(moved) and abs(moved @ frame[2]) < 1e-9
 
 
 def test_a_deeper_squeeze_moves_the_thumb_target_toward_the_axis(cap3: tuple) -> None:
@@ -99,8 +107,8 @@ def test_the_script_writes_its_json_and_never_over_a_record(tmp_path) -> None:  
     assert report["thumb_ablation_deg"] == pytest.approx(
         report["interventions"][1]["final_cap_deg"] - report["interventions"][0]["final_cap_deg"], abs=0.02
     )
-    record = REFINED_DIR / "cap4.json"
-    before = record.read_bytes()
-    refused = subprocess.run([*script, "--json", str(record)], capture_output=True, text=True, timeout=300)
-    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
-    assert record.read_bytes() == before
+    for read in (REFINED_DIR / "cap4.json", truth_path(demo_path(4, choose_magnitudes(4).demo))):
+        before = read.read_bytes()
+        refused = subprocess.run([*script, "--json", str(read)], capture_output=True, text=True, timeout=300)
+        assert refused.returncode == 2 and "is the input" in refused.stderr, refused.stderr
+        assert len(refused.stderr.strip().splitlines()) == 1 and read.read_bytes() == before

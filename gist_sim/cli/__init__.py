@@ -6,7 +6,8 @@ unstable simulation, missing renderer) or an OSError (`run_cli`). Outputs are ch
 any work (`gist_sim.files.check_outputs`: never over an input) and nothing is written on failure.
 
 Modules: `arguments` (`ArgumentParser`, the shared argument types), `running` (`run_cli`),
-`commands` (the subcommands); every name is importable from `gist_sim.cli`.
+`commands` (the subcommands); the names the scripts and tests use are importable from
+`gist_sim.cli`.
 """
 
 from __future__ import annotations

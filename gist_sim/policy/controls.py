@@ -92,17 +92,19 @@ class GroupMap:
         """Move `target` (nu,) in place by one tick's (5, 3) group steps in radians, clipped to the ranges.
 
         Every actuator of a group moves by its group's step; a zero step leaves the group as it
-        is (unclipped). Adds 1 to the (5, 3) int counter `clipped` for each group whose target
-        hit its range (once per group: a fancy-index `+=` adds once per repeated index).
+        is (unclipped). Adds 1 to the (5, 3) int counter `clipped` for each moving group whose
+        target hit its range, once per group however many of its actuators did.
         """
         delta = np.asarray(steps).reshape(-1)[self.group]
         wanted = target[self.actuators] + delta
         moved = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
         hit = moved != wanted
         if np.count_nonzero(hit):  # rare: keep the groups that did not move as they were, count the clipped
-            moved = np.where(delta != 0.0, moved, target[self.actuators])
-            hit = moved != wanted
-            clipped.reshape(-1)[self.group[hit]] += 1
+            moving = delta != 0.0
+            moved = np.where(moving, moved, target[self.actuators])
+            hit_groups = np.zeros(clipped.size, dtype=bool)
+            hit_groups[self.group[(moved != wanted) & moving]] = True
+            clipped += hit_groups.reshape(clipped.shape)
         target[self.actuators] = moved
 
 

@@ -1,4 +1,5 @@
-"""Refine the size law once, jointly: every candidate on all four table caps, hits also on check sizes.
+"""Refine a gist's size law once, jointly: every candidate on the four table caps, hits (or, with
+`screen=False`, every candidate) also on the check sizes.
 
 A candidate is a law (`size_law.SizeLaw`: each tuned group's travel at 55 mm and each digit's
 exponent of the diameter); it runs the law's gist on the four table caps at the travels the law

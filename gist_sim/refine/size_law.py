@@ -8,9 +8,10 @@ with the k's (`refine_law`). The pre-grasp is the scene's for every size: its ti
 targets sit on the rim and the finger spacing is an arc length, so it already follows the
 diameter, and the per-cap refinements kept its declared tunables at their defaults.
 
-The record, `data/refined/size_law.json`, names the gist the law was refined for
-(`gist_sim.signature.GistName`) and the extractor preset; the replay uses it for
-`--cap-diameter` and `--refine` starts from it.
+A record names the gist the law was refined for (`gist_sim.signature.GistName`) and the
+extractor preset: `data/refined/size_law.json` for the paper's common twist (cap 3's gist), and
+`size_law_capN.json` for another table cap's gist (`law_path`; `law_files` lists them, `law_for`
+picks a gist's). The replay uses a gist's law for `--cap-diameter`, and `--refine` starts from it.
 """
 
 from __future__ import annotations

@@ -5,8 +5,8 @@ Model composition (`compose`: `compose_spec`) is kept apart from physics (`cap_s
 `CAPS`, `cap_spec`) and any Shadow-hand MJCF that uses Shadow's joint, tendon and actuator
 names, attached palm-down at a fixed wrist mount; `groups` names each digit's joint groups;
 `scene_files` writes the committed `scenes/bottle_caps/capN.xml`. Everything in the hand is
-found by name, so the project hand and the MuJoCo Menagerie hand both work. Every name is
-importable from `gist_sim.scene`, as before the split.
+found by name, so the project hand and the MuJoCo Menagerie hand both work. Every name that the
+module defined before the split stays importable from `gist_sim.scene`.
 
 Conventions: the cap axis is world +z, the cap angle is the hinge angle in degrees and
 positive = unscrewing = anticlockwise seen from above. The hand's fingers point along world
