@@ -20,6 +20,7 @@ pa = pytest.importorskip("pyarrow")
 
 from gist_sim.sweep import (  # noqa: E402
     NOMINAL,
+    CellRunner,
     ResultStore,
     load_config,
     parse_config,
@@ -170,3 +171,19 @@ def test_local_and_ray_give_the_same_rows(tmp_path: Path) -> None:
     remote, _ = read_results(tmp_path / "ray.parquet")
     assert len(local) == 2 and repr(without_wall(local)) == repr(without_wall(remote))  # repr: NaN == NaN
     assert local[0]["rotation_deg"] != local[1]["rotation_deg"] and local[0]["reasons"]
+
+
+def test_a_cell_takes_the_size_law_of_its_demonstrations_gist() -> None:
+    """Cap 1's demonstration has a law of its own gist; cap 3's gist is the common twist's."""
+    config = parse_config(
+        {
+            "axes": {
+                "demos": ["data/demos/cap1_trial1.csv", "data/demos/cap3_trial1.csv"],
+                "cap_diameters_mm": [45],
+            }
+        },
+        "laws",
+    )
+    runner = CellRunner(config)
+    sources = [runner.law(cell).source for cell in config.cells]
+    assert sources == ["data/refined/size_law_cap1.json at 45 mm", "data/refined/size_law.json at 45 mm"]

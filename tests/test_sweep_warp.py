@@ -61,7 +61,7 @@ def first_steps(steps: list[int]) -> tuple[Scene, list[ControlSequence]]:
     """The 55 mm scene and the first `steps` of cap3_trial1's replay there, one sequence each."""
     config = parse_config(TWO_CELLS, "two")
     runner, scene = CellRunner(config), build_scene(scene_key(config.cells[0]))
-    law = runner.law(55.0)
+    law = runner.law(config.cells[0])
     whole = scene_controls(scene, runner.trial(config.cells[0]).executed, law.magnitudes, law.timing)
     return scene, [dataclasses.replace(whole, ctrl=whole.ctrl[:n]) for n in steps]
 

@@ -23,7 +23,14 @@ from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT, shared_dir
 from gist_sim.policy import scene_controls
 from gist_sim.refine import PERTURBATIONS, RefineSettings
-from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, MagnitudeChoice, law_magnitudes, refine_on_scene
+from gist_sim.replay import (
+    TARGET_DEG,
+    TOLERANCE_DEG,
+    MagnitudeChoice,
+    choose_magnitudes,
+    law_magnitudes,
+    refine_on_scene,
+)
 from gist_sim.scene import Scene, SceneVariation, build, cap_spec
 from gist_sim.signature import GistName
 from gist_sim.sim import RolloutResult, Simulator
@@ -89,7 +96,7 @@ class CellRunner:
     def __init__(self, config: SweepConfig) -> None:
         self.config = config
         self._trials: dict[tuple[str, str], Trial] = {}
-        self._laws: dict[float, MagnitudeChoice] = {}
+        self._laws: dict[tuple[float, GistName], MagnitudeChoice] = {}
         self._index = {c.cell_id: k for k, c in enumerate(config.cells)}
 
     @property
@@ -103,10 +110,18 @@ class CellRunner:
             self._trials[key] = demo_trial(*key)
         return self._trials[key]
 
-    def law(self, diameter: float) -> MagnitudeChoice:
-        if diameter not in self._laws:
-            self._laws[diameter] = law_magnitudes(diameter)
-        return self._laws[diameter]
+    def law(self, cell: Cell) -> MagnitudeChoice:
+        """The size law at the cell's diameter: its demonstration's gist's own where one is
+        committed (`gist_sim.replay.choose_magnitudes`), else the common twist's."""
+        gist = GistName.of(self.trial(cell).executed)
+        key = (cell.cap_diameter_mm, gist)
+        if key not in self._laws:
+            law = choose_magnitudes(3, None, cell.cap_diameter_mm, gist)
+            if law.grasp != law_magnitudes(cell.cap_diameter_mm).grasp:  # the scene's pre-grasp
+                raise GistSimError(f"{law.source} has another pre-grasp than the sweep's scenes (the "
+                                   "common law's): a sweep needs every size law on the same one")  # fmt: skip
+            self._laws[key] = law
+        return self._laws[key]
 
     def run(self, scene: Scene, cells: Sequence[Cell], nthread: int) -> list[dict[str, Any]]:
         """The rows of `cells`, all on `scene` (their scene key's), with `nthread` rollout threads."""
@@ -122,7 +137,7 @@ class CellRunner:
         per_cell = self.rollouts_per_replay
         controls = []
         for cell in cells:
-            gist, law = self.trial(cell).executed, self.law(cell.cap_diameter_mm)
+            gist, law = self.trial(cell).executed, self.law(cell)
             controls.append(scene_controls(simulator.scene, gist, law.magnitudes, law.timing))
             if held:
                 controls += ablation_controls(simulator.scene, gist, law.magnitudes, law.timing)
@@ -158,7 +173,7 @@ class CellRunner:
         clock = time.perf_counter()
         config = self.config
         settings = RefineSettings(budget=config.refine_budget, seed=config.refine_seed)
-        law = self.law(cell.cap_diameter_mm)
+        law = self.law(cell)
         row = self._base(cell)
         try:
             refined, _, report = refine_on_scene(scene, self.trial(cell), law.timing, law, False,

@@ -214,7 +214,8 @@ def _hand(value: object, where: str, folder: Path) -> str:
 EXAMPLE = """\
 # A gist-sim sweep (scripts/sweep.py CONFIG --out RESULTS.parquet). About a minute on 2 cores.
 # Each cell replays a demonstration's twist with the size law's travels at the cell's diameter
-# (data/refined/size_law.json) and records the rotation, the digits on the cap and, with
+# (its gist's data/refined/size_law_capN.json, else size_law.json) and records the rotation, the
+# digits on the cap and, with
 # "ablation", the rotation with each digit held and the certified verdict (None or False for
 # a replay: the controls run only in mode = "refine").
 mode = "replay"              # "replay" or "refine" (each cell refines from the law: minutes)

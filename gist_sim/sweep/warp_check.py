@@ -85,7 +85,7 @@ def prepare_time(config: SweepConfig) -> float:
     for key, cells in scene_groups(list(config.cells)):
         scene = build_scene(key)
         for cell in cells:
-            law = runner.law(cell.cap_diameter_mm)
+            law = runner.law(cell)
             scene_controls(scene, runner.trial(cell).executed, law.magnitudes, law.timing)
     return time.perf_counter() - clock
 
