@@ -20,8 +20,9 @@ Three measurements on a cap's committed policy, all through the cap environment'
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -29,6 +30,7 @@ import numpy as np
 from gist_sim.env import GistAgent, cap_environment
 from gist_sim.env.task import CapEnvironment
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_atomically
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams, distal_body_name, tip_site_name
 from gist_sim.policy import GROUPS, GroupMap
@@ -260,3 +262,40 @@ def interventions(
             "outcome": run_env.outcome,
         })  # fmt: skip
     return rows
+
+
+def plot_contact_courses(courses: Mapping[int, ContactCourse], path: str | Path) -> Path:
+    """One panel per cap: the thumb's surface gap to the cap (mm, left axis; shaded while its distal
+    link touches it) and the cap angle (deg, right axis) over the episode, the lift-off marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(courses), figsize=(3.6 * len(courses), 3.2), squeeze=False)
+    for ax, (cap, course) in zip(axes.flat, courses.items(), strict=True):
+        time_s = np.arange(len(course.gap_mm)) * course.tick_s
+        ax.fill_between(time_s, 0, 1, where=course.on_cap, transform=ax.get_xaxis_transform(),
+                        color="#2ca02c", alpha=0.2, step="post", label="thumb on the cap")  # fmt: skip
+        ax.plot(time_s, course.gap_mm, color="#1f77b4", label="thumb gap (mm)")
+        leaves = "stays on"
+        if course.leaves_at is not None:
+            ax.axvline(course.leaves_at * course.tick_s, color="#1f77b4", linestyle=":")
+            leaves = f"off at {course.leaves_at * course.tick_s:.2f} s"
+        angle = ax.twinx()
+        angle.plot(time_s, course.cap_deg, color="#d62728", label="cap angle (deg)")
+        angle.axhline(90.0, color="#d62728", linestyle="--", linewidth=0.8)
+        angle.set_ylim(-10.0, 110.0)
+        ax.set_ylim(-2.0, max(10.0, float(np.nanmax(course.gap_mm)) * 1.05))
+        ax.set_title(f"cap {cap}: thumb {leaves}", fontsize=10)
+        ax.set_xlabel("time (s)")
+        if cap == next(iter(courses)):
+            ax.set_ylabel("thumb-cap surface gap (mm)")
+            handles = ax.get_legend_handles_labels()[0] + angle.get_legend_handles_labels()[0]
+            ax.legend(handles=handles, loc="center right", fontsize=7)
+        if cap == list(courses)[-1]:
+            angle.set_ylabel("cap angle (deg)")
+    fig.tight_layout()
+    path = write_atomically(path, lambda temporary: fig.savefig(temporary, dpi=110, format="png"))
+    plt.close(fig)
+    return path

@@ -4,6 +4,7 @@ tip, and whether holding, reversing, squeezing or moving it keeps it on.
 
     python scripts/thumb_study.py --cap all
     python scripts/thumb_study.py --cap 3 --json thumb.json
+    python scripts/thumb_study.py --cap all --plot thumb.png
 
 Per cap, with the committed refined policy (exactly what `replay_gist.py --cap N` executes):
 when the thumb's distal link leaves the cap for good and the cap angle then; where the thumb's
@@ -24,7 +25,13 @@ from gist_sim.demo import truth_path
 from gist_sim.env import GistAgent, cap_environment
 from gist_sim.files import check_outputs, write_text
 from gist_sim.replay import REFINED_DIR, choose_magnitudes, demo_path
-from gist_sim.thumb import commanded_travel, contact_course, interventions
+from gist_sim.thumb import (
+    ContactCourse,
+    commanded_travel,
+    contact_course,
+    interventions,
+    plot_contact_courses,
+)
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -34,14 +41,17 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
     p.add_argument("--json", metavar="OUT.json", help="also write every figure as JSON")
+    p.add_argument("--plot", metavar="OUT.png", help="also draw each cap's thumb gap and cap angle over time")
     return p.parse_args(argv)
 
 
-def study(cap: int) -> dict[str, object]:
-    """The three measurements of `gist_sim.thumb` on table cap `cap`, printed as they come."""
+def study(cap: int) -> tuple[dict[str, object], ContactCourse]:
+    """The three measurements of `gist_sim.thumb` on table cap `cap`, printed as they come, and
+    the thumb's contact course."""
     agent = GistAgent.for_cap(cap)
     env = cap_environment(cap, end_at_target=False, time_limit_s=agent.duration_s)
-    course = contact_course(env, agent).summary()
+    contact = contact_course(env, agent)
+    course = contact.summary()
     travel = commanded_travel(env.scene, agent)
     rows = interventions(cap)
     leaves = course["leaves_at_tick"]
@@ -71,8 +81,9 @@ def study(cap: int) -> dict[str, object]:
         )
     executed, held = rows[0]["final_cap_deg"], rows[1]["final_cap_deg"]
     print(f"  thumb ablation: {held - executed:+.1f} deg")
-    return {"cap": cap, "contact": course, "commanded_travel": travel, "interventions": rows,
-            "thumb_ablation_deg": round(held - executed, 2)}  # fmt: skip
+    report = {"cap": cap, "contact": course, "commanded_travel": travel, "interventions": rows,
+              "thumb_ablation_deg": round(held - executed, 2)}  # fmt: skip
+    return report, contact
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,8 +92,13 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         played = [demo_path(cap, choose_magnitudes(cap).demo) for cap in args.cap]
         read = [*(REFINED_DIR / f"cap{cap}.json" for cap in args.cap), *played, *map(truth_path, played)]
-        check_outputs({"--json": (args.json, ".json")}, read)
-        reports = [study(cap) for cap in args.cap]
+        check_outputs({"--json": (args.json, ".json"), "--plot": (args.plot, ".png")}, read)
+        studies = {cap: study(cap) for cap in args.cap}
+        reports = [report for report, _ in studies.values()]
+        if args.plot is not None:
+            print(
+                f"wrote {plot_contact_courses({c: course for c, (_, course) in studies.items()}, args.plot)}"
+            )
         if args.json is not None:
             write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")
             print(f"wrote {args.json}")

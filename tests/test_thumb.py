@@ -95,13 +95,15 @@ def test_interventions_hold_the_thumb_as_the_records_ablation_does() -> None:
     assert {"thumb v3 held", "thumb v4 reversed", "thumb v3 and v4 reversed"} <= set(rows)
 
 
-def test_the_script_writes_its_json_and_never_over_a_record(tmp_path) -> None:  # noqa: ANN001
-    out = tmp_path / "thumb.json"
+def test_the_script_writes_its_json_and_plot_and_never_over_a_record(tmp_path) -> None:  # noqa: ANN001
+    out, plot = tmp_path / "thumb.json", tmp_path / "thumb.png"
     script = [sys.executable, str(REPO_ROOT / "scripts" / "thumb_study.py"), "--cap", "4"]
     done = subprocess.run(
-        [*script, "--json", str(out)], capture_output=True, text=True, cwd=tmp_path, timeout=300
-    )
+        [*script, "--json", str(out), "--plot", str(plot)], capture_output=True, text=True, cwd=tmp_path,
+        timeout=300,
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f"wrote {plot}" in done.stdout
     report = json.loads(out.read_text())["caps"][0]
     assert report["cap"] == 4 and "leaves at tick" in done.stdout
     assert report["thumb_ablation_deg"] == pytest.approx(
