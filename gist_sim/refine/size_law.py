@@ -17,6 +17,7 @@ picks a gist's). The replay uses a gist's law for `--cap-diameter`, and `--refin
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,11 +116,19 @@ class SizeLaw:
 
 
 def load_law(path: str | Path = LAW_PATH) -> SizeLaw:
-    """Read a size law record (default the committed `data/refined/size_law.json`)."""
+    """Read a size law record (default the committed `data/refined/size_law.json`); a file read
+    before and unchanged since (same size and modification time) is not parsed again."""
     path = Path(path)
     if not path.is_file():
         raise GistSimError(f"no size law at {path}: run scripts/refine_gist.py --law --update-committed")
-    return SizeLaw.from_dict(validate.read_json(path, "size law"), str(path))
+    stat = path.stat()
+    return _parsed_law(str(path.resolve()), stat.st_mtime_ns, stat.st_size, str(path))
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed_law(resolved: str, mtime_ns: int, size: int, shown: str) -> SizeLaw:
+    """The law in `resolved` (a frozen `SizeLaw`, safe to share); the stat fields key the cache."""
+    return SizeLaw.from_dict(validate.read_json(Path(resolved), "size law"), shown)
 
 
 def law_path(cap: int, folder: str | Path = REFINED_DIR) -> Path:

@@ -54,8 +54,11 @@ def transfer_table(
             jobs = [(k, mags) for k in caps for mags in (refined[k].magnitudes, refined[m].magnitudes)]
             controls = [scene_controls(scene, gists[k], mags, timing) for k, mags in jobs]
             rotations = [r.rotation_deg for r in simulator.run(controls)]
-            on_law = {k: scene if law.grasp == refined[m].grasp else load_scene(m, grasp_params=law.grasp)
-                      for k, law in law_of.items()}  # fmt: skip
+            by_grasp = {refined[m].grasp: scene}  # each law's pre-grasp built once per scene cap
+            for law in law_of.values():
+                if law.grasp not in by_grasp:
+                    by_grasp[law.grasp] = load_scene(m, grasp_params=law.grasp)
+            on_law = {k: by_grasp[law.grasp] for k, law in law_of.items()}
             by_law: dict[int, float] = {}
             if law_of:
                 controls = [scene_controls(on_law[k], gists[k], law.magnitudes(on_law[k].cap.diameter_mm),
