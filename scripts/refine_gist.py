@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -84,9 +85,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         action="store_true",
         help="let the declared pre-grasp options compete (placement, squeeze)",
     )
+    accepted = math.ceil(ROBUST_REFINEMENT.robust_share * ROBUST_OBJECTIVE_COPIES - 1e-9)
     p.add_argument("--robust", type=int, metavar="K",
                    help=f"perturbed scenes per candidate (K+1 rollouts each; default "
-                        f"{ROBUST_OBJECTIVE_COPIES}, of which {ROBUST_REFINEMENT.robust_share:.0%} must end "
+                        f"{ROBUST_OBJECTIVE_COPIES}, of which {accepted} must end "
                         f"within 90 +- 10); nominal: per hit, all within 90 +- 10 (default "
                         f"{DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()

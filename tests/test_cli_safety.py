@@ -154,6 +154,14 @@ def test_gist_sim_argument_errors_keep_argparse_message(argv, message, capsys) -
     assert err.count("\n") == 1 and message in err and "--help)" in err
 
 
+@pytest.mark.parametrize("name", ["gist-sim", *ALL_SCRIPTS])
+def test_help_prints_and_exits_0(name: str, capsys: pytest.CaptureFixture[str]) -> None:
+    """argparse formats help strings with %: a literal one must be %%, or --help itself fails."""
+    prog = "gist-sim" if name == "gist-sim" else f"{name}.py"
+    assert call(runner(name), ["--help"], prog) == 0
+    assert capsys.readouterr().out.startswith(f"usage: {prog}")
+
+
 def test_help_stays_full(capsys: pytest.CaptureFixture[str]) -> None:
     assert call(script("replay_gist").main, ["--help"], "replay_gist.py") == 0
     out = capsys.readouterr().out
