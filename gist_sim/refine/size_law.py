@@ -89,11 +89,14 @@ class SizeLaw:
     @classmethod
     def from_dict(cls, record: object, where: str = "size law") -> SizeLaw:
         """Inverse of `to_dict` (a record may carry more keys: how it was refined)."""
+        if not isinstance(record, dict) or record.get("format") != LAW_FORMAT:
+            found = record.get("format") if isinstance(record, dict) else type(record).__name__
+            raise GistSimError(
+                f"{where} is not a size law (format {found!r:.60}): give a size_law*.json file"
+            )
         record = validate.mapping(
             record, where, ("format", "travel_at_reference", "exponents", "reference_mm")
         )
-        if record["format"] != LAW_FORMAT:
-            raise GistSimError(f"{where} is not a size law (format {record['format']!r:.60})")
         if record["reference_mm"] != REFERENCE_MM:
             raise GistSimError(
                 f"{where}: reference_mm must be {REFERENCE_MM:g}, got {record['reference_mm']!r:.30}"
