@@ -99,12 +99,10 @@ class GroupMap:
         wanted = target[self.actuators] + delta
         moved = np.minimum(np.maximum(wanted, self.low), self.high)  # np.clip, without its wrapper
         hit = moved != wanted
-        if np.count_nonzero(hit):  # rare: keep the groups that did not move as they were, count the clipped
-            moving = delta != 0.0
-            moved = np.where(moving, moved, target[self.actuators])
-            hit_groups = np.zeros(clipped.size, dtype=bool)
-            hit_groups[self.group[(moved != wanted) & moving]] = True
-            clipped += hit_groups.reshape(clipped.shape)
+        if np.count_nonzero(hit):  # keep the groups that did not move as they were, count the clipped
+            hit &= delta != 0.0
+            moved = np.where(hit, moved, wanted)
+            clipped.flat[self.group[hit]] += 1  # a repeated index adds once: once per group
         target[self.actuators] = moved
 
 
