@@ -30,15 +30,15 @@ TARGET = 500_000
 STAGES = (
     ("robust", "estimate_noise_floor"),
     ("tracking", "play"),
-    ("robust", "motion_scale"),
-    ("robust", "_evidence"),
-    ("robust", "_spread"),
-    ("robust", "_cost_blocks"),
+    ("evidence", "motion_scale"),
+    ("evidence", "_evidence"),
+    ("evidence", "_spread"),
+    ("evidence", "_cost_blocks"),
     ("potts", "map_labels"),
     ("potts", "_forward"),
     ("potts", "_back_pointers"),
     ("potts", "_backtrack"),
-    ("robust", "finger_result"),
+    ("robust_segments", "finger_result"),
 )
 
 
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         cumulative = sum(
             row[3] for (path, _, name), row in stats.items() if name == stage and Path(path).stem == module
         )
-        print(f"  {module}.{stage:22s} {cumulative:.3f} s")
+        print(f"  {module + '.' + stage:38s} {cumulative:.3f} s")
     return 0
 
 

@@ -26,7 +26,8 @@ from gist_sim.paths import REPO_ROOT
 ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
-    "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
+    "gist": ["paper", "tracking", "potts", "evidence", "robust_segments", "robust", "params", "schema",
+             "combine", "presets"],
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
     "scene": ["caps", "compose", "groups", "cap_scene", "scene_files"],
     "certify": ["controls", "specificity", "ablation", "decision", "refinement"],

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from gist_sim.demo import bundled_demo, load_demo
-from gist_sim.gist import IDLE, extract, extract_finger
+from gist_sim.gist import IDLE, evidence, extract, extract_finger, robust_segments
 from gist_sim.gist import robust as rg
 from gist_sim.gist.potts import potts_viterbi
 from gist_sim.gist.tracking import play_operator
@@ -321,9 +321,10 @@ def test_public_stages_compose_to_the_pipeline() -> None:
         floor = rg.estimate_noise_floor(finger, params)
         head = finger[: params.floor_window]
         diffs = np.diff(play_operator(finger, floor, (head.min(axis=0) + head.max(axis=0)) / 2), axis=0).T
-        scale = rg.motion_scale(diffs, floor / params.floor_scale)
-        evidence = rg.spread(rg.finger_evidence(diffs, scale, params), params.sigma, params.truncate)
-        nodes = potts_viterbi(rg.unary_costs(evidence)[None], params.switch_penalty)[0] + 1
-        staged = rg.finger_result(nodes, diffs, evidence, floor)
+        scale = evidence.motion_scale(diffs, floor / params.floor_scale)
+        intensities = evidence.finger_evidence(diffs, scale, params.eps, params.idle_weight)
+        spread = evidence.spread(intensities, params.sigma, params.truncate)
+        nodes = potts_viterbi(evidence.unary_costs(spread)[None], params.switch_penalty)[0] + 1
+        staged = robust_segments.finger_result(nodes, diffs, spread, floor)
         assert np.array_equal(staged.labels, result.labels)
         assert staged.segments == result.segments

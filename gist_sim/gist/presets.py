@@ -15,7 +15,8 @@ import numpy as np
 
 from gist_sim.gist.paper import GistParams, extract_finger
 from gist_sim.gist.params import Params, preset_params
-from gist_sim.gist.robust import RobustFingerResult, RobustParams, robust_extract, robust_finger_labels
+from gist_sim.gist.robust import RobustParams, robust_extract, robust_finger_labels
+from gist_sim.gist.robust_segments import RobustFingerResult
 from gist_sim.gist.schema import ActionGist, FingerGist
 from gist_sim.glove import FINGERS, ChannelMap, GloveRecording
 

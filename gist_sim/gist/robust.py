@@ -84,34 +84,30 @@ strokes of the demonstrator's slow glove, lower ones let still-finger steps thro
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 
 from gist_sim import validate
-from gist_sim.gist.paper import IDLE, MAX_EPS, TRUNCATE_SIGMAS, check_sigma, gaussian, kinetic_intensities
+from gist_sim.gist.evidence import N_LABELS, _cost_blocks, _evidence, _spread, _spread_buffer, motion_scale
+from gist_sim.gist.paper import MAX_EPS, TRUNCATE_SIGMAS, check_sigma
 from gist_sim.gist.potts import map_labels
-from gist_sim.gist.tracking import (
-    CHUNK,
-    block_length,
-    clamp,
-    noise_floor,
-    nonzero_quantile,
-    play,
-    sample_step,
-)
+from gist_sim.gist.robust_segments import RobustFingerResult, RobustSegment, finger_result
+from gist_sim.gist.tracking import block_length, clamp, noise_floor, play
 from gist_sim.glove import FINGERS, MAX_FRAMES, ChannelMap, GloveRecording
 from gist_sim.validate import InputError
 
-N_LABELS = IDLE
-#: Quadrant signs (v3, v4) of the kinetic motions 1-4 (5-8 repeat them): +1 means >= 0, -1 <= 0.
-QUADRANT_SIGNS: tuple[tuple[int, int], ...] = ((1, 1), (-1, 1), (-1, -1), (1, -1))
-#: Output block of the Gaussian spreading (`_spread`).
-SPREAD_BLOCK = 32
-#: Viterbi blocks whose costs are computed and transposed together (`_cost_blocks`).
-COST_GROUP = 32
+__all__ = [
+    "DEFAULT_PARAMS",
+    "RobustFingerResult",
+    "RobustParams",
+    "RobustSegment",
+    "check_params",
+    "estimate_noise_floor",
+    "robust_extract",
+    "robust_finger_labels",
+    "robust_labels",
+]
 
 
 class RobustParams(NamedTuple):
@@ -140,259 +136,12 @@ class RobustParams(NamedTuple):
 DEFAULT_PARAMS = RobustParams()
 
 
-class RobustSegment(NamedTuple):
-    """A maximal run of one motion over frames [start, end), with what it determines.
-
-    `axes_determined` is (v3, v4): whether the tracked value of that axis moved net by at
-    least one floor in the segment (always (False, False) for idle); `margin` is the
-    segment's evidence margin over the runner-up (see the module docstring).
-    """
-
-    motion: int
-    start: int
-    end: int
-    axes_determined: tuple[bool, bool]
-    margin: float
-
-
-class RobustFingerResult(NamedTuple):
-    """One finger's robust labels (N,) in 1..9, its segments, confidence and noise floors (4,)."""
-
-    labels: np.ndarray
-    segments: tuple[RobustSegment, ...]
-    confidence: float
-    noise_floor: np.ndarray
-
-
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
     """(N, C) values -> (C,) noise floors with the parameters' floor settings (`tracking.noise_floor`)."""
     return noise_floor(
         values, params.floor_scale, params.floor_window, params.step_quantile, params.band_quantile,
         params.continuous_share,
     )  # fmt: skip
-
-
-# --------------------------------------------------------------------------------------------
-# Evidence and unary costs
-
-
-def _spread_buffer(channels: int, m: int, sigma: float, truncate: float) -> tuple[np.ndarray, np.ndarray]:
-    """The zero-padded float32 input of `_spread` for (channels, m) intensities and the (channels, m)
-    view of it that the intensities go into."""
-    radius = max(1, int(np.ceil(truncate * sigma)))
-    width = -(-m // SPREAD_BLOCK) * SPREAD_BLOCK + 2 * radius
-    flat = np.empty((channels, width), dtype=np.float32)
-    flat[:, :radius] = 0
-    flat[:, radius + m :] = 0
-    return flat, flat[:, radius : radius + m]
-
-
-def _spread(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarray:
-    """Eq. 2 of the intensities in a `_spread_buffer`: (channels, m) float32.
-
-    Each output block of b nodes is the product of its (b + 2R)-node input window with a fixed
-    (b + 2R, b) Gaussian matrix. Taking every p-th block (p b >= b + 2R), the windows are rows
-    of a strided view of the input that BLAS reads as it is, so p products do it all.
-    """
-    channels, width = flat.shape
-    b = SPREAD_BLOCK
-    radius = max(1, int(np.ceil(truncate * sigma)))
-    nb = (width - 2 * radius) // b
-    offsets = np.arange(b + 2 * radius)[:, None] - radius - np.arange(b)[None, :]
-    kernel = gaussian(offsets.astype(np.float64), sigma).astype(np.float32)
-    out = np.empty((channels, nb, b), dtype=np.float32)
-    p = -(-(b + 2 * radius) // b)
-    if nb < 2 * p:  # no single-row products: numpy sends those to BLAS's gemv, which rounds otherwise
-        p = 1  # overlapping windows, which numpy copies for BLAS
-    row, col = flat.strides
-    for phase in range(p):
-        windows = as_strided(
-            flat[:, phase * b :],
-            shape=(channels, len(range(phase, nb, p)), b + 2 * radius),
-            strides=(row, p * b * col, col),
-            writeable=False,
-        )
-        np.matmul(windows, kernel, out=out[:, phase::p])
-    return out.reshape(channels, nb * b)[:, :m]
-
-
-def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
-    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M) (`_spread`).
-
-    Cutting at 4 sigma drops a relative 3e-4 of the kernel, immaterial for costs; float32
-    halves the work.
-    """
-    flat, data = _spread_buffer(intensities.shape[0], intensities.shape[1], sigma, truncate)
-    data[...] = intensities
-    return _spread(flat, intensities.shape[1], sigma, truncate)
-
-
-def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """(..., 4, M) tracked differences -> (..., 4) typical step: the median non-zero |u|, at
-    least the jitter width `width` (..., 4) (so a lone jitter excess stays small); 1 if neither."""
-    rows = int(np.prod(diffs.shape[:-1]))
-    sample = diffs[..., :: sample_step(diffs.shape[-1])].reshape(rows, -1)
-    median = nonzero_quantile(np.abs(sample), 0.5)
-    scale = np.maximum(median, np.asarray(width, dtype=np.float64).reshape(rows))
-    return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
-
-
-def _evidence(
-    diffs: np.ndarray, scale: np.ndarray, params: RobustParams, out: np.ndarray, channels: np.ndarray | None
-) -> None:
-    """Eq. 1 intensities of F fingers into out (F, 9, M) float32 from (M, F, 4) tracked differences
-    and (F, 4) typical steps, a chunk of nodes at a time (all fingers side by side); `channels`
-    (F, 4, M), if given, receives the differences channel-major."""
-    m, f, _ = diffs.shape
-    divisor = np.asarray(scale, dtype=np.float64).T[:, :, None]
-    idle = np.float32(params.idle_weight)
-    for start in range(0, m, CHUNK):
-        stop = min(m, start + CHUNK)
-        u = np.empty((4, f, stop - start))
-        u[...] = diffs[start:stop].transpose(2, 1, 0)  # channel-major copy, fast to reduce over
-        if channels is not None:
-            channels[:, :, start:stop] = u.transpose(1, 0, 2)
-        kinetic = kinetic_intensities((u / divisor).reshape(4, -1), params.eps).reshape(8, f, -1)
-        out[:, :-1, start:stop] = kinetic.transpose(1, 0, 2)
-        np.multiply(~u.any(axis=0), idle, out=out[:, -1, start:stop])  # Eq. 3's I^9, deadband 0
-
-
-def finger_evidence(tracked_diffs: np.ndarray, scale: np.ndarray, params: RobustParams) -> np.ndarray:
-    """Eq. 1 intensities of the 8 kinetic motions and idle: (4, M) tracked differences -> (9, M) float32.
-
-    Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
-    """
-    out = np.empty((1, N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
-    _evidence(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], params, out, None)
-    return out[0]
-
-
-def _costs(evidence: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """(..., 9, M) spread evidence -> costs 1 - P^j / max_k P^k into out (..., 9, M)."""
-    best = evidence.max(axis=-2, keepdims=True)
-    inverse = np.divide(1.0, best, out=np.zeros_like(best), where=best > 0)
-    return np.subtract(1.0, np.multiply(evidence, inverse, out=out), out=out)
-
-
-def unary_costs(evidence: np.ndarray) -> np.ndarray:
-    """(..., 9, M) spread evidence -> (..., M, 9) costs 1 - P^j / max_k P^k.
-
-    Where there is no evidence every label costs 1: equal costs, no preference.
-    """
-    return np.swapaxes(_costs(evidence, np.empty_like(evidence)), -1, -2)
-
-
-def _cost_blocks(evidence: np.ndarray, b: int) -> np.ndarray:
-    """Step-major unary costs (b, 9, F * nb) of (F, 9, M) spread evidence for `_map_labels`:
-    node block * b + t of finger f at [t, :, f * nb + block], nb = M // b + 1, padding nodes of
-    zero cost. Computed on `COST_GROUP` blocks at a time, each transposed while in cache."""
-    f, k, m = evidence.shape
-    nb = m // b + 1
-    blocks = np.empty((b, k, f * nb), dtype=evidence.dtype)
-    for finger in range(f):
-        for g0 in range(0, nb, COST_GROUP):
-            g1 = min(nb, g0 + COST_GROUP)
-            start, stop = g0 * b, min(m, g1 * b)
-            chunk = np.zeros((k, g1 - g0, b), dtype=evidence.dtype)
-            _costs(evidence[finger, :, start:stop], chunk.reshape(k, -1)[:, : stop - start])
-            blocks[:, :, finger * nb + g0 : finger * nb + g1] = chunk.transpose(2, 0, 1)
-    return blocks
-
-
-# --------------------------------------------------------------------------------------------
-# Segments, axes and confidence
-
-
-def _canonical(motion: int, determined: tuple[bool, bool], signs: tuple[int, int] | None = None) -> int:
-    """The smallest kinetic motion of `motion`'s direction whose quadrant has, on each determined
-    axis, the given sign (default: the sign of `motion`'s own quadrant)."""
-    base = (motion - 1) // 4 * 4
-    wanted = QUADRANT_SIGNS[(motion - 1) % 4] if signs is None else signs
-    for q, candidate in enumerate(QUADRANT_SIGNS):
-        if all(not d or c == w for d, c, w in zip(determined, candidate, wanted, strict=True)):
-            return base + q + 1
-    return motion
-
-
-def _rivals(motion: int) -> np.ndarray:
-    """Mask (9,) of the labels that differ from `motion` in idle or direction (open / close)."""
-    if motion == IDLE:
-        return np.arange(N_LABELS) != IDLE - 1
-    closing = motion > 4
-    return np.array([j == IDLE or (4 < j < IDLE) != closing for j in range(1, N_LABELS + 1)])
-
-
-def finger_confidence(motions: Sequence[int], lengths: Sequence[int], margins: Sequence[float]) -> float:
-    """The margin of the longest kinetic segment (the first of equals), NaN if every one is idle."""
-    kinetic_lengths = np.where(np.asarray(motions) != IDLE, np.asarray(lengths), -1)
-    if kinetic_lengths.size == 0 or kinetic_lengths.max() < 0:
-        return float("nan")
-    return float(np.asarray(margins)[np.argmax(kinetic_lengths)])
-
-
-_FLAGS = ((False, False), (False, True), (True, False), (True, True))  # index 2 * v3 + v4
-_SIGNS = ((-1, -1), (-1, 1), (1, -1), (1, 1))  # index 2 * (v3 net >= 0) + (v4 net >= 0)
-#: [motion, flags, signs] -> the segment's motion: its direction, the net signs on determined
-#: axes, the tie rule on the others (row 0 unused).
-_SEGMENT_MOTION = np.array(
-    [[[0] * 4] * 4]
-    + [[[_canonical(m, f, g) if m != IDLE else IDLE for g in _SIGNS] for f in _FLAGS] for m in range(1, 10)]
-)
-#: [motion] -> the mask of its rivals (row 0 unused).
-_RIVALS = np.array([[False] * N_LABELS] + [_rivals(m) for m in range(1, 10)])
-
-
-def _node_segments(labels: np.ndarray, axes: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Runs of node labels (1-based): motions, starts, ends, the index 2 * v3 + v4 of the
-    determined flags and the index 2 * (v3 >= 0) + (v4 >= 0) of the net displacement signs,
-    from the (2, M) tracked differences of v3 and v4."""
-    starts = np.flatnonzero(np.concatenate(([True], labels[1:] != labels[:-1])))
-    ends = np.append(starts[1:], labels.size)
-    motions = labels[starts]
-    net = np.add.reduceat(axes, starts, axis=1)
-    determined = (net != 0) & (np.abs(net) >= floor[2:, None]) & (motions != IDLE)
-    positive = net >= 0
-    return motions, starts, ends, 2 * determined[0] + determined[1], 2 * positive[0] + positive[1]
-
-
-def finger_result(
-    node_labels: np.ndarray, diffs: np.ndarray, evidence: np.ndarray, floor: np.ndarray
-) -> RobustFingerResult:
-    """Frame labels, segments, axes and margins of one finger from its MAP node labels (M,) in 1..9.
-
-    `diffs` (4, M) are the tracked differences, `evidence` (9, M) the spread evidence. Each
-    kinetic segment's quadrant follows its net displacement (module docstring, item 5).
-    """
-    if node_labels.size == 0:
-        only = RobustSegment(IDLE, 0, 1, (False, False), 1.0)
-        return RobustFingerResult(np.array([IDLE]), (only,), float("nan"), floor)
-    nodes = node_labels
-    axes = np.ascontiguousarray(diffs[2:])  # contiguous rows sum faster, in the same order
-    while True:  # merging equal neighbours can determine an axis: relabel until stable
-        motions, starts, ends, flags, signs = _node_segments(nodes, axes, floor)
-        relabelled = _SEGMENT_MOTION[motions, flags, signs]
-        if np.array_equal(relabelled, motions):
-            break
-        nodes = np.repeat(relabelled, ends - starts)
-    totals = np.empty((N_LABELS, starts.size))
-    for row, total in zip(evidence, totals, strict=True):  # row by row: faster, the same sums
-        np.add.reduceat(row, starts, dtype=np.float64, out=total)
-    columns = np.arange(motions.size)
-    own = totals[motions - 1, columns]
-    rival = np.where(_RIVALS[motions].T, totals, -np.inf).max(axis=0)
-    margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
-    first_frames = np.where(starts == 0, 0, starts + 1)
-    confidence = finger_confidence(motions, ends + 1 - first_frames, margins)
-    frame_starts, frame_ends = first_frames.tolist(), (ends + 1).tolist()
-    determined = map(_FLAGS.__getitem__, flags.tolist())
-    rows = zip(motions.tolist(), frame_starts, frame_ends, determined, margins.tolist(), strict=True)
-    segments = tuple(map(RobustSegment._make, rows))
-    labels = np.concatenate((nodes[:1], nodes)).astype(np.int64, copy=False)
-    return RobustFingerResult(labels, segments, confidence, floor)
-
-
-# --------------------------------------------------------------------------------------------
-# Entry points
 
 
 def check_params(params: RobustParams) -> RobustParams:
@@ -445,7 +194,8 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     scales = motion_scale(diffs.transpose(1, 2, 0), floors / params.floor_scale)
     flat, intensities = _spread_buffer(f * N_LABELS, n - 1, params.sigma, params.truncate)
     by_channel = np.empty((f, 4, n - 1))
-    _evidence(diffs, scales, params, intensities.reshape(f, N_LABELS, n - 1), by_channel)
+    intensities = intensities.reshape(f, N_LABELS, n - 1)
+    _evidence(diffs, scales, params.eps, params.idle_weight, intensities, by_channel)
     evidence = _spread(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
     b = block_length(f * (n - 1))
     nodes = map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1

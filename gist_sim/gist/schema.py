@@ -24,7 +24,7 @@ from gist_sim import validate
 from gist_sim.files import write_atomically
 from gist_sim.gist.paper import IDLE
 from gist_sim.gist.params import PRESETS, Params, check_preset
-from gist_sim.gist.robust import finger_confidence
+from gist_sim.gist.robust_segments import finger_confidence
 from gist_sim.glove import FINGERS, MAX_FRAMES, RATE_RANGE_HZ
 from gist_sim.validate import InputError
 
@@ -110,7 +110,7 @@ class FingerGist:
 
     def cut(self, start: int, end: int) -> FingerGist:
         """Frames [start, end); the segments it overlaps keep their extras (those of the whole
-        segment), and a confidence becomes that of the kept part (`robust.finger_confidence`
+        segment), and a confidence becomes that of the kept part (`robust_segments.finger_confidence`
         over the kept segments' frames inside the window)."""
         keep = [k for k, s in enumerate(self.segments) if s.end > start and s.start < end]
         per_segment = {
