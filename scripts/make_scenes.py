@@ -1,6 +1,6 @@
 """Regenerate scenes/bottle_caps/cap1.xml .. cap4.xml from the CapSpec table and the project hand.
 
-Run after changing gist_sim/scene.py, gist_sim/grasp.py or assets/shadow_hand/right_hand.xml;
+Run after changing gist_sim/scene/, gist_sim/grasp/ or assets/shadow_hand/right_hand.xml;
 tests/test_scene.py fails while the committed files are out of date.
 """
 

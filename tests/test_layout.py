@@ -14,6 +14,7 @@ import gist_sim.env
 import gist_sim.evaluate
 import gist_sim.gist
 import gist_sim.glove
+import gist_sim.grasp
 import gist_sim.policy
 import gist_sim.refine
 import gist_sim.render
@@ -27,6 +28,7 @@ ORDER = {
     "glove": ["errors", "channels", "recording", "text", "reader", "cyberglove_csv", "npz", "dbks", "manus",
               "ninapro", "cyberglove3", "vmg30", "formats"],
     "gist": ["paper", "tracking", "potts", "robust", "params", "schema", "combine", "presets"],
+    "grasp": ["params", "ik", "pregrasp"],
     "policy": ["timing", "motions", "magnitudes", "controls", "glove_readback"],
     "scene": ["caps", "compose", "groups", "cap_scene", "scene_files"],
     "certify": ["controls", "specificity", "ablation", "decision", "refinement"],
@@ -121,8 +123,8 @@ def test_modules_import_only_lower_modules(package: str) -> None:
 
 @pytest.mark.parametrize(
     "package",
-    [gist_sim.glove, gist_sim.gist, gist_sim.policy, gist_sim.scene, gist_sim.sim, gist_sim.demo,
-     gist_sim.refine, gist_sim.certify, gist_sim.evaluate, gist_sim.render, gist_sim.env,
+    [gist_sim.glove, gist_sim.gist, gist_sim.grasp, gist_sim.policy, gist_sim.scene, gist_sim.sim,
+     gist_sim.demo, gist_sim.refine, gist_sim.certify, gist_sim.evaluate, gist_sim.render, gist_sim.env,
      gist_sim.sweep],  # fmt: skip
 )
 def test_every_listed_name_is_importable_from_the_package(package: object) -> None:
