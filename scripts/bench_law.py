@@ -1,7 +1,7 @@
 #!/usr/bin/env python
 """Gist-policy targets on held-out data: new demonstrations, untabled diameters, the cross-size table.
 
-    python scripts/bench_law.py [--seeds 1 2 3] [--diameters 26 33 ...] [--refine-law]
+    python scripts/bench_law.py [--seeds 1 2 ...] [--diameters 26 33 ...] [--refine-law]
 
 1. The committed data/refined/capN.json on new demonstrations of the same gist (the
    demonstrator's seeds --seeds, written to a temporary folder; the committed demos use seed
@@ -69,9 +69,10 @@ def new_demonstrations(seeds: list[int], folder: Path) -> None:
         own = recorded_trial(policy.record)
         name = GistName.of(own.executed)
         preset = own.gist.preset
-        matching = []
+        matching, trials = [], 0
         for seed in seeds:
             for demo in sorted((folder / str(seed)).glob(f"cap{cap}_trial*.csv")):
+                trials += 1
                 gist = load_trial(cap, demo, preset=preset).executed
                 if name.matches(GistName.of(gist)):
                     matching.append(gist)
@@ -83,9 +84,10 @@ def new_demonstrations(seeds: list[int], folder: Path) -> None:
         rotations = [r.rotation_deg for r in runs]
         hits = sum(map(within, rotations))
         rate = hits / len(rotations) if rotations else float("nan")
+        spread = f"{min(rotations):+.1f} to {max(rotations):+.1f} deg" if rotations else "none to run"
         print(
-            f"   cap {cap} ({name}): {hits}/{len(rotations)} matching demonstrations within "
-            f"({', '.join(f'{r:+.0f}' for r in rotations)}) {verdict(bool(rotations) and rate >= 0.8)}"
+            f"   cap {cap} ({name}): {len(rotations)} of {trials} trials have the gist, {hits} of them "
+            f"within ({spread}) {verdict(bool(rotations) and rate >= 0.8)}"
         )
 
 
@@ -152,7 +154,7 @@ def joint_refinement() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--seeds", type=int, nargs="+", default=[1, 2, 3], help="demonstrator seeds (default 1 2 3)"
+        "--seeds", type=int, nargs="+", default=list(range(1, 13)), help="demonstrator seeds (default 1-12)"
     )
     parser.add_argument(
         "--diameters", type=float, nargs="+", default=list(HELD_OUT_MM), help="untabled sizes, mm"
