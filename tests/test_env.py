@@ -62,7 +62,7 @@ def test_gist_agent_equals_the_replay_at_any_size_and_on_either_hand(where: str,
 
 
 def test_episode_ends_at_the_target() -> None:
-    agent = GistAgent.for_cap(1)  # the replay turns cap 1 by 90.4 deg
+    agent = GistAgent.for_cap(1)  # the replay turns cap 1 by 91.0 deg
     env = cap_environment(1, time_limit_s=agent.duration_s)
     timesteps = run_episode(env, agent)
     last = timesteps[-1]
