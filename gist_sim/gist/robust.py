@@ -147,7 +147,9 @@ def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARA
 def check_params(params: RobustParams) -> RobustParams:
     """The parameters as floats and an int window, or an InputError (a ValueError) naming the bad
     one: the paper's limits on sigma and eps, `truncate` <= TRUNCATE_SIGMAS (beyond it the
-    Gaussian is below float precision), quantiles in [0, 1]."""
+    Gaussian is below float precision), quantiles in [0, 1], `switch_penalty` <= MAX_FRAMES (a
+    penalty above the frame count already forbids every switch; larger ones overflow the float32
+    costs)."""
     floor = params.noise_floor
     if isinstance(floor, str) and floor != "auto":
         raise InputError(f"noise_floor must be 'auto' or a number >= 0, got {floor!r:.60}")
@@ -157,7 +159,7 @@ def check_params(params: RobustParams) -> RobustParams:
         noise_floor=floor if floor == "auto" else validate.number(floor, "noise_floor", 0.0),
         floor_scale=validate.number(params.floor_scale, "floor_scale", 0.0, lo_open=True),
         idle_weight=validate.number(params.idle_weight, "idle_weight", 0.0, lo_open=True),
-        switch_penalty=validate.number(params.switch_penalty, "switch_penalty", 0.0),
+        switch_penalty=validate.number(params.switch_penalty, "switch_penalty", 0.0, MAX_FRAMES),
         truncate=validate.number(params.truncate, "truncate", 0.0, TRUNCATE_SIGMAS, lo_open=True),
         floor_window=validate.whole(params.floor_window, "floor_window", 1, MAX_FRAMES),
         step_quantile=validate.number(params.step_quantile, "step_quantile", 0.0, 1.0),

@@ -1,0 +1,31 @@
+"""Bad input found by fuzzing the commands: each gives one clear line on stderr and exit status 2.
+
+The commands run in this process (`test_cli_safety.call`); every case fails before any
+simulation, or after a few rollouts at most.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_cli_safety import call, runner
+
+from gist_sim.demo import DEMOS_DIR
+
+RECORDING = DEMOS_DIR / "cap3_trial1.csv"
+
+
+def fails_with(command: str, argv: list[object], message: str, capsys: pytest.CaptureFixture[str]) -> str:
+    """Run `command` (gist-sim or a script's name) with `argv`: status 2 and one line holding `message`."""
+    prog = "gist-sim" if command == "gist-sim" else f"{command}.py"
+    code = call(runner(command), argv, prog)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and message in err, err
+    return err
+
+
+def test_a_huge_switch_penalty_is_refused_not_a_flood_of_overflow_warnings(capsys) -> None:
+    argv = ["extract", RECORDING, "--preset", "robust", "--switch-penalty", "1e300"]
+    fails_with("gist-sim", argv, "error: switch_penalty must be <= 1e+07, got 1e+300", capsys)
