@@ -36,6 +36,9 @@ MAX_JSON_DEPTH = 32
 #: Most digits in a JSON integer: int64 has 19; longer ones are refused before conversion
 #: (Python's own limit, 4300 digits, raises ValueError only after the work).
 MAX_INT_DIGITS = 20
+#: Largest random seed: CMA-ES seeds numpy's legacy generator, which takes at most 2**32 - 1,
+#: with seed + 1.
+MAX_SEED = 2**32 - 2
 
 T = TypeVar("T")
 

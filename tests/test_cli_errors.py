@@ -29,3 +29,20 @@ def fails_with(command: str, argv: list[object], message: str, capsys: pytest.Ca
 def test_a_huge_switch_penalty_is_refused_not_a_flood_of_overflow_warnings(capsys) -> None:
     argv = ["extract", RECORDING, "--preset", "robust", "--switch-penalty", "1e300"]
     fails_with("gist-sim", argv, "error: switch_penalty must be <= 1e+07, got 1e+300", capsys)
+
+
+@pytest.mark.parametrize("name", ["refine_gist", "robustness", "make_demos", "baseline_rl"])
+def test_a_seed_beyond_what_cma_es_takes_is_an_argument_error(name: str, capsys) -> None:
+    """CMA-ES seeds numpy's legacy generator with seed + 1: 2**32 - 1 was 'unexpected ValueError'."""
+    message = f"argument --seed: expected a whole number in [0, 4294967294], got '{2**32 - 1}'"
+    fails_with(name, ["--seed", 2**32 - 1], message, capsys)
+
+
+def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path) -> None:
+    from gist_sim.errors import GistSimError
+    from gist_sim.sweep import load_config
+
+    config = tmp_path / "s.toml"
+    config.write_text('mode = "refine"\n[refine]\nseed = 4294967295\n')
+    with pytest.raises(GistSimError, match=r"refine.seed must be a whole number in \[0, 4294967294\]"):
+        load_config(config)

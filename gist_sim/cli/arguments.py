@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, NoReturn
 
+from gist_sim.validate import MAX_SEED
+
 if TYPE_CHECKING:
     pass
 
@@ -35,8 +37,12 @@ def positive_int(text: str) -> int:
 
 
 def random_seed(text: str) -> int:
-    """argparse type for a random seed: a whole number >= 0 (numpy's generators take no other)."""
-    return _whole_at_least(text, 0)
+    """argparse type for a random seed: a whole number in [0, MAX_SEED] (numpy's generators take no
+    negative one, CMA-ES none beyond MAX_SEED)."""
+    value = _whole_at_least(text, 0)
+    if value > MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected a whole number in [0, {MAX_SEED}], got {text!r}")
+    return value
 
 
 class ArgumentParser(argparse.ArgumentParser):

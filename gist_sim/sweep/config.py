@@ -120,7 +120,7 @@ def parse_config(doc: dict, where: str, folder: Path = REPO_ROOT) -> SweepConfig
         record=record,
         refine_budget=validate.whole(refine.get("budget", 60), f"{where}: refine.budget", 1, 100_000),
         refine_controls=validate.flag(refine.get("controls", True), f"{where}: refine.controls"),
-        refine_seed=validate.whole(refine.get("seed", 0), f"{where}: refine.seed", 0, 2**32 - 1),
+        refine_seed=validate.whole(refine.get("seed", 0), f"{where}: refine.seed", 0, validate.MAX_SEED),
         tolerance_deg=validate.number(
             compare.get("tolerance_deg", 1.0), f"{where}: compare.tolerance_deg", 0.0, 360.0
         ),  # fmt: skip
