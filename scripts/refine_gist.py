@@ -53,6 +53,9 @@ from gist_sim.refine import (
 from gist_sim.replay import REFINED_DIR, demo_path
 from gist_sim.trial import load_trial
 
+#: Options of a cap's refinement that `--law` does not take.
+NOT_WITH_LAW = ("hand_xml", "cap_diameter", "tune_grasp", "robust", "json", "plot", "no_controls")
+
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
@@ -122,6 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         if args.every_size and not args.law:
             raise GistSimError("--every-size belongs to --law: add --law, or leave --every-size out")
+        values = {f"--{n.replace('_', '-')}": getattr(args, n) for n in NOT_WITH_LAW}
+        given = [option for option, v in values.items() if v is not None and v is not False]  # 0 is given
+        if args.law and given:
+            raise GistSimError(
+                f"--law refines the project hand's size law on every training size and writes only the law "
+                f"files: {', '.join(given)} do not apply to it; leave them out"
+            )
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         if args.law:
             return refine_size_law(args, out_dir)

@@ -46,3 +46,29 @@ def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path)
     config.write_text('mode = "refine"\n[refine]\nseed = 4294967295\n')
     with pytest.raises(GistSimError, match=r"refine.seed must be a whole number in \[0, 4294967294\]"):
         load_config(config)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        ["--hand-xml", "hand.xml"],
+        ["--cap-diameter", "40"],
+        ["--json", "r.json", "--plot", "r.png"],
+        ["--robust", "0"],
+        ["--no-controls"],
+    ],
+)
+def test_refine_law_refuses_the_options_it_would_ignore(tmp_path: Path, options: list[str], capsys) -> None:
+    """These ran the 40 s law search (the hand, size or outputs unused) and wrote only the law file."""
+    argv = ["--law", "--quiet", "--out-dir", tmp_path, *options]
+    err = fails_with("refine_gist", argv, " do not apply to it; leave them out", capsys)
+    assert all(option in err for option in options if option.startswith("--"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_refine_law_with_a_budget_below_one_candidate_says_so(tmp_path: Path, capsys) -> None:
+    """It was 'unexpected ValueError: min() arg is an empty sequence'."""
+    argv = ["--law", "--budget", "1", "--quiet", "--out-dir", tmp_path]
+    message = "a size-law candidate runs first on 4 sizes: a budget of 1 rollouts runs none"
+    fails_with("refine_gist", argv, message, capsys)
+    assert list(tmp_path.iterdir()) == []

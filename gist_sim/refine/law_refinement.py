@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import cma
 import numpy as np
 
+from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.glove import FINGERS
 from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
@@ -135,6 +136,12 @@ def refine_law(
     start; `settings.budget` counts rollouts (default `LAW_BUDGET` when `settings` is None).
     """
     settings = settings or RefineSettings(budget=LAW_BUDGET)
+    first = len({d for d in diameters_mm if d in TABLE_MM or not screen})  # one candidate's first rollouts
+    if settings.budget < first:
+        raise GistSimError(
+            f"a size-law candidate runs first on {first} sizes: a budget of {settings.budget} rollouts "
+            f"runs none; give a budget of at least {first}"
+        )
     clock = time.perf_counter()
     scenes: dict[float, Scene] = {d: build(cap_spec(3, d)) for d in diameters_mm}
     base = SizeLaw(
