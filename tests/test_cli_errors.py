@@ -72,3 +72,11 @@ def test_refine_law_with_a_budget_below_one_candidate_says_so(tmp_path: Path, ca
     message = "a size-law candidate runs first on 4 sizes: a budget of 1 rollouts runs none"
     fails_with("refine_gist", argv, message, capsys)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, capsys) -> None:
+    """It blamed the GL library: 'start again with the other MUJOCO_GL', which fails the same way."""
+    argv = ["render", "--width", "40000", "--height", "8", "-o", tmp_path / "r.png"]
+    err = fails_with("gist-sim", argv, "OpenGL context cannot make a 40000x8 image", capsys)
+    assert "choose a smaller size" in err and "MUJOCO_GL" not in err
+    assert list(tmp_path.iterdir()) == []

@@ -98,6 +98,11 @@ class OffscreenRenderer:
             self._mjr = _mjr_context(mj, model, width, height, max_shadow_size, samples)
         except Exception as error:  # e.g. "gladLoadGL error": the GL library is unusable
             self.close()
+            if "framebuffer is not complete" in str(error):  # the GL library works; the size does not
+                raise GistSimError(
+                    f"the {BACKEND_NAMES[gl_backend()]} OpenGL context cannot make a {width}x{height} image "
+                    f"({one_line(error)}); choose a smaller size (Mesa takes at most 16384 pixels a side)"
+                ) from error
             raise GistSimError(
                 f"MuJoCo cannot use the {BACKEND_NAMES[gl_backend()]} OpenGL context ({one_line(error)}); "
                 "start again with the other MUJOCO_GL (egl or osmesa)"
