@@ -80,3 +80,9 @@ def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, 
     err = fails_with("gist-sim", argv, "OpenGL context cannot make a 40000x8 image", capsys)
     assert "choose a smaller size" in err and "MUJOCO_GL" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
+    argv = ["--cap", "3", "--samples", "99999999999", "--quiet"]
+    err = fails_with("robustness", argv, "error: out of memory: Unable to allocate", capsys)
+    assert "a bug" not in err

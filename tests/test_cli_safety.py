@@ -176,6 +176,7 @@ def test_help_stays_full(capsys: pytest.CaptureFixture[str]) -> None:
         (PermissionError(errno.EACCES, "Permission denied", "/o.json"), "error: /o.json: Permission", 2),
         (IsADirectoryError(errno.EISDIR, "Is a directory", "o.json"), "error: o.json: Is a directory\n", 2),
         (ValueError("odd\nvalue"), "error: unexpected ValueError: odd value (a bug: rerun with", 2),
+        (MemoryError("Unable to allocate 4 TiB"), "error: out of memory: Unable to allocate 4 TiB; ask", 2),
         (KeyboardInterrupt(), "interrupted\n", 130),
     ],
 )

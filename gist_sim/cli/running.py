@@ -28,8 +28,9 @@ TRACEBACK_VARIABLE = "GIST_SIM_TRACEBACK"
 def run_cli(run: Callable[[], int]) -> int:
     """Run a command body; every failure becomes one line on stderr and status 2.
 
-    `GistSimError` and OSError are printed as they are; any other exception is a bug, named
-    in one line with the hint to rerun with GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
+    `GistSimError` and OSError are printed as they are, a MemoryError as out of memory; any
+    other exception is a bug, named in one line with the hint to rerun with
+    GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
     SIGTERM 143, both after the temporary files being written are removed. Warnings (e.g. a
     glove recording with repeated frames) are printed as one line each. Output folders the
     command created and left empty are removed when it fails.
@@ -57,6 +58,8 @@ def _run_reporting(run: Callable[[], int]) -> int:
         except Terminated:
             print("terminated", file=sys.stderr)
             return 143
+        except MemoryError as error:  # too much asked for (frames, samples), not a bug
+            return _fail(f"out of memory: {error}; ask for less")
         except Exception as error:  # a bug: still one line, the traceback on request
             if os.environ.get(TRACEBACK_VARIABLE):
                 traceback.print_exc()
