@@ -16,6 +16,7 @@ import json
 import sys
 from pathlib import Path
 
+from gist_sim import validate
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         if args.samples < 1:
             raise GistSimError(f"--samples must be at least 1, got {args.samples}")
+        validate.number(args.window, "--window", 0.0, lo_open=True, unit="deg")
         paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         reports = []

@@ -86,3 +86,12 @@ def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> No
     argv = ["--cap", "3", "--samples", "99999999999", "--quiet"]
     err = fails_with("robustness", argv, "error: out of memory: Unable to allocate", capsys)
     assert "a bug" not in err
+
+
+@pytest.mark.parametrize(
+    ("window", "message"),
+    [("nan", "--window must be a finite number (deg), got nan"), ("-1", "--window must be > 0 deg, got -1")],
+)
+def test_robustness_refuses_a_window_that_counts_nothing(window: str, message: str, capsys) -> None:
+    """Both ran the 32 perturbed scenes and reported 0/32 within 90 +- nan deg."""
+    fails_with("robustness", ["--cap", "3", "--window", window, "--quiet"], message, capsys)
