@@ -19,7 +19,7 @@ import sys
 
 from tqdm import tqdm
 
-from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
 from gist_sim.env.baselines import (
     BaselineResult,
     cma_baseline,
@@ -42,13 +42,6 @@ def methods(text: str) -> list[str]:
     return chosen
 
 
-def positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
-
-
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -58,11 +51,13 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--methods", type=methods, default=list(METHODS), help="comma list of gist, cma, ppo (default all)"
     )
-    p.add_argument("--cma-budget", type=positive, default=600, help="CMA-ES rollouts per cap (default 600)")
     p.add_argument(
-        "--ppo-steps", type=positive, default=20_000, help="PPO environment steps per cap (default 20000)"
+        "--cma-budget", type=positive_int, default=600, help="CMA-ES rollouts per cap (default 600)"
     )
-    p.add_argument("--samples", type=positive, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument(
+        "--ppo-steps", type=positive_int, default=20_000, help="PPO environment steps per cap (default 20000)"
+    )
+    p.add_argument("--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)")
     p.add_argument("--seed", type=random_seed, default=0, help="seed of CMA-ES and PPO (default 0)")
     p.add_argument(
         "--out", help="Markdown table (default out/docs/baselines.md; docs/baselines.md is committed)"

@@ -20,7 +20,7 @@ import tracemalloc  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from gist_sim.cli import ArgumentParser, random_seed, run_cli  # noqa: E402
+from gist_sim.cli import ArgumentParser, frame_count, positive_int, random_seed, run_cli  # noqa: E402
 from gist_sim.gist import extract, reference_finger  # noqa: E402
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording  # noqa: E402
 
@@ -63,10 +63,10 @@ def peak_bytes(recording: GloveRecording, sigma: float) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=540_000, help="frames for the speed test")
-    parser.add_argument("--reference-frames", type=int, default=10_000)
+    parser.add_argument("--frames", type=frame_count, default=540_000, help="frames for the speed test")
+    parser.add_argument("--reference-frames", type=frame_count, default=10_000)
     parser.add_argument("--seed", type=random_seed, default=0)
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs")
     args = parser.parse_args(argv)
 
     big = synthetic_recording(args.frames, args.seed)

@@ -13,7 +13,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from gist_sim.cli import ArgumentParser, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, positive_int, random_seed, run_cli
 from gist_sim.paths import HAND_XML, shared_dir
 
 
@@ -35,7 +35,7 @@ def steps_per_second(model: mujoco.MjModel, steps: int, seed: int | None) -> tup
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20000, help="mj_step calls per workload")
+    parser.add_argument("--steps", type=positive_int, default=20000, help="mj_step calls per workload")
     parser.add_argument("--seed", type=random_seed, default=0, help="seed of the random controls")
     args = parser.parse_args(argv)
     hands = {"gist-sim": HAND_XML}

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, random_seed, run_cli
 from gist_sim.demo import write_demos
 from gist_sim.policy import scene_controls
 from gist_sim.refine import (
@@ -154,7 +154,11 @@ def joint_refinement() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--seeds", type=int, nargs="+", default=list(range(1, 13)), help="demonstrator seeds (default 1-12)"
+        "--seeds",
+        type=random_seed,
+        nargs="+",
+        default=list(range(1, 13)),
+        help="demonstrator seeds (default 1-12)",
     )
     parser.add_argument(
         "--diameters", type=float, nargs="+", default=list(HELD_OUT_MM), help="untabled sizes, mm"

@@ -21,7 +21,8 @@ from types import ModuleType
 
 from bench_extract import best_time, synthetic_recording  # sets one BLAS thread before numpy loads
 
-from gist_sim.cli import ArgumentParser, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, frame_count, positive_int, random_seed, run_cli
+from gist_sim.errors import GistSimError
 from gist_sim.gist import robust as rg
 from gist_sim.glove import GloveRecording
 
@@ -46,7 +47,7 @@ def load_module(path: Path) -> ModuleType:
     """Import the module at `path` under a name of its own."""
     spec = importlib.util.spec_from_file_location("robust_baseline", path)
     if spec is None or spec.loader is None:
-        raise ValueError(f"{path}: not a Python module")
+        raise GistSimError(f"{path}: not a Python module; give a copy of gist_sim/gist/robust.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -65,9 +66,9 @@ def cpu_times(modules: dict[str, ModuleType], recording: GloveRecording, repeats
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=540_000)
+    parser.add_argument("--frames", type=frame_count, default=540_000)
     parser.add_argument("--seed", type=random_seed, default=0)
-    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs")
     parser.add_argument("--baseline", type=Path, help="another copy of gist/robust.py to time alongside")
     args = parser.parse_args(argv)
 

@@ -23,7 +23,7 @@ from collections.abc import Callable
 import mujoco
 
 from gist_sim import replay, scene
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, positive_int, run_cli
 from gist_sim.policy import scene_controls
 from gist_sim.sim import Simulator
 
@@ -40,9 +40,11 @@ def best_of(repeat: int, work: Callable[[], object], clock: Callable[[], float] 
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5, help="runs per figure; the best counts (default 5)")
     parser.add_argument(
-        "--batch", type=int, default=8, help="rollouts per batch for thread scaling (default 8)"
+        "--repeat", type=positive_int, default=5, help="runs per figure; the best counts (default 5)"
+    )
+    parser.add_argument(
+        "--batch", type=positive_int, default=8, help="rollouts per batch for thread scaling (default 8)"
     )
     args = parser.parse_args(argv)
 

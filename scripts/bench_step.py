@@ -5,7 +5,7 @@ Target: >= 10,000 steps/s for the project hand and not slower than the Menagerie
 
 from __future__ import annotations
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, positive_int, run_cli
 from gist_sim.paths import shared_dir
 from gist_sim.scene import CAPS, load, step_rate
 
@@ -14,8 +14,10 @@ TARGET = 10_000.0
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=5000, help="mj_step calls per timing (default 5000)")
-    parser.add_argument("--repeats", type=int, default=3, help="timings per scene; the best counts")
+    parser.add_argument(
+        "--steps", type=positive_int, default=5000, help="mj_step calls per timing (default 5000)"
+    )
+    parser.add_argument("--repeats", type=positive_int, default=3, help="timings per scene; the best counts")
     args = parser.parse_args(argv)
     shared = shared_dir()
     menagerie = shared / "menagerie_shadow_hand" / "right_hand.xml" if shared else None

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from gist_sim.cli import ArgumentParser, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, positive_int, random_seed, run_cli
 from gist_sim.refine import DEFAULT_ROBUST_COPIES, RefineSettings, load_refined, refine_cap, robustness
 from gist_sim.replay import refined_path
 
@@ -32,7 +32,9 @@ def verdict(ok: bool) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
+    parser.add_argument(
+        "--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)"
+    )
     parser.add_argument("--seed", type=random_seed, default=0, help="seed of the perturbations (default 0)")
     args = parser.parse_args(argv)
 

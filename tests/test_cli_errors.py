@@ -9,11 +9,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_cli_safety import call, runner
+from test_cli_safety import call, runner, script
 
+from gist_sim.cli import run_cli
 from gist_sim.demo import DEMOS_DIR
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
+script("bench_extract")  # bench_robust.py imports it from its own folder, as `python scripts/...` does
 
 
 def fails_with(command: str, argv: list[object], message: str, capsys: pytest.CaptureFixture[str]) -> str:
@@ -95,3 +97,36 @@ def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> No
 def test_robustness_refuses_a_window_that_counts_nothing(window: str, message: str, capsys) -> None:
     """Both ran the 32 perturbed scenes and reported 0/32 within 90 +- nan deg."""
     fails_with("robustness", ["--cap", "3", "--window", window, "--quiet"], message, capsys)
+
+
+#: (script, argv, the argparse line): each was a traceback-like 'unexpected ...Error (a bug ...)',
+#: a silent nonsense figure (bench_hand --steps -1, bench_rollout --batch 0) or an error after the work.
+COUNT_ARGUMENTS = [
+    ("bench_extract", ["--frames", "1"], "argument --frames: expected a whole number >= 2, got '1'"),
+    ("bench_extract", ["--repeats", "0"], "argument --repeats: expected a whole number >= 1, got '0'"),
+    ("bench_robust", ["--frames", "0"], "argument --frames: expected a whole number >= 2, got '0'"),
+    ("bench_robust", ["--repeats", "0"], "argument --repeats: expected a whole number >= 1, got '0'"),
+    ("bench_hand", ["--steps", "-1"], "argument --steps: expected a whole number >= 1, got '-1'"),
+    ("bench_step", ["--steps", "0"], "argument --steps: expected a whole number >= 1, got '0'"),
+    ("bench_rollout", ["--batch", "0"], "argument --batch: expected a whole number >= 1, got '0'"),
+    ("bench_rollout", ["--repeat", "0"], "argument --repeat: expected a whole number >= 1, got '0'"),
+    ("bench_transfer", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
+    ("bench_law", ["--seeds", "-1"], "argument --seeds: expected a whole number >= 0, got '-1'"),
+    ("baseline_rl", ["--ppo-steps", "x"], "argument --ppo-steps: expected a whole number >= 1, got 'x'"),
+]
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "message"), COUNT_ARGUMENTS, ids=[f"{n} {' '.join(a)}" for n, a, _ in COUNT_ARGUMENTS]
+)
+def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], message: str, capsys) -> None:
+    fails_with(name, argv, f"{name}.py: error: {message} (see {name}.py --help)", capsys)
+
+
+def test_bench_robust_baseline_that_is_no_module_is_one_line(tmp_path: Path, capsys) -> None:
+    """The bench scripts run `run_cli(main)`; it was 'unexpected ValueError ... (a bug: ...)'."""
+    (tmp_path / "robust.json").write_text("{}")
+    argv = ["--frames", "100", "--repeats", "1", "--baseline", str(tmp_path / "robust.json")]
+    assert run_cli(lambda: script("bench_robust").main(argv)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "robust.json: not a Python module; give a copy of" in err, err

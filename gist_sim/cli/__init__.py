@@ -16,6 +16,7 @@ from gist_sim.cli.arguments import (
     ArgumentParser,
     add_update_committed,
     cap_selection,
+    frame_count,
     positive_int,
     random_seed,
 )
@@ -24,5 +25,6 @@ from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
 
 __all__ = [
     "COMMANDS", "SUMMARY_MOTIONS", "TRACEBACK_VARIABLE", "ArgumentParser", "add_update_committed",
-    "build_parser", "cap_selection", "command", "main", "positive_int", "random_seed", "run_cli",
+    "build_parser", "cap_selection", "command", "frame_count", "main", "positive_int", "random_seed",
+    "run_cli",
 ]  # fmt: skip

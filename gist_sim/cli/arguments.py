@@ -36,6 +36,12 @@ def positive_int(text: str) -> int:
     return _whole_at_least(text, 1)
 
 
+def frame_count(text: str) -> int:
+    """argparse type for a number of glove frames: a whole number >= 2 (a motion is a change
+    between two frames)."""
+    return _whole_at_least(text, 2)
+
+
 def random_seed(text: str) -> int:
     """argparse type for a random seed: a whole number in [0, MAX_SEED] (numpy's generators take no
     negative one, CMA-ES none beyond MAX_SEED)."""
