@@ -20,6 +20,7 @@ device unless --device cpu). All logic lives in gist_sim.sweep.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import tempfile
 import time
@@ -28,6 +29,7 @@ from pathlib import Path
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, make_folders
+from gist_sim.sim import MAX_THREADS
 from gist_sim.sweep import (
     BACKENDS,
     DEVICES,
@@ -89,8 +91,13 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("give exactly one of CONFIG, --report RESULTS or --example")
     if args.address is not None and args.backend != "ray":
         p.error("--address joins a Ray cluster: use it with --backend ray")
-    if args.threads is not None and args.threads < 1:
-        p.error(f"--threads must be >= 1, got {args.threads}")
+    if args.threads is not None and not 1 <= args.threads <= MAX_THREADS:
+        p.error(f"--threads must be 1 to {MAX_THREADS}, got {args.threads}")
+    if args.tolerance is not None and not 0 <= args.tolerance < math.inf:  # nan passed every cell
+        p.error(f"--tolerance must be a finite number of degrees >= 0, got {args.tolerance}")
+    for option, needs in (("figures", "report"), ("tolerance", "compare")):
+        if getattr(args, option) is not None and getattr(args, needs) is None:
+            p.error(f"--{option} goes with --{needs}: add --{needs}, or leave --{option} out")
     warp_options = [f"--{k}" for k in WARP_OPTIONS if getattr(args, k) is not None]
     if warp_options and args.backend != "warp":
         p.error(f"{', '.join(warp_options)}: MJWarp settings go with --backend warp")
@@ -124,19 +131,24 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
     if args.compare is not None:
         baseline, _ = read_results(args.compare)  # refuse a bad baseline before the work
     bar = tqdm(total=len(config.cells), unit="cell", disable=args.no_progress, file=sys.stderr)
+    finished = [0]  # cells in `out`, resumed or run (the bar counts none when disabled)
+
+    def done(cells: int) -> None:
+        finished[0] += cells
+        bar.update(cells)
 
     def started(total: int, resumed: int) -> None:
         if resumed:
             print(f"resuming {out}: {resumed} of {total} cells done", file=sys.stderr)
-        bar.update(resumed)
+        done(resumed)
 
     clock = time.perf_counter()
     try:
-        run = run_sweep(config, out, args.backend, args.address, args.threads, bar.update, started,
+        run = run_sweep(config, out, args.backend, args.address, args.threads, done, started,
                         warp_settings(args))  # fmt: skip
     except BaseException:  # interrupted or failed: what finished is kept
         bar.close()
-        if out.exists():
+        if finished[0] and out.exists():  # else the error is the only line
             print(
                 f"stopped: the finished rows are in {out}; rerun the same command to resume", file=sys.stderr
             )

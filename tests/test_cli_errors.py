@@ -130,3 +130,34 @@ def test_bench_robust_baseline_that_is_no_module_is_one_line(tmp_path: Path, cap
     assert run_cli(lambda: script("bench_robust").main(argv)) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "robust.json: not a Python module; give a copy of" in err, err
+
+
+GATE = Path(__file__).parent / "data" / "sweep_gate.toml"
+BASELINE = GATE.with_name("sweep_gate_baseline.parquet")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--threads", "100000"], "--threads must be 1 to 1024, got 100000"),  # it hung, deaf to SIGTERM
+        (["--compare", BASELINE, "--tolerance", "nan"], "--tolerance must be a finite number of degrees"),
+        (["--tolerance", "2"], "--tolerance goes with --compare: add --compare, or leave --tolerance out"),
+        (["--figures", "f"], "--figures goes with --report: add --report, or leave --figures out"),
+    ],
+)
+def test_sweep_options_are_checked_before_the_sweep(argv: list[object], message: str, capsys) -> None:
+    """A nan tolerance passed every cell of the gate; --figures without --report was ignored."""
+    fails_with("sweep", [GATE, *argv], message, capsys)
+
+
+def test_sweep_report_of_a_folder_says_folder(tmp_path: Path, capsys) -> None:
+    """pyarrow read the folder as a dataset: 'a Parquet file, but not gist-sim sweep results'."""
+    pytest.importorskip("pyarrow", reason="the [sweep] extra (pyarrow) is not installed")
+    fails_with("sweep", ["--report", tmp_path], f"{tmp_path}: is a folder; give a regular results", capsys)
+
+
+def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys) -> None:
+    """It was 'unexpected ValueError: Invalid address format', after a 'stopped: the finished rows' line."""
+    pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")
+    argv = [GATE, "--backend", "ray", "--address", "bogus", "--out", tmp_path / "r.parquet", "--no-progress"]
+    fails_with("sweep", argv, "error: --address bogus: Invalid address format: bogus; give the HOST", capsys)

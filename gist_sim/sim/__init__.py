@@ -37,12 +37,19 @@ import path.
 """
 
 from gist_sim.sim.result import RolloutResult, surface_slip_mm
-from gist_sim.sim.simulator import PROBE_EVERY_S, Simulator, default_threads, padded_controls, rollout
+from gist_sim.sim.simulator import (
+    MAX_THREADS,
+    PROBE_EVERY_S,
+    Simulator,
+    default_threads,
+    padded_controls,
+    rollout,
+)
 from gist_sim.sim.stability import BLOW_UP, BlowUpBounds, BlowUpCheck, blow_up, diagnose_instability
 from gist_sim.sim.state import FULLPHYSICS, StateLayout, pregrasp_state
 
 __all__ = [
-    "BLOW_UP", "FULLPHYSICS", "PROBE_EVERY_S", "BlowUpBounds", "BlowUpCheck", "RolloutResult", "Simulator",
-    "StateLayout", "blow_up", "default_threads", "diagnose_instability", "padded_controls",
+    "BLOW_UP", "FULLPHYSICS", "MAX_THREADS", "PROBE_EVERY_S", "BlowUpBounds", "BlowUpCheck", "RolloutResult",
+    "Simulator", "StateLayout", "blow_up", "default_threads", "diagnose_instability", "padded_controls",
     "pregrasp_state", "rollout", "surface_slip_mm",
 ]  # fmt: skip

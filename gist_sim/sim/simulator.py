@@ -20,6 +20,8 @@ from gist_sim.sim.state import FULLPHYSICS, StateLayout, pregrasp_state
 
 #: How often the recorded states are checked for hand-cap penetration (seconds of simulation).
 PROBE_EVERY_S = 0.1
+#: Most rollout threads: each has its own MjData; 100,000 took minutes to start and ignored SIGTERM.
+MAX_THREADS = 1024
 
 
 def default_threads() -> int:
@@ -43,6 +45,8 @@ class Simulator:
         self.scene = scene
         self.probe_every_s = probe_every_s
         self.nthread = nthread or default_threads()
+        if not 1 <= self.nthread <= MAX_THREADS:
+            raise GistSimError(f"{self.nthread} rollout threads: give 1 to {MAX_THREADS}")
         # nthread 0 runs the rollouts on the calling thread: no hand-off for a single thread.
         self._pool = mujoco.rollout.Rollout(nthread=0 if self.nthread == 1 else self.nthread)
         self._datas = [mujoco.MjData(scene.model) for _ in range(self.nthread)]

@@ -100,7 +100,12 @@ def run_ray(config: SweepConfig, groups: Groups, on_rows: OnRows, address: str |
     started = not ray.is_initialized()
     if started:
         options = {"address": address} if address else {"num_cpus": default_threads()}
-        ray.init(**options, include_dashboard=False, log_to_driver=False, configure_logging=False)
+        try:
+            ray.init(**options, include_dashboard=False, log_to_driver=False, configure_logging=False)
+        except ValueError as error:  # e.g. "Invalid address format: bogus"
+            raise GistSimError(
+                f"--address {address}: {error}; give the HOST:PORT of a running Ray cluster's head"
+            ) from None
     build = ray.remote(num_cpus=1)(_build_task)
     run = ray.remote(num_cpus=1)(_cells_task)
     pending: list[Any] = []

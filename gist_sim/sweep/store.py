@@ -25,12 +25,15 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import write_atomically
 from gist_sim.sweep.cells import COLUMNS
 from gist_sim.sweep.extra import require
+from gist_sim.validate import open_regular
 
 FORMAT = "gist-sim-sweep"
 VERSION = 1
 META_KEY = b"gist_sim_sweep"
 PART_SUFFIX = ".parquet"
 TEMP_PREFIX = ".tmp-"
+#: Largest results file read (bytes): a row is under a kilobyte, so this is millions of cells.
+MAX_RESULTS_BYTES = 4 * 2**30
 
 
 def schema(meta: dict[str, Any]):  # -> pyarrow.Schema
@@ -49,9 +52,8 @@ def read_results(
     pa = require("pyarrow")
     path = Path(path)
     try:
-        table = pq.read_table(path)
-    except FileNotFoundError:
-        raise GistSimError(f"{path}: no such results file") from None
+        with open_regular(path, "results file", MAX_RESULTS_BYTES, GistSimError) as stream:
+            table = pq.read_table(stream)  # a folder, FIFO or device was refused by open_regular
     except (pa.ArrowException, OSError) as error:
         raise GistSimError(
             f"{path}: not a readable Parquet file ({str(error).splitlines()[0]}): "
