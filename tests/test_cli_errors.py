@@ -161,3 +161,15 @@ def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys)
     pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")
     argv = [GATE, "--backend", "ray", "--address", "bogus", "--out", tmp_path / "r.parquet", "--no-progress"]
     fails_with("sweep", argv, "error: --address bogus: Invalid address format: bogus; give the HOST", capsys)
+
+
+def test_evaluate_demos_checks_the_variants_folder_before_the_work(tmp_path: Path, capsys) -> None:
+    """A missing --variants failed after the first set's evaluation, which it had already written."""
+    argv = ["--demos", DEMOS_DIR, "--variants", tmp_path / "nodir", "--out", tmp_path,
+            "--json", tmp_path / "e.json", "--markdown", tmp_path / "e.md"]  # fmt: skip
+    fails_with("evaluate_demos", argv, f"{tmp_path / 'nodir'}: no such folder of demonstrations", capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_evaluate_of_a_file_says_it_is_not_a_folder(capsys) -> None:
+    fails_with("gist-sim", ["evaluate", RECORDING], f"{RECORDING}: is a file, not a folder of", capsys)

@@ -29,7 +29,7 @@ paper's idle threshold) and otherwise by the majority of its nodes' kinetic labe
 Modules, down the package: `metrics` (the metrics on label sequences), `scores` (`Scores`,
 `MethodScores`), `methods` (the methods and baselines), `fidelity` (the twist consensus, twist
 fidelity and the `visible_truth` ceiling), `scoring` (labelling and scoring sets of
-demonstrations: `load_demos`, `score_methods`, `evaluate_set`), `sweeps` (re-sensing: the
+demonstrations: `demo_paths`, `load_demos`, `score_methods`, `evaluate_set`), `sweeps` (re-sensing: the
 flicker levels, the sensor and sigma sweeps, the ablation), `real_data` (the calibration
 comparison and real-data agreement, optional: ../shared), `report` (`Evaluation`,
 `fidelity_table`, `evaluate`, `save_json`) and `plots` (`plot_sweeps`, `plot_fig5`). Every
@@ -80,6 +80,7 @@ from gist_sim.evaluate.report import Evaluation, evaluate, fidelity_table, save_
 from gist_sim.evaluate.scores import MethodScores, Scores
 from gist_sim.evaluate.scoring import (
     SetResult,
+    demo_paths,
     evaluate_set,
     label_all,
     label_demo,
@@ -107,7 +108,8 @@ __all__ = [
     "BASELINES", "ROBUST", "SIGMAS", "FingerLabeller", "Labelling", "Method", "RecordingLabeller",
     "change_points", "default_methods", "gmrf", "moving_average", "per_frame_signs", "robust_method",
     "CEILING", "consensus_group", "consensus_summary", "twist_consensus", "twist_fidelity", "visible_truth",
-    "SetResult", "evaluate_set", "label_all", "label_demo", "load_demos", "score_labellings", "score_methods",
+    "SetResult", "demo_paths", "evaluate_set", "label_all", "label_demo", "load_demos", "score_labellings",
+    "score_methods",
     "FLICKER_LEVELS", "NOISE_LEVELS", "SIGMA_SWEEP", "TREMOR_LEVELS", "WANDER_LEVELS", "disturbance_ablation",
     "flicker_evaluation", "resense", "sensor_sweep", "sigma_sweep",
     "calibration_comparison", "real_data_agreement",

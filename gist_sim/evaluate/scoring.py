@@ -48,18 +48,25 @@ def score_methods(
     return score_labellings(demonstrations, label_all(demonstrations, methods))
 
 
-def load_demos(directory: str | Path) -> list[Demonstration]:
-    """Every demonstration (csv + truth) in `directory`; an error says what is missing."""
+def demo_paths(directory: str | Path) -> list[Path]:
+    """The recordings of the demonstrations (csv + truth) in `directory`; an error says what is
+    missing (a command checks its folders with this before any work)."""
     directory = Path(directory)
     if not directory.is_dir():
-        raise GistSimError(f"{directory}: no such folder of demonstrations")
+        what = "is a file, not a folder" if directory.exists() else "no such folder"
+        raise GistSimError(f"{directory}: {what} of demonstrations")
     paths = demo.bundled_demos(directory)
     if not paths:
         raise GistSimError(
             f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
             "write them with `python scripts/make_demos.py --update-committed`"
         )
-    return [demo.load_demo(p) for p in paths]
+    return paths
+
+
+def load_demos(directory: str | Path) -> list[Demonstration]:
+    """Every demonstration (csv + truth) in `directory` (`demo_paths`)."""
+    return [demo.load_demo(p) for p in demo_paths(directory)]
 
 
 @dataclass
