@@ -199,6 +199,8 @@ def check_output(path: str | Path | None, suffixes: str | Sequence[str], *inputs
 def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: list[Path]) -> None:
     allowed = (suffixes,) if isinstance(suffixes, str) else tuple(suffixes)
     name = "" if option == "output" else f"{option} "
+    if path.name.lower() in allowed:  # ".png" is a hidden file without a suffix, to Python
+        raise GistSimError(f"{name}{path}: give the output a name before {path.name}")
     if path.suffix.lower() not in allowed:
         raise GistSimError(f"{name}{path}: the output must end in {' or '.join(allowed)}")
     if path.is_dir():

@@ -173,3 +173,9 @@ def test_evaluate_demos_checks_the_variants_folder_before_the_work(tmp_path: Pat
 
 def test_evaluate_of_a_file_says_it_is_not_a_folder(capsys) -> None:
     fails_with("gist-sim", ["evaluate", RECORDING], f"{RECORDING}: is a file, not a folder of", capsys)
+
+
+def test_an_output_named_only_by_its_suffix_asks_for_a_name(tmp_path: Path, capsys) -> None:
+    """`-o .png` said '.png: the output must end in .png'."""
+    argv = ["plot", tmp_path / "g.json", "-o", tmp_path / ".png"]  # the output is checked first
+    fails_with("gist-sim", argv, f"{tmp_path / '.png'}: give the output a name before .png", capsys)
