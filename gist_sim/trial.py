@@ -57,7 +57,8 @@ def load_trial(
     its gist extracted with `preset` ("paper" or "robust")."""
     path = demo_path(cap, demo)
     if not path.is_file():
-        raise GistSimError(f"demonstration {path} not found: pass an existing recording to --demo")
+        what = "is a folder" if path.is_dir() else "not found"
+        raise GistSimError(f"demonstration {path} {what}: pass an existing recording to --demo")
     has_truth = demos.truth_path(path).is_file()
     if has_truth:
         demonstration = demos.load_demo(path)

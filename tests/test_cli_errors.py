@@ -179,3 +179,13 @@ def test_an_output_named_only_by_its_suffix_asks_for_a_name(tmp_path: Path, caps
     """`-o .png` said '.png: the output must end in .png'."""
     argv = ["plot", tmp_path / "g.json", "-o", tmp_path / ".png"]  # the output is checked first
     fails_with("gist-sim", argv, f"{tmp_path / '.png'}: give the output a name before .png", capsys)
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("--hand-xml", "hand model {} is a folder: pass an existing MJCF file"),
+     ("--demo", "demonstration {} is a folder: pass an existing recording")],
+)  # fmt: skip
+def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, message: str, capsys) -> None:
+    """Both said '... not found' of a folder that exists."""
+    fails_with("replay_gist", [option, tmp_path, "--quiet"], message.format(tmp_path), capsys)

@@ -46,7 +46,8 @@ def resolve_hand_xml(hand_xml: str | Path | None) -> Path:
     """The hand MJCF to use: the given path, else the project hand."""
     path = HAND_XML if hand_xml is None else Path(hand_xml)
     if not path.is_file():
-        raise GistSimError(f"hand model {path} not found: pass an existing MJCF file to --hand-xml")
+        what = "is a folder" if path.is_dir() else "not found"
+        raise GistSimError(f"hand model {path} {what}: pass an existing MJCF file to --hand-xml")
     return path
 
 
