@@ -88,7 +88,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--preset", choices=tuple(PRESETS), help="gist extractor (default: the refined record's, else robust)"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bars or notices")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    for option, needs in (("no_controls", "refine"), ("slowmo", "video")):  # else silently unused
+        if (value := getattr(args, option)) is not None and value is not False and not getattr(args, needs):
+            flag, wanted = f"--{option.replace('_', '-')}", f"--{needs}"
+            p.error(f"{flag} goes with {wanted}: add {wanted}, or leave {flag} out")
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:

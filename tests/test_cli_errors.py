@@ -189,3 +189,13 @@ def test_an_output_named_only_by_its_suffix_asks_for_a_name(tmp_path: Path, caps
 def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, message: str, capsys) -> None:
     """Both said '... not found' of a folder that exists."""
     fails_with("replay_gist", [option, tmp_path, "--quiet"], message.format(tmp_path), capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["--no-controls"], "--no-controls goes with --refine: add --refine, or leave --no-controls out"),
+     (["--slowmo", "0"], "--slowmo goes with --video: add --video, or leave --slowmo out")],
+)  # fmt: skip
+def test_replay_options_that_need_another_are_refused_alone(argv: list[str], message: str, capsys) -> None:
+    """Both were silently unused (the replay ran, its report the same)."""
+    fails_with("replay_gist", [*argv, "--quiet"], f"replay_gist.py: error: {message}", capsys)
