@@ -49,6 +49,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.samples < 1:
             raise GistSimError(f"--samples must be at least 1, got {args.samples}")
         validate.number(args.window, "--window", 0.0, lo_open=True, unit="deg")
+        if not args.refined_dir.is_dir():
+            raise GistSimError(
+                f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"
+            )
         paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         reports = []

@@ -47,6 +47,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
+        if not args.refined_dir.is_dir():
+            raise GistSimError(
+                f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"
+            )
         law_paths = args.law or law_files()
         if not law_paths:
             raise GistSimError(

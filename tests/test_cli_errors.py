@@ -199,3 +199,10 @@ def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, mess
 def test_replay_options_that_need_another_are_refused_alone(argv: list[str], message: str, capsys) -> None:
     """Both were silently unused (the replay ran, its report the same)."""
     fails_with("replay_gist", [*argv, "--quiet"], f"replay_gist.py: error: {message}", capsys)
+
+
+@pytest.mark.parametrize("name", ["robustness", "transfer_table"])
+def test_a_refined_dir_that_is_no_folder_says_so(tmp_path: Path, name: str, capsys) -> None:
+    """It said '<dir>/cap1.json is missing: run scripts/refine_gist.py --cap 1 first' of a mistyped folder."""
+    message = f"--refined-dir {tmp_path / 'nodir'} is not a folder: give the folder of capN.json"
+    fails_with(name, ["--refined-dir", tmp_path / "nodir"], message, capsys)
