@@ -206,3 +206,9 @@ def test_a_refined_dir_that_is_no_folder_says_so(tmp_path: Path, name: str, caps
     """It said '<dir>/cap1.json is missing: run scripts/refine_gist.py --cap 1 first' of a mistyped folder."""
     message = f"--refined-dir {tmp_path / 'nodir'} is not a folder: give the folder of capN.json"
     fails_with(name, ["--refined-dir", tmp_path / "nodir"], message, capsys)
+
+
+def test_a_rate_that_contradicts_the_timestamps_is_refused(capsys) -> None:
+    """It printed '673 frames at 50 Hz (6.7 s, ...)': the rate from --rate, the duration from the file."""
+    message = "its timestamps give 100 Hz, not the 50 Hz of --rate; --rate is for files without time"
+    fails_with("gist-sim", ["extract", RECORDING, "--rate", "50"], message, capsys)

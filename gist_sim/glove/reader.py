@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -50,7 +51,13 @@ def finish(
     check_values(str(path), values, locate, channels)
     if time_s is not None:
         rate_hz = rate_from_time(path, time_s, locate)
-    rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
+        if request.rate_hz and not math.isclose(request.rate_hz, rate_hz, rel_tol=0.01):
+            raise GloveDataError(  # the duration would follow the timestamps, the rate not
+                f"{path}: its timestamps give {rate_hz:.4g} Hz, not the {request.rate_hz:g} Hz of --rate; "
+                "--rate is for files without time: leave it out"
+            )
+    else:
+        rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
     validate.number(rate_hz, f"{path}: the frame rate", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
     mapping = request.channel_map or channel_map
     if isinstance(mapping, Path):
