@@ -24,6 +24,7 @@ import numpy as np
 
 from gist_sim.cli import ArgumentParser, random_seed, run_cli
 from gist_sim.demo import write_demos
+from gist_sim.errors import GistSimError
 from gist_sim.policy import scene_controls
 from gist_sim.refine import (
     LAW_PATH,
@@ -166,7 +167,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--refine-law", action="store_true", help="also time the joint refinement of the law")
     args = parser.parse_args(argv)
     if not LAW_PATH.is_file():
-        raise SystemExit(f"no size law at {LAW_PATH}: run scripts/refine_gist.py --law --update-committed")
+        raise GistSimError(f"no size law at {LAW_PATH}: run scripts/refine_gist.py --law --update-committed")
+    for diameter in args.diameters:  # before the minutes of stage 1
+        cap_spec(3, diameter)
     with tempfile.TemporaryDirectory() as folder:
         new_demonstrations(args.seeds, Path(folder))
     untabled_sizes(args.diameters)

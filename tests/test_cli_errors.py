@@ -212,3 +212,10 @@ def test_a_rate_that_contradicts_the_timestamps_is_refused(capsys) -> None:
     """It printed '673 frames at 50 Hz (6.7 s, ...)': the rate from --rate, the duration from the file."""
     message = "its timestamps give 100 Hz, not the 50 Hz of --rate; --rate is for files without time"
     fails_with("gist-sim", ["extract", RECORDING, "--rate", "50"], message, capsys)
+
+
+def test_bench_law_checks_the_diameters_before_its_first_stage(capsys) -> None:
+    """An untabled size outside 25-80 mm failed only after the 8 s of new demonstrations."""
+    assert run_cli(lambda: script("bench_law").main(["--seeds", "1", "--diameters", "80.1"])) == 2
+    err = capsys.readouterr().err
+    assert err == "error: cap diameter 80.1 mm is outside 25-80 mm: choose a size in that range\n"
