@@ -52,8 +52,11 @@ def read_results(
     pa = require("pyarrow")
     path = Path(path)
     try:
-        with open_regular(path, "results file", MAX_RESULTS_BYTES, GistSimError) as stream:
-            table = pq.read_table(stream)  # a folder, FIFO or device was refused by open_regular
+        # open_regular refuses a folder, FIFO or device; pyarrow then reads the path itself: read from
+        # a Python file or buffer, some runs aborted at exit ("terminate called without an active
+        # exception")
+        open_regular(path, "results file", MAX_RESULTS_BYTES, GistSimError).close()
+        table = pq.read_table(path)
     except (pa.ArrowException, OSError) as error:
         raise GistSimError(
             f"{path}: not a readable Parquet file ({str(error).splitlines()[0]}): "
