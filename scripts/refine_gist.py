@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.law and given:
             raise GistSimError(
                 f"--law refines the project hand's size law on every training size and writes only the law "
-                f"files: {', '.join(given)} do not apply to it; leave them out"
+                f"files: leave out {', '.join(given)}"
             )
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         if args.law:

@@ -63,8 +63,8 @@ def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path)
 def test_refine_law_refuses_the_options_it_would_ignore(tmp_path: Path, options: list[str], capsys) -> None:
     """These ran the 40 s law search (the hand, size or outputs unused) and wrote only the law file."""
     argv = ["--law", "--quiet", "--out-dir", tmp_path, *options]
-    err = fails_with("refine_gist", argv, " do not apply to it; leave them out", capsys)
-    assert all(option in err for option in options if option.startswith("--"))
+    given = ", ".join(option for option in options if option.startswith("--"))
+    fails_with("refine_gist", argv, f"writes only the law files: leave out {given}\n", capsys)
     assert list(tmp_path.iterdir()) == []
 
 
