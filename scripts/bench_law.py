@@ -22,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gist_sim.cli import ArgumentParser, run_cli
+from gist_sim.cli import ArgumentParser, random_seed, run_cli
 from gist_sim.demo import write_demos
+from gist_sim.errors import GistSimError
 from gist_sim.policy import scene_controls
 from gist_sim.refine import (
     LAW_PATH,
@@ -154,7 +155,11 @@ def joint_refinement() -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--seeds", type=int, nargs="+", default=list(range(1, 13)), help="demonstrator seeds (default 1-12)"
+        "--seeds",
+        type=random_seed,
+        nargs="+",
+        default=list(range(1, 13)),
+        help="demonstrator seeds (default 1-12)",
     )
     parser.add_argument(
         "--diameters", type=float, nargs="+", default=list(HELD_OUT_MM), help="untabled sizes, mm"
@@ -162,7 +167,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--refine-law", action="store_true", help="also time the joint refinement of the law")
     args = parser.parse_args(argv)
     if not LAW_PATH.is_file():
-        raise SystemExit(f"no size law at {LAW_PATH}: run scripts/refine_gist.py --law --update-committed")
+        raise GistSimError(f"no size law at {LAW_PATH}: run scripts/refine_gist.py --law --update-committed")
+    for diameter in args.diameters:  # before the minutes of stage 1
+        cap_spec(3, diameter)
     with tempfile.TemporaryDirectory() as folder:
         new_demonstrations(args.seeds, Path(folder))
     untabled_sizes(args.diameters)

@@ -1,0 +1,221 @@
+"""Bad input found by fuzzing the commands: each gives one clear line on stderr and exit status 2.
+
+The commands run in this process (`test_cli_safety.call`); every case fails before any
+simulation, or after a few rollouts at most.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_cli_safety import call, runner, script
+
+from gist_sim.cli import run_cli
+from gist_sim.demo import DEMOS_DIR
+
+RECORDING = DEMOS_DIR / "cap3_trial1.csv"
+script("bench_extract")  # bench_robust.py imports it from its own folder, as `python scripts/...` does
+
+
+def fails_with(command: str, argv: list[object], message: str, capsys: pytest.CaptureFixture[str]) -> str:
+    """Run `command` (gist-sim or a script's name) with `argv`: status 2 and one line holding `message`."""
+    prog = "gist-sim" if command == "gist-sim" else f"{command}.py"
+    code = call(runner(command), argv, prog)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and message in err, err
+    return err
+
+
+def test_a_huge_switch_penalty_is_refused_not_a_flood_of_overflow_warnings(capsys) -> None:
+    argv = ["extract", RECORDING, "--preset", "robust", "--switch-penalty", "1e300"]
+    fails_with("gist-sim", argv, "error: switch_penalty must be <= 1e+07, got 1e+300", capsys)
+
+
+@pytest.mark.parametrize("name", ["refine_gist", "robustness", "make_demos", "baseline_rl"])
+def test_a_seed_beyond_what_cma_es_takes_is_an_argument_error(name: str, capsys) -> None:
+    """CMA-ES seeds numpy's legacy generator with seed + 1: 2**32 - 1 was 'unexpected ValueError'."""
+    message = f"argument --seed: expected a whole number in [0, 4294967294], got '{2**32 - 1}'"
+    fails_with(name, ["--seed", 2**32 - 1], message, capsys)
+
+
+def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path) -> None:
+    from gist_sim.errors import GistSimError
+    from gist_sim.sweep import load_config
+
+    config = tmp_path / "s.toml"
+    config.write_text('mode = "refine"\n[refine]\nseed = 4294967295\n')
+    with pytest.raises(GistSimError, match=r"refine.seed must be a whole number in \[0, 4294967294\]"):
+        load_config(config)
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        ["--hand-xml", "hand.xml"],
+        ["--cap-diameter", "40"],
+        ["--json", "r.json", "--plot", "r.png"],
+        ["--robust", "0"],
+        ["--no-controls"],
+    ],
+)
+def test_refine_law_refuses_the_options_it_would_ignore(tmp_path: Path, options: list[str], capsys) -> None:
+    """These ran the 40 s law search (the hand, size or outputs unused) and wrote only the law file."""
+    argv = ["--law", "--quiet", "--out-dir", tmp_path, *options]
+    given = ", ".join(option for option in options if option.startswith("--"))
+    fails_with("refine_gist", argv, f"writes only the law files: leave out {given}\n", capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_refine_law_with_a_budget_below_one_candidate_says_so(tmp_path: Path, capsys) -> None:
+    """It was 'unexpected ValueError: min() arg is an empty sequence'."""
+    argv = ["--law", "--budget", "1", "--quiet", "--out-dir", tmp_path]
+    message = "a size-law candidate runs first on 4 sizes: a budget of 1 rollouts runs none"
+    fails_with("refine_gist", argv, message, capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, capsys) -> None:
+    """It blamed the GL library: 'start again with the other MUJOCO_GL', which fails the same way."""
+    argv = ["render", "--width", "40000", "--height", "8", "-o", tmp_path / "r.png"]
+    err = fails_with("gist-sim", argv, "OpenGL context cannot make a 40000x8 image", capsys)
+    assert "choose a smaller size" in err and "MUJOCO_GL" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
+    argv = ["--cap", "3", "--samples", "99999999999", "--quiet"]
+    err = fails_with("robustness", argv, "error: out of memory: Unable to allocate", capsys)
+    assert "a bug" not in err
+
+
+@pytest.mark.parametrize(
+    ("window", "message"),
+    [("nan", "--window must be a finite number (deg), got nan"), ("-1", "--window must be > 0 deg, got -1")],
+)
+def test_robustness_refuses_a_window_that_counts_nothing(window: str, message: str, capsys) -> None:
+    """Both ran the 32 perturbed scenes and reported 0/32 within 90 +- nan deg."""
+    fails_with("robustness", ["--cap", "3", "--window", window, "--quiet"], message, capsys)
+
+
+#: (script, argv, the argparse line): each was a traceback-like 'unexpected ...Error (a bug ...)',
+#: a silent nonsense figure (bench_hand --steps -1, bench_rollout --batch 0) or an error after the work.
+COUNT_ARGUMENTS = [
+    ("bench_extract", ["--frames", "1"], "argument --frames: expected a whole number >= 2, got '1'"),
+    ("bench_extract", ["--repeats", "0"], "argument --repeats: expected a whole number >= 1, got '0'"),
+    ("bench_robust", ["--frames", "0"], "argument --frames: expected a whole number >= 2, got '0'"),
+    ("bench_robust", ["--repeats", "0"], "argument --repeats: expected a whole number >= 1, got '0'"),
+    ("bench_hand", ["--steps", "-1"], "argument --steps: expected a whole number >= 1, got '-1'"),
+    ("bench_step", ["--steps", "0"], "argument --steps: expected a whole number >= 1, got '0'"),
+    ("bench_rollout", ["--batch", "0"], "argument --batch: expected a whole number >= 1, got '0'"),
+    ("bench_rollout", ["--repeat", "0"], "argument --repeat: expected a whole number >= 1, got '0'"),
+    ("bench_transfer", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
+    ("bench_law", ["--seeds", "-1"], "argument --seeds: expected a whole number >= 0, got '-1'"),
+    ("baseline_rl", ["--ppo-steps", "x"], "argument --ppo-steps: expected a whole number >= 1, got 'x'"),
+]
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "message"), COUNT_ARGUMENTS, ids=[f"{n} {' '.join(a)}" for n, a, _ in COUNT_ARGUMENTS]
+)
+def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], message: str, capsys) -> None:
+    fails_with(name, argv, f"{name}.py: error: {message} (see {name}.py --help)", capsys)
+
+
+def test_bench_robust_baseline_that_is_no_module_is_one_line(tmp_path: Path, capsys) -> None:
+    """The bench scripts run `run_cli(main)`; it was 'unexpected ValueError ... (a bug: ...)'."""
+    (tmp_path / "robust.json").write_text("{}")
+    argv = ["--frames", "100", "--repeats", "1", "--baseline", str(tmp_path / "robust.json")]
+    assert run_cli(lambda: script("bench_robust").main(argv)) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "robust.json: not a Python module; give a copy of" in err, err
+
+
+GATE = Path(__file__).parent / "data" / "sweep_gate.toml"
+BASELINE = GATE.with_name("sweep_gate_baseline.parquet")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--threads", "100000"], "--threads must be 1 to 1024, got 100000"),  # it hung, deaf to SIGTERM
+        (["--compare", BASELINE, "--tolerance", "nan"], "--tolerance must be a finite number of degrees"),
+        (["--tolerance", "2"], "--tolerance goes with --compare: add --compare, or leave --tolerance out"),
+        (["--figures", "f"], "--figures goes with --report: add --report, or leave --figures out"),
+    ],
+)
+def test_sweep_options_are_checked_before_the_sweep(argv: list[object], message: str, capsys) -> None:
+    """A nan tolerance passed every cell of the gate; --figures without --report was ignored."""
+    fails_with("sweep", [GATE, *argv], message, capsys)
+
+
+def test_sweep_report_of_a_folder_says_folder(tmp_path: Path, capsys) -> None:
+    """pyarrow read the folder as a dataset: 'a Parquet file, but not gist-sim sweep results'."""
+    pytest.importorskip("pyarrow", reason="the [sweep] extra (pyarrow) is not installed")
+    fails_with("sweep", ["--report", tmp_path], f"{tmp_path}: is a folder; give a regular results", capsys)
+
+
+def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys) -> None:
+    """It was 'unexpected ValueError: Invalid address format', after a 'stopped: the finished rows' line."""
+    pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")
+    argv = [GATE, "--backend", "ray", "--address", "bogus", "--out", tmp_path / "r.parquet", "--no-progress"]
+    fails_with("sweep", argv, "error: --address bogus: Invalid address format: bogus; give the HOST", capsys)
+
+
+def test_evaluate_demos_checks_the_variants_folder_before_the_work(tmp_path: Path, capsys) -> None:
+    """A missing --variants failed after the first set's evaluation, which it had already written."""
+    argv = ["--demos", DEMOS_DIR, "--variants", tmp_path / "nodir", "--out", tmp_path,
+            "--json", tmp_path / "e.json", "--markdown", tmp_path / "e.md"]  # fmt: skip
+    fails_with("evaluate_demos", argv, f"{tmp_path / 'nodir'}: no such folder of demonstrations", capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_evaluate_of_a_file_says_it_is_not_a_folder(capsys) -> None:
+    fails_with("gist-sim", ["evaluate", RECORDING], f"{RECORDING}: is a file, not a folder of", capsys)
+
+
+def test_an_output_named_only_by_its_suffix_asks_for_a_name(tmp_path: Path, capsys) -> None:
+    """`-o .png` said '.png: the output must end in .png'."""
+    argv = ["plot", tmp_path / "g.json", "-o", tmp_path / ".png"]  # the output is checked first
+    fails_with("gist-sim", argv, f"{tmp_path / '.png'}: give the output a name before .png", capsys)
+
+
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [("--hand-xml", "hand model {} is a folder: pass an existing MJCF file"),
+     ("--demo", "demonstration {} is a folder: pass an existing recording")],
+)  # fmt: skip
+def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, message: str, capsys) -> None:
+    """Both said '... not found' of a folder that exists."""
+    fails_with("replay_gist", [option, tmp_path, "--quiet"], message.format(tmp_path), capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["--no-controls"], "--no-controls goes with --refine: add --refine, or leave --no-controls out"),
+     (["--slowmo", "0"], "--slowmo goes with --video: add --video, or leave --slowmo out")],
+)  # fmt: skip
+def test_replay_options_that_need_another_are_refused_alone(argv: list[str], message: str, capsys) -> None:
+    """Both were silently unused (the replay ran, its report the same)."""
+    fails_with("replay_gist", [*argv, "--quiet"], f"replay_gist.py: error: {message}", capsys)
+
+
+@pytest.mark.parametrize("name", ["robustness", "transfer_table"])
+def test_a_refined_dir_that_is_no_folder_says_so(tmp_path: Path, name: str, capsys) -> None:
+    """It said '<dir>/cap1.json is missing: run scripts/refine_gist.py --cap 1 first' of a mistyped folder."""
+    message = f"--refined-dir {tmp_path / 'nodir'} is not a folder: give the folder of capN.json"
+    fails_with(name, ["--refined-dir", tmp_path / "nodir"], message, capsys)
+
+
+def test_a_rate_that_contradicts_the_timestamps_is_refused(capsys) -> None:
+    """It printed '673 frames at 50 Hz (6.7 s, ...)': the rate from --rate, the duration from the file."""
+    message = "its timestamps give 100 Hz, not the 50 Hz of --rate; --rate is for files without time"
+    fails_with("gist-sim", ["extract", RECORDING, "--rate", "50"], message, capsys)
+
+
+def test_bench_law_checks_the_diameters_before_its_first_stage(capsys) -> None:
+    """An untabled size outside 25-80 mm failed only after the 8 s of new demonstrations."""
+    assert run_cli(lambda: script("bench_law").main(["--seeds", "1", "--diameters", "80.1"])) == 2
+    err = capsys.readouterr().err
+    assert err == "error: cap diameter 80.1 mm is outside 25-80 mm: choose a size in that range\n"
