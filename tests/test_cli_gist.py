@@ -183,11 +183,13 @@ def test_plot_writes_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert code == 2 and "1 --title for 3 gists" in err and not (tmp_path / "t.png").exists()
 
 
-def test_no_traceback_from_the_console_command(tmp_path: Path) -> None:
+@pytest.mark.parametrize("module", ["gist_sim.cli", "gist_sim"])
+def test_no_traceback_from_the_console_command(module: str, tmp_path: Path) -> None:
+    """`python -m gist_sim.cli` and `python -m gist_sim` are the console command."""
     bad = tmp_path / "bad.csv"
     bad.write_text("time_s," + ",".join(CYBERGLOVE_CHANNELS) + "\n0," + ",".join(["x"] * 22) + "\n")
     result = subprocess.run(
-        [sys.executable, "-m", "gist_sim.cli", "extract", str(bad), "-o", str(tmp_path / "g.json")],
+        [sys.executable, "-m", module, "extract", str(bad), "-o", str(tmp_path / "g.json")],
         capture_output=True,
         text=True,
         check=False,
