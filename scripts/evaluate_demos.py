@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from gist_sim import evaluate
-from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.demo import DEMO_SETS, DEMOS_DIR
 from gist_sim.files import check_outputs, folder_files, write_text
 from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--markdown", help="table output (default: out/docs/eval_results.md)")
     add_update_committed(parser, "docs/ figures and tables")
     args = parser.parse_args(argv)
+    refuse_outputs_with_update_committed(parser, args, "--out", "--json", "--markdown")
 
     def run() -> int:
         docs = regenerated_path(REPO_ROOT / "docs", args.update_committed)

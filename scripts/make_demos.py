@@ -10,7 +10,14 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from gist_sim.cli import ArgumentParser, add_update_committed, positive_int, random_seed, run_cli
+from gist_sim.cli import (
+    ArgumentParser,
+    add_update_committed,
+    positive_int,
+    random_seed,
+    refuse_outputs_with_update_committed,
+    run_cli,
+)
 from gist_sim.demo import DEMO_SEED, DEMO_SETS
 from gist_sim.files import check_outputs
 from gist_sim.paths import regenerated_path
@@ -31,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     add_update_committed(parser, "data/<set>/")
     args = parser.parse_args(argv)
+    refuse_outputs_with_update_committed(parser, args, "--out")
 
     def run() -> int:
         chosen = DEMO_SETS[args.set]

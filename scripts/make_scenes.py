@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.files import check_outputs
 from gist_sim.paths import HAND_XML, SCENES_DIR, regenerated_path
 from gist_sim.scene import CAPS, write_scene_files
@@ -19,6 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out-dir", type=Path, help="folder for capN.xml (default: out/scenes/bottle_caps)")
     add_update_committed(parser, "scenes/bottle_caps/")
     args = parser.parse_args(argv)
+    refuse_outputs_with_update_committed(parser, args, "--out-dir")
 
     def run() -> int:
         args.out_dir = args.out_dir or regenerated_path(SCENES_DIR, args.update_committed)

@@ -12,7 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from gist_sim.cli import ArgumentParser, add_update_committed, run_cli
+from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs
 from gist_sim.gist import extract
@@ -45,6 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: out/docs/gist_dbks.png)")
     add_update_committed(parser, "docs/gist_dbks.png")
     args = parser.parse_args(argv)
+    refuse_outputs_with_update_committed(parser, args, "--output")
 
     def run() -> int:
         committed = REPO_ROOT / "docs" / "gist_dbks.png"

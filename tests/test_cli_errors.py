@@ -219,3 +219,26 @@ def test_bench_law_checks_the_diameters_before_its_first_stage(capsys) -> None:
     assert run_cli(lambda: script("bench_law").main(["--seeds", "1", "--diameters", "80.1"])) == 2
     err = capsys.readouterr().err
     assert err == "error: cap diameter 80.1 mm is outside 25-80 mm: choose a size in that range\n"
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "option"),
+    [
+        ("make_demos", ["--out", "OUT"], "--out"),
+        ("make_scenes", ["--out-dir", "OUT"], "--out-dir"),
+        ("plot_real_gist", ["-o", "OUT/g.png"], "--output"),
+        ("evaluate_demos", ["--markdown", "OUT/t.md"], "--markdown"),
+    ],
+)
+def test_update_committed_beside_an_explicit_output_is_refused(
+    name: str, argv: list[str], option: str, tmp_path: Path, capsys
+) -> None:
+    """The explicit output used to win silently over --update-committed: now neither is guessed."""
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv]
+    fails_with(
+        name,
+        [*argv, "--update-committed"],
+        f"--update-committed rewrites the committed files: leave out {option}",
+        capsys,
+    )
+    assert list(tmp_path.iterdir()) == []

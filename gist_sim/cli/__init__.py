@@ -19,6 +19,7 @@ from gist_sim.cli.arguments import (
     frame_count,
     positive_int,
     random_seed,
+    refuse_outputs_with_update_committed,
 )
 from gist_sim.cli.commands import COMMANDS, SUMMARY_MOTIONS, build_parser, command, main
 from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
@@ -26,5 +27,5 @@ from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
 __all__ = [
     "COMMANDS", "SUMMARY_MOTIONS", "TRACEBACK_VARIABLE", "ArgumentParser", "add_update_committed",
     "build_parser", "cap_selection", "command", "frame_count", "main", "positive_int", "random_seed",
-    "run_cli",
+    "refuse_outputs_with_update_committed", "run_cli",
 ]  # fmt: skip

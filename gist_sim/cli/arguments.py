@@ -4,12 +4,9 @@ errors (`ArgumentParser`) and the argument types the commands share."""
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, NoReturn
+from typing import NoReturn
 
 from gist_sim.validate import MAX_SEED
-
-if TYPE_CHECKING:
-    pass
 
 
 def cap_selection(text: str) -> list[int]:
@@ -69,3 +66,15 @@ def add_update_committed(parser: argparse.ArgumentParser, committed: str) -> Non
         action="store_true",
         help=f"rewrite the committed {committed} (default: the same path under out/)",
     )
+
+
+def refuse_outputs_with_update_committed(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, *options: str
+) -> None:
+    """`--update-committed` decides where the outputs go: refuse it beside an output option given
+    (`options`, e.g. "--out"), which would otherwise win silently."""
+    if not args.update_committed:
+        return
+    given = [o for o in options if getattr(args, o.lstrip("-").replace("-", "_")) is not None]
+    if given:
+        parser.error(f"--update-committed rewrites the committed files: leave out {', '.join(given)}")
