@@ -72,7 +72,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--worlds", type=int, metavar="N",
         help=f"warp backend: rollouts per launch at most (default: {WarpSettings.worlds})",
     )  # fmt: skip
-    p.add_argument("--example", action="store_true", help="print a small example config (about a minute)")
+    p.add_argument("--example", action="store_true",
+                   help="print a small example config (48 cells, about 10 s on 2 cores)")  # fmt: skip
     p.add_argument("--report", metavar="RESULTS", help="print the success table of RESULTS, write figures")
     p.add_argument("--figures", metavar="STEM",
                    help="--report: figure path stem (default: RESULTS without .parquet; _rotation.png, "
@@ -155,8 +156,10 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
         raise
     bar.close()
     wall = time.perf_counter() - clock
+    temporary = args.compare is not None and args.out is None  # main's folder, removed after the gate
+    kept = "the rows go to the gate, not kept (--out keeps them)" if temporary else f"wrote {run.out}"
     print(f"{run.cells} cells ({run.resumed} resumed, {run.ran} run) in {wall:.1f} s on {args.backend}; "
-          f"wrote {run.out}")  # fmt: skip
+          f"{kept}")  # fmt: skip
     rows, _ = read_results(out)
     print(success_table(rows))
     if args.compare is None:

@@ -212,7 +212,7 @@ def _hand(value: object, where: str, folder: Path) -> str:
 
 
 EXAMPLE = """\
-# A gist-sim sweep (scripts/sweep.py CONFIG --out RESULTS.parquet). About a minute on 2 cores.
+# A gist-sim sweep (scripts/sweep.py CONFIG --out RESULTS.parquet). About 10 s on 2 cores.
 # Each cell replays a demonstration's twist with the size law's travels at the cell's diameter
 # (its gist's data/refined/size_law_capN.json, else size_law.json) and records the rotation, the
 # digits on the cap and, with
