@@ -241,7 +241,7 @@ def evaluate(
     """
     demonstrations = load_demos(directory)
     methods = default_methods(sigmas, preset) if methods is None else tuple(methods)
-    own = evaluate_set(demonstrations, methods)
+    own = evaluate_set(demonstrations, methods, progress)
     result = Evaluation(
         directory=str(directory),
         n_trials=len(demonstrations),

@@ -21,10 +21,18 @@ def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.nda
 
 
 def label_all(
-    demonstrations: Sequence[Demonstration], methods: Sequence[Method]
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method], progress: bool = False
 ) -> dict[str, list[Labelling]]:
-    """Every method's labelling of every demonstration, in order."""
-    return {m.name: [m.run(d.recording) for d in demonstrations] for m in methods}
+    """Every method's labelling of every demonstration, in order; `progress` shows a bar (the
+    labelling is most of an evaluation's time, PELT most of that)."""
+    from tqdm import tqdm
+
+    runs = [(m, d) for m in methods for d in demonstrations]
+    labellings: dict[str, list[Labelling]] = {m.name: [] for m in methods}
+    bar = tqdm(runs, desc="labelling (method x recording)", unit="run", disable=not progress, leave=False)
+    for m, d in bar:
+        labellings[m.name].append(m.run(d.recording))
+    return labellings
 
 
 def score_labellings(
@@ -85,10 +93,12 @@ class SetResult:
         }
 
 
-def evaluate_set(demonstrations: Sequence[Demonstration], methods: Sequence[Method]) -> SetResult:
-    """Label once, then score and check the twist consensus; the `visible_truth` ceiling is
-    scored beside the methods."""
-    labellings = label_all(demonstrations, methods)
+def evaluate_set(
+    demonstrations: Sequence[Demonstration], methods: Sequence[Method], progress: bool = False
+) -> SetResult:
+    """Label once (`progress`: with a bar), then score and check the twist consensus; the
+    `visible_truth` ceiling is scored beside the methods."""
+    labellings = label_all(demonstrations, methods, progress)
     labellings[CEILING] = [visible_truth(d) for d in demonstrations]
     return SetResult(
         len(demonstrations),
