@@ -17,7 +17,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--steps", type=positive_int, default=5000, help="mj_step calls per timing (default 5000)"
     )
-    parser.add_argument("--repeats", type=positive_int, default=3, help="timings per scene; the best counts")
+    parser.add_argument(
+        "--repeats", type=positive_int, default=3, help="timings per scene; the best counts (default 3)"
+    )
     args = parser.parse_args(argv)
     shared = shared_dir()
     menagerie = shared / "menagerie_shadow_hand" / "right_hand.xml" if shared else None

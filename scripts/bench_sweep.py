@@ -52,10 +52,15 @@ def first_sizes(config: SweepConfig, cells: int) -> SweepConfig:
 
 
 def timed(config: SweepConfig, folder: Path, name: str, backend: str = "local") -> float:
-    clock = time.perf_counter()
-    run = run_sweep(config, folder / f"{name}.parquet", backend)
+    """The wall time of one fresh sweep of `config`, with a progress bar that is gone after it."""
+    from tqdm import tqdm
+
+    with tqdm(total=len(config.cells), desc=f"{name} ({backend})", unit="cell", leave=False) as bar:
+        clock = time.perf_counter()
+        run = run_sweep(config, folder / f"{name}.parquet", backend, progress=bar.update)
+        wall = time.perf_counter() - clock
     assert run.complete and run.ran == len(config.cells)
-    return time.perf_counter() - clock
+    return wall
 
 
 def load() -> str:
@@ -69,10 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=positive_int, default=5, help="scenes per size: nominal + copies (5)")
     parser.add_argument("--ray-cells", type=positive_int, default=200,
                         help="Ray comparison: about this many cells, whole diameters (200)")  # fmt: skip
-    parser.add_argument("--nodes", type=positive_int, nargs="+", default=[1, 2, 4, 8, 16, 64])
+    parser.add_argument("--nodes", type=positive_int, nargs="+", default=[1, 2, 4, 8, 16, 64],
+                        help="node counts for the projection (default 1 2 4 8 16 64)")  # fmt: skip
     parser.add_argument("--cores-per-node", type=positive_int, default=2, help="for the projection (2)")
     parser.add_argument(
-        "--repeat", type=positive_int, default=3, help="Ray comparison: runs each, best counts"
+        "--repeat", type=positive_int, default=3, help="Ray comparison: runs each, best counts (default 3)"
     )
     parser.add_argument("--no-ray", action="store_true", help="only the local sweep")
     parser.add_argument("--warp", choices=DEVICES, metavar="DEVICE",
