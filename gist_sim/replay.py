@@ -144,10 +144,11 @@ class ReplayResult:
         c = r.contacts
         held = ", ".join(c.touching) or "no fingertip"
         other = [f"{f} ({', '.join(links)})" for f, links in c.other_links.items() if links]
+        # the baseline executes the glove's joint angles: no gist, so no preset to name
+        executed = f"gist ({trial.gist.preset} preset)" if self.method == "gist" else self.method
         lines = [
             f"cap {self.cap} ({self.cap_diameter_mm:g} mm), {trial.path.name} "
-            f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), "
-            f"{self.method} ({trial.gist.preset} preset)"
+            f"frames {trial.frames[0]}:{trial.frames[1]} ({trial.window}), {executed}"
             + ("" if self.magnitudes is None else f", magnitudes: {self.magnitudes.source}"),
             f"rotation {self.rotation_deg:+.1f} deg (target {TARGET_DEG:g} +- {TOLERANCE_DEG:g}: "
             f"{'within' if self.within_tolerance else 'outside'})",
