@@ -215,15 +215,24 @@ def flag(value: object, where: str, *, error: type[GistSimError] = InputError) -
 
 
 def mapping(
-    value: object, where: str, required: Sequence[str] = (), *, error: type[GistSimError] = InputError
+    value: object,
+    where: str,
+    required: Sequence[str] = (),
+    *,
+    only: Sequence[str] | None = None,
+    error: type[GistSimError] = InputError,
 ) -> dict[str, Any]:
-    """A JSON object with string keys that has every key in `required`."""
+    """A JSON object with string keys that has every key in `required` and, with `only`, no
+    other key than those (a misspelt optional key would otherwise be ignored, its default used)."""
     if not isinstance(value, Mapping) or not all(isinstance(key, str) for key in value):
         raise error(f"{where} must be an object with named fields, got {type(value).__name__}")
     missing = [key for key in required if key not in value]
     if missing:
         keys = ", ".join(map(repr, missing))
         raise error(f"{where}: missing key {keys}; add {'them' if len(missing) > 1 else 'it'}")
+    unknown = [key for key in value if only is not None and key not in only]
+    if unknown:
+        raise error(f"{where}: unknown key {unknown[0]!r:.40}; the keys are {', '.join(only or ())}")
     return dict(value)
 
 

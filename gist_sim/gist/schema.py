@@ -31,6 +31,11 @@ from gist_sim.validate import InputError
 #: Version of the JSON schema written by `ActionGist.save` (1: no preset, always the paper's).
 SCHEMA = "gist-sim/action-gist"
 SCHEMA_VERSION = 2
+#: The keys of a gist document and of each finger's object (`to_dict`); any other is refused.
+DOCUMENT_KEYS = (
+    "schema", "version", "preset", "source", "rate_hz", "n_frames", "params", "fingers", "consensus",
+)  # fmt: skip
+FINGER_KEYS = ("segments", "axes_determined", "margins", "confidence", "noise_floor")
 
 
 class Segment(NamedTuple):
@@ -143,7 +148,7 @@ class FingerGist:
     def from_dict(cls, data: object, n_frames: int, name: str) -> FingerGist:
         """Inverse of `to_dict`; InputError names the finger and the bad field."""
         at = f"fingers.{name}"
-        data = validate.mapping(data, at, ("segments",))
+        data = validate.mapping(data, at, ("segments",), only=FINGER_KEYS)
         finger = cls.from_segments(data["segments"], n_frames, name)
         extras: dict[str, Any] = {}
         if "axes_determined" in data:
@@ -295,12 +300,13 @@ class ActionGist:
         doc = validate.mapping(doc, "the document")
         if doc.get("schema") != SCHEMA:
             raise InputError(f"'schema' is {doc.get('schema')!r:.60}, expected {SCHEMA!r}")
-        doc = validate.mapping(doc, "the document", ("version", "n_frames", "rate_hz", "params", "fingers"))
+        doc = validate.mapping(doc, "the document", ("version", "n_frames", "rate_hz", "params", "fingers"),
+                               only=DOCUMENT_KEYS)  # fmt: skip
         version = validate.whole(doc["version"], "version", 1, SCHEMA_VERSION)
         preset = "paper"
         if version > 1:
             preset = check_preset(validate.mapping(doc, "the document", ("preset",))["preset"])
-        n_frames = validate.whole(doc["n_frames"], "n_frames", 0, MAX_FRAMES)
+        n_frames = validate.whole(doc["n_frames"], "n_frames", 1, MAX_FRAMES)  # a gist of nothing is no gist
         rate_hz = validate.number(doc["rate_hz"], "rate_hz", *RATE_RANGE_HZ, unit="Hz")
         kind, check = PRESETS[preset]
         params = validate.from_fields(kind, doc["params"], "params", check=check)

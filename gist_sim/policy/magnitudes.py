@@ -96,18 +96,18 @@ class StepMagnitudes:
                 f"{where} holds degrees per tick, the unit before travel per gist: "
                 "refine again (scripts/refine_gist.py) or give travel_deg"
             )
-        data = validate.mapping(data, where, ("travel_deg",))
+        data = validate.mapping(data, where, ("travel_deg",), only=("quantum_deg", "travel_deg"))
         quantum = validate.number(
             data.get("quantum_deg", DEFAULT_QUANTUM_DEG),
             f"{where}: quantum_deg",
             *QUANTUM_RANGE_DEG,
             unit="deg",
         )
-        table = validate.mapping(data["travel_deg"], f"{where}: travel_deg", FINGERS)
+        table = validate.mapping(data["travel_deg"], f"{where}: travel_deg", FINGERS, only=FINGERS)
         degrees = np.empty((len(FINGERS), len(GROUPS)))
         for i, finger in enumerate(FINGERS):
             at = f"{where}: travel_deg.{finger}"
-            travels = validate.mapping(table[finger], at, GROUPS)
+            travels = validate.mapping(table[finger], at, GROUPS, only=GROUPS)
             for j, group in enumerate(GROUPS):
                 degrees[i, j] = validate.number(
                     travels[group], f"{at}.{group}", 0.0, MAX_TRAVEL_DEG, unit="deg"

@@ -102,7 +102,7 @@ class SizeLaw:
                 f"{where}: reference_mm must be {REFERENCE_MM:g}, got {record['reference_mm']!r:.30}"
             )
         travel = StepMagnitudes.from_dict(record["travel_at_reference"], f"{where}: travel_at_reference")
-        table = validate.mapping(record["exponents"], f"{where}: exponents", FINGERS)
+        table = validate.mapping(record["exponents"], f"{where}: exponents", FINGERS, only=FINGERS)
         exponents = tuple(
             validate.number(table[f], f"{where}: exponents.{f}", *EXPONENT_RANGE) for f in FINGERS
         )
