@@ -31,6 +31,16 @@ def read_cyberglove_csv(path: Path, request: Request) -> GloveRecording:
             f"cyberglove-csv needs the {len(CYBERGLOVE_CHANNELS)} CyberGlove channels in "
             "stream order (after an optional time_s column)"
         )
+    # The columns are read by position: a renamed, repeated or reordered channel would feed
+    # another sensor's values to a finger without a word.
+    names = zip(header[has_time:], CYBERGLOVE_CHANNELS, strict=True)
+    for column, (name, expected) in enumerate(names, 1 + has_time):
+        if name.lower() != expected:
+            raise GloveDataError(
+                f"{path}, line {header_line}: column {column} is {name!r:.40}, expected {expected!r}; "
+                "cyberglove-csv needs the 22 CyberGlove channels in stream order (after an optional "
+                "time_s column)"
+            )
     body = numbered[1:]
     table = parse_rows(path, body, ",", len(header), column_names=header)
     values = table[:, 1:] if has_time else table
