@@ -4,6 +4,7 @@ it; writing them, reading them back and finding the shipped ones in `data/demos`
 from __future__ import annotations
 
 import json
+import math
 import re
 import warnings
 from collections.abc import Iterable
@@ -79,6 +80,11 @@ def load_demo(path: str | Path) -> Demonstration:
     if truth.n_frames != recording.n_frames:
         raise GistSimError(
             f"{truth_file}: {truth.n_frames} frames of truth for {recording.n_frames} recorded"
+        )
+    if not math.isclose(truth.rate_hz, recording.rate_hz, rel_tol=0.01):  # the scores' time base
+        raise GistSimError(
+            f"{truth_file}: rate_hz is {truth.rate_hz:g} Hz, the recording's timestamps give "
+            f"{recording.rate_hz:.4g} Hz"
         )
     return Demonstration(recording, truth)
 

@@ -56,6 +56,33 @@ def truth_labels(intended: np.ndarray) -> np.ndarray:
     return labels
 
 
+#: The keys of a `.truth.json` document (`GroundTruth.to_json`).
+TRUTH_KEYS = ("format", "version", "cap", "trial", "cap_diameter_mm", "rate_hz", "seed", "n_frames",
+              "n_strokes", "little_drifts", "variant", "sensor_model", "phases", "fingers")  # fmt: skip
+
+
+def _phases(value: object, n: int, source: str) -> tuple[tuple[str, int, int], ...]:
+    """The demonstrator's phases `PHASES` in order, each [name, start, end) starting where the one
+    before ends, from frame 0 to `n`: what `phase_range` and `phase_of_frames` rely on."""
+    items = validate.sequence(value, f"{source}: phases", len(PHASES))
+    phases, frame = [], 0
+    for k, (phase, name) in enumerate(zip(items, PHASES, strict=True)):
+        at = f"{source}: phases[{k}]"
+        found, start, end = validate.sequence(phase, at, 3)
+        validate.choice(found, f"{at}[0]", (name,))
+        start, end = validate.whole(start, f"{at}[1]", 0, n), validate.whole(end, f"{at}[2]", 0, n)
+        if start != frame or end < start:
+            raise validate.InputError(
+                f"{at}: {name} is [{start}, {end}); it must start at frame {frame}, where the phase "
+                "before ends, and end no earlier"
+            )
+        phases.append((name, start, end))
+        frame = end
+    if frame != n:
+        raise validate.InputError(f"{source}: the phases end at frame {frame}, the recording at {n}")
+    return tuple(phases)
+
+
 @dataclass(frozen=True)
 class GroundTruth:
     """What a trial should be labelled: per finger the intended meta motion of every frame, and
@@ -124,20 +151,15 @@ class GroundTruth:
     @classmethod
     def from_json(cls, data: dict, source: str = "truth") -> GroundTruth:
         """Inverse of `to_json`; every field is checked and a bad one named (InputError)."""
-        data = validate.mapping(data, source, ("n_frames", "fingers", "phases", "rate_hz", "cap_diameter_mm"))
+        data = validate.mapping(data, source, ("n_frames", "fingers", "phases", "rate_hz", "cap_diameter_mm"),
+                                only=TRUTH_KEYS)  # fmt: skip
         n = validate.whole(data["n_frames"], f"{source}: n_frames", 1, glove.MAX_FRAMES)
-        fingers = validate.mapping(data["fingers"], f"{source}: fingers", FINGERS)
+        fingers = validate.mapping(data["fingers"], f"{source}: fingers", FINGERS, only=FINGERS)
         try:
             labels = {f: gist.FingerGist.from_segments(fingers[f], n, f).labels for f in FINGERS}
         except validate.InputError as error:
             raise validate.InputError(f"{source}: {error}") from None
-        phases = []
-        for k, phase in enumerate(validate.sequence(data["phases"], f"{source}: phases", max_length=n)):
-            at = f"{source}: phases[{k}]"
-            name, start, end = validate.sequence(phase, at, 3)
-            phases.append(
-                (validate.text(name, at), validate.whole(start, at, 0, n), validate.whole(end, at, 0, n))
-            )
+        phases = _phases(data["phases"], n, source)
         optional = {key: data.get(key) for key in ("cap", "trial", "seed")}
         for key, value in optional.items():
             if value is not None:
