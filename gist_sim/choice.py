@@ -1,6 +1,6 @@
 """Which step magnitudes a replay executes (`MagnitudeChoice`), and what they bring with them.
 
-`choose_magnitudes`: a given JSON file (a refined record, a size law or plain magnitudes); for
+`choose_magnitudes`: a given JSON file (a refined record or plain magnitudes); for
 another size a committed size law (the demonstration's gist's, `gist_sim.refine.law_for`, or the
 table cap's gist's; the common twist's `size_law.json` when there is none of its own); else the
 committed `data/refined/capN.json`;
@@ -16,10 +16,12 @@ from pathlib import Path
 from gist_sim import refine as refiner
 from gist_sim import validate
 from gist_sim.certify import Specificity
+from gist_sim.errors import GistSimError
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
 from gist_sim.policy import PolicyTiming, StepMagnitudes
 from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, law_path, load_law
+from gist_sim.refine.size_law import LAW_FORMAT
 from gist_sim.signature import GistName, name_of
 
 
@@ -43,12 +45,22 @@ class MagnitudeChoice:
     gist: GistName | None = None  # the gist the magnitudes were refined for
     specificity: Specificity | None = None  # the controls of the refinement (None: not run)
 
+    @property
+    def named_by(self) -> str | None:
+        """Where `demo` and `frames` come from, for `load_trial`'s messages (None: nowhere)."""
+        return None if self.demo is None and self.frames is None else f"{self.source}: gist_source"
+
 
 def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeChoice:
     """Magnitudes from a JSON file: a refined record (with its pre-grasp and timing) or plain."""
     path = Path(path)
     record = validate.read_json(path, "step magnitudes file")
     source = source or str(path)
+    if isinstance(record, dict) and record.get("format") == LAW_FORMAT:  # it said: missing key 'magnitudes'
+        raise GistSimError(
+            f"{path} is a size law, not step magnitudes: give a refined record or a magnitudes file (the "
+            "committed size laws are used with --cap-diameter)"
+        )
     if not isinstance(record, dict) or "grasp" not in record:
         return MagnitudeChoice(StepMagnitudes.from_document(record, str(path)), source)
     refined = refiner.refined_policy(record, str(path))

@@ -220,8 +220,9 @@ def replay(
     records_scene = all(a is None for a in (timing, hand_xml, cap_diameter))
     own_gist = records_scene and all(a is None for a in (demo, frames)) and preset in (None, choice.preset)
     timing = timing or choice.timing or DEFAULT_TIMING
+    named_by = None
     if demo is None and frames is None:  # a refined record replays the gist it was refined on
-        demo, frames = choice.demo, choice.frames
+        demo, frames, named_by = choice.demo, choice.frames, choice.named_by
     preset = preset or choice.preset or "robust"
     played = demo_path(cap, demo)
     read = [played, demos.truth_path(played), hand_xml, refined_path(cap), *law_files(),
@@ -234,7 +235,7 @@ def replay(
     wall["load"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    trial = load_trial(cap, demo, frames, preset)
+    trial = load_trial(cap, demo, frames, preset, named_by)
     wall["extract"] = time.perf_counter() - clock
     mismatch = None if choice.gist is None else check_match(choice.gist, trial.executed, choice.source)
     if mismatch is not None and baseline is None:
@@ -301,7 +302,7 @@ def _executes_the_records_controls(
     same controls, so the record's controls then stand for this replay too)."""
     if choice.demo is None:
         return False
-    recorded = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust")
+    recorded = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust", choice.named_by)
     ours = scene_controls(scene, trial.executed, choice.magnitudes, timing).ctrl
     theirs = scene_controls(scene, recorded.executed, choice.magnitudes, timing).ctrl
     return ours.shape == theirs.shape and bool(np.array_equal(ours, theirs))

@@ -51,30 +51,43 @@ def demo_path(cap: int, demo: str | Path | None = None) -> Path:
 
 
 def load_trial(
-    cap: int, demo: str | Path | None = None, frames: tuple[int, int] | None = None, preset: str = "paper"
+    cap: int,
+    demo: str | Path | None = None,
+    frames: tuple[int, int] | None = None,
+    preset: str = "paper",
+    named_by: str | None = None,
 ) -> Trial:
     """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window,
-    its gist extracted with `preset` ("paper" or "robust")."""
+    its gist extracted with `preset` ("paper" or "robust").
+
+    `named_by` is where `demo` and `frames` came from when not the options --demo and --frames
+    (e.g. "cap3.json: gist_source"): the messages send the user there.
+    """
     path = demo_path(cap, demo)
+    demo_by = "--demo" if named_by is None else f"{named_by}.demo"
     if not path.is_file():
         what = "is a folder" if path.is_dir() else "not found"
-        raise GistSimError(f"demonstration {path} {what}: pass an existing recording to --demo")
+        if named_by is None:
+            raise GistSimError(f"demonstration {path} {what}: pass an existing recording to --demo")
+        raise GistSimError(f"{demo_by} {path} {what}: give an existing recording there")
     has_truth = demos.truth_path(path).is_file()
     if has_truth:
         demonstration = demos.load_demo(path)
         recording, annotated = demonstration.recording, demonstration.truth.phase_range("twist")
     else:
         if frames is None:
+            todo = "pass --frames START:END" if named_by is None else f"give {named_by}.frames [START, END]"
             raise GistSimError(
-                f"{path} has no phase annotation ({demos.truth_path(path).name}): pass --frames START:END "
+                f"{path} has no phase annotation ({demos.truth_path(path).name}): {todo} "
                 "for the part to execute (grasped -> cap turned)"
             )
         recording, annotated = glove.load(path), None
     window = frames if frames is not None else annotated
     start, end = window
     if not 0 <= start < end <= recording.n_frames:
+        given = f"--frames {start}:{end}" if named_by is None else f"{named_by}.frames [{start}, {end}]"
         raise GistSimError(
-            f"--frames {start}:{end} is outside the recording's {recording.n_frames} frames: "
+            f"{given} is outside the recording's {recording.n_frames} frames: "
             f"choose 0 <= START < END <= {recording.n_frames}"
         )
     return Trial(

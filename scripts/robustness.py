@@ -60,8 +60,9 @@ def main(argv: list[str] | None = None) -> int:
             if not path.is_file():
                 raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
             refined = load_refined(path)
-            report = robustness(cap, refined, recorded_trial(refined.record).executed, samples=args.samples,
-                                seed=args.seed, window_deg=args.window, progress=not args.quiet)  # fmt: skip
+            executed = recorded_trial(refined.record, str(path)).executed
+            report = robustness(cap, refined, executed, samples=args.samples, seed=args.seed,
+                                window_deg=args.window, progress=not args.quiet)  # fmt: skip
             summary = report.to_json()
             reports.append(summary)
             print(

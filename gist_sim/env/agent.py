@@ -41,7 +41,7 @@ class GistAgent:
     def for_cap(cls, cap: int = 3, cap_diameter: float | None = None, magnitudes: str | Path | None = None):
         """What `gist_sim.replay.replay(cap, cap_diameter=..., magnitudes=...)` executes, as an agent."""
         choice = choose_magnitudes(cap, magnitudes, cap_diameter)
-        trial = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust")
+        trial = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust", choice.named_by)
         return cls.from_gist(trial.executed, choice.magnitudes, choice.timing or DEFAULT_TIMING)
 
     @property

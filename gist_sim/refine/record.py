@@ -66,10 +66,12 @@ class RefinedPolicy:
     gist_source: GistSource = GistSource()
 
 
-def recorded_trial(record: dict) -> Trial:
-    """The demonstration window a refined record was refined on (its gist is what it executes)."""
-    source = refined_policy(record).gist_source
-    return load_trial(int(record["cap"]), source.demo, source.frames, source.preset)
+def recorded_trial(record: dict, where: str = "refined record") -> Trial:
+    """The demonstration window a refined record was refined on (its gist is what it executes);
+    `where` names the record in messages."""
+    source = refined_policy(record, where).gist_source
+    cap = validate.whole(validate.mapping(record, where, ("cap",))["cap"], f"{where}: cap", 1, 1000)
+    return load_trial(cap, source.demo, source.frames, source.preset, f"{where}: gist_source")
 
 
 def load_refined(path: str | Path) -> RefinedPolicy:

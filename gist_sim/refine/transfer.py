@@ -43,7 +43,8 @@ def transfer_table(
                 f"{path} is missing: run scripts/refine_gist.py --cap {cap} --update-committed first"
             )
         refined[cap] = load_refined(path)
-    gists = {cap: recorded_trial(r.record).executed for cap, r in refined.items()}
+    gists = {cap: recorded_trial(r.record, str(Path(refined_dir) / f"cap{cap}.json")).executed
+             for cap, r in refined.items()}  # fmt: skip
     chosen = {k: law_for(GistName.of(gists[k]), laws) or laws[0] for k in caps} if laws else {}
     law_of = {k: law for k, (_, law) in chosen.items()}
     cells = []
