@@ -31,6 +31,7 @@ from gist_sim.scene.caps import (
     SceneVariation,
     mount_pose,
 )
+from gist_sim.scene.groups import missing_hand_names
 
 #: Distance from the distal joint to the fingertip, used when a hand model has no tip sites.
 TIP_LENGTH_M: dict[str, float] = {
@@ -110,27 +111,52 @@ def quiet_hand_attach() -> Iterator[None]:
         warnings.warn(message, stacklevel=3)
 
 
-def _hand_spec(hand_path: Path) -> mujoco.MjSpec:
-    """The hand MJCF as a spec, with tip sites where missing and gravity compensation."""
-    try:
-        hand = mujoco.MjSpec.from_file(str(hand_path))
-    except ValueError as exc:
-        raise GistSimError(f"cannot read hand model {hand_path}: {exc}") from exc
-    if hand.body(HAND_PREFIX + "palm") is None:
-        raise GistSimError(
-            f"hand model {hand_path} has no body {HAND_PREFIX}palm: is it a right Shadow hand?"
-        )
+def _hand_spec(hand_path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
+    """The hand MJCF as a spec, with tip sites where missing and gravity compensation, and the
+    file's hand compiled (`_compiled_hand`).
+
+    MuJoCo's notes while parsing and compiling become warnings once the file is accepted (not
+    lines in ./MUJOCO_LOG.TXT); a hand without a Shadow actuator or joint the transfer drives is
+    refused here, naming the file.
+    """
+    with quiet_hand_attach():
+        try:
+            hand = mujoco.MjSpec.from_file(str(hand_path))
+        except ValueError as exc:
+            raise GistSimError(f"cannot read hand model {hand_path}: {exc}") from exc
+        if hand.body(HAND_PREFIX + "palm") is None:
+            raise GistSimError(
+                f"hand model {hand_path} has no body {HAND_PREFIX}palm: is it a right Shadow hand?"
+            )
+        absent = missing_hand_names(hand)
+        if absent:
+            raise GistSimError(f"hand model {hand_path} has no {absent}: is it a Shadow hand?")
+        model = _compiled_hand(hand, hand_path)
     _add_missing_tip_sites(hand)
     # The real hand's position controllers hold the fingers against gravity; gravity
     # compensation gives the simulated position servos the same behaviour.
     for body in hand.bodies:
         body.gravcomp = 1.0
-    return hand
+    return hand, model
 
 
-def _palm_pose(hand: mujoco.MjSpec) -> tuple[np.ndarray, np.ndarray]:
+def _compiled_hand(hand: mujoco.MjSpec, hand_path: Path) -> mujoco.MjModel:
+    """A compiled copy of the hand, every real number of it finite: a NaN or inf in the MJCF (MuJoCo
+    compiles `damping="nan"` with a note only) made the pre-grasp 'unstable while settling'."""
+    try:
+        model = hand.copy().compile()
+    except ValueError as exc:
+        raise GistSimError(f"cannot compile hand model {hand_path}: {exc}") from None
+    for name in dir(model):
+        values = getattr(model, name) if not name.startswith("_") else None
+        if isinstance(values, np.ndarray) and values.dtype.kind == "f" and not np.isfinite(values).all():
+            raise GistSimError(f"hand model {hand_path}: {name} holds {values[~np.isfinite(values)][0]}; "
+                               "every number must be finite")  # fmt: skip
+    return model
+
+
+def _palm_pose(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """Position and rotation of the palm in the hand file's own world frame, at qpos0."""
-    model = hand.copy().compile()
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
     palm = model.body(HAND_PREFIX + "palm").id
@@ -146,8 +172,8 @@ def compose_spec(
     placed so that the palm frame lands palm-down at the cap's `mount_pose`. Compile the
     result inside `quiet_hand_attach()`.
     """
-    hand = _hand_spec(resolve_hand_xml(hand_xml))
-    palm_pos_h, palm_rot_h = _palm_pose(hand)
+    hand, model = _hand_spec(resolve_hand_xml(hand_xml))
+    palm_pos_h, palm_rot_h = _palm_pose(model)
 
     spec = mujoco.MjSpec()
     spec.modelname = f"bottle_{cap.name}"

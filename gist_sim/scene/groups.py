@@ -51,10 +51,22 @@ def _finger_joint_names(finger: str) -> tuple[str, ...]:
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
-        raise GistSimError(
-            f"the hand model has no {kind.name[5:].lower()} named {name}: is it a Shadow hand?"
-        )
+        kind_name = kind.name.removeprefix("mjOBJ_").lower()
+        raise GistSimError(f"the hand model has no {kind_name} named {name}: is it a Shadow hand?")
     return index
+
+
+def missing_hand_names(hand: mujoco.MjSpec) -> str | None:
+    """The first actuator or joint `finger_groups` needs that the hand spec lacks, e.g.
+    "actuator rh_A_THJ2", or None: checked when the hand file is read, so the message can name it."""
+    for finger in FINGERS:
+        for name in (n for names in _group_names(finger).values() for n in names):
+            if hand.actuator(name) is None:
+                return f"actuator {name}"
+        for name in _finger_joint_names(finger):
+            if hand.joint(name) is None:
+                return f"joint {name}"
+    return None
 
 
 def finger_groups(model: mujoco.MjModel) -> dict[str, FingerGroups]:
