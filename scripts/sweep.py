@@ -113,7 +113,7 @@ def warp_settings(args: argparse.Namespace) -> WarpSettings | None:
 
 
 def report(args: argparse.Namespace) -> int:
-    rows, meta = read_results(args.report)
+    rows, meta = read_results(args.report, need_rows="to report")
     print(f"{args.report}: {len(rows)} of {meta.get('cells', '?')} cells")
     print(success_table(rows))
     stem = Path(args.figures) if args.figures else Path(args.report).with_suffix("")
@@ -129,7 +129,8 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
 
     config = load_config(args.config)
     if args.compare is not None:
-        baseline, _ = read_results(args.compare)  # refuse a bad baseline before the work
+        # refuse a bad baseline before the work; an empty one passed every sweep
+        baseline, _ = read_results(args.compare, need_rows="to compare against")
     bar = tqdm(total=len(config.cells), unit="cell", disable=args.no_progress, file=sys.stderr)
     finished = [0]  # cells in `out`, resumed or run (the bar counts none when disabled)
 

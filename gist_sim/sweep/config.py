@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from gist_sim import validate
-from gist_sim.demo import VARIANTS
+from gist_sim.demo import VARIANTS, truth_path
 from gist_sim.errors import GistSimError
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT
@@ -152,7 +152,13 @@ def _demos(axes: dict, where: str, folder: Path) -> list[str]:
         if base is None:
             raise GistSimError(f"{where}: axes.demos: no file matches {pattern!r} (relative to {folder} "
                                f"or {REPO_ROOT})")  # fmt: skip
-        demos += [_canonical(Path(p)) for p in sorted(glob.glob(str(base / pattern)))]
+        for path in map(Path, sorted(glob.glob(str(base / pattern)))):
+            if not truth_path(path).is_file():  # else the cell fails mid-sweep, suggesting --frames
+                raise GistSimError(
+                    f"{where}: axes.demos: {path} has no {truth_path(path).name} beside it; a cell "
+                    "replays the annotated twist of a demonstration with its truth"
+                )
+            demos.append(_canonical(path))
     if "demonstrator" in axes:
         demos += _demonstrator(axes["demonstrator"], f"{where}: axes.demonstrator")
     if not demos:  # the demonstration the size law was refined on

@@ -52,7 +52,8 @@ def run_sweep(
     `progress(n)` is called with each batch's row count, `on_start(total, resumed)` once before
     the work. `warp` sets the warp backend's device and buffers (default: CUDA, MJWarp's sizes).
     However the call ends (done, Ctrl-C, SIGTERM, an error), the rows so far are
-    consolidated into `out`; after a SIGKILL the next call finds them in the journal.
+    consolidated into `out` (no rows, no new file) and the journal removed; after a SIGKILL the
+    next call finds them in the journal.
     """
     if backend not in BACKENDS:
         raise GistSimError(f"unknown backend {backend!r}: choose {', '.join(BACKENDS)}")
@@ -83,7 +84,8 @@ def run_sweep(
                 run_ray(config, scene_groups(todo), keep, address)
             elif todo:
                 run_warp(config, scene_groups(todo), keep, warp or WarpSettings())
-        finally:
-            store.consolidate(rows.values())
-        store.remove_journal()
+        finally:  # no results file of no rows: a sweep that failed at its first cell leaves nothing
+            if rows or store.out.exists():
+                store.consolidate(rows.values())
+            store.remove_journal()
     return SweepRun(len(config.cells), resumed, len(rows) - resumed, store.out)

@@ -44,10 +44,11 @@ def schema(meta: dict[str, Any]):  # -> pyarrow.Schema
 
 
 def read_results(
-    path: str | Path, fingerprint: str | None = None, hint: str = ""
+    path: str | Path, fingerprint: str | None = None, hint: str = "", need_rows: str | None = None
 ) -> tuple[list[dict[str, Any]], dict]:
     """The rows and metadata of a results (or part) file; refused in one line (ending in `hint`)
-    when it is not a sweep's, or (with `fingerprint`) not this sweep's."""
+    when it is not a sweep's, or (with `fingerprint`) not this sweep's, or holds no row where
+    `need_rows` says what they are needed for ("to report")."""
     pq = require("pyarrow.parquet")
     pa = require("pyarrow")
     path = Path(path)
@@ -69,6 +70,10 @@ def read_results(
         info = {}
     if info.get("format") != FORMAT or table.schema.names != list(COLUMNS):
         raise GistSimError(f"{path}: a Parquet file, but not gist-sim sweep results{hint}")
+    for field, expected in zip(table.schema, schema(info), strict=True):  # a string rotation was 'unexpected'
+        if field.type != expected.type:
+            raise GistSimError(f"{path}: column {field.name} holds {field.type}, sweep results hold "
+                               f"{expected.type}: not gist-sim sweep results{hint}")  # fmt: skip
     if info.get("version") != VERSION:
         raise GistSimError(
             f"{path}: sweep results version {info.get('version')!r}, this gist-sim reads {VERSION}"
@@ -76,6 +81,8 @@ def read_results(
     if fingerprint is not None and info.get("fingerprint") != fingerprint:
         raise GistSimError(f"{path}: written by another sweep config (fingerprint {info.get('fingerprint')}, "
                            f"this config's {fingerprint}): pass another --out")  # fmt: skip
+    if need_rows is not None and table.num_rows == 0:
+        raise GistSimError(f"{path}: sweep results with no finished cell, nothing {need_rows}")
     return table.to_pylist(), info
 
 
