@@ -17,24 +17,11 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs
 from gist_sim.gist import extract
 from gist_sim.glove import load
+from gist_sim.glove.dbks import annotation_path, read_dbks_annotation
 from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
 from gist_sim.plot import plot_gists
 
 DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
-
-
-def annotation_path(recording: Path) -> Path:
-    """The DB-KS `_annot-.txt` file beside `r_*.txt`."""
-    return recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
-
-
-def annotation(recording: Path) -> list[tuple[str, int]]:
-    """DB-KS phases (name, 0-based first frame) from the annotation file beside the recording."""
-    path = annotation_path(recording)
-    if not path.is_file():
-        return []
-    rows = [line.split() for line in path.read_text().splitlines()]
-    return [(r[2].lstrip("."), int(r[0]) - 1) for r in rows if len(r) == 3 and r[0].isdigit()]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,13 +41,15 @@ def main(argv: list[str] | None = None) -> int:
         if shared is None:
             raise GistSimError("../shared is absent; this script draws a recording from it")
         source = shared / args.recording
-        check_outputs({"output": (args.output, ".png")}, [source, annotation_path(source)])
+        annotated = annotation_path(source)
+        check_outputs({"output": (args.output, ".png")}, [source, annotated])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)
+        phases = read_dbks_annotation(annotated, recording.n_frames) if annotated.exists() else []
         gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
         titles = [f"{source.name}, sigma {s:g}" for s in args.sigma]
-        plot_gists(gists, args.output, titles=titles, phases=annotation(source))
+        plot_gists(gists, args.output, titles=titles, phases=phases)
         print(f"wrote {args.output}")
         return 0
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.glove.channels import DBKS_ABSENT, DBKS_CHANNELS, DBKS_MAP
 from gist_sim.glove.errors import GloveDataError
 from gist_sim.glove.reader import Request, finish, fixed_units, warn
@@ -60,3 +61,35 @@ def read_dbks(path: Path, request: Request) -> GloveRecording:
         time_s=time_s,
         missing=DBKS_ABSENT,
     )
+
+
+#: Largest DB-KS annotation file read (bytes): a few lines of phases; the shipped one has 147 B.
+MAX_ANNOTATION_BYTES = 2**20
+
+
+def annotation_path(recording: Path) -> Path:
+    """The DB-KS `<name>_annot-.txt` file beside the recording `r_<name>.txt`."""
+    return recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
+
+
+def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int]]:
+    """DB-KS phases (name without its leading '.', 0-based first frame) from an annotation file.
+
+    Each line is `FIRST LAST NAME` with 1-based frames, 1 <= FIRST <= LAST <= `n_frames` (the
+    recording's); `#` starts a comment line. Anything else is a `GloveDataError` naming the line: a
+    frame beyond the recording drew its label off the picture (a raster overflow in matplotlib).
+    """
+    text = validate.read_text(path, "DB-KS annotation file", MAX_ANNOTATION_BYTES, GloveDataError)
+    phases = []
+    for number, line in enumerate(text.splitlines(), 1):
+        fields = line.split()
+        if not fields or fields[0].startswith("#"):
+            continue
+        first, last = (f if f.isdigit() and len(f) <= validate.MAX_INT_DIGITS else None for f in fields[:2])
+        if len(fields) != 3 or first is None or last is None or not 1 <= int(first) <= int(last) <= n_frames:
+            raise GloveDataError(
+                f"{path}, line {number}: expected 'FIRST LAST NAME' with frames 1 <= FIRST <= LAST <= "
+                f"{n_frames} (the recording's), got {line.strip()!r:.60}"
+            )
+        phases.append((fields[2].lstrip("."), int(first) - 1))
+    return phases
