@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)
-        phases = read_dbks_annotation(annotated, recording.n_frames) if annotated.exists() else []
+        annotation = read_dbks_annotation(annotated, recording.n_frames) if annotated.exists() else []
+        phases = [(name.lstrip("."), start) for name, start, _ in annotation]
         gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
         titles = [f"{source.name}, sigma {s:g}" for s in args.sigma]
         plot_gists(gists, args.output, titles=titles, phases=phases)

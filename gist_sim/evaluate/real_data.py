@@ -14,6 +14,9 @@ from scipy.ndimage import uniform_filter1d
 from gist_sim import demo, gist, glove
 from gist_sim.demo import IDLE, Demonstration
 from gist_sim.evaluate.sweeps import resense
+from gist_sim.glove.cyberglove3 import read_cyberglove3_table
+from gist_sim.glove.dbks import read_dbks_annotation, read_dbks_table
+from gist_sim.glove.recording import check_values
 
 
 def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonstration]) -> dict:
@@ -38,15 +41,32 @@ def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonst
     for path in sorted(folder.glob("*-su0*.txt")):
         if "annot" in path.name:
             continue
-        real[path.name] = row(demo.sensor_statistics(np.loadtxt(path)[:, 7:]))
+        table, locate = read_dbks_table(path)  # the 23 angles as stored: the DIP estimates kept
+        real[path.name] = row(
+            demo.sensor_statistics(_checked(path, table[:, 7:], locate, glove.DBKS_CHANNELS))
+        )
     cg3 = shared / "glove-real" / "cyberglove3_yifeidu" / "Joint_Angle_Data_radian.csv"
-    if cg3.is_file():
-        table = np.loadtxt(cg3, delimiter=",")
-        values, t = table[:15, 1:].T, table[15, 1:] * 86400.0
+    if cg3.exists():
+        table = read_cyberglove3_table(cg3)[:, 1:].T  # column 1: the SDK's init sample
+        columns, rows = (
+            [f"column {c + 2}" for c in range(len(table))],
+            [f"row {r + 1}" for r in range(table.shape[1])],
+        )
+        table = _checked(cg3, table, columns, rows)
+        values, t = table[:, :15], table[:, -1] * 86400.0
         frames = np.searchsorted(t, np.arange(t[0], t[-1], 0.01), side="right") - 1
         real["cyberglove3 (~700 Hz polls resampled to 100 Hz)"] = row(demo.sensor_statistics(values[frames]))
     out["real"] = real
     return out
+
+
+def _checked(path: Path, values: np.ndarray, locate: Sequence[str], channels: Sequence[str]) -> np.ndarray:
+    """A real file's (frames, channels) `values`, checked as a recording's are (`glove.load` would
+    change them: it flips signs and zeroes the DB-KS DIP estimates the statistics count)."""
+    if len(values) < 2:
+        raise glove.GloveDataError(f"{path}: {len(values)} frames; the sensor statistics need at least 2")
+    check_values(str(path), values, locate, channels)
+    return values
 
 
 def _pooled_statistics(recordings: Sequence[np.ndarray]) -> demo.SensorStatistics:
@@ -89,18 +109,14 @@ def real_data_agreement(shared: Path | None, sigma: float = 5.0) -> dict | None:
     folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
     trial = folder / "r_01_11_ex03-rad-004-grasp-su04.txt"
     annotation = folder / "01_11_ex03-rad-004-grasp-su04_annot-.txt"
-    if trial.is_file() and annotation.is_file():
+    if trial.exists() and annotation.exists():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", glove.GloveDataWarning)
             recording = glove.load(trial)
         g = gist.extract(recording, sigma=sigma)
         expected_of = {".rest": "idle", ".grasp": "idle", "retract-opening": "open"}
         phases = []
-        for line in annotation.read_text().splitlines():
-            if line.startswith("#") or not line.strip():
-                continue
-            first, last, name = line.split()[:3]
-            start, end = int(first) - 1, int(last)
+        for name, start, end in read_dbks_annotation(annotation, recording.n_frames):
             expected = expected_of.get(name)
             fingers = {}
             for f in ("first", "middle", "ring"):

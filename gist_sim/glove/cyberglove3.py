@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from gist_sim.glove.channels import (
     CYBERGLOVE_CHANNELS,
     CYBERGLOVE_MAP_NAMES,
@@ -28,6 +30,18 @@ CYBERGLOVE3_ABSENT: tuple[str, ...] = tuple(
 )
 
 
+def read_cyberglove3_table(path: Path) -> np.ndarray:
+    """A CyberGlove III dump as stored: one row per channel, then the MATLAB datenum row, each
+    row the same number of numbers (16 or 25 rows; see `read_cyberglove3_csv`)."""
+    numbered = read_lines(path)
+    n_rows = len(numbered)
+    if n_rows not in (len(CYBERGLOVE3_JOINTS) + 1, len(DBKS_CHANNELS) + 2):
+        raise GloveDataError(
+            f"{path}: {n_rows} rows; a CyberGlove III dump has 16 (15 joints + time) or 25 (24 slots + time)"
+        )
+    return parse_rows(path, numbered, ",", len(split(numbered[0][1], ",")))
+
+
 def read_cyberglove3_csv(path: Path, request: Request) -> GloveRecording:
     """CyberGlove III SDK dump, transposed (rows = channels, last row = MATLAB datenum).
 
@@ -35,14 +49,9 @@ def read_cyberglove3_csv(path: Path, request: Request) -> GloveRecording:
     manual order of DB-KS plus a spare. Column 1 is the SDK's all-zero init sample and is
     dropped. Flexion is stored negative and negated, as in DB-KS.
     """
-    numbered = read_lines(path)
-    n_rows = len(numbered)
-    if n_rows not in (len(CYBERGLOVE3_JOINTS) + 1, len(DBKS_CHANNELS) + 2):
-        raise GloveDataError(
-            f"{path}: {n_rows} rows; a CyberGlove III dump has 16 (15 joints + time) or 25 (24 slots + time)"
-        )
-    n_columns = len(split(numbered[0][1], ","))
-    table = parse_rows(path, numbered, ",", n_columns)[:, 1:].T
+    stored = read_cyberglove3_table(path)
+    n_rows = stored.shape[0]
+    table = stored[:, 1:].T
     locate = [f"column {c + 2}" for c in range(table.shape[0])]
     time_s = (table[:, -1] - table[0, -1]) * 86400.0
     units = fixed_units(path, request, "rad", "cyberglove3-csv")

@@ -29,15 +29,20 @@ def _date_ordinal(year: int, month: int, day: int) -> int:
     return datetime.date(year, month, day).toordinal()
 
 
+def read_dbks_table(path: Path) -> tuple[np.ndarray, list[str]]:
+    """A DB-KS file's 30 columns as stored (clock, switch, 23 angles; no sign flip, the DIP
+    estimates kept), every line checked to be 30 numbers, and where each row is ("line N")."""
+    numbered = read_lines(path)
+    return parse_rows(path, numbered, None, 30), [f"line {number}" for number, _ in numbered]
+
+
 def read_dbks(path: Path, request: Request) -> GloveRecording:
     """DB-KS (H-BRS GraspDB14) text: 6 clock columns, switch state, 23 angles in rad.
 
     The angles store flexion negative, so every slot is negated (as the database's own
     tools do); the four DIP slots hold estimates, not measurements, and read as 0.
     """
-    numbered = read_lines(path)
-    table = parse_rows(path, numbered, None, 30)
-    locate = [f"line {number}" for number, _ in numbered]
+    table, locate = read_dbks_table(path)
     try:
         with np.errstate(invalid="ignore"):  # a NaN or huge date cell fails in datetime.date below
             time_s = _wall_clock_seconds(table)
@@ -72,8 +77,9 @@ def annotation_path(recording: Path) -> Path:
     return recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
 
 
-def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int]]:
-    """DB-KS phases (name without its leading '.', 0-based first frame) from an annotation file.
+def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int, int]]:
+    """DB-KS phases (name as written, e.g. ".rest", and 0-based half-open frames [start, end))
+    from an annotation file.
 
     Each line is `FIRST LAST NAME` with 1-based frames, 1 <= FIRST <= LAST <= `n_frames` (the
     recording's); `#` starts a comment line. Anything else is a `GloveDataError` naming the line: a
@@ -91,5 +97,5 @@ def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int]]:
                 f"{path}, line {number}: expected 'FIRST LAST NAME' with frames 1 <= FIRST <= LAST <= "
                 f"{n_frames} (the recording's), got {line.strip()!r:.60}"
             )
-        phases.append((fields[2].lstrip("."), int(first) - 1))
+        phases.append((fields[2], int(first) - 1, int(last)))
     return phases
