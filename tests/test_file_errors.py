@@ -117,6 +117,9 @@ CASES = [
     ("channel map sign", "gist-sim", f"extract {DEMO} --map {{d}}/m.json -o {{d}}/g.json",
      {"m.json": json.dumps(dict.fromkeys(FINGERS, [[0, 1]] * 3 + [[1, 2]]))},
      "m.json", "sign"),
+    ("channel map beyond the recording", "gist-sim", f"extract {DEMO} --map {{d}}/m.json -o {{d}}/g.json",
+     {"m.json": json.dumps(dict.fromkeys(FINGERS, [[0, 1], [1, 1], [2, 1], [40, 1]]))},  # only the csv named
+     "m.json", "thumb v4 uses channel 40, but the recording has channels 0..21"),
     # -- step magnitudes, refined records, size laws: replay_gist.py --magnitudes, robustness, transfer_table
     ("magnitudes unknown group", "replay_gist", "--magnitudes {d}/m.json --quiet --json {d}/o.json",
      {"m.json": edited(RECORD["magnitudes"], lambda m: m["travel_deg"]["first"].__setitem__("v5", 3.0))},
@@ -136,7 +139,7 @@ CASES = [
      "law.json", "exponents: unknown key 'thumbs'"),
     # -- hand MJCF: `gist-sim render --hand-xml`, `replay_gist.py --hand-xml`
     ("hand without actuators", "gist-sim", "render --hand-xml {d}/h.xml -o {d}/r.png",
-     {"h.xml": cut_actuators(HAND)}, "h.xml", "has no actuator rh_A_THJ2"),  # the file unnamed, '_actuator'
+     {"h.xml": cut_actuators(HAND)}, "h.xml", "has no actuator named rh_A_THJ2"),  # unnamed, '_actuator'
     ("hand nan damping", "replay_gist", "--hand-xml {d}/h.xml --quiet --json {d}/o.json",
      {"h.xml": HAND.replace('damping="', 'damping="nan ', 1)},  # 'unstable while settling' + MUJOCO_LOG.TXT
      "h.xml", "dof_damping holds nan; every number must be finite"),

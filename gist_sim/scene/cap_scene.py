@@ -156,7 +156,7 @@ def build(
     with quiet_hand_attach():
         model = spec.compile()
     data = mujoco.MjData(model)
-    groups = finger_groups(model)
+    groups = finger_groups(model, f"hand model {hand_path}")
     tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f)) for f in FINGERS}
     data_top = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data_top)

@@ -31,7 +31,6 @@ from gist_sim.scene.caps import (
     SceneVariation,
     mount_pose,
 )
-from gist_sim.scene.groups import missing_hand_names
 
 #: Distance from the distal joint to the fingertip, used when a hand model has no tip sites.
 TIP_LENGTH_M: dict[str, float] = {
@@ -116,8 +115,7 @@ def _hand_spec(hand_path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
     file's hand compiled (`_compiled_hand`).
 
     MuJoCo's notes while parsing and compiling become warnings once the file is accepted (not
-    lines in ./MUJOCO_LOG.TXT); a hand without a Shadow actuator or joint the transfer drives is
-    refused here, naming the file.
+    lines in ./MUJOCO_LOG.TXT).
     """
     with quiet_hand_attach():
         try:
@@ -128,9 +126,6 @@ def _hand_spec(hand_path: Path) -> tuple[mujoco.MjSpec, mujoco.MjModel]:
             raise GistSimError(
                 f"hand model {hand_path} has no body {HAND_PREFIX}palm: is it a right Shadow hand?"
             )
-        absent = missing_hand_names(hand)
-        if absent:
-            raise GistSimError(f"hand model {hand_path} has no {absent}: is it a Shadow hand?")
         model = _compiled_hand(hand, hand_path)
     _add_missing_tip_sites(hand)
     # The real hand's position controllers hold the fingers against gravity; gravity

@@ -48,34 +48,23 @@ def _finger_joint_names(finger: str) -> tuple[str, ...]:
     return tuple(f"{HAND_PREFIX}{code}J{n}" for n in numbers)
 
 
-def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, model_name: str = "the hand model") -> int:
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
-        kind_name = kind.name.removeprefix("mjOBJ_").lower()
-        raise GistSimError(f"the hand model has no {kind_name} named {name}: is it a Shadow hand?")
+        kind_name = kind.name.removeprefix("mjOBJ_").lower()  # it said '_actuator'
+        raise GistSimError(f"{model_name} has no {kind_name} named {name}: is it a Shadow hand?")
     return index
 
 
-def missing_hand_names(hand: mujoco.MjSpec) -> str | None:
-    """The first actuator or joint `finger_groups` needs that the hand spec lacks, e.g.
-    "actuator rh_A_THJ2", or None: checked when the hand file is read, so the message can name it."""
-    for finger in FINGERS:
-        for name in (n for names in _group_names(finger).values() for n in names):
-            if hand.actuator(name) is None:
-                return f"actuator {name}"
-        for name in _finger_joint_names(finger):
-            if hand.joint(name) is None:
-                return f"joint {name}"
-    return None
-
-
-def finger_groups(model: mujoco.MjModel) -> dict[str, FingerGroups]:
-    """Per digit, the actuator ids of its flexion, v3 and v4 groups and its joint ids, found by name."""
+def finger_groups(model: mujoco.MjModel, model_name: str = "the hand model") -> dict[str, FingerGroups]:
+    """Per digit, the actuator ids of its flexion, v3 and v4 groups and its joint ids, found by name
+    (`model_name`, e.g. the hand file, names the model in the message when one is missing)."""
     groups = {}
+    actuator, joint = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_JOINT
     for finger in FINGERS:
         names = _group_names(finger)
-        ids = {g: tuple(_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ns) for g, ns in names.items()}
-        joints = tuple(_id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in _finger_joint_names(finger))
+        ids = {g: tuple(_id(model, actuator, n, model_name) for n in ns) for g, ns in names.items()}
+        joints = tuple(_id(model, joint, n, model_name) for n in _finger_joint_names(finger))
         groups[finger] = FingerGroups(
             finger, ids["flexion"], ids["v3"], ids["v4"], names["flexion"], names["v3"], names["v4"], joints
         )
