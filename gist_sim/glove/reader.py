@@ -60,14 +60,15 @@ def finish(
         rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
     validate.number(rate_hz, f"{path}: the frame rate", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
     mapping = request.channel_map or channel_map
-    if isinstance(mapping, Path):
-        mapping = load_channel_map(mapping, channels)
+    where = str(path)
+    if isinstance(mapping, Path):  # a map file that does not fit is named with the recording
+        mapping, where = load_channel_map(mapping, channels), f"{mapping} (the channel map of {path})"
     if mapping is None:
         raise GloveDataError(
             f"{path}: cannot tell which of its {len(channels)} channels are v1..v4 of each "
             "finger; pass a channel map (--map map.json)"
         )
-    validate_channel_map(mapping, len(channels), str(path))
+    validate_channel_map(mapping, len(channels), where)
     warn_repeats(path, values, rate_hz)
     if limits is not None:
         absent = {channels.index(name) for name in missing}
