@@ -48,22 +48,23 @@ def _finger_joint_names(finger: str) -> tuple[str, ...]:
     return tuple(f"{HAND_PREFIX}{code}J{n}" for n in numbers)
 
 
-def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, model_name: str = "the hand model") -> int:
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
-        raise GistSimError(
-            f"the hand model has no {kind.name[5:].lower()} named {name}: is it a Shadow hand?"
-        )
+        kind_name = kind.name.removeprefix("mjOBJ_").lower()  # it said '_actuator'
+        raise GistSimError(f"{model_name} has no {kind_name} named {name}: is it a Shadow hand?")
     return index
 
 
-def finger_groups(model: mujoco.MjModel) -> dict[str, FingerGroups]:
-    """Per digit, the actuator ids of its flexion, v3 and v4 groups and its joint ids, found by name."""
+def finger_groups(model: mujoco.MjModel, model_name: str = "the hand model") -> dict[str, FingerGroups]:
+    """Per digit, the actuator ids of its flexion, v3 and v4 groups and its joint ids, found by name
+    (`model_name`, e.g. the hand file, names the model in the message when one is missing)."""
     groups = {}
+    actuator, joint = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_JOINT
     for finger in FINGERS:
         names = _group_names(finger)
-        ids = {g: tuple(_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ns) for g, ns in names.items()}
-        joints = tuple(_id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in _finger_joint_names(finger))
+        ids = {g: tuple(_id(model, actuator, n, model_name) for n in ns) for g, ns in names.items()}
+        joints = tuple(_id(model, joint, n, model_name) for n in _finger_joint_names(finger))
         groups[finger] = FingerGroups(
             finger, ids["flexion"], ids["v3"], ids["v4"], names["flexion"], names["v3"], names["v4"], joints
         )
