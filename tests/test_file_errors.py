@@ -213,7 +213,7 @@ def test_a_damaged_sweep_file_is_one_line_and_leaves_no_results(
 
 DBKS = "shared/glove-real/dbks_hbrs_grasp2014"
 RECORDING, ANNOTATION = "r_01_11_ex03-rad-004-grasp-su04.txt", "01_11_ex03-rad-004-grasp-su04_annot-.txt"
-EVALUATE = "evaluate {d}/demos --json {d}/e.json"
+EVALUATE = "evaluate {d}/demos --json {d}/e.json --quiet"
 
 
 @pytest.mark.parametrize(

@@ -237,6 +237,7 @@ def _add_evaluate_arguments(p: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="also sweep the sensor model and sigma (minutes) and write PNGs here",
     )
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
 @command(
@@ -251,7 +252,11 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     read = folder_files(args.directory) or [args.directory]
     check_outputs({"--json": (args.json, ".json"), "--plots": (args.plots, "/")}, read)
     result = evaluate.evaluate(
-        args.directory, shared=shared_dir(), sweeps=args.plots is not None, progress=True, preset=args.preset
+        args.directory,
+        shared=shared_dir(),
+        sweeps=args.plots is not None,
+        progress=not args.quiet,
+        preset=args.preset,
     )
     print(result.markdown(), end="")
     if args.json is not None:
