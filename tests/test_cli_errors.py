@@ -6,12 +6,15 @@ simulation, or after a few rollouts at most.
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from test_cli_safety import call, runner, script
 
 from gist_sim.cli import run_cli
+from gist_sim.cli.running import SIGPIPE_STATUS
 from gist_sim.demo import DEMOS_DIR
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
@@ -242,3 +245,13 @@ def test_update_committed_beside_an_explicit_output_is_refused(
         capsys,
     )
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_reader_that_closes_the_pipe_ends_the_command_quietly() -> None:
+    """`gist-sim extract FILE | head -0`: no 'error: Broken pipe' line, the shell's SIGPIPE status."""
+    command = [sys.executable, "-m", "gist_sim", "extract", str(RECORDING)]
+    child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    child.stdout.close()  # the reader is gone before the command prints its table
+    err = child.stderr.read()
+    assert child.wait(timeout=120) == SIGPIPE_STATUS, err
+    assert "error" not in err and "Exception" not in err, err

@@ -8,21 +8,15 @@ import sys
 import traceback
 import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 from gist_sim.errors import GistSimError
-from gist_sim.files import (
-    Terminated,
-    remove_made_folders,
-    terminate_cleanly,
-)
-
-if TYPE_CHECKING:
-    pass
-
+from gist_sim.files import Terminated, remove_made_folders, terminate_cleanly
 
 #: Set this environment variable to get the traceback of an unexpected error (a bug).
 TRACEBACK_VARIABLE = "GIST_SIM_TRACEBACK"
+#: The status of a command whose output pipe was closed by its reader: 128 + SIGPIPE, the
+#: shell's status of a tool that SIGPIPE ended.
+SIGPIPE_STATUS = 141
 
 
 def run_cli(run: Callable[[], int]) -> int:
@@ -30,8 +24,9 @@ def run_cli(run: Callable[[], int]) -> int:
 
     `GistSimError` and OSError are printed as they are, a MemoryError as out of memory; any
     other exception is a bug, named in one line with the hint to rerun with
-    GIST_SIM_TRACEBACK=1. Ctrl-C exits 130 and
-    SIGTERM 143, both after the temporary files being written are removed. Warnings (e.g. a
+    GIST_SIM_TRACEBACK=1. A closed output pipe (`| head`) ends it quietly with status 141.
+    Ctrl-C exits 130 and SIGTERM 143, both after the temporary files being written are
+    removed. Warnings (e.g. a
     glove recording with repeated frames) are printed as one line each. Output folders the
     command created and left empty are removed when it fails.
     """
@@ -46,7 +41,14 @@ def _run_reporting(run: Callable[[], int]) -> int:
         warnings.simplefilter("always")
         warnings.showwarning = _print_warning
         try:
-            return run()
+            status = run()
+            sys.stdout.flush()  # a reader that went away (`| head`) shows here, not at exit
+            return status
+        except BrokenPipeError:
+            # The reader closed the pipe: stop quietly, as a shell tool killed by SIGPIPE does
+            # (and keep the interpreter's last flush from reporting it again).
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return SIGPIPE_STATUS
         except GistSimError as error:
             return _fail(str(error))
         except OSError as error:
