@@ -135,11 +135,17 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", choices=tuple(PRESETS), default="paper", help="extractor (default: paper)")
     p.add_argument("--sigma", type=float, help="Gaussian width, frames (default 5)")
     p.add_argument("--eps", type=float, help="Eq. 1 epsilon (default 0.05)")
-    p.add_argument("--deadband", type=float, help="paper: idle if all |v| <= this (default 0)")
+    p.add_argument(
+        "--deadband", type=float, metavar="UNITS",
+        help="paper: idle if every frame difference |v| <= this, in the recording's units (default 0)",
+    )  # fmt: skip
     p.add_argument("--threshold", type=float, help="paper: idle fraction (default 0.9)")
     p.add_argument("--window", type=int, help="paper: idle window, frames (default 20)")
     p.add_argument(
-        "--noise-floor", type=_noise_floor, metavar="auto|H", help="robust: per-channel floor (default auto)"
+        "--noise-floor",
+        type=_noise_floor,
+        metavar="auto|H",
+        help="robust: per-channel noise floor, auto or H in the recording's units (default auto)",
     )
     p.add_argument("--switch-penalty", type=float, metavar="FRAMES", help="robust: Potts penalty (default 2)")
     p.add_argument("-o", "--output", type=Path, metavar="JSON", help="gist to write (else print)")
