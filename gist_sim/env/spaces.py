@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 from dm_env import specs
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import distal_body_name
@@ -53,8 +54,7 @@ def action_spec(scene: Scene, mode: str, max_step_deg: float | None = None) -> s
         return specs.BoundedArray((scene.model.nu,), np.float64, low.copy(), high.copy(), name="targets")
     bound = group_ranges(scene)
     if max_step_deg is not None:
-        if not np.isfinite(max_step_deg) or max_step_deg <= 0:
-            raise GistSimError(f"max_step_deg must be a positive number of degrees, got {max_step_deg}")
+        max_step_deg = validate.number(max_step_deg, "max_step_deg", 0.0, lo_open=True, unit="deg")
         bound = np.minimum(bound, max_step_deg)
     return specs.BoundedArray(bound.shape, np.float64, -bound, bound, name="group_steps_deg")
 

@@ -17,6 +17,7 @@ cut (discount 1) at `time_limit_s`. `CapEnvironment.outcome` says which, `messag
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -26,6 +27,7 @@ import mujoco
 import numpy as np
 from dm_control.rl import control
 
+from gist_sim import validate
 from gist_sim.env.spaces import Observer, action_spec
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
@@ -37,6 +39,27 @@ from gist_sim.sim import FULLPHYSICS, BlowUpCheck, StateLayout, pregrasp_state
 
 #: Why an episode ended (None while it runs).
 OUTCOMES = ("target", "lost grasp", "unstable", "time limit")
+
+
+def checked_action(action: object, spec: dm_env.specs.BoundedArray) -> np.ndarray:
+    """`action` as float64 of the spec's shape, or a one-line `GistSimError` saying what is wrong:
+    not real numbers (strings, None, complex, ragged lists), the wrong shape, or NaN/inf (never
+    clipped: a NaN has no nearest bound)."""
+    what = f"an action must be {spec.shape} finite numbers ({spec.name}), got"
+    try:
+        array = np.asarray(action)
+    except ValueError:  # a ragged nest of lists
+        raise GistSimError(f"{what} a ragged {type(action).__name__}") from None
+    if array.dtype.kind not in "biuf":
+        raise GistSimError(f"{what} {type(action).__name__} of dtype {array.dtype}")
+    if array.shape != spec.shape:
+        raise GistSimError(f"{what} shape {array.shape}")
+    array = array.astype(np.float64, copy=False)
+    finite = np.isfinite(array)
+    if np.count_nonzero(finite) != array.size:
+        bad = np.argwhere(~finite)
+        raise GistSimError(f"{what} {len(bad)} NaN or inf, the first at {tuple(bad[0].tolist())}")
+    return array
 
 
 class CapPhysics(control.Physics):
@@ -85,8 +108,12 @@ class CapTask(control.Task):
     ) -> None:
         self.scene, self.mode = scene, action
         self._action_spec = action_spec(scene, action, max_step_deg)
-        self.target_deg, self.tolerance_deg, self.settle_deg_s = target_deg, tolerance_deg, settle_deg_s
-        self.end_at_target, self.min_digits = end_at_target, min_digits
+        self.target_deg = validate.number(target_deg, "target_deg", 0.0, lo_open=True, unit="deg")
+        self.tolerance_deg = validate.number(tolerance_deg, "tolerance_deg", 0.0, unit="deg")
+        self.settle_deg_s = validate.number(settle_deg_s, "settle_deg_s", 0.0, unit="deg/s")
+        self.end_at_target = validate.flag(end_at_target, "end_at_target")
+        self.min_digits = validate.whole(min_digits, "min_digits", 0, len(FINGERS))
+        lost_grasp_s = validate.number(lost_grasp_s, "lost_grasp_s", 0.0, unit="s")
         self.lost_grasp_ticks = max(1, int(round(lost_grasp_s / tick_s)))
         self.observer = Observer.of(scene)
         self._state0, self._warm0 = pregrasp_state(scene)
@@ -122,13 +149,9 @@ class CapTask(control.Task):
         return self.observer.specs(physics.model.nu)
 
     def before_step(self, action: np.ndarray, physics: CapPhysics) -> None:
-        """Set the tick's targets: clip the action to its spec, then step or set the targets."""
+        """Set the tick's targets: check the action, clip it to its spec, then step or set the targets."""
         spec = self._action_spec
-        action = np.asarray(action, dtype=float)
-        if action.shape != spec.shape or np.count_nonzero(np.isfinite(action)) != action.size:
-            raise GistSimError(
-                f"an action must be {spec.shape} finite numbers ({spec.name}), got {action.shape}"
-            )
+        action = checked_action(action, spec)
         action = np.minimum(np.maximum(action, spec.minimum), spec.maximum)  # np.clip, without its wrapper
         if self.mode == "steps":
             self._groups.step(self._targets, np.deg2rad(action), self.clipped)
@@ -244,12 +267,17 @@ def cap_environment(
     perturbed copy) or `timing` is given. `task` holds `CapTask`'s options (max_step_deg,
     target_deg, tolerance_deg, settle_deg_s, end_at_target, min_digits, lost_grasp_s).
     """
+    options = [
+        name for name in inspect.signature(CapTask).parameters if name not in ("scene", "action", "tick_s")
+    ]
+    unknown = sorted(set(task) - set(options))
+    if unknown:
+        raise GistSimError(
+            f"unknown environment option(s) {', '.join(unknown)}; choose from {', '.join(options)}"
+        )
     choice = choose_magnitudes(cap, None, cap_diameter)
     timing = timing or choice.timing or DEFAULT_TIMING
-    if not np.isfinite(time_limit_s) or time_limit_s < timing.tick_s:
-        raise GistSimError(
-            f"time_limit_s must be at least one tick ({timing.tick_s:g} s), got {time_limit_s}"
-        )
+    time_limit_s = validate.number(time_limit_s, "time_limit_s (at least one tick)", timing.tick_s, unit="s")
     if scene is None:
         scene = load_scene(cap, hand_xml, cap_diameter, grasp_params=choice.grasp)
     return CapEnvironment(CapTask(scene, action, tick_s=timing.tick_s, **task), time_limit_s, timing)
