@@ -52,17 +52,25 @@ class CapUnscrewEnv(gymnasium.Env):
         self.action_space = box(self.dm_env.action_spec())
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.dm_env.timing.tick_s)}
         self._renderer = None
+        self._started = self._running = False  # reset once / an episode to step
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         timestep = self.dm_env.reset()
+        self._started = self._running = True
         return timestep.observation, dict(self.dm_env.info())
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """One control tick; a `GistSimError` before `reset()` and after the episode ended (the
+        dm_env side would start a new episode and return its first timestep, which has no reward)."""
+        if not self._running:
+            ended = f"the episode ended ({self.dm_env.outcome}: {self.dm_env.message})"
+            raise GistSimError(f"{ended if self._started else 'no episode yet'}: call reset() before step()")
         timestep = self.dm_env.step(action)
         ended = timestep.last()
+        self._running = not ended
         terminated = ended and timestep.discount == 0.0
         return (
             timestep.observation,
@@ -73,9 +81,12 @@ class CapUnscrewEnv(gymnasium.Env):
         )
 
     def render(self) -> np.ndarray | None:
-        """The current frame (height, width, 3) uint8, where `render_mode="rgb_array"`."""
+        """The current frame (height, width, 3) uint8, where `render_mode="rgb_array"`; before the
+        first `reset()` a `GistSimError` (the physics holds no scene state yet: a black frame)."""
         if self.render_mode is None:
             return None
+        if not self._started:
+            raise GistSimError("no episode yet: call reset() before render()")
         if self._renderer is None:
             from gist_sim.render import OffscreenRenderer
 
