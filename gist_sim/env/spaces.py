@@ -5,7 +5,8 @@ Observations (a dict of float64 arrays, the same in dm_env and Gymnasium):
 - `joint_pos`, `joint_vel`: the hand's hinge joints (rad, rad/s), the cap hinge left out;
 - `actuator_targets`: the commanded position targets (`data.ctrl`, rad);
 - `cap_angle_deg`, `cap_speed_deg_s`: the cap hinge (positive = unscrewing);
-- `touching`: per digit (thumb, first, middle, ring, little) 1.0 where its distal link touches the cap.
+- `touching`: per digit (thumb, first, middle, ring, little) 1.0 where its distal link touches the cap,
+  else 0.0 (the one bounded spec, [0, 1]).
 
 Actions are one of `ACTION_MODES`: "steps", the policy's per-digit group steps (5, 3) in degrees
 per tick (rows `FINGERS`, columns `GROUPS`; every actuator of a group moves by its step, the
@@ -98,7 +99,9 @@ class Observer:
     def specs(self, nu: int) -> dict[str, specs.Array]:
         sizes = {"joint_pos": self.hinges, "joint_vel": self.hinges, "actuator_targets": nu,
                  "cap_angle_deg": 1, "cap_speed_deg_s": 1, "touching": len(FINGERS)}  # fmt: skip
-        return {name: specs.Array((sizes[name],), np.float64, name=name) for name in OBSERVATIONS}
+        arrays = {name: specs.Array((sizes[name],), np.float64, name=name) for name in OBSERVATIONS}
+        arrays["touching"] = specs.BoundedArray((len(FINGERS),), np.float64, 0.0, 1.0, name="touching")
+        return arrays  # the rest unbounded: joints overshoot their soft limits, speeds have no bound
 
     def touching(self, data: mujoco.MjData) -> np.ndarray:
         """(5,) 1.0 per digit whose distal link touches the cap (`Scene.cap_contacts`' distal, vectorised)."""
