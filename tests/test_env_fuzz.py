@@ -194,6 +194,23 @@ def test_gymnasium_step_and_render_out_of_order_are_one_line(gymnasium) -> None:
     assert np.array_equal(env.render(), first)  # a new renderer after close
 
 
+def test_gymnasium_env_pickles_and_copies_after_rendering(gymnasium) -> None:
+    import pickle
+
+    env = gymnasium.make("gist_sim/CapUnscrew-v0", cap=3, time_limit_s=0.2, render_mode="rgb_array").unwrapped
+    env.reset(seed=0)
+    frame = env.render()  # was: TypeError, cannot pickle 'mujoco._structs.MjvCamera' object
+    env.step(np.ones((5, 3)))
+    twins = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    ahead = [env.step(np.full((5, 3), 0.5))[0]["joint_pos"].tobytes() for _ in range(3)]
+    for twin in twins:  # mid-episode copies go on bit for bit
+        assert [twin.step(np.full((5, 3), 0.5))[0]["joint_pos"].tobytes() for _ in range(3)] == ahead
+        twin.reset()
+        assert np.array_equal(twin.render(), frame)
+    with pytest.raises(GistSimError, match=r"^reset\(\) takes no options, got \['cap'\]"):
+        env.reset(options={"cap": 2})  # was: silently ignored
+
+
 @pytest.mark.parametrize("vector", ["SyncVectorEnv", "AsyncVectorEnv"])
 def test_vectorised_envs_run_through_an_autoreset(gymnasium, vector: str) -> None:
     import gymnasium.vector

@@ -57,6 +57,12 @@ class CapUnscrewEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The pre-grasp (the same every time; `seed` seeds only `np_random`). `options` has none:
+        another cap or scene is another environment."""
+        if options:
+            raise GistSimError(
+                f"reset() takes no options, got {sorted(options)}: make another env for another cap"
+            )
         super().reset(seed=seed)
         timestep = self.dm_env.reset()
         self._started = self._running = True
@@ -92,6 +98,11 @@ class CapUnscrewEnv(gymnasium.Env):
 
             self._renderer = OffscreenRenderer(self.dm_env.scene.model, *RENDER_SIZE, camera=CAMERA)
         return self._renderer.render(self.dm_env.physics.data)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Everything but the renderer: its GL context cannot be pickled or copied, and `render()`
+        makes a new one."""
+        return {**self.__dict__, "_renderer": None}
 
     def close(self) -> None:
         if self._renderer is not None:
