@@ -44,22 +44,25 @@ OUTCOMES = ("target", "lost grasp", "unstable", "time limit")
 def checked_action(action: object, spec: dm_env.specs.BoundedArray) -> np.ndarray:
     """`action` as float64 of the spec's shape, or a one-line `GistSimError` saying what is wrong:
     not real numbers (strings, None, complex, ragged lists), the wrong shape, or NaN/inf (never
-    clipped: a NaN has no nearest bound)."""
-    what = f"an action must be {spec.shape} finite numbers ({spec.name}), got"
+    clipped: a NaN has no nearest bound). Runs every tick: the messages are made only on failure."""
     try:
         array = np.asarray(action)
     except ValueError:  # a ragged nest of lists
-        raise GistSimError(f"{what} a ragged {type(action).__name__}") from None
+        raise _bad_action(spec, f"a ragged {type(action).__name__}") from None
     if array.dtype.kind not in "biuf":
-        raise GistSimError(f"{what} {type(action).__name__} of dtype {array.dtype}")
+        raise _bad_action(spec, f"{type(action).__name__} of dtype {array.dtype}")
     if array.shape != spec.shape:
-        raise GistSimError(f"{what} shape {array.shape}")
+        raise _bad_action(spec, f"shape {array.shape}")
     array = array.astype(np.float64, copy=False)
     finite = np.isfinite(array)
     if np.count_nonzero(finite) != array.size:
         bad = np.argwhere(~finite)
-        raise GistSimError(f"{what} {len(bad)} NaN or inf, the first at {tuple(bad[0].tolist())}")
+        raise _bad_action(spec, f"{len(bad)} NaN or inf, the first at {tuple(bad[0].tolist())}")
     return array
+
+
+def _bad_action(spec: dm_env.specs.BoundedArray, got: str) -> GistSimError:
+    return GistSimError(f"an action must be {spec.shape} finite numbers ({spec.name}), got {got}")
 
 
 class CapPhysics(control.Physics):
