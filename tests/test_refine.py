@@ -119,6 +119,38 @@ def test_optimiser_is_deterministic_under_a_seed() -> None:
     assert run(5) != run(6)
 
 
+class NoisyNeighbour(SyntheticCap):
+    """A synthetic cap whose every batch also draws from numpy's global generator, as other code
+    in the process may (a library seeded the legacy way, a user's script)."""
+
+    batches = 0
+
+    def __call__(self, candidates: list[Candidate], with_copies: bool = False) -> list[Outcome]:
+        self.batches += 1
+        np.random.random_sample(3)  # noqa: NPY002 (the point: another user of the global generator)
+        return super().__call__(candidates, with_copies)
+
+
+def test_a_search_draws_apart_from_numpys_global_generator() -> None:
+    """CMA-ES drew from numpy's global generator: a draw from it between two batches changed the
+    search, and every search reseeded the caller's generator."""
+    settings = RefineSettings(seed=5, budget=40)
+
+    def quanta(cap: SyntheticCap) -> list[list[list[int]]]:
+        result = optimise(cap, StepMagnitudes.default(), settings)
+        assert len({e.batch for e in result.history if e.stage == "cma"}) > 1  # asked again after a batch
+        return [e.candidate.magnitudes.quanta.tolist() for e in result.history]
+
+    alone = quanta(SyntheticCap(reachable=False))  # never converges: the search runs to the budget
+    np.random.seed(11)  # noqa: NPY002
+    neighbour = NoisyNeighbour(reachable=False)
+    assert quanta(neighbour) == alone
+    # The global generator went on from its seed, by the neighbour's draws only.
+    caller = np.random.RandomState(11)
+    caller.random_sample(3 * neighbour.batches)
+    assert np.random.random_sample() == caller.random_sample()  # noqa: NPY002
+
+
 def test_unreachable_target_spends_the_budget_and_says_so() -> None:
     cap = SyntheticCap(reachable=False)
     result = optimise(cap, StepMagnitudes.default(), RefineSettings(budget=25))

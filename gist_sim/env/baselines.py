@@ -32,6 +32,7 @@ from gist_sim.refine import (
     PERTURBATIONS,
     RefinedPolicy,
     RefineSettings,
+    SeededCMA,
     load_refined,
     recorded_trial,
     refine_cap,
@@ -109,7 +110,6 @@ def cma_baseline(
     samples: int = 32, progress: bool = False,
 ) -> BaselineResult:  # fmt: skip
     """CMA-ES on the 15 group velocities (start 0, step `sigma_deg`, within +-`bound_deg` per tick)."""
-    import cma
     from tqdm import tqdm
 
     clock = time.perf_counter()
@@ -123,8 +123,8 @@ def cma_baseline(
         held = len(result.holding) >= settings.min_digits
         return abs(result.rotation_deg - TARGET_DEG) + (0.0 if held else settings.unheld_penalty_deg)
 
-    options = {"seed": seed + 1, "bounds": [-bound_deg, bound_deg], "verbose": -9, "maxfevals": budget}
-    strategy = cma.CMAEvolutionStrategy(np.zeros(len(FINGERS) * len(GROUPS)), sigma_deg, options)
+    options = {"bounds": [-bound_deg, bound_deg], "verbose": -9, "maxfevals": budget}
+    strategy = SeededCMA(np.zeros(len(FINGERS) * len(GROUPS)), sigma_deg, options, seed)
     used, found, best = 0, None, (np.inf, None, None)
     with (
         Simulator(scene) as simulator,

@@ -28,7 +28,7 @@ from gist_sim.refine.objective import (
     is_held,
     score,
 )
-from gist_sim.refine.optimiser import optimise, to_lattice, tuned_mask
+from gist_sim.refine.optimiser import SeededCMA, optimise, to_lattice, tuned_mask
 from gist_sim.refine.record import (
     REFINED_DIR,
     REFINED_FORMAT,
@@ -65,7 +65,7 @@ __all__ = [
     "REFINED_DIR", "OBJECTIVES", "ROBUST_OBJECTIVE_COPIES", "ROBUST_REFINEMENT", "default_copies",
     "REFINED_FORMAT", "REFINED_VERSION", "STAGE_COLOURS", "TUNED_FINGERS", "CapRefinement", "Candidate",
     "EvaluateFn", "Evaluation", "Evaluator", "GistSource", "Outcome", "PerturbationRanges", "RefineResult",
-    "RefineSettings", "RefinedPolicy", "RobustnessReport", "SceneEvaluator", "TransferCell",
+    "RefineSettings", "RefinedPolicy", "RobustnessReport", "SceneEvaluator", "SeededCMA", "TransferCell",
     "grasp_variants", "informed_directions", "is_held", "load_refined", "optimise", "plot_history",
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",

@@ -23,7 +23,6 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import cma
 import numpy as np
 
 from gist_sim.errors import GistSimError
@@ -32,6 +31,7 @@ from gist_sim.glove import FINGERS
 from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
 from gist_sim.refine.objective import Outcome, RefineSettings, is_held, score
+from gist_sim.refine.optimiser import SeededCMA
 from gist_sim.refine.size_law import EXPONENT_RANGE, SizeLaw
 from gist_sim.scene import CAPS, Scene, build, cap_spec
 from gist_sim.signature import GistName
@@ -207,10 +207,11 @@ def refine_law(
         x0, travels = x_of(base), np.arange(mask.sum() + len(tuned)) < mask.sum()
         run([np.where(travels, x0 * g, x0) for g in START_GAINS], "start")
         mean = x_of(min(history, key=lambda c: c.score).law)
-        es = cma.CMAEvolutionStrategy(
+        es = SeededCMA(
             mean, LAW_SIGMA_FRACTION * max(1.0, float(np.mean(mean))),
-            {"popsize": LAW_BATCH, "seed": settings.seed + 1, "verbose": -9,
+            {"popsize": LAW_BATCH, "verbose": -9,
              "bounds": [0, max(settings.max_quanta, EXPONENT_QUANTA * EXPONENT_RANGE[1])]},
+            settings.seed,
         )  # fmt: skip
         while not any(c.converged for c in history) and settings.budget - spent[0] >= len(table):
             xs = [np.asarray(x, dtype=float) for x in es.ask()]

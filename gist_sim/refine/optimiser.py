@@ -38,8 +38,9 @@ between thumb and fingers is preferred, as a person does it; `objective.score`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import cma
 import numpy as np
@@ -60,6 +61,54 @@ from gist_sim.refine.objective import (
     is_held,
     score,
 )
+
+
+class SeededCMA:
+    """CMA-ES (`cma.CMAEvolutionStrategy`) whose random numbers are its own, seeded by `seed`.
+
+    `cma` seeds numpy's global legacy generator and draws from it in `ask` (its normal samples
+    and a stochastic rounding), so any other use of `np.random` in the process between two
+    batches changed the search, and every search reseeded the caller's generator. Here each call
+    runs on the search's own generator state, swapped in for the global one and back, so the
+    numbers are exactly those of a bare `cma` search (the committed records') and nothing outside
+    sees them. `seed` is a refinement seed: `cma` takes seed + 1 (its 0 means "from the clock").
+    """
+
+    def __init__(self, mean: np.ndarray, sigma: float, options: dict, seed: int) -> None:
+        self._state = np.random.RandomState(seed + 1).get_state()
+        with self._own_generator():
+            self._es = cma.CMAEvolutionStrategy(mean, sigma, {**options, "seed": seed + 1})
+
+    @contextlib.contextmanager
+    def _own_generator(self) -> Iterator[None]:
+        """Run the block on this search's state of the global generator (the one `cma` uses)."""
+        outside = np.random.get_state()  # noqa: NPY002 (cma's generator is numpy's legacy global one)
+        np.random.set_state(self._state)  # noqa: NPY002
+        try:
+            yield
+        finally:
+            self._state = np.random.get_state()  # noqa: NPY002
+            np.random.set_state(outside)  # noqa: NPY002
+
+    @property
+    def popsize(self) -> int:
+        return int(self._es.popsize)
+
+    def stop(self) -> dict:
+        return self._es.stop()
+
+    def ask(self) -> list[np.ndarray]:
+        with self._own_generator():
+            return self._es.ask()
+
+    def tell(self, xs: Sequence[np.ndarray], scores: Sequence[float]) -> None:
+        with self._own_generator():
+            self._es.tell(xs, scores)
+
+    def inject(self, xs: Sequence[np.ndarray]) -> None:
+        """Candidates the next `ask` returns first (forced: they are used as given)."""
+        with self._own_generator():
+            self._es.inject(xs, force=True)
 
 
 def tuned_mask(settings: RefineSettings) -> np.ndarray:
@@ -214,10 +263,11 @@ def optimise(
     best = best_first(on_grasp)[0]
     mean = quanta_of(best)
     sigma0 = settings.sigma_fraction * max(1.0, float(np.mean(mean)))
-    es = cma.CMAEvolutionStrategy(
+    es = SeededCMA(
         mean, sigma0,
-        {"popsize": settings.batch_size, "seed": settings.seed + 1, "bounds": [0, settings.max_quanta],
-         "verbose": -9, "CMA_active": False},
+        {"popsize": settings.batch_size, "bounds": [0, settings.max_quanta], "verbose": -9,
+         "CMA_active": False},
+        settings.seed,
     )  # fmt: skip
     lines: dict[int, Line] = {}
     while not finished():
@@ -228,7 +278,7 @@ def optimise(
         seen = {tuple(quanta_of(e)) for e in ranked}
         proposals = [x for x in proposals if tuple(x) not in seen]
         for x in proposals:
-            es.inject([x], force=True)
+            es.inject([x])
         xs = es.ask()
         # CMA-ES searches directions: each sample runs at the gain the best line predicts
         # for the target, so every sample is a real attempt at it (the objective CMA-ES sees
