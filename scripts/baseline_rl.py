@@ -58,7 +58,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--ppo-steps", type=positive_int, default=20_000, help="PPO environment steps per cap (default 20000)"
     )
     p.add_argument("--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)")
-    p.add_argument("--seed", type=random_seed, default=0, help="seed of CMA-ES and PPO (default 0)")
+    p.add_argument(
+        "--seed", type=random_seed, default=0,
+        help="seed of the searches: the gist refiner's nominal run, CMA-ES and PPO (default 0)",
+    )  # fmt: skip
     p.add_argument(
         "--out", help="Markdown table (default out/docs/baselines.md; docs/baselines.md is committed)"
     )
@@ -90,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         for cap in tqdm(args.cap, desc="caps", disable=args.quiet or len(args.cap) == 1):
             for method in args.methods:
                 if method == "gist":
-                    results.append(_report(cap, gist_nominal_figures(cap, args.samples)))
+                    results.append(_report(cap, gist_nominal_figures(cap, args.samples, args.seed)))
                     result = gist_refiner_figures(cap, args.samples)
                 elif method == "cma":
                     result = cma_baseline(cap, args.cma_budget, args.seed, samples=args.samples,

@@ -9,6 +9,7 @@ import unittest
 import numpy as np
 import pytest
 from dm_env import test_utils
+from test_cli_safety import script
 
 from gist_sim.env import GistAgent, cap_environment, run_episode
 from gist_sim.errors import GistSimError
@@ -139,6 +140,22 @@ def test_baseline_script_refuses_an_unknown_method_in_one_line() -> None:
     )  # fmt: skip
     assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1
     assert "expected a comma list of gist, cma, ppo" in done.stderr
+
+
+def test_baseline_seed_also_seeds_the_gist_refiners_search(monkeypatch, tmp_path) -> None:
+    """--seed seeded CMA-ES and PPO only; the gist refiner's nominal run, a seeded search too, took seed 0."""
+    from gist_sim.env import baselines
+
+    seeds = []
+
+    def refine_cap(cap: int, settings: baselines.RefineSettings) -> None:
+        seeds.append(settings.seed)
+        raise GistSimError("stopped once the seed was seen")
+
+    monkeypatch.setattr(baselines, "refine_cap", refine_cap)
+    argv = ["--cap", "3", "--methods", "gist", "--seed", "7", "--out", str(tmp_path / "b.md"), "--quiet"]
+    assert script("baseline_rl").main(argv) == 2
+    assert seeds == [7]
 
 
 def test_ppo_baseline_runs_within_its_budget_and_is_judged_on_the_perturbed_scenes() -> None:

@@ -178,11 +178,12 @@ def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
                            int(record["budget"]), first_reached_rollout(record), samples, clock)  # fmt: skip
 
 
-def gist_nominal_figures(cap: int, samples: int = 32) -> BaselineResult:
-    """The gist refiner run now with the nominal objective from the default magnitudes (first
-    reached rollout in its history, its answer's rotation and robustness study, seed 0)."""
+def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> BaselineResult:
+    """The gist refiner run now with the nominal objective from the default magnitudes, its
+    search seeded by `seed` (first reached rollout in its history, its answer's rotation and
+    robustness study, seed 0)."""
     clock = time.perf_counter()
-    refinement = refine_cap(cap, settings=RefineSettings())
+    refinement = refine_cap(cap, settings=RefineSettings(seed=seed))
     policy = refinement.policy()
     return _refiner_result(cap, "gist refiner (nominal objective)", policy, refinement.result.settings.budget,
                            first_reached_rollout(policy.record), samples, clock)  # fmt: skip
