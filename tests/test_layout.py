@@ -49,7 +49,8 @@ ORDER = {
 
 #: The pipeline's stages, first first: no stage may import a later one, directly or through others.
 PIPELINE = [
-    "glove", "gist", "policy", "sim", "refine", "certify", "choice", "replay", "env", "thumb", "sweep",
+    "glove", "gist", "policy", "sim", "refine", "certify", "choice", "replay", "env", "thumb", "hold",
+    "sweep",
 ]  # fmt: skip
 
 

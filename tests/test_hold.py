@@ -1,0 +1,56 @@
+"""The hold study (gist_sim.hold): the replay's cap angle, then the same policy's targets held longer."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gist_sim.hold import hold_study
+from gist_sim.paths import REPO_ROOT
+from gist_sim.policy import scene_controls
+from gist_sim.replay import replay
+from gist_sim.sim import rollout
+
+
+def test_the_first_mark_is_the_replays_own_angle() -> None:
+    """At 0 s after the end the study (through the environment) gives the replay's angle (mujoco.rollout)."""
+    report = hold_study(3, marks_s=[0.0])
+    replayed = replay(cap=3, progress=False, notify=lambda message: None, controls=False)
+    assert [p.after_s for p in report.points] == [0.0]
+    assert report.points[0].rotation_deg == pytest.approx(replayed.rotation_deg, abs=1e-9)
+    assert report.replay_s == pytest.approx(replayed.rotation.sim_time_s, abs=1e-9)
+    assert report.drift_deg == 0.0
+
+
+def test_a_later_mark_is_the_rollout_with_the_last_targets_held() -> None:
+    """0.3 s later: the replay's controls with their last row repeated for 15 more ticks, rolled out."""
+    replayed = replay(cap=3, progress=False, notify=lambda message: None, controls=False)
+    scene = replayed.scene
+    controls = scene_controls(scene, replayed.trial.executed, replayed.magnitudes.magnitudes, replayed.timing)
+    held = np.vstack([controls.ctrl, np.repeat(controls.ctrl[-1:], 15 * controls.steps_per_tick, axis=0)])
+    longer = rollout(scene, dataclasses.replace(controls, ctrl=held))
+    report = hold_study(3, marks_s=[0.3, 0.0])
+    assert [p.after_s for p in report.points] == [0.0, 0.3]  # sorted
+    assert report.points[1].rotation_deg == pytest.approx(longer.rotation_deg, abs=1e-9)
+    assert report.outcome == "time limit"
+    assert report.to_json()["drift_deg"] == pytest.approx(
+        longer.rotation_deg - replayed.rotation_deg, abs=1e-9
+    )
+
+
+def test_the_script_writes_its_json_and_refuses_a_negative_mark(tmp_path) -> None:
+    script = [sys.executable, str(REPO_ROOT / "scripts" / "hold_study.py"), "--cap", "4"]
+    out = tmp_path / "hold.json"
+    done = subprocess.run(
+        [*script, "--marks", "0", "0.1", "--json", str(out)], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    points = json.loads(out.read_text())["caps"][0]["points"]
+    assert [p["after_s"] for p in points] == [0.0, 0.1]
+    bad = subprocess.run([*script, "--marks", "-1"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr == "error: a hold mark must be >= 0 s, got -1.0\n"
