@@ -36,6 +36,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_text
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT, regenerated_path
+from gist_sim.policy import DEFAULT_TIMING
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     LAW_BUDGET,
@@ -54,7 +55,7 @@ from gist_sim.replay import REFINED_DIR, demo_path
 from gist_sim.trial import load_trial
 
 #: Options of a cap's refinement that `--law` does not take.
-NOT_WITH_LAW = ("hand_xml", "cap_diameter", "tune_grasp", "robust", "json", "plot", "no_controls")
+NOT_WITH_LAW = ("hand_xml", "cap_diameter", "tune_grasp", "robust", "hold", "json", "plot", "no_controls")
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -89,6 +90,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="let the declared pre-grasp options compete (placement, squeeze)",
     )
     accepted = math.ceil(ROBUST_REFINEMENT.robust_share * ROBUST_OBJECTIVE_COPIES - 1e-9)
+    p.add_argument("--hold", type=float, metavar="S",
+                   help="seconds the last targets are held after the stroke before the cap angle "
+                        f"is judged (default {DEFAULT_TIMING.hold_s:g}; see docs/transfer.md, "
+                        "'Does the cap stay turned?')")  # fmt: skip
     p.add_argument("--robust", type=int, metavar="K",
                    help=f"perturbed scenes per candidate (K+1 rollouts each; default "
                         f"{ROBUST_OBJECTIVE_COPIES}, of which {accepted} must end "
@@ -147,10 +152,12 @@ def main(argv: list[str] | None = None) -> int:
         settings = dataclasses.replace(
             base, budget=base.budget if args.budget is None else args.budget, seed=args.seed
         )
+        hold = DEFAULT_TIMING.hold_s if args.hold is None else args.hold
+        timing = dataclasses.replace(DEFAULT_TIMING, hold_s=hold)
         results, written, searches = [], [], {}
         for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
-                                 tune_grasp=args.tune_grasp, robust_copies=args.robust,
+                                 tune_grasp=args.tune_grasp, robust_copies=args.robust, timing=timing,
                                  progress=not args.quiet, preset=args.preset)  # fmt: skip
             refined = certify_cap(refined, controls=not args.no_controls)
             written.append((records[cap], refined.record()))

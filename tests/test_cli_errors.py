@@ -60,6 +60,7 @@ def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path)
         ["--cap-diameter", "40"],
         ["--json", "r.json", "--plot", "r.png"],
         ["--robust", "0"],
+        ["--hold", "1"],
         ["--no-controls"],
     ],
 )

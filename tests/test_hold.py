@@ -9,11 +9,14 @@ import sys
 
 import numpy as np
 import pytest
+from test_cli_safety import call, script
 
 from gist_sim.hold import hold_study
 from gist_sim.paths import REPO_ROOT
-from gist_sim.policy import scene_controls
+from gist_sim.policy import DEFAULT_TIMING, scene_controls
+from gist_sim.refine import recorded_trial, refined_policy
 from gist_sim.replay import replay
+from gist_sim.scene import load as load_scene
 from gist_sim.sim import rollout
 
 
@@ -54,3 +57,18 @@ def test_the_script_writes_its_json_and_refuses_a_negative_mark(tmp_path) -> Non
     assert [p["after_s"] for p in points] == [0.0, 0.1]
     bad = subprocess.run([*script, "--marks", "-1"], capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr == "error: a hold mark must be >= 0 s, got -1.0\n"
+
+
+def test_refine_gist_judges_the_angle_at_the_end_of_its_hold(tmp_path) -> None:
+    """--hold 0.5: the record holds 0.5 s and its rotation is the rollout's after that hold."""
+    argv = ["--cap", "4", "--objective", "nominal", "--budget", "6", "--robust", "0", "--no-controls",
+            "--quiet", "--hold", "0.5", "--out-dir", tmp_path]  # fmt: skip
+    assert call(script("refine_gist").main, argv, "refine_gist.py") in (0, 1)  # 1: not converged in 6
+    record = json.loads((tmp_path / "cap4.json").read_text())
+    assert record["timing"]["hold_s"] == 0.5
+    policy, trial = refined_policy(record), recorded_trial(record)
+    scene = load_scene(4, grasp_params=policy.grasp)
+    held = rollout(scene, scene_controls(scene, trial.executed, policy.magnitudes, policy.timing))
+    short = rollout(scene, scene_controls(scene, trial.executed, policy.magnitudes, DEFAULT_TIMING))
+    assert record["rotation_deg"] == pytest.approx(held.rotation_deg, abs=1e-9)
+    assert held.sim_time_s == pytest.approx(short.sim_time_s + 0.3, abs=1e-9)
