@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import json
 import os
 import re
 import signal
@@ -154,6 +155,11 @@ def _mode_of_new_file(path: Path) -> int:
 def write_text(path: str | Path, text: str) -> Path:
     """Write `text` (UTF-8) to `path` atomically."""
     return write_atomically(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
+
+
+def write_json(path: str | Path, document: object) -> Path:
+    """Write `document` as indented JSON (one space, a final newline) to `path` atomically."""
+    return write_text(path, json.dumps(document, indent=1) + "\n")
 
 
 def folder_files(folder: str | Path) -> list[Path]:

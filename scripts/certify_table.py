@@ -21,12 +21,11 @@ with --objective nominal, minutes with the robust objective.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from gist_sim.certify_table import OTHER_VARIANTS, TABLE_SEED, certify_table, table_markdown
 from gist_sim.cli import ArgumentParser, random_seed, run_cli
-from gist_sim.files import check_outputs, write_text
+from gist_sim.files import check_outputs, write_json
 from gist_sim.gist import PRESETS
 from gist_sim.refine import OBJECTIVES, ROBUST_REFINEMENT, RefineSettings
 
@@ -67,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             "still_middle_ring, whose first finger twists, either way)"
         )
         if args.json is not None:
-            write_text(args.json, json.dumps([r.to_json() for r in rows], indent=1) + "\n")
+            write_json(args.json, [r.to_json() for r in rows])
             print(f"wrote {args.json}")
         return 0 if met == len(targeted) else 1
 

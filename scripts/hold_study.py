@@ -13,11 +13,10 @@ of --marks seconds after it. See docs/transfer.md#does-the-cap-stay-turned.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
-from gist_sim.files import check_outputs, write_text
+from gist_sim.files import check_outputs, write_json
 from gist_sim.hold import HOLD_MARKS_S, checked_marks, hold_study
 
 
@@ -57,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"     drift over the hold {report.drift_deg:+.1f} deg{ended}")
             reports.append(report.to_json())
         if args.json is not None:
-            write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")
+            write_json(args.json, {"caps": reports})
             print(f"wrote {args.json}")
         return 0
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from pathlib import Path
@@ -33,7 +32,7 @@ from gist_sim.certify import certify_cap, report_lines
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs, write_text
+from gist_sim.files import check_outputs, write_json
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT, regenerated_path
 from gist_sim.policy import DEFAULT_TIMING
@@ -176,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         for path, record in written:
             print(f"wrote {save_refined(record, path)}")
         if args.json is not None:
-            write_text(args.json, json.dumps({"caps": results}, indent=1) + "\n")
+            write_json(args.json, {"caps": results})
             print(f"wrote {args.json}")
         if args.plot is not None:
             print(f"wrote {plot_history(searches, args.plot)}")

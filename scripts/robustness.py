@@ -12,7 +12,6 @@ kp +-20%, wrist mount +-2 mm per axis); prints the fraction of runs within 90 +-
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -20,7 +19,7 @@ from gist_sim import validate
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs, folder_files, write_text
+from gist_sim.files import check_outputs, folder_files, write_json
 from gist_sim.refine import load_refined, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
@@ -71,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"min {summary['min_deg']:.1f} deg ({report.wall_time_s:.1f} s)"
             )
         if args.json is not None:
-            write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")
+            write_json(args.json, {"caps": reports})
             print(f"wrote {args.json}")
         return 0
 

@@ -17,13 +17,12 @@ into the cap, or the thumb placed 15 deg either way along the rim. See docs/tran
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
 from gist_sim.demo import truth_path
 from gist_sim.env import GistAgent, cap_environment
-from gist_sim.files import check_outputs, write_text
+from gist_sim.files import check_outputs, write_json
 from gist_sim.replay import REFINED_DIR, choose_magnitudes, demo_path
 from gist_sim.thumb import (
     ContactCourse,
@@ -100,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"wrote {plot_contact_courses({c: course for c, (_, course) in studies.items()}, args.plot)}"
             )
         if args.json is not None:
-            write_text(args.json, json.dumps({"caps": reports}, indent=1) + "\n")
+            write_json(args.json, {"caps": reports})
             print(f"wrote {args.json}")
         return 0
 

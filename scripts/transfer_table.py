@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs, folder_files, write_text
+from gist_sim.files import check_outputs, folder_files, write_json
 from gist_sim.refine import law_files, load_law, off_diagonal_within, transfer_markdown, transfer_table
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
@@ -67,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             f"scene's {counts['scene']}, law {counts['law']} of {counts['cells']}"
         )
         if args.json is not None:
-            write_text(args.json, json.dumps([dataclasses.asdict(c) for c in cells], indent=1) + "\n")
+            write_json(args.json, [dataclasses.asdict(c) for c in cells])
             print(f"wrote {args.json}")
         return 0
 
