@@ -25,6 +25,7 @@ from gist_sim.glove import (
     GloveRecording,
     SignedChannel,
 )
+from gist_sim.glove.dbks import read_dbks_annotation
 
 HEADER = "time_s," + ",".join(CYBERGLOVE_CHANNELS)
 
@@ -207,6 +208,20 @@ def test_dbks_units_are_fixed(tmp_path: Path) -> None:
     path = dbks_file(tmp_path / "t.txt", np.ones((3, 23)), np.arange(3) * 0.016)
     with pytest.raises(GloveDataError, match="dbks files hold rad; --units deg does not apply"):
         glove.load(path, units="deg")
+
+
+@pytest.mark.parametrize(
+    "line", ["25", "25 81", "25 8\u00b2 reach", "25 81 reach extra", "81 25 reach", "25 99 reach"]
+)
+def test_dbks_annotation_refuses_a_bad_line_naming_it(tmp_path: Path, line: str) -> None:
+    """A line of one or two fields, or with a digit int() cannot read ("²"), was a bare ValueError."""
+    path = write(tmp_path / "t_annot-.txt", f"# interval annotation\n1 24 .rest\n{line}\n")
+    with pytest.raises(GloveDataError, match=re.escape(f"{path}, line 3: expected 'FIRST LAST NAME'")):
+        read_dbks_annotation(path, 90)
+    assert read_dbks_annotation(write(path, "1 24 .rest\n25 90 reach\n"), 90) == [
+        (".rest", 0, 24),
+        ("reach", 24, 90),
+    ]
 
 
 # --- manus-csv --------------------------------------------------------------------------------

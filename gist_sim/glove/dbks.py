@@ -91,11 +91,12 @@ def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int, int]
         fields = line.split()
         if not fields or fields[0].startswith("#"):
             continue
-        first, last = (f if f.isdigit() and len(f) <= validate.MAX_INT_DIGITS else None for f in fields[:2])
-        if len(fields) != 3 or first is None or last is None or not 1 <= int(first) <= int(last) <= n_frames:
+        # isdecimal, not isdigit: int() refuses some digits ("²"); a line of 1 or 2 fields has no name
+        frames = [int(f) for f in fields[:2] if f.isdecimal() and len(f) <= validate.MAX_INT_DIGITS]
+        if len(fields) != 3 or len(frames) != 2 or not 1 <= frames[0] <= frames[1] <= n_frames:
             raise GloveDataError(
                 f"{path}, line {number}: expected 'FIRST LAST NAME' with frames 1 <= FIRST <= LAST <= "
                 f"{n_frames} (the recording's), got {line.strip()!r:.60}"
             )
-        phases.append((fields[2], int(first) - 1, int(last)))
+        phases.append((fields[2], frames[0] - 1, frames[1]))
     return phases
