@@ -45,8 +45,11 @@ class HoldReport:
     message: str
 
     @property
-    def drift_deg(self) -> float:
-        """How far the cap moved between the replay's end and the last point (negative: back)."""
+    def drift_deg(self) -> float | None:
+        """How far the cap moved between the replay's end and the last point (negative: back);
+        None when the episode ended before the replay did (no point at all)."""
+        if not self.points:
+            return None
         return self.points[-1].rotation_deg - self.points[0].rotation_deg
 
     def to_json(self) -> dict[str, object]:

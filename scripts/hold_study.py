@@ -53,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
             ended = (
                 "" if report.outcome == "time limit" else f"; ended early: {report.outcome}, {report.message}"
             )
-            print(f"     drift over the hold {report.drift_deg:+.1f} deg{ended}")
+            drift = "no mark reached" if report.drift_deg is None else f"{report.drift_deg:+.1f} deg"
+            print(f"     drift over the hold {drift}{ended}")
             reports.append(report.to_json())
         if args.json is not None:
             write_json(args.json, {"caps": reports})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from test_cli_safety import call, script
 
+from gist_sim.env import cap_environment
 from gist_sim.hold import hold_study
 from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, scene_controls
@@ -44,6 +46,16 @@ def test_a_later_mark_is_the_rollout_with_the_last_targets_held() -> None:
     assert report.to_json()["drift_deg"] == pytest.approx(
         longer.rotation_deg - replayed.rotation_deg, abs=1e-9
     )
+
+
+def test_an_episode_that_ends_before_the_replays_end_has_no_points(monkeypatch) -> None:
+    """All five digits required, a grasp lost in one tick: no mark is reached (drift_deg was an
+    IndexError, 'unexpected error' in the script)."""
+    strict = functools.partial(cap_environment, min_digits=5, lost_grasp_s=0.02)
+    monkeypatch.setattr("gist_sim.hold.cap_environment", strict)
+    report = hold_study(4, marks_s=[0.0, 0.3])
+    assert report.outcome == "lost grasp" and report.points == ()
+    assert report.drift_deg is None and report.to_json()["drift_deg"] is None
 
 
 def test_the_script_writes_its_json_and_refuses_a_negative_mark(tmp_path) -> None:
