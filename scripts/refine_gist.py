@@ -28,6 +28,7 @@ import math
 import sys
 from pathlib import Path
 
+from gist_sim import validate
 from gist_sim.certify import certify_cap, report_lines
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
@@ -35,7 +36,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
 from gist_sim.gist import PRESETS
 from gist_sim.paths import REPO_ROOT, regenerated_path
-from gist_sim.policy import DEFAULT_TIMING
+from gist_sim.policy import DEFAULT_TIMING, MAX_HOLD_S
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     LAW_BUDGET,
@@ -151,8 +152,10 @@ def main(argv: list[str] | None = None) -> int:
         settings = dataclasses.replace(
             base, budget=base.budget if args.budget is None else args.budget, seed=args.seed
         )
-        hold = DEFAULT_TIMING.hold_s if args.hold is None else args.hold
-        timing = dataclasses.replace(DEFAULT_TIMING, hold_s=hold)
+        timing = DEFAULT_TIMING
+        if args.hold is not None:  # checked here to name the option ('hold_s must be ...' did not)
+            hold = validate.number(args.hold, "--hold", 0.0, MAX_HOLD_S, unit="s")
+            timing = dataclasses.replace(DEFAULT_TIMING, hold_s=hold)
         results, written, searches = [], [], {}
         for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,

@@ -43,6 +43,17 @@ def test_a_seed_beyond_what_cma_es_takes_is_an_argument_error(name: str, capsys)
     fails_with(name, ["--seed", 2**32 - 1], message, capsys)
 
 
+@pytest.mark.parametrize(("hold", "words"), [("-1", ">= 0 s, got -1.0"), ("nan", "a finite number (s)")])
+def test_a_bad_refine_hold_names_the_option(hold: str, words: str, tmp_path: Path, capsys) -> None:
+    """It was 'hold_s must be ...', a field the command line does not have."""
+    fails_with(
+        "refine_gist",
+        ["--cap", "4", "--hold", hold, "--out-dir", tmp_path],
+        f"error: --hold must be {words}",
+        capsys,
+    )
+
+
 def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path) -> None:
     from gist_sim.errors import GistSimError
     from gist_sim.sweep import load_config
