@@ -6,6 +6,7 @@ simulation, or after a few rollouts at most.
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +15,6 @@ import pytest
 from test_cli_safety import call, runner, script
 
 from gist_sim.cli import run_cli
-from gist_sim.cli.running import SIGPIPE_STATUS
 from gist_sim.demo import DEMOS_DIR
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
@@ -265,5 +265,7 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly() -> None:
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     child.stdout.close()  # the reader is gone before the command prints its table
     err = child.stderr.read()
-    assert child.wait(timeout=120) == SIGPIPE_STATUS, err
+    assert child.wait(timeout=120) == 128 + signal.SIGPIPE, (
+        err
+    )  # the shell's status, not the module's constant
     assert "error" not in err and "Exception" not in err, err
