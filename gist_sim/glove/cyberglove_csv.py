@@ -13,6 +13,12 @@ from gist_sim.glove.reader import Request, finish, guess_units
 from gist_sim.glove.recording import GloveRecording
 from gist_sim.glove.text import is_number, parse_rows, read_lines, split
 
+#: What a header that does not fit is told (the columns are read by position).
+NEEDED_COLUMNS = (
+    f"cyberglove-csv needs the {len(CYBERGLOVE_CHANNELS)} CyberGlove channels in stream order "
+    "(after an optional time_s column)"
+)
+
 
 def read_cyberglove_csv(path: Path, request: Request) -> GloveRecording:
     numbered = read_lines(path)
@@ -27,9 +33,7 @@ def read_cyberglove_csv(path: Path, request: Request) -> GloveRecording:
     n_channels = len(header) - has_time
     if n_channels != len(CYBERGLOVE_CHANNELS):
         raise GloveDataError(
-            f"{path}, line {header_line}: the header has {n_channels} channel columns; "
-            f"cyberglove-csv needs the {len(CYBERGLOVE_CHANNELS)} CyberGlove channels in "
-            "stream order (after an optional time_s column)"
+            f"{path}, line {header_line}: the header has {n_channels} channel columns; {NEEDED_COLUMNS}"
         )
     # The columns are read by position: a renamed, repeated or reordered channel would feed
     # another sensor's values to a finger without a word.
@@ -38,8 +42,7 @@ def read_cyberglove_csv(path: Path, request: Request) -> GloveRecording:
         if name.lower() != expected:
             raise GloveDataError(
                 f"{path}, line {header_line}: column {column} is {name!r:.40}, expected {expected!r}; "
-                "cyberglove-csv needs the 22 CyberGlove channels in stream order (after an optional "
-                "time_s column)"
+                f"{NEEDED_COLUMNS}"
             )
     body = numbered[1:]
     table = parse_rows(path, body, ",", len(header), column_names=header)
