@@ -64,12 +64,11 @@ def load_trial(
     (e.g. "cap3.json: gist_source"): the messages send the user there.
     """
     path = demo_path(cap, demo)
-    demo_by = "--demo" if named_by is None else f"{named_by}.demo"
     if not path.is_file():
         what = "is a folder" if path.is_dir() else "not found"
         if named_by is None:
             raise GistSimError(f"demonstration {path} {what}: pass an existing recording to --demo")
-        raise GistSimError(f"{demo_by} {path} {what}: give an existing recording there")
+        raise GistSimError(f"{named_by}.demo {path} {what}: give an existing recording there")
     has_truth = demos.truth_path(path).is_file()
     if has_truth:
         demonstration = demos.load_demo(path)
