@@ -81,7 +81,8 @@ def hold_study(
     marks = checked_marks(marks_s)
     agent = GistAgent.for_cap(cap, cap_diameter)
     tick_s = agent.timing.tick_s
-    mark_ticks = {agent.ticks + int(round(m / tick_s)): m for m in marks}
+    # a mark is reported at the tick it was rounded to (0.01 s is the replay's end at 0.02 s ticks)
+    mark_ticks = {agent.ticks + int(round(m / tick_s)) for m in marks}
     env = cap_environment(
         cap, cap_diameter=cap_diameter, end_at_target=False, timing=agent.timing,
         time_limit_s=max(mark_ticks) * tick_s,
@@ -96,7 +97,10 @@ def hold_study(
             digits = tuple(f for f, on in zip(FINGERS, obs["touching"], strict=True) if on)
             points.append(
                 HoldPoint(
-                    mark_ticks[tick], float(obs["cap_angle_deg"][0]), float(obs["cap_speed_deg_s"][0]), digits
+                    round((tick - agent.ticks) * tick_s, 9),
+                    float(obs["cap_angle_deg"][0]),
+                    float(obs["cap_speed_deg_s"][0]),
+                    digits,
                 )
             )
     return HoldReport(

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from test_cli_safety import call, script
 
-from gist_sim.env import cap_environment
+from gist_sim.env import GistAgent, cap_environment
 from gist_sim.hold import hold_study
 from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, scene_controls
@@ -46,6 +46,14 @@ def test_a_later_mark_is_the_rollout_with_the_last_targets_held() -> None:
     assert report.to_json()["drift_deg"] == pytest.approx(
         longer.rotation_deg - replayed.rotation_deg, abs=1e-9
     )
+
+
+def test_a_mark_is_reported_at_the_tick_it_was_rounded_to() -> None:
+    """At 0.02 s ticks 0.01 s rounds to the replay's end and 0.05 to 0.04 s: one point each tick,
+    at its simulated time (0.01 was reported as 0.01 s after, in place of the 0 mark)."""
+    report = hold_study(4, marks_s=[0.0, 0.01, 0.05])
+    assert GistAgent.for_cap(4).timing.tick_s == 0.02  # the committed record's ticks
+    assert [p.after_s for p in report.points] == [0.0, 0.04]
 
 
 def test_an_episode_that_ends_before_the_replays_end_has_no_points(monkeypatch) -> None:
