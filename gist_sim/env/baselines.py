@@ -180,8 +180,8 @@ def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
 
 def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> BaselineResult:
     """The gist refiner run now with the nominal objective from the default magnitudes, its
-    search seeded by `seed` (first reached rollout in its history, its answer's rotation and
-    robustness study, seed 0)."""
+    search seeded by `seed`: the first reached rollout in its history, its answer's rotation and
+    robustness study (that study's perturbations always seed 0, as every method's are)."""
     clock = time.perf_counter()
     refinement = refine_cap(cap, settings=RefineSettings(seed=seed))
     policy = refinement.policy()
