@@ -65,9 +65,10 @@ class HoldReport:
 
 
 def checked_marks(marks_s: Sequence[float]) -> list[float]:
-    """`marks_s` sorted without repeats, each checked to lie in 0..`MAX_EXTRA_S` s ([0] if empty)."""
+    """`marks_s` sorted without repeats, each checked to lie in 0..`MAX_EXTRA_S` s, and 0 (the
+    replay's own angle, where `HoldReport.drift_deg` starts) added where it is not there."""
     marks = {validate.number(m, "a hold mark", 0.0, MAX_EXTRA_S, unit="s") for m in marks_s}
-    return sorted(marks) or [0.0]
+    return sorted(marks | {0.0})
 
 
 def hold_study(

@@ -29,7 +29,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cap-diameter", type=float, metavar="MM", help="a cap of this diameter (25-80 mm)")
     p.add_argument(
         "--marks", type=float, nargs="+", metavar="S", default=list(HOLD_MARKS_S),
-        help=f"seconds after the replay's end to report (default {' '.join(f'{m:g}' for m in HOLD_MARKS_S)})",
+        help="seconds after the replay's end to report, 0 (its end) always "
+             f"(default {' '.join(f'{m:g}' for m in HOLD_MARKS_S)})",
     )  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write every figure as JSON")
     return p.parse_args(argv)

@@ -56,6 +56,12 @@ def test_a_mark_is_reported_at_the_tick_it_was_rounded_to() -> None:
     assert [p.after_s for p in report.points] == [0.0, 0.04]
 
 
+def test_the_drift_starts_at_the_replays_end_whatever_the_marks() -> None:
+    """--marks 0.3 alone: the replay's end is reported too (drift_deg was 0, from 0.3 s to 0.3 s)."""
+    with_end, alone = hold_study(4, marks_s=[0.0, 0.3]), hold_study(4, marks_s=[0.3])
+    assert alone.points == with_end.points and alone.drift_deg == with_end.drift_deg != 0.0
+
+
 def test_an_episode_that_ends_before_the_replays_end_has_no_points(monkeypatch) -> None:
     """All five digits required, a grasp lost in one tick: no mark is reached (drift_deg was an
     IndexError, 'unexpected error' in the script)."""
