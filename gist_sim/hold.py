@@ -45,8 +45,11 @@ class HoldReport:
     message: str
 
     @property
-    def drift_deg(self) -> float:
-        """How far the cap moved between the replay's end and the last point (negative: back)."""
+    def drift_deg(self) -> float | None:
+        """How far the cap moved between the replay's end and the last point (negative: back);
+        None when the episode ended before the replay did (no point at all)."""
+        if not self.points:
+            return None
         return self.points[-1].rotation_deg - self.points[0].rotation_deg
 
     def to_json(self) -> dict[str, object]:
@@ -62,9 +65,10 @@ class HoldReport:
 
 
 def checked_marks(marks_s: Sequence[float]) -> list[float]:
-    """`marks_s` sorted without repeats, each checked to lie in 0..`MAX_EXTRA_S` s ([0] if empty)."""
+    """`marks_s` sorted without repeats, each checked to lie in 0..`MAX_EXTRA_S` s, and 0 (the
+    replay's own angle, where `HoldReport.drift_deg` starts) added where it is not there."""
     marks = {validate.number(m, "a hold mark", 0.0, MAX_EXTRA_S, unit="s") for m in marks_s}
-    return sorted(marks) or [0.0]
+    return sorted(marks | {0.0})
 
 
 def hold_study(
@@ -78,7 +82,8 @@ def hold_study(
     marks = checked_marks(marks_s)
     agent = GistAgent.for_cap(cap, cap_diameter)
     tick_s = agent.timing.tick_s
-    mark_ticks = {agent.ticks + int(round(m / tick_s)): m for m in marks}
+    # a mark is reported at the tick it was rounded to (0.01 s is the replay's end at 0.02 s ticks)
+    mark_ticks = {agent.ticks + int(round(m / tick_s)) for m in marks}
     env = cap_environment(
         cap, cap_diameter=cap_diameter, end_at_target=False, timing=agent.timing,
         time_limit_s=max(mark_ticks) * tick_s,
@@ -93,7 +98,10 @@ def hold_study(
             digits = tuple(f for f, on in zip(FINGERS, obs["touching"], strict=True) if on)
             points.append(
                 HoldPoint(
-                    mark_ticks[tick], float(obs["cap_angle_deg"][0]), float(obs["cap_speed_deg_s"][0]), digits
+                    round((tick - agent.ticks) * tick_s, 9),
+                    float(obs["cap_angle_deg"][0]),
+                    float(obs["cap_speed_deg_s"][0]),
+                    digits,
                 )
             )
     return HoldReport(

@@ -29,7 +29,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cap-diameter", type=float, metavar="MM", help="a cap of this diameter (25-80 mm)")
     p.add_argument(
         "--marks", type=float, nargs="+", metavar="S", default=list(HOLD_MARKS_S),
-        help=f"seconds after the replay's end to report (default {' '.join(f'{m:g}' for m in HOLD_MARKS_S)})",
+        help="seconds after the replay's end to report, 0 (its end) always "
+             f"(default {' '.join(f'{m:g}' for m in HOLD_MARKS_S)})",
     )  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write every figure as JSON")
     return p.parse_args(argv)
@@ -53,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
             ended = (
                 "" if report.outcome == "time limit" else f"; ended early: {report.outcome}, {report.message}"
             )
-            print(f"     drift over the hold {report.drift_deg:+.1f} deg{ended}")
+            drift = "no mark reached" if report.drift_deg is None else f"{report.drift_deg:+.1f} deg"
+            print(f"     drift over the hold {drift}{ended}")
             reports.append(report.to_json())
         if args.json is not None:
             write_json(args.json, {"caps": reports})

@@ -6,6 +6,7 @@ simulation, or after a few rollouts at most.
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +15,6 @@ import pytest
 from test_cli_safety import call, runner, script
 
 from gist_sim.cli import run_cli
-from gist_sim.cli.running import SIGPIPE_STATUS
 from gist_sim.demo import DEMOS_DIR
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
@@ -41,6 +41,17 @@ def test_a_seed_beyond_what_cma_es_takes_is_an_argument_error(name: str, capsys)
     """CMA-ES seeds numpy's legacy generator with seed + 1: 2**32 - 1 was 'unexpected ValueError'."""
     message = f"argument --seed: expected a whole number in [0, 4294967294], got '{2**32 - 1}'"
     fails_with(name, ["--seed", 2**32 - 1], message, capsys)
+
+
+@pytest.mark.parametrize(("hold", "words"), [("-1", ">= 0 s, got -1.0"), ("nan", "a finite number (s)")])
+def test_a_bad_refine_hold_names_the_option(hold: str, words: str, tmp_path: Path, capsys) -> None:
+    """It was 'hold_s must be ...', a field the command line does not have."""
+    fails_with(
+        "refine_gist",
+        ["--cap", "4", "--hold", hold, "--out-dir", tmp_path],
+        f"error: --hold must be {words}",
+        capsys,
+    )
 
 
 def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path) -> None:
@@ -254,5 +265,7 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly() -> None:
     child = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     child.stdout.close()  # the reader is gone before the command prints its table
     err = child.stderr.read()
-    assert child.wait(timeout=120) == SIGPIPE_STATUS, err
+    assert child.wait(timeout=120) == 128 + signal.SIGPIPE, (
+        err
+    )  # the shell's status, not the module's constant
     assert "error" not in err and "Exception" not in err, err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 from test_cli_safety import call, script
 
+from gist_sim.env import GistAgent, cap_environment
 from gist_sim.hold import hold_study
 from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, scene_controls
@@ -44,6 +46,30 @@ def test_a_later_mark_is_the_rollout_with_the_last_targets_held() -> None:
     assert report.to_json()["drift_deg"] == pytest.approx(
         longer.rotation_deg - replayed.rotation_deg, abs=1e-9
     )
+
+
+def test_a_mark_is_reported_at_the_tick_it_was_rounded_to() -> None:
+    """At 0.02 s ticks 0.01 s rounds to the replay's end and 0.05 to 0.04 s: one point each tick,
+    at its simulated time (0.01 was reported as 0.01 s after, in place of the 0 mark)."""
+    report = hold_study(4, marks_s=[0.0, 0.01, 0.05])
+    assert GistAgent.for_cap(4).timing.tick_s == 0.02  # the committed record's ticks
+    assert [p.after_s for p in report.points] == [0.0, 0.04]
+
+
+def test_the_drift_starts_at_the_replays_end_whatever_the_marks() -> None:
+    """--marks 0.3 alone: the replay's end is reported too (drift_deg was 0, from 0.3 s to 0.3 s)."""
+    with_end, alone = hold_study(4, marks_s=[0.0, 0.3]), hold_study(4, marks_s=[0.3])
+    assert alone.points == with_end.points and alone.drift_deg == with_end.drift_deg != 0.0
+
+
+def test_an_episode_that_ends_before_the_replays_end_has_no_points(monkeypatch) -> None:
+    """All five digits required, a grasp lost in one tick: no mark is reached (drift_deg was an
+    IndexError, 'unexpected error' in the script)."""
+    strict = functools.partial(cap_environment, min_digits=5, lost_grasp_s=0.02)
+    monkeypatch.setattr("gist_sim.hold.cap_environment", strict)
+    report = hold_study(4, marks_s=[0.0, 0.3])
+    assert report.outcome == "lost grasp" and report.points == ()
+    assert report.drift_deg is None and report.to_json()["drift_deg"] is None
 
 
 def test_the_script_writes_its_json_and_refuses_a_negative_mark(tmp_path) -> None:
