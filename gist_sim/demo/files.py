@@ -84,7 +84,7 @@ def load_demo(path: str | Path) -> Demonstration:
     if not math.isclose(truth.rate_hz, recording.rate_hz, rel_tol=0.01):  # the scores' time base
         raise GistSimError(
             f"{truth_file}: rate_hz is {truth.rate_hz:g} Hz, the recording's timestamps give "
-            f"{recording.rate_hz:.4g} Hz"
+            f"{recording.rate_hz:.4g} Hz: fix rate_hz, or regenerate the pair with scripts/make_demos.py"
         )
     return Demonstration(recording, truth)
 

@@ -70,14 +70,15 @@ def read_results(
         info = {}
     if info.get("format") != FORMAT or table.schema.names != list(COLUMNS):
         raise GistSimError(f"{path}: a Parquet file, but not gist-sim sweep results{hint}")
-    for field, expected in zip(table.schema, schema(info), strict=True):  # a string rotation was 'unexpected'
-        if field.type != expected.type:
-            raise GistSimError(f"{path}: column {field.name} holds {field.type}, sweep results hold "
-                               f"{expected.type}: not gist-sim sweep results{hint}")  # fmt: skip
     if info.get("version") != VERSION:
         raise GistSimError(
             f"{path}: sweep results version {info.get('version')!r}, this gist-sim reads {VERSION}"
         )
+    # after the version: another version's columns may have other types
+    for field, expected in zip(table.schema, schema(info), strict=True):  # a string rotation was 'unexpected'
+        if field.type != expected.type:
+            raise GistSimError(f"{path}: column {field.name} holds {field.type}, sweep results hold "
+                               f"{expected.type}: not gist-sim sweep results{hint}")  # fmt: skip
     if fingerprint is not None and info.get("fingerprint") != fingerprint:
         raise GistSimError(f"{path}: written by another sweep config (fingerprint {info.get('fingerprint')}, "
                            f"this config's {fingerprint}): pass another --out")  # fmt: skip
