@@ -3,9 +3,10 @@
 A replay (and every refinement) reports the cap angle at the end of the executed gist and its
 `PolicyTiming.hold_s` hold (0.2 s by default): the angle the refiner tunes and certification
 judges. `hold_study` runs the same policy through the cap environment's gist agent (exactly the
-replay, `gist_sim.env.GistAgent`) and keeps holding the last targets for `extra_s` more seconds,
-reporting the angle, its speed and the digits on the cap at the end of the replay and at each
-of `marks_s` after it: whether the grasp keeps the turn or the cap winds back or slips.
+replay, `gist_sim.env.GistAgent`) and keeps holding the last targets until the last of
+`marks_s` (seconds after the replay's end), reporting the angle, its speed and the digits on the
+cap at the end of the replay and at each mark: whether the grasp keeps the turn or the cap winds
+back or slips.
 """
 
 from __future__ import annotations
