@@ -1,7 +1,7 @@
 """Does the cap stay where the replay leaves it? The replay's policy, its last targets held longer.
 
 A replay (and every refinement) reports the cap angle at the end of the executed gist and its
-`PolicyTiming.hold_s` hold (0.2 s by default): the angle the refiner tunes and certification
+`PolicyTiming.hold_s` hold (1.2 s by default): the angle the refiner tunes and certification
 judges. `hold_study` runs the same policy through the cap environment's gist agent (exactly the
 replay, `gist_sim.env.GistAgent`) and keeps holding the last targets until the last of
 `marks_s` (seconds after the replay's end), reporting the angle, its speed and the digits on the

@@ -186,14 +186,14 @@ def test_cap3_ablation_idle_and_mirrored_rotations_are_real(cap3: Cap3) -> None:
     assert abs(own - refined.record["rotation_deg"]) <= 0.5
     held = ablation(scene, gist, refined.magnitudes, refined.timing)
     assert held["little"] == own  # the little finger is idle in cap 3's gist: holding it changes nothing
-    assert held["first"] < (1 - CARRY_FRACTION) * own  # measured +28.5 deg: the first finger turns the cap
-    # Measured +88.9, +89.0: neither the thumb nor the ring finger carries the turn.
+    assert held["first"] < (1 - CARRY_FRACTION) * own  # measured +28.3 deg: the first finger turns the cap
+    # Measured +83.8, +90.3: neither the thumb nor the ring finger carries the turn.
     assert held["thumb"] > (1 - CARRY_FRACTION) * own and held["ring"] > (1 - CARRY_FRACTION) * own
-    assert held["middle"] > 120.0  # measured +192.3: the middle finger brakes the turn
+    assert held["middle"] > 120.0  # measured +195.3: the middle finger brakes the turn
     gists = (idle_gist(gist), mirrored_gist(gist))
     controls = [scene_controls(scene, g, refined.magnitudes, refined.timing) for g in gists]
     idle, mirrored = (r.rotation_deg for r in rollout(scene, controls))
-    assert abs(idle) < 1.0  # measured +0.2: the squeeze alone settles the cap
+    assert abs(idle) < 1.0  # measured +0.3: the squeeze alone settles the cap
     # Measured +32.0 (the per-tick policy: -24.9): the tightening twist's stroke at the committed
     # travels, far short of the unscrewing turn.
     assert mirrored < 45.0

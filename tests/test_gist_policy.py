@@ -65,7 +65,7 @@ def test_a_demonstration_of_another_gist_gets_a_notice() -> None:
 
 
 def test_the_size_law_replays_an_untabled_diameter_within_the_window() -> None:
-    """58 mm is neither a table cap nor a size the law was refined on (measured +88.6 deg)."""
+    """58 mm is neither a table cap nor a size the law was refined on (measured +96.4 deg)."""
     law = load_law()
     assert 58.0 not in json.loads(LAW_PATH.read_text())["rotations_deg"]
     result = replay.replay(cap=3, cap_diameter=58.0, **QUIET)
@@ -88,8 +88,8 @@ def test_each_gist_takes_the_size_law_of_its_name() -> None:
 
 
 def test_a_demonstration_at_another_size_replays_with_its_gists_law() -> None:
-    """Cap 1's demonstration at 40 mm: the replay executes cap 1's gist's law there (measured +90.3
-    deg, as that law's refinement measured at 40 mm), not the common twist's (+150.8)."""
+    """Cap 1's demonstration at 40 mm: the replay executes cap 1's gist's law there (measured +89.7
+    deg, as that law's refinement measured at 40 mm), not the common twist's (+150.8 with the 0.2 s hold)."""
     result = replay.replay(cap=3, demo=demo.bundled_demo(1, 1), cap_diameter=40.0, **QUIET)
     assert result.magnitudes is not None and result.magnitudes.source.endswith("size_law_cap1.json at 40 mm")
     law = load_law(law_path(1))

@@ -86,7 +86,8 @@ def test_the_script_writes_its_json_and_refuses_a_negative_mark(tmp_path) -> Non
 
 
 def test_refine_gist_judges_the_angle_at_the_end_of_its_hold(tmp_path) -> None:
-    """--hold 0.5: the record holds 0.5 s and its rotation is the rollout's after that hold."""
+    """--hold 0.5: the record holds 0.5 s (not the default 1.2) and its rotation is the rollout's
+    after that hold."""
     argv = ["--cap", "4", "--objective", "nominal", "--budget", "6", "--robust", "0", "--no-controls",
             "--quiet", "--hold", "0.5", "--out-dir", tmp_path]  # fmt: skip
     assert call(script("refine_gist").main, argv, "refine_gist.py") in (0, 1)  # 1: not converged in 6
@@ -95,6 +96,6 @@ def test_refine_gist_judges_the_angle_at_the_end_of_its_hold(tmp_path) -> None:
     policy, trial = refined_policy(record), recorded_trial(record)
     scene = load_scene(4, grasp_params=policy.grasp)
     held = rollout(scene, scene_controls(scene, trial.executed, policy.magnitudes, policy.timing))
-    short = rollout(scene, scene_controls(scene, trial.executed, policy.magnitudes, DEFAULT_TIMING))
+    by_default = rollout(scene, scene_controls(scene, trial.executed, policy.magnitudes, DEFAULT_TIMING))
     assert record["rotation_deg"] == pytest.approx(held.rotation_deg, abs=1e-9)
-    assert held.sim_time_s == pytest.approx(short.sim_time_s + 0.3, abs=1e-9)
+    assert held.sim_time_s == pytest.approx(by_default.sim_time_s + 0.5 - DEFAULT_TIMING.hold_s, abs=1e-9)

@@ -109,9 +109,9 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     the grasp) is not certified on them, while one that executes the same controls is."""
     doc = replay.replay(cap=3, **QUIET).to_json()
     assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "robust"  # the record's preset
-    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +28.5 of +89.2: first carries
+    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +28.3 of +88.1: first carries
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
-    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 56.3
+    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 61.3
     record = json.loads(replay.refined_path(3).read_text())
     del record["specificity"]
     path = tmp_path / "cap3.json"
@@ -178,13 +178,13 @@ def test_video_strip_follows_the_executed_ticks_at_a_time_scale_of_2(
         cap=2, frames=(350, 420), timing=timing, video=tmp_path / "slow.mp4", slowmo=1.0, **QUIET
     )
     strip, executed = seen["strip"], stroke_gist(result.trial.executed, timing)
-    assert strip.span == pytest.approx((0.0, 2.2), abs=1e-9)  # the whole video: the hold too
+    assert strip.span == pytest.approx((0.0, 3.2), abs=1e-9)  # the whole video: the hold too
     ticks = tick_motions({f: executed.fingers[f].labels for f in FINGERS}, executed.rate_hz, timing)
-    assert len(ticks) == 110  # 100 ticks of the stroke, 10 of hold
+    assert len(ticks) == 160  # 100 ticks of the stroke, 60 of hold
     assert set(ticks[:100].ravel().tolist()) - {9}  # the window holds motion, not only idle
-    for k in range(110):  # the hold too: idle
+    for k in range(160):  # the hold too: idle
         shown = strip.current_motions((k + 0.5) * timing.tick_s)
         assert shown == dict(zip(FINGERS, ticks[k].tolist(), strict=True)), f"tick {k}"
     # One video frame per 1/30 s of the whole rollout, the hold included (no slow motion).
-    assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 67
-    assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(2.2)
+    assert seen["fps"] == replay.VIDEO_FPS and seen["frames"] == 97
+    assert seen["times"][-1] == pytest.approx(result.rotation.sim_time_s) == pytest.approx(3.2)

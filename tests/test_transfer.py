@@ -47,14 +47,14 @@ COPY_WINDOW_DEG = 10.0
 COPY_SLACK_DEG = 1.0
 #: The caps whose committed refinement was accepted on its perturbed copies (gist_sim.trial's
 #: DEFAULT_TRIALS says what the others reached).
-ROBUST_RECORDS = (3, 4)
+ROBUST_RECORDS = (2, 3, 4)
 
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
 def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -> None:
     """The record's claim, checked where it has margin: the nominal replay reproduces the
     recorded rotation (which met 90 +- 5), and where the record says its perturbed copies agreed
-    (caps 3 and 4), those copies (friction, thread friction, kp, mount) again end within
+    (caps 2-4), those copies (friction, thread friction, kp, mount) again end within
     90 +- 10 in the recorded share (15 of 16) with the cap held."""
     path = replay.refined_path(cap)
     assert path.is_file(), "scripts/refine_gist.py --cap all --update-committed writes data/refined"
@@ -171,11 +171,11 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
     if not hand.is_file():
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
-    # Not refined for this hand, the committed cap-3 travels turn the cap by 69.5 deg (measured;
-    # 58.9 with the per-tick policy before). The outcome is contact-sensitive (with the per-tick
-    # policy 0.1 % more gain or friction, or the mount 10 um higher, moved it by -4.0 to +1.0 deg),
-    # hence the 6-deg tolerance.
-    assert result.rotation_deg == pytest.approx(69.5, abs=6.0), result.report()
+    # Not refined for this hand, the committed cap-3 travels turn the cap by 101.2 deg (measured;
+    # 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick policy). The outcome is
+    # contact-sensitive (with the per-tick policy 0.1 % more gain or friction, or the mount 10 um
+    # higher, moved it by -4.0 to +1.0 deg), hence the 6-deg tolerance.
+    assert result.rotation_deg == pytest.approx(101.2, abs=6.0), result.report()
     assert result.rotation.steps > 0 and result.rotation.warnings == {}
 
 
@@ -196,9 +196,9 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
     assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
 
 
-#: The joint-replay baseline's rotation per cap (measured; the baseline table of docs/transfer.md; cap 4
-#: replays trial 1 since the travel policy, 42.9 deg on trial 4).
-JOINT_REPLAY_DEG = {1: 47.0, 2: 33.6, 3: 26.2, 4: 35.2}
+#: The joint-replay baseline's rotation per cap after the 1.2 s hold (measured; the baseline table of
+#: docs/transfer.md; cap 4 replays trial 1 since the travel policy, 42.9 deg on trial 4).
+JOINT_REPLAY_DEG = {1: 48.2, 2: 33.7, 3: 26.1, 4: 35.3}
 
 
 @pytest.mark.parametrize("cap", sorted(JOINT_REPLAY_DEG))
@@ -241,7 +241,7 @@ def test_script_prints_rotation_and_writes_json_and_video(tmp_path: Path) -> Non
 
 def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
     """--cap-diameter 62 runs the size law's gist with the law's travels at 62 mm, a size it was
-    not refined on: 93.6 deg (measured), the same as the library call."""
+    not refined on: 93.3 deg (measured), the same as the library call."""
     out = tmp_path / "r.json"
     done = _script("--cap", "3", "--cap-diameter", "62", "--json", str(out), "--quiet")
     assert done.returncode == 0, done.stderr
@@ -249,7 +249,7 @@ def test_script_replays_on_any_cap_diameter(tmp_path: Path) -> None:
     doc = json.loads(out.read_text())
     assert doc["cap"] == 3 and doc["cap_diameter_mm"] == 62.0
     assert doc["rotation_deg"] == pytest.approx(replay.replay(cap=3, cap_diameter=62.0, **QUIET).rotation_deg)
-    assert doc["rotation_deg"] == pytest.approx(93.6, abs=5.0)
+    assert doc["rotation_deg"] == pytest.approx(93.3, abs=5.0)
     assert doc["magnitudes_source"] == "data/refined/size_law.json at 62 mm"
 
 

@@ -91,12 +91,13 @@ class CloseupView:
 
 
 def test_the_marker_check_fails_where_the_fingers_hide_the_marker(replays) -> None:
-    """From the closeup camera cap 3's marker is never in view as the inset shows it, and the
-    fingers hide nearly all of it late in the twist (measured: 30-49% of it in view, 4% at the end)."""
+    """From the closeup camera cap 3's marker is never in view as the inset shows it: the hand
+    hides more than half of it in every frame (measured: 37-44% of it in view; 4% at the end with
+    the records for the 0.2 s hold, whose fingers ended elsewhere)."""
     result = replays[3]
     frames = tuple(range(0, len(result.rotation.qpos), len(result.rotation.qpos) // 12))
     shares = [share for share, _ in marker_share(CloseupView(result.scene.model), result, frames)]
-    assert max(shares) < MIN_MARKER_SHARE and min(shares) < MIN_MARKER_SHARE / 3, shares
+    assert max(shares) < 0.5 < MIN_MARKER_SHARE, shares
 
 
 def test_the_dial_draws_the_start_the_target_and_the_turn(replays) -> None:

@@ -2,9 +2,10 @@
 
 The policy sees the flattened observation (normalised by `VecNormalize`) and outputs group steps
 in "steps" mode, at most `max_step_deg` per tick; episodes last the gist's stroke and hold
-(1.2 s, 60 ticks) and end early at the target. "Reached" is the first training episode that
-ends within 90 +- 5 deg with at least two digits on the cap; the answer is the final
-deterministic policy, run on the nominal scene and on the robustness study's perturbed scenes.
+(the environment's default time limit: 2.2 s, 110 ticks) and end early at the target.
+"Reached" is the first training episode that ends within 90 +- 5 deg with at least two digits
+on the cap; the answer is the final deterministic policy, run on the nominal scene and on the
+robustness study's perturbed scenes.
 Runs on one CPU thread (`torch.set_num_threads(1)`).
 """
 
@@ -18,7 +19,7 @@ from gist_sim.refine import RefineSettings
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
 
 #: The episode and action settings PPO trains with (see the module).
-PPO_ENV = {"action": "steps", "max_step_deg": 2.0, "time_limit_s": 1.2}
+PPO_ENV = {"action": "steps", "max_step_deg": 2.0}
 
 
 def require_sb3() -> None:

@@ -9,7 +9,10 @@ from gist_sim import validate
 from gist_sim.errors import GistSimError
 
 DEFAULT_TICK_S = 0.02
-DEFAULT_HOLD_S = 0.2
+#: Seconds the hand holds its last targets after the stroke before the cap is read. At 0.2 s caps
+#: 2 and 3 were still turning back (cap 3's +89.2 became +53.2 two seconds later); refined for the
+#: angle 1.2 s after the stroke, the turn stays (docs/transfer.md, "Does the cap stay turned?").
+DEFAULT_HOLD_S = 1.2
 #: The executed stroke: 1 s, the paper's twist (the demonstrations' 90 degree strokes take 0.5-1.5 s).
 DEFAULT_STROKE_S = 1.0
 
@@ -31,7 +34,7 @@ class PolicyTiming:
     The policy executes the gist's stroke of `stroke_s` (`stroke_gist`); `time_scale`
     stretches the executed gist's duration; every `tick_s` the targets take one step; after
     the gist the hand holds its last targets (idle, motion 9) for `hold_s`, so that the
-    measured cap angle is the one the grasp keeps, not a transient.
+    measured cap angle is the one the grasp keeps, not a transient (`gist_sim.hold` checks it).
     """
 
     tick_s: float = DEFAULT_TICK_S
@@ -46,7 +49,7 @@ class PolicyTiming:
         validate.number(self.stroke_s, "stroke_s", *STROKE_RANGE_S, unit="s")
 
 
-#: The default timing (20 ms ticks, real time, 0.2 s hold).
+#: The default timing (20 ms ticks, real time, 1 s stroke, 1.2 s hold).
 DEFAULT_TIMING = PolicyTiming()
 
 #: Simulation timesteps a policy may run at. MuJoCo steps nothing at 0 and integrates backwards
