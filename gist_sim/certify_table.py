@@ -109,8 +109,8 @@ def _digits(names: Sequence[str]) -> str:
 
 def table_markdown(rows: Sequence[TableRow]) -> str:
     """A Markdown table, one row per demonstration, with the target met or missed."""
-    columns = ("cap", "demo", "converged", "rotation", "mirrored", "idle", "margin", "carrying", "weak",
-               "certified", "target")  # fmt: skip
+    columns = ("cap", "demo", "converged", "rotation", "mirrored", "idle", "margin", "carrying",
+               "undetermined axis carrying", "weak", "certified", "target")  # fmt: skip
     lines = ["| " + " | ".join(columns) + " |", "|---" * len(columns) + "|"]
     for r in rows:
         s, why = r.report["specificity"], r.report["certification"]
@@ -119,7 +119,8 @@ def table_markdown(rows: Sequence[TableRow]) -> str:
             f"| {r.cap} | {r.demo.removesuffix('.csv')} | {'yes' if r.converged else 'no'} | "
             f"{r.rotation_deg:+.1f} | {s['mirrored_deg']:+.1f} | {s['idle_deg']:+.1f} | "
             f"{s['margin_deg']:.1f} | "
-            f"{_digits(why['carrying_digits'])} | {_digits(why['weak_digits'])} | {certified} | "
+            f"{_digits(why['carrying_digits'])} | {_digits(why['carrying_axes'])} | "
+            f"{_digits(why['weak_digits'])} | {certified} | "
             f"{'n/a' if r.expected is None else 'met' if r.meets_target else 'MISSED'} |"
         )
     return "\n".join(lines)

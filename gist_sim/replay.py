@@ -36,6 +36,7 @@ from gist_sim.certify import (
     SKIPPED_CONTROLS,
     Certification,
     ablation,
+    axis_ablation,
     certify,
     certify_refinement,
     report_lines,
@@ -319,21 +320,24 @@ def _certify(
 ) -> Certification:
     """The replayed policy's ablation, certified against its refinement's controls where they stand."""
     held = ablation(scene, trial.executed, choice.magnitudes, timing)
+    axes = axis_ablation(scene, trial.executed, choice.magnitudes, timing)
     if choice.specificity is None:
         missing = (
             SKIPPED_CONTROLS
             if choice.source == "refined now"
             else f"{choice.source} carries no controls: run --refine or re-refine (scripts/refine_gist.py)"
         )
-        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing)
+        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing,
+                       axis_ablation=axes)
     if not own_gist:
         missing = (
             f"the controls of {choice.source} were run on its own gist and scene, not on this replay's "
             "(--demo, --frames or --preset executing other controls, timing, --hand-xml or --cap-diameter)"
         )
-        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing)
+        return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing,
+                       axis_ablation=axes)
     own = dataclasses.replace(choice.specificity, own_deg=rotation_deg)
-    return certify(own, held, trial.executed)
+    return certify(own, held, trial.executed, axis_ablation=axes)
 
 
 def refine_on_scene(

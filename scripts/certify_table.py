@@ -10,9 +10,9 @@ with the demonstrator seed --seed (default: not the committed sets' seed), is re
 preset unless --preset; the robust objective's budget unless --objective nominal) and certified
 (gist_sim.certify: the mirrored gist refined with the same budget, the idle gist, the ablation).
 Prints a Markdown table: cap, demo, converged, rotation, the mirrored and idle gists' best
-rotations, the margin, the digits that carry the rotation, the weak digits, certified, and
-whether the target is met (each cap certified; each variant not, except still_middle_ring,
-whose first finger still twists: n/a).
+rotations, the margin, the digits and the undetermined axes that carry the rotation, the weak
+digits, certified, and whether the target is met (each cap certified; each variant not,
+except still_middle_ring, whose first finger still twists: n/a).
 Exit status 1 when a target is missed. Writes nothing unless given --json (the
 generated demonstrations live in a temporary folder). About 5 s per demonstration on 2 cores
 with --objective nominal, minutes with the robust objective.

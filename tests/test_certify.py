@@ -17,6 +17,7 @@ from gist_sim.certify import (
     SKIPPED_CONTROLS,
     Specificity,
     ablation,
+    axis_ablation,
     certify,
     certify_cap,
     certify_refinement,
@@ -27,12 +28,13 @@ from gist_sim.certify import (
     mirrored_motion,
     report_lines,
     specificity,
+    undetermined_axes,
 )
 from gist_sim.certify_table import certify_table, table_markdown
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist, FingerGist, GistParams, RobustParams
 from gist_sim.glove import FINGERS
-from gist_sim.policy import MOTION_DIRECTIONS, scene_controls
+from gist_sim.policy import MOTION_DIRECTIONS, StepMagnitudes, scene_controls
 from gist_sim.refine import (
     RefinedPolicy,
     RefineSettings,
@@ -178,6 +180,51 @@ def cap3() -> Cap3:
     refined = load_refined(replay.refined_path(3))
     scene = scenes.load(3, grasp_params=refined.grasp)
     return scene, recorded_trial(refined.record).executed, refined
+
+
+def test_undetermined_axes_are_the_moved_groups_no_kinetic_segment_oriented() -> None:
+    """robust_twist_gist: each moving digit's kinetic segment determined v3, not v4. With travel on
+    every group v4 is undetermined on the four moving digits; a zero v4 travel, a paper gist (no
+    axes recorded) and the idle little finger name none."""
+    gist, every = robust_twist_gist(), StepMagnitudes.uniform(40)
+    assert undetermined_axes(gist, every) == tuple((d, "v4") for d in ("thumb", "first", "middle", "ring"))
+    quanta = every.quanta.copy()
+    quanta[FINGERS.index("ring"), 2] = 0
+    assert ("ring", "v4") not in undetermined_axes(gist, StepMagnitudes(quanta))
+    assert undetermined_axes(twist_gist(), every) == ()
+
+
+def test_an_undetermined_axis_that_carries_the_rotation_fails_certification() -> None:
+    gist = robust_twist_gist()
+    axes = {"ring v4": 30.0, "first v4": 88.0}
+    verdict = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist, axis_ablation=axes)
+    assert verdict.certified is False and verdict.carrying_axes == ("ring v4",)
+    assert verdict.reasons == (
+        "ring v4 travel carries the rotation (held: +30.0 of +90.0 deg) "
+        "but the demonstration did not orient it",
+    )
+    keys = verdict.to_json()["certification"]
+    assert keys["undetermined_axes"] == axes and keys["carrying_axes"] == ["ring v4"]
+    unmeasured = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist).to_json()["certification"]
+    assert unmeasured["undetermined_axes"] is None and unmeasured["carrying_axes"] == []
+
+
+def test_cap1s_committed_turn_rests_on_an_axis_its_demonstration_did_not_orient() -> None:
+    """Cap 1's record turns the cap with the ring finger's v3 (abduction) travel, whose direction
+    came from the tie rule (the robust gist's ring segment determined v4 only): held, the cap
+    turns +5.1 of +93.3 deg (measured), so the replay is not certified; on cap 3 no undetermined
+    axis carries (first v3, middle v4, ring v3 held: +86.3, +197.2, +86.1) and it is."""
+    policy = load_refined(replay.refined_path(1))
+    scene, gist = scenes.load(1, grasp_params=policy.grasp), recorded_trial(policy.record).executed
+    held = axis_ablation(scene, gist, policy.magnitudes, policy.timing)
+    own = rollout(scene, scene_controls(scene, gist, policy.magnitudes, policy.timing)).rotation_deg
+    assert held["ring v3"] < (1 - CARRY_FRACTION) * own, held
+    doc = replay.replay(cap=1, progress=False, notify=lambda message: None).to_json()
+    assert doc["certified"] is False and doc["certification"]["carrying_axes"] == ["ring v3"]
+    assert policy.record["certified"] is False  # the record says so too
+    cap3 = replay.replay(cap=3, progress=False, notify=lambda message: None).to_json()
+    assert sorted(cap3["certification"]["undetermined_axes"]) == ["first v3", "middle v4", "ring v3"]
+    assert cap3["certification"]["carrying_axes"] == [] and cap3["certified"] is True
 
 
 def test_cap3_ablation_idle_and_mirrored_rotations_are_real(cap3: Cap3) -> None:

@@ -7,10 +7,12 @@ demonstration barely moved. Three measurements answer that:
 - *specificity*: the same refiner budget is spent on two controls, the mirrored gist (each
   kinetic motion replaced by its opposite, `mirrored_gist`: the tightening twist) and the
   all-idle gist (`idle_gist`); the margin is the own rotation minus the best control's;
-- *ablation*: the refined policy re-run with each digit held (its gist idle, `held_gist`);
+- *ablation*: the refined policy re-run with each digit held (its gist idle, `held_gist`), and
+  with each undetermined axis held (`axis_ablation`: a v3 or v4 travel whose direction the
+  demonstration did not give, `undetermined_axes`);
 - *certification*: `certified` only when the rotation is within the target, the margin is at
-  least `MIN_MARGIN_DEG`, and no weak digit (idle, or below `MIN_CONFIDENCE`) carries the
-  rotation (holding it loses at least `CARRY_FRACTION` of it).
+  least `MIN_MARGIN_DEG`, and neither a weak digit (idle, or below `MIN_CONFIDENCE`) nor an
+  undetermined axis carries the rotation (holding it loses at least `CARRY_FRACTION` of it).
 
 A refinement is certified by `certify_refinement` (a `refine` result) or `certify_cap` (a
 `refine_cap` one), which run both with the refinement's own settings; the pieces alone:
@@ -30,7 +32,7 @@ Modules, lowest first: `controls` (the control gists), `specificity`, `ablation`
 importable from `gist_sim.certify`.
 """
 
-from gist_sim.certify.ablation import ablation, ablation_controls
+from gist_sim.certify.ablation import AXES, ablation, ablation_controls, axis_ablation, undetermined_axes
 from gist_sim.certify.controls import OPPOSITE_MOTIONS, held_gist, idle_gist, mirrored_gist, mirrored_motion
 from gist_sim.certify.decision import (
     CARRY_FRACTION,
@@ -53,8 +55,10 @@ __all__ = [
     "OPPOSITE_MOTIONS",
     "SKIPPED_CONTROLS",
     "Specificity",
+    "AXES",
     "ablation",
     "ablation_controls",
+    "axis_ablation",
     "carrying_digits",
     "certify",
     "certify_cap",
@@ -66,5 +70,6 @@ __all__ = [
     "mirrored_motion",
     "report_lines",
     "specificity",
+    "undetermined_axes",
     "weak_digits",
 ]

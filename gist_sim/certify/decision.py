@@ -1,5 +1,6 @@
 """The certification decision: within the target, a margin of at least `MIN_MARGIN_DEG` over the
-best control, and no weak digit (idle, or below `MIN_CONFIDENCE`) carrying the rotation."""
+best control, no weak digit (idle, or below `MIN_CONFIDENCE`) carrying the rotation, and no
+undetermined axis (a direction the demonstration did not give) carrying it."""
 
 from __future__ import annotations
 
@@ -50,6 +51,10 @@ class Certification:
     ablation: dict[str, float]
     weak_digits: tuple[str, ...]  # idle in the gist, or below the confidence threshold
     carrying_digits: tuple[str, ...]  # holding them loses at least CARRY_FRACTION of the rotation
+    #: Per undetermined axis ("ring v3"), the rotation with its travel held (`axis_ablation`);
+    #: None: not measured (a caller that runs no axis ablation).
+    undetermined_axes: dict[str, float] | None = None
+    carrying_axes: tuple[str, ...] = ()  # undetermined axes whose holding loses CARRY_FRACTION
 
     def to_json(self) -> dict[str, Any]:
         """The report keys `specificity`, `ablation`, `certified`, and `certification` (why)."""
@@ -61,6 +66,8 @@ class Certification:
                 "reasons": list(self.reasons),
                 "weak_digits": list(self.weak_digits),
                 "carrying_digits": list(self.carrying_digits),
+                "undetermined_axes": None if self.undetermined_axes is None else dict(self.undetermined_axes),
+                "carrying_axes": list(self.carrying_axes),
             },
         }
 
@@ -86,12 +93,16 @@ def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tup
 
 
 def carrying_digits(
-    rotation_deg: float, held: Mapping[str, float], carry_fraction: float = CARRY_FRACTION
+    rotation_deg: float,
+    held: Mapping[str, float],
+    carry_fraction: float = CARRY_FRACTION,
+    names: tuple[str, ...] = FINGERS,
 ) -> tuple[str, ...]:
-    """Digits whose holding leaves at most (1 - `carry_fraction`) of a positive `rotation_deg`."""
+    """Of `names` (digits, or axes of `axis_ablation`), those whose holding leaves at most
+    (1 - `carry_fraction`) of a positive `rotation_deg`."""
     if not rotation_deg > 0:
         return ()
-    return tuple(d for d in FINGERS if not held[d] > (1.0 - carry_fraction) * rotation_deg)
+    return tuple(d for d in names if not held[d] > (1.0 - carry_fraction) * rotation_deg)
 
 
 def certify(
@@ -106,10 +117,13 @@ def certify(
     min_margin_deg: float = MIN_MARGIN_DEG,
     carry_fraction: float = CARRY_FRACTION,
     min_confidence: float = MIN_CONFIDENCE,
+    axis_ablation: Mapping[str, float] | None = None,
 ) -> Certification:
     """Certified when the own rotation (`specificity.own_deg`) is within `target_deg` +-
-    `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, and no weak
-    digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held).
+    `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, no weak
+    digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held) and no
+    undetermined axis carries it (`axis_ablation`, per axis the rotation with its travel held:
+    such a turn comes from the tie rule's direction, not the demonstration's; None skips it).
 
     Without `specificity` (the controls were not run) the own rotation is `rotation_deg` and the
     margin is unknown: `certified` is False when another condition fails, else None, with
@@ -148,5 +162,11 @@ def certify(
             )
             held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
             reasons.append(f"{digit} carries the rotation ({held}) but {why}")
+    axes = {} if axis_ablation is None else dict(axis_ablation)
+    carrying_axes = carrying_digits(rotation, axes, carry_fraction, names=tuple(axes))
+    for axis in carrying_axes:
+        held = f"held: {axes[axis]:+.1f} of {rotation:+.1f} deg"
+        reasons.append(f"{axis} travel carries the rotation ({held}) but the demonstration did not orient it")
     certified = None if reasons == [missing_controls] and specificity is None else not reasons
-    return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying)
+    return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying,
+                         None if axis_ablation is None else axes, carrying_axes)  # fmt: skip

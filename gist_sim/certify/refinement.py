@@ -8,7 +8,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from gist_sim.certify.ablation import ablation
+from gist_sim.certify.ablation import ablation, axis_ablation
 from gist_sim.certify.decision import (
     SKIPPED_CONTROLS,
     Certification,
@@ -39,15 +39,16 @@ def certify_refinement(
 ) -> Certification:
     """Certify `result`, the refinement of `gist` that started on `scene` from `initial` with `timing`.
 
-    The ablation runs the best candidate on `refined_scene` (its pre-grasp; default `scene`
-    when the best ran on the base pre-grasp, else built). With `controls`, the mirrored gist
-    is refined with the result's settings, pre-grasp options and `robust_copies` (those the
-    own refinement was given); without, `certified` is at most None.
+    The ablations (digits, undetermined axes) run the best candidate on `refined_scene` (its
+    pre-grasp; default `scene` when the best ran on the base pre-grasp, else built). With
+    `controls`, the mirrored gist is refined with the result's settings, pre-grasp options and
+    `robust_copies` (those the own refinement was given); without, `certified` is at most None.
     """
     if refined_scene is None:
         same = result.best.candidate.grasp == 0
         refined_scene = scene if same else build(scene.cap, scene.hand_xml, scene.variation, result.grasp)
     held = ablation(refined_scene, gist, result.magnitudes, timing, nthread)
+    axes = axis_ablation(refined_scene, gist, result.magnitudes, timing, nthread)
     rotation, settings = result.best.outcome.rotation_deg, result.settings
     measured = None
     if controls:
@@ -58,7 +59,7 @@ def certify_refinement(
         )  # fmt: skip
     return certify(
         measured, held, gist, rotation_deg=rotation, missing_controls=SKIPPED_CONTROLS,
-        target_deg=settings.target_deg, tolerance_deg=settings.tolerance_deg,
+        target_deg=settings.target_deg, tolerance_deg=settings.tolerance_deg, axis_ablation=axes,
     )  # fmt: skip
 
 
@@ -79,6 +80,10 @@ def report_lines(keys: Mapping[str, Any]) -> list[str]:
     """The printed lines for a report's `Certification.to_json` keys: ablation, controls, verdict and why."""
     held = ", ".join(f"{digit} {deg:+.1f}" for digit, deg in keys["ablation"].items())
     lines = [f"ablation, the rotation with each digit held (deg): {held}"]
+    axes = keys["certification"].get("undetermined_axes")
+    if axes:
+        axes_held = ", ".join(f"{axis} {deg:+.1f}" for axis, deg in axes.items())
+        lines.append(f"undetermined axes, the rotation with each one's travel held (deg): {axes_held}")
     controls = keys["specificity"]
     if controls is not None:
         lines.append(
