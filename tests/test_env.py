@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 import unittest
@@ -14,7 +15,8 @@ from test_cli_safety import script
 from gist_sim.env import GistAgent, cap_environment, run_episode
 from gist_sim.errors import GistSimError
 from gist_sim.paths import REPO_ROOT
-from gist_sim.replay import replay
+from gist_sim.refine import load_refined, recorded_trial
+from gist_sim.replay import refined_path, replay
 
 QUIET = {"progress": False, "notify": lambda message: None, "controls": False}
 
@@ -35,6 +37,19 @@ class TestDmEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
         rng = np.random.default_rng(0)
         for _ in range(15):
             yield rng.uniform(spec.minimum, spec.maximum) * 0.02
+
+
+@pytest.mark.parametrize("time_scale", [1.0, 2.0])
+def test_by_default_an_episode_lasts_as_long_as_the_gist_agents_replay(time_scale: float) -> None:
+    """The default time limit is the timing's stroke (times its scale) and hold: 110 ticks at the
+    default timing, 160 with the stroke stretched twofold (it was a fixed 2 s: 100 ticks)."""
+    policy = load_refined(refined_path(3))
+    timing = dataclasses.replace(policy.timing, time_scale=time_scale)
+    agent = GistAgent.from_gist(recorded_trial(policy.record).executed, policy.magnitudes, timing)
+    env = cap_environment(3, end_at_target=False, timing=timing)
+    timesteps = run_episode(env, agent)
+    assert len(timesteps) - 1 == round(agent.duration_s / timing.tick_s) == {1.0: 110, 2.0: 160}[time_scale]
+    assert env.outcome == "time limit"
 
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])

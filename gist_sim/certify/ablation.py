@@ -51,12 +51,13 @@ def undetermined_axes(gist: ActionGist, magnitudes: StepMagnitudes) -> tuple[tup
     determined it (`FingerGist.axes_determined`: the robust preset's net displacement stayed
     below one noise floor there), so its direction is the tie rule's, not the human's; it counts
     when its group travels (a non-zero magnitude). A gist without `axes_determined` (the paper
-    preset) names none: nothing says which axes it oriented.
+    preset, a consensus gist) names none: nothing says which axes it oriented. Each axis is
+    judged alone (`axis_ablation` holds one at a time).
     """
     pairs = []
     for row, digit in enumerate(FINGERS):
         finger = gist.fingers[digit]
-        if finger.segments is None or finger.axes_determined is None:
+        if finger.axes_determined is None:
             continue
         kinetic = [axes for segment, axes in zip(finger.segments, finger.axes_determined, strict=True)
                    if segment.motion != IDLE]  # fmt: skip

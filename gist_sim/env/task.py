@@ -268,8 +268,9 @@ def cap_environment(
     The pre-grasp and timing are the replay's for that cap (`gist_sim.replay.choose_magnitudes`:
     the committed refined record, or the size law at another diameter), unless `scene` (e.g. a
     perturbed copy) or `timing` is given. An episode lasts `time_limit_s`, by default the
-    timing's stroke and hold (2.2 s: as long as the replay). `task` holds `CapTask`'s options (max_step_deg,
-    target_deg, tolerance_deg, settle_deg_s, end_at_target, min_digits, lost_grasp_s).
+    timing's stroke (times its time scale) and hold: as long as the replay (2.2 s by default).
+    `task` holds `CapTask`'s options (max_step_deg, target_deg, tolerance_deg, settle_deg_s,
+    end_at_target, min_digits, lost_grasp_s).
     """
     options = [
         name for name in inspect.signature(CapTask).parameters if name not in ("scene", "action", "tick_s")
@@ -282,7 +283,7 @@ def cap_environment(
     choice = choose_magnitudes(cap, None, cap_diameter)
     timing = timing or choice.timing or DEFAULT_TIMING
     if time_limit_s is None:
-        time_limit_s = timing.stroke_s + timing.hold_s
+        time_limit_s = timing.stroke_s * timing.time_scale + timing.hold_s
     time_limit_s = validate.number(time_limit_s, "time_limit_s (at least one tick)", timing.tick_s, unit="s")
     if scene is None:
         scene = load_scene(cap, hand_xml, cap_diameter, grasp_params=choice.grasp)
