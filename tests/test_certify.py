@@ -205,6 +205,9 @@ def test_an_undetermined_axis_that_carries_the_rotation_fails_certification() ->
     )
     keys = verdict.to_json()["certification"]
     assert keys["undetermined_axes"] == axes and keys["carrying_axes"] == ["ring v4"]
+    jointly = {"ring v4": 60.0, "first v4": 88.0, "first v4 + ring v4": 40.0}
+    joint = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist, axis_ablation=jointly)
+    assert joint.certified is False and joint.carrying_axes == ("first v4 + ring v4",)
     unmeasured = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist).to_json()["certification"]
     assert unmeasured["undetermined_axes"] is None and unmeasured["carrying_axes"] == []
 
@@ -213,17 +216,22 @@ def test_cap1s_committed_turn_rests_on_an_axis_its_demonstration_did_not_orient(
     """Cap 1's record turns the cap with the ring finger's v3 (abduction) travel, whose direction
     came from the tie rule (the robust gist's ring segment determined v4 only): held, the cap
     turns +5.1 of +93.3 deg (measured), so the replay is not certified; on cap 3 no undetermined
-    axis carries (first v3, middle v4, ring v3 held: +86.3, +197.2, +86.1) and it is."""
+    axis carries, alone or with the others (first v3, middle v4, ring v3 held: +86.3, +197.2,
+    +86.1; all three: +186.4) and it is."""
     policy = load_refined(replay.refined_path(1))
     scene, gist = scenes.load(1, grasp_params=policy.grasp), recorded_trial(policy.record).executed
     held = axis_ablation(scene, gist, policy.magnitudes, policy.timing)
     own = rollout(scene, scene_controls(scene, gist, policy.magnitudes, policy.timing)).rotation_deg
-    assert held["ring v3"] < (1 - CARRY_FRACTION) * own, held
+    assert list(held) == ["thumb v3", "ring v3", "thumb v3 + ring v3"]
+    assert held["ring v3"] < (1 - CARRY_FRACTION) * own < held["thumb v3"], held
     doc = replay.replay(cap=1, progress=False, notify=lambda message: None).to_json()
-    assert doc["certified"] is False and doc["certification"]["carrying_axes"] == ["ring v3"]
+    assert doc["certified"] is False
+    assert doc["certification"]["carrying_axes"] == ["ring v3"]  # together (+4.5) only when none alone
     assert policy.record["certified"] is False  # the record says so too
     cap3 = replay.replay(cap=3, progress=False, notify=lambda message: None).to_json()
-    assert sorted(cap3["certification"]["undetermined_axes"]) == ["first v3", "middle v4", "ring v3"]
+    assert list(cap3["certification"]["undetermined_axes"]) == [
+        "first v3", "middle v4", "ring v3", "first v3 + middle v4 + ring v3",
+    ]  # fmt: skip
     assert cap3["certification"]["carrying_axes"] == [] and cap3["certified"] is True
 
 

@@ -51,8 +51,7 @@ def undetermined_axes(gist: ActionGist, magnitudes: StepMagnitudes) -> tuple[tup
     determined it (`FingerGist.axes_determined`: the robust preset's net displacement stayed
     below one noise floor there), so its direction is the tie rule's, not the human's; it counts
     when its group travels (a non-zero magnitude). A gist without `axes_determined` (the paper
-    preset, a consensus gist) names none: nothing says which axes it oriented. Each axis is
-    judged alone (`axis_ablation` holds one at a time).
+    preset, a consensus gist) names none: nothing says which axes it oriented.
     """
     pairs = []
     for row, digit in enumerate(FINGERS):
@@ -75,13 +74,18 @@ def axis_ablation(
     timing: PolicyTiming = DEFAULT_TIMING,
     nthread: int | None = None,
 ) -> dict[str, float]:
-    """Per undetermined axis ("ring v3", `undetermined_axes`), the rotation (deg) of the refined
-    policy with that group's travel set to zero: one batch of rollouts (none without such axes)."""
+    """The rotation (deg) of the refined policy with undetermined axes (`undetermined_axes`) held,
+    their travel set to zero: each alone ("ring v3") and, where there are several, all of them
+    together ("thumb v3 + ring v3"), so that axes which carry the turn only jointly are caught.
+    One batch of rollouts; none without such axes."""
     pairs = undetermined_axes(gist, magnitudes)
+    held_sets = [[pair] for pair in pairs] + ([list(pairs)] if len(pairs) > 1 else [])
     controls = []
-    for digit, axis in pairs:
+    for held in held_sets:
         quanta = magnitudes.quanta.copy()
-        quanta[FINGERS.index(digit), GROUPS.index(axis)] = 0
+        for digit, axis in held:
+            quanta[FINGERS.index(digit), GROUPS.index(axis)] = 0
         controls.append(scene_controls(scene, gist, StepMagnitudes(quanta, magnitudes.quantum_deg), timing))
     results = rollout(scene, controls, nthread=nthread) if controls else []
-    return {f"{digit} {axis}": r.rotation_deg for (digit, axis), r in zip(pairs, results, strict=True)}
+    names = [" + ".join(f"{digit} {axis}" for digit, axis in held) for held in held_sets]
+    return {name: r.rotation_deg for name, r in zip(names, results, strict=True)}

@@ -51,7 +51,8 @@ class Certification:
     ablation: dict[str, float]
     weak_digits: tuple[str, ...]  # idle in the gist, or below the confidence threshold
     carrying_digits: tuple[str, ...]  # holding them loses at least CARRY_FRACTION of the rotation
-    #: Per undetermined axis ("ring v3"), the rotation with its travel held (`axis_ablation`);
+    #: Per undetermined axis ("ring v3"), and for all of them together ("thumb v3 + ring v3"),
+    #: the rotation with that travel held (`axis_ablation`);
     #: None: not measured (a caller that runs no axis ablation).
     undetermined_axes: dict[str, float] | None = None
     carrying_axes: tuple[str, ...] = ()  # undetermined axes whose holding loses CARRY_FRACTION
@@ -164,6 +165,8 @@ def certify(
             reasons.append(f"{digit} carries the rotation ({held}) but {why}")
     axes = {} if axis_ablation is None else dict(axis_ablation)
     carrying_axes = carrying_digits(rotation, axes, carry_fraction, names=tuple(axes))
+    alone = tuple(axis for axis in carrying_axes if " + " not in axis)
+    carrying_axes = alone or carrying_axes  # axes together count only when none carries alone
     for axis in carrying_axes:
         held = f"held: {axes[axis]:+.1f} of {rotation:+.1f} deg"
         reasons.append(f"{axis} travel carries the rotation ({held}) but the demonstration did not orient it")

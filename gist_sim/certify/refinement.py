@@ -83,7 +83,7 @@ def report_lines(keys: Mapping[str, Any]) -> list[str]:
     axes = keys["certification"].get("undetermined_axes")
     if axes:
         axes_held = ", ".join(f"{axis} {deg:+.1f}" for axis, deg in axes.items())
-        lines.append(f"undetermined axes, the rotation with each one's travel held (deg): {axes_held}")
+        lines.append(f"undetermined axes, the rotation with their travel held (deg): {axes_held}")
     controls = keys["specificity"]
     if controls is not None:
         lines.append(
