@@ -15,7 +15,7 @@ from pathlib import Path
 
 from gist_sim import refine as refiner
 from gist_sim import validate
-from gist_sim.certify import Specificity
+from gist_sim.certify import Certification, Specificity
 from gist_sim.errors import GistSimError
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
@@ -44,6 +44,9 @@ class MagnitudeChoice:
     preset: str | None = None  # and the extractor preset of that gist
     gist: GistName | None = None  # the gist the magnitudes were refined for
     specificity: Specificity | None = None  # the controls of the refinement (None: not run)
+    #: A refinement run just now on the replay's own scene: its verdict (ablations included)
+    #: stands for the replay's, which executes the same controls.
+    certification: Certification | None = None
 
     @property
     def named_by(self) -> str | None:

@@ -260,7 +260,9 @@ def replay(
     verdict = None
     if baseline is None:
         clock = time.perf_counter()
-        verdict = _certify(scene, trial, choice, timing, result.rotation_deg, own_gist)
+        verdict = choice.certification  # refined just now: its ablations are this replay's
+        if verdict is None:
+            verdict = _certify(scene, trial, choice, timing, result.rotation_deg, own_gist)
         wall["ablation"] = time.perf_counter() - clock
 
     replayed = ReplayResult(
@@ -369,7 +371,7 @@ def refine_on_scene(
                                  initial=start.magnitudes, timing=timing, controls=controls,
                                  nthread=nthread)  # fmt: skip
     choice = MagnitudeChoice(outcome.magnitudes, "refined now", grasp=outcome.grasp, timing=timing,
-                             specificity=verdict.specificity)  # fmt: skip
+                             specificity=verdict.specificity, certification=verdict)  # fmt: skip
     return refined, choice, outcome.to_json() | verdict.to_json()
 
 
