@@ -44,6 +44,7 @@ from gist_sim.refine import (
     ROBUST_OBJECTIVE_COPIES,
     ROBUST_REFINEMENT,
     RefineSettings,
+    axis_pass_note,
     law_path,
     plot_history,
     refine_cap,
@@ -174,7 +175,8 @@ def main(argv: list[str] | None = None) -> int:
                 f"held by {', '.join(replayed.holding) or 'no fingertip'}, {refined.wall_time_s:.1f} s wall, "
                 f"{args.preset} gist"
             )
-            print("\n".join("  " + line for line in report_lines(refined.certification)))
+            notes = [axis_pass_note(p) for p in r.axis_passes] + report_lines(refined.certification)
+            print("\n".join("  " + line for line in notes))
         for path, record in written:
             print(f"wrote {save_refined(record, path)}")
         if args.json is not None:

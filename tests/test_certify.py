@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from earlier_records import CAP1_BEFORE_AXIS_RULE
 
 from gist_sim import replay
 from gist_sim import scene as scenes
@@ -212,22 +213,27 @@ def test_an_undetermined_axis_that_carries_the_rotation_fails_certification() ->
     assert unmeasured["undetermined_axes"] is None and unmeasured["carrying_axes"] == []
 
 
-def test_cap1s_committed_turn_rests_on_an_axis_its_demonstration_did_not_orient() -> None:
-    """Cap 1's record turns the cap with the ring finger's v3 (abduction) travel, whose direction
-    came from the tie rule (the robust gist's ring segment determined v4 only): held, the cap
-    turns +5.1 of +93.3 deg (measured), so the replay is not certified; on cap 3 no undetermined
-    axis carries, alone or with the others (first v3, middle v4, ring v3 held: +86.3, +197.2,
-    +86.1; all three: +186.4) and it is."""
+def test_the_axis_check_catches_a_turn_the_demonstration_did_not_orient_and_cap1_is_refined_again() -> None:
+    """Cap 1's travels before the axis rule turned the cap with the ring finger's v3 (abduction),
+    whose direction came from the tie rule (its robust ring segment determined v4 only): held,
+    +5.1 of +93.3 deg (measured). The committed record is the search run again with that travel
+    held (its first search's turn was that one); it replays certified, its remaining undetermined
+    axes (thumb v3, first v3) carrying nothing. On cap 3 no undetermined axis carries, alone or
+    with the others (first v3, middle v4, ring v3 held: +86.3, +197.2, +86.1; all: +186.4)."""
     policy = load_refined(replay.refined_path(1))
     scene, gist = scenes.load(1, grasp_params=policy.grasp), recorded_trial(policy.record).executed
-    held = axis_ablation(scene, gist, policy.magnitudes, policy.timing)
-    own = rollout(scene, scene_controls(scene, gist, policy.magnitudes, policy.timing)).rotation_deg
+    before = StepMagnitudes.from_degrees(np.array([CAP1_BEFORE_AXIS_RULE[f] for f in FINGERS]))
+    held = axis_ablation(scene, gist, before, policy.timing)
+    own = rollout(scene, scene_controls(scene, gist, before, policy.timing)).rotation_deg
     assert list(held) == ["thumb v3", "ring v3", "thumb v3 + ring v3"]
     assert held["ring v3"] < (1 - CARRY_FRACTION) * own < held["thumb v3"], held
+    assert policy.record["held_axes"] == ["ring v3"]
+    assert policy.record["axis_passes"][0]["carrying_axes"] == ["ring v3"]
+    assert policy.magnitudes.degrees[FINGERS.index("ring"), 1] == 0.0
     doc = replay.replay(cap=1, progress=False, notify=lambda message: None).to_json()
-    assert doc["certified"] is False
-    assert doc["certification"]["carrying_axes"] == ["ring v3"]  # together (+4.5) only when none alone
-    assert policy.record["certified"] is False  # the record says so too
+    assert list(doc["certification"]["undetermined_axes"]) == ["thumb v3", "first v3", "thumb v3 + first v3"]
+    assert doc["certification"]["carrying_axes"] == [] and doc["certified"] is True
+    assert policy.record["certified"] is True  # the record says so too
     cap3 = replay.replay(cap=3, progress=False, notify=lambda message: None).to_json()
     assert list(cap3["certification"]["undetermined_axes"]) == [
         "first v3", "middle v4", "ring v3", "first v3 + middle v4 + ring v3",

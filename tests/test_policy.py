@@ -29,6 +29,7 @@ from gist_sim.policy import (
     joints_to_glove,
     stroke_gist,
     tick_motions,
+    unoriented_axes,
 )
 
 #: Per digit the joint signs of v1..v4 measured on the hand's kinematics (tests/hand_kinematics.py).
@@ -242,3 +243,25 @@ def test_joints_to_glove_reads_each_joint_with_its_measured_sign() -> None:
     expected = glove_values(model, qpos)
     for finger, values in joints_to_glove(model, qpos).items():
         np.testing.assert_array_equal(values, expected[finger], err_msg=finger)
+
+
+def test_unoriented_axes_are_those_no_kinetic_segment_of_a_moving_digit_determined() -> None:
+    """Per digit two kinetic segments (and an idle one): the first finger's determine v3 once and
+    v4 never, the thumb's both; the little finger never moves. A paper gist records no axes."""
+    labels = np.array([9, 9, 5, 5, 1, 1])
+    axes = {
+        "thumb": ((False, False), (True, False), (False, True)),
+        "first": ((False, False), (False, False), (True, False)),
+        "middle": ((False, False), (True, True), (True, True)),
+        "ring": ((False, False), (False, False), (False, False)),
+    }
+    fingers = {f: FingerGist(labels, axes_determined=a) for f, a in axes.items()}
+    fingers["little"] = FingerGist(np.full(6, 9), axes_determined=((False, False),))
+    gist = ActionGist(fingers, GistParams(), 100.0)
+    assert unoriented_axes(gist) == (("first", "v4"), ("ring", "v3"), ("ring", "v4"))
+    travel = StepMagnitudes.uniform(40).without(unoriented_axes(gist)).quanta
+    expected = np.full((5, 3), 40)
+    expected[1, 2] = expected[3, 1] = expected[3, 2] = 0
+    np.testing.assert_array_equal(travel, expected)
+    paper = ActionGist({f: FingerGist(labels) for f in FINGERS}, GistParams(), 100.0)
+    assert unoriented_axes(paper) == ()

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+from earlier_records import CAP1_BEFORE_AXIS_RULE
 
 from gist_sim import policy, replay
 from gist_sim import scene as scenes
@@ -385,3 +386,23 @@ def test_the_law_of_another_caps_gist_is_refined_on_every_size(tmp_path) -> None
     assert len(record["rotations_deg"]) == len(TRAINING_MM)
     assert GistName.from_dict(record["gist"]).matches(load_law(law_path(1)).gist)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["size_law_cap1.json"]
+
+
+def test_a_turn_an_undetermined_axis_carries_is_searched_again_with_that_travel_held() -> None:
+    """From cap 1's travels before the rule (their ring v3 travel, a direction its robust gist
+    did not give, carried the turn: +93.3 deg, held +5.1), the search meets the target at once;
+    the ring's v3 carries it, so a second search runs with that travel held at zero, and the
+    result is that search's."""
+    start = StepMagnitudes.from_degrees(np.array([CAP1_BEFORE_AXIS_RULE[f] for f in FINGERS]))
+    scene, gist = scenes.load(cap=1), replay.load_trial(1, preset="robust").executed
+    settings = RefineSettings(budget=4, sweep_gains=(1.0, 1.5, 2.0, 3.0))
+    result = refine(scene, gist, initial=start, settings=settings, robust_copies=0)
+    first = result.axis_passes[0]
+    assert first["held_axes"] == [] and first["carrying_axes"] == ["ring v3"]
+    assert abs(first["rotation_deg"] - 90.0) <= 5.0 and first["rollouts"] == 4
+    assert result.held_axes[0] == "ring v3" and "ring v3 carried the turn" in result.notes[0]
+    ring_v3 = (FINGERS.index("ring"), 1)
+    assert all(e.candidate.magnitudes.quanta[ring_v3] == 0 for e in result.history)
+    assert result.rollouts == sum(p["rollouts"] for p in result.axis_passes) + sum(
+        e.rollouts for e in result.history
+    )

@@ -9,7 +9,8 @@ demonstration barely moved. Three measurements answer that:
   all-idle gist (`idle_gist`); the margin is the own rotation minus the best control's;
 - *ablation*: the refined policy re-run with each digit held (its gist idle, `held_gist`), and
   with each undetermined axis held (`axis_ablation`: a v3 or v4 travel whose direction the
-  demonstration did not give, `undetermined_axes`);
+  demonstration did not give, `undetermined_axes`; the refiner runs the same check and searches
+  again without the axes that carry its turn, `gist_sim.refine.carrying`);
 - *certification*: `certified` only when the rotation is within the target, the margin is at
   least `MIN_MARGIN_DEG`, and neither a weak digit (idle, or below `MIN_CONFIDENCE`) nor an
   undetermined axis carries the rotation (holding it loses at least `CARRY_FRACTION` of it).
@@ -29,23 +30,22 @@ rotation; `certified` is then None (False when another condition fails) and the 
 
 Modules, lowest first: `controls` (the control gists), `specificity`, `ablation`, `decision`
 (`certify`), `refinement` (`certify_refinement`, `certify_cap`, `report_lines`); every name is
-importable from `gist_sim.certify`.
+importable from `gist_sim.certify` (the carrying rule and the axis check from `gist_sim.refine.carrying`).
 """
 
-from gist_sim.certify.ablation import AXES, ablation, ablation_controls, axis_ablation, undetermined_axes
+from gist_sim.certify.ablation import ablation, ablation_controls
 from gist_sim.certify.controls import OPPOSITE_MOTIONS, held_gist, idle_gist, mirrored_gist, mirrored_motion
 from gist_sim.certify.decision import (
-    CARRY_FRACTION,
     MIN_CONFIDENCE,
     MIN_MARGIN_DEG,
     SKIPPED_CONTROLS,
     Certification,
-    carrying_digits,
     certify,
     weak_digits,
 )
 from gist_sim.certify.refinement import certify_cap, certify_refinement, report_lines
 from gist_sim.certify.specificity import Specificity, furthest_rotation_deg, specificity
+from gist_sim.refine.carrying import CARRY_FRACTION, axis_ablation, carrying_digits, undetermined_axes
 
 __all__ = [
     "CARRY_FRACTION",
@@ -55,7 +55,6 @@ __all__ = [
     "OPPOSITE_MOTIONS",
     "SKIPPED_CONTROLS",
     "Specificity",
-    "AXES",
     "ablation",
     "ablation_controls",
     "axis_ablation",

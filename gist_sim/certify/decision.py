@@ -16,6 +16,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.gist import IDLE, ActionGist, FingerGist
 from gist_sim.glove import FINGERS
 from gist_sim.refine import RefineSettings
+from gist_sim.refine.carrying import CARRY_FRACTION, carrying_axes, carrying_digits
 
 #: The least margin (deg) of the own rotation over the best control (the issue's number): a third
 #: of the 90 deg target, six times the +-5 deg tolerance. Measured on the committed caps 1-4 at
@@ -23,12 +24,6 @@ from gist_sim.refine import RefineSettings
 #: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg; held only: +23.7 / +37.0 / none
 #: / none (on caps 2-4 the furthest mirrored candidates ended with at most the thumb on the cap).
 MIN_MARGIN_DEG = 30.0
-#: A digit carries the rotation when holding it loses at least this fraction of it (90 -> 45 deg
-#: or less). Measured on the committed caps 1-4 the losses fall in two groups with a gap between:
-#: holding the first finger leaves 36% (cap 3, +32.4 of +90.3 deg) or turns the cap backwards
-#: (caps 1, 2, 4: -2.8, -4.8, -9.6 deg); holding any other digit loses at most 11% (cap 2's
-#: thumb: +77.2 of +86.0) or turns the cap further (cap 3's middle finger: +198.5).
-CARRY_FRACTION = 0.5
 #: A digit whose gist has a confidence below this is weak. The robust preset's confidence is
 #: (E_label - E_rival) / E_label of the finger's longest kinetic segment in the executed window,
 #: the rival being idle or the opposite direction: below 0.1 the motion had barely more
@@ -93,19 +88,6 @@ def weak_digits(gist: ActionGist, min_confidence: float = MIN_CONFIDENCE) -> tup
     return tuple(weak)
 
 
-def carrying_digits(
-    rotation_deg: float,
-    held: Mapping[str, float],
-    carry_fraction: float = CARRY_FRACTION,
-    names: tuple[str, ...] = FINGERS,
-) -> tuple[str, ...]:
-    """Of `names` (digits, or axes of `axis_ablation`), those whose holding leaves at most
-    (1 - `carry_fraction`) of a positive `rotation_deg`."""
-    if not rotation_deg > 0:
-        return ()
-    return tuple(d for d in names if not held[d] > (1.0 - carry_fraction) * rotation_deg)
-
-
 def certify(
     specificity: Specificity | None,
     ablation: Mapping[str, float],
@@ -164,12 +146,10 @@ def certify(
             held = f"held: {ablation[digit]:+.1f} of {rotation:+.1f} deg"
             reasons.append(f"{digit} carries the rotation ({held}) but {why}")
     axes = {} if axis_ablation is None else dict(axis_ablation)
-    carrying_axes = carrying_digits(rotation, axes, carry_fraction, names=tuple(axes))
-    alone = tuple(axis for axis in carrying_axes if " + " not in axis)
-    carrying_axes = alone or carrying_axes  # axes together count only when none carries alone
-    for axis in carrying_axes:
+    carrying_ones = carrying_axes(rotation, axes, carry_fraction)
+    for axis in carrying_ones:
         held = f"held: {axes[axis]:+.1f} of {rotation:+.1f} deg"
         reasons.append(f"{axis} travel carries the rotation ({held}) but the demonstration did not orient it")
     certified = None if reasons == [missing_controls] and specificity is None else not reasons
     return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying,
-                         None if axis_ablation is None else axes, carrying_axes)  # fmt: skip
+                         None if axis_ablation is None else axes, carrying_ones)  # fmt: skip

@@ -8,7 +8,7 @@ import dataclasses
 from collections.abc import Mapping
 from typing import Any
 
-from gist_sim.certify.ablation import ablation, axis_ablation
+from gist_sim.certify.ablation import ablation
 from gist_sim.certify.decision import (
     SKIPPED_CONTROLS,
     Certification,
@@ -22,6 +22,7 @@ from gist_sim.policy import (
     StepMagnitudes,
 )
 from gist_sim.refine import CapRefinement, RefineResult
+from gist_sim.refine.carrying import axis_ablation
 from gist_sim.scene import Scene, build
 
 

@@ -14,6 +14,7 @@ be simulated at once with `mujoco.rollout`.
 
 Modules, lowest first: `timing` (PolicyTiming, the tick and timestep limits), `motions` (the
 convention tables and the meta motion of every tick), `magnitudes` (StepMagnitudes),
+`orientation` (the v3/v4 groups a demonstration oriented),
 `controls` (group steps integrated into a ControlSequence), `glove_readback` (joints_to_glove).
 Every name is re-exported here, so `from gist_sim.policy import X` stays the import path.
 """
@@ -45,6 +46,7 @@ from gist_sim.policy.motions import (
     stroke_gist,
     tick_motions,
 )
+from gist_sim.policy.orientation import AXES, unoriented_axes
 from gist_sim.policy.timing import (
     DEFAULT_HOLD_S,
     DEFAULT_STROKE_S,
@@ -62,11 +64,12 @@ from gist_sim.policy.timing import (
 )
 
 __all__ = [
-    "DEFAULT_HOLD_S", "DEFAULT_QUANTUM_DEG", "DEFAULT_STROKE_S", "DEFAULT_TICK_S", "DEFAULT_TIMING",
+    "AXES", "DEFAULT_HOLD_S", "DEFAULT_QUANTUM_DEG", "DEFAULT_STROKE_S", "DEFAULT_TICK_S", "DEFAULT_TIMING",
     "DEFAULT_TRAVEL_QUANTA", "GLOVE_SLOT_JOINTS", "GROUPS", "IDLE_MOTION", "JOINT_SIGNS", "MAX_HOLD_S",
     "MAX_SIM_STEPS", "MAX_TICKS", "MAX_TRAVEL_DEG", "MOTION_DIRECTIONS", "QUANTUM_RANGE_DEG",
     "STROKE_RANGE_S", "TICK_RANGE_S", "TIMESTEP_RANGE_S", "TIME_SCALE_RANGE", "ControlSequence",
     "GroupMap", "PolicyTiming", "StepMagnitudes", "build_controls", "check_timestep", "executed_motions",
     "group_steps", "group_steps_deg", "integrate_steps", "joints_to_glove", "kinetic_ticks",
     "scene_controls", "stroke_gist", "tick_motions",
+    "unoriented_axes",
 ]  # fmt: skip

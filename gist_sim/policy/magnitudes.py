@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,6 +71,13 @@ class StepMagnitudes:
         """The nearest lattice point to travels given in degrees (negatives clip to 0)."""
         quanta = np.round(np.clip(np.asarray(degrees, float), 0.0, None) / quantum_deg)
         return cls(quanta, quantum_deg)
+
+    def without(self, groups: Iterable[tuple[str, str]]) -> StepMagnitudes:
+        """These magnitudes with no travel on `groups`, (digit, group) pairs such as ("ring", "v3")."""
+        quanta = self.quanta.copy()
+        for digit, group in groups:
+            quanta[FINGERS.index(digit), GROUPS.index(group)] = 0
+        return StepMagnitudes(quanta, self.quantum_deg)
 
     @property
     def degrees(self) -> np.ndarray:

@@ -4,13 +4,22 @@
 `optimise(evaluate, start, settings)` runs the method on any evaluator (see `optimiser` for
 the method). Modules, down the package: `objective` (settings, candidates, outcomes, the
 score, the history and result), `directions` (informed directions and the line search along
-them), `optimiser` (`optimise`), `scene_evaluator` (rollouts on a cap's scenes and their
+them), `optimiser` (`optimise`), `carrying` (what carries a turn; the undetermined-axis check),
+`scene_evaluator` (rollouts on a cap's scenes and their
 perturbed copies), `record` (the refined files `data/refined/capN.json`), `size_law` (the size
 law and its record), `refinement` (`refine`, `refine_cap`, `CapRefinement`), `law_refinement`
 (`refine_law`), `robustness_study` (`robustness`), `transfer` (the cross-size transfer table)
 and `history_plot` (`plot_history`). Every public name is importable from here.
 """
 
+from gist_sim.refine.carrying import (
+    CARRY_FRACTION,
+    axis_ablation,
+    axis_pass_note,
+    carrying_axes,
+    carrying_digits,
+    undetermined_axes,
+)
 from gist_sim.refine.directions import informed_directions
 from gist_sim.refine.history_plot import STAGE_COLOURS, plot_history
 from gist_sim.refine.law_refinement import LAW_BUDGET, TRAINING_MM, LawRefinement, refine_law
@@ -69,5 +78,6 @@ __all__ = [
     "grasp_variants", "informed_directions", "is_held", "load_refined", "optimise", "plot_history",
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
-    "tuned_mask",
+    "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes", "carrying_digits",
+    "undetermined_axes",
 ]  # fmt: skip

@@ -28,10 +28,10 @@ import numpy as np
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.glove import FINGERS
-from gist_sim.policy import DEFAULT_TIMING, GROUPS, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
 from gist_sim.refine.objective import Outcome, RefineSettings, is_held, score
-from gist_sim.refine.optimiser import SeededCMA
+from gist_sim.refine.optimiser import SeededCMA, tuned_mask
 from gist_sim.refine.size_law import EXPONENT_RANGE, SizeLaw
 from gist_sim.scene import CAPS, Scene, build, cap_spec
 from gist_sim.signature import GistName
@@ -148,8 +148,7 @@ def refine_law(
         start or StepMagnitudes.default(), (1.0,) * len(FINGERS), GistName.of(gist), preset, timing
     )
     tuned = [FINGERS.index(f) for f in settings.tuned_fingers]
-    mask = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
-    mask[[FINGERS.index(f) for f in settings.tuned_fingers]] = True
+    mask = tuned_mask(settings)
     history: list[LawCandidate] = []
 
     def law_of(x: np.ndarray) -> SizeLaw:

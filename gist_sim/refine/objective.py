@@ -157,6 +157,11 @@ class RefineResult:
     grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
     wall_time_s: float = 0.0
     robust: bool | None = None  # the best also ended within the robust window on every copy (None: no copies)
+    #: Undetermined axes ("ring v3") whose travel this search held because they carried an earlier
+    #: search's turn (`gist_sim.refine.carrying`), and those earlier searches: held_axes, rollouts,
+    #: rotation_deg, carrying_axes. `rollouts` counts them all; `history` is this search's.
+    held_axes: tuple[str, ...] = ()
+    axis_passes: list[dict] = field(default_factory=list)
 
     @property
     def magnitudes(self) -> StepMagnitudes:
@@ -174,6 +179,8 @@ class RefineResult:
             "converged": self.converged,
             "robust": self.robust,
             "rollouts": self.rollouts,
+            "held_axes": list(self.held_axes),
+            "axis_passes": list(self.axis_passes),
             "rotation_deg": self.best.outcome.rotation_deg,
             "magnitudes": self.magnitudes.to_dict(),
             "grasp": None if self.grasp is None else dataclasses.asdict(self.grasp),

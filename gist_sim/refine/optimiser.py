@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import cma
 import numpy as np
@@ -111,11 +111,14 @@ class SeededCMA:
             self._es.inject(xs, force=True)
 
 
-def tuned_mask(settings: RefineSettings) -> np.ndarray:
-    """(5, 3) bool: the magnitude entries the refiner changes."""
+def tuned_mask(settings: RefineSettings, held: Iterable[tuple[str, str]] = ()) -> np.ndarray:
+    """(5, 3) bool: the magnitude entries the refiner changes, the groups of the tuned fingers
+    but the `held` (digit, group) pairs."""
     mask = np.zeros((len(FINGERS), len(GROUPS)), dtype=bool)
     for finger in settings.tuned_fingers:
         mask[FINGERS.index(finger)] = True
+    for digit, group in held:
+        mask[FINGERS.index(digit), GROUPS.index(group)] = False
     return mask
 
 
@@ -153,13 +156,15 @@ def optimise(
     settings: RefineSettings = RefineSettings(),  # noqa: B008 (frozen: one shared default is safe)
     grasp_options: int = 1,
     on_batch: Callable[[list[Evaluation], int], None] | None = None,
+    tuned: np.ndarray | None = None,
 ) -> RefineResult:
     """Refine `start` until the cap turns by the target (see the module docstring for the method).
 
     `evaluate(candidates, with_copies)` runs a batch (see `Evaluator`; its `copies` attribute,
     default 0, is how many perturbed scene copies the search stage adds to each candidate);
     `grasp_options` is how many pre-grasp options it offers; `on_batch` is called after each
-    batch with the new evaluations and the rollouts spent so far.
+    batch with the new evaluations and the rollouts spent so far; `tuned` (5, 3) bool are the
+    entries it changes (default `tuned_mask(settings)`), the others keep `start`'s.
     """
     copies = int(getattr(evaluate, "copies", 0))
     robust_objective = settings.objective == "robust"
@@ -171,7 +176,7 @@ def optimise(
         raise GistSimError(
             f"one candidate costs {1 + copies} rollouts: raise the budget above {settings.budget}"
         )
-    mask = tuned_mask(settings)
+    mask = tuned_mask(settings) if tuned is None else np.asarray(tuned, dtype=bool)
     x0 = start.quanta[mask].astype(float)
     history: list[Evaluation] = []
     notes: list[str] = []

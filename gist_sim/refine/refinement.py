@@ -20,8 +20,9 @@ from gist_sim.grasp import GraspParams
 from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
+from gist_sim.refine.carrying import axis_ablation, axis_pairs, axis_pass_note, carrying_axes
 from gist_sim.refine.objective import Evaluation, RefineResult, RefineSettings, best_first
-from gist_sim.refine.optimiser import optimise
+from gist_sim.refine.optimiser import optimise, tuned_mask
 from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
 from gist_sim.scene import Scene, build
@@ -84,7 +85,10 @@ def refine(
 ) -> RefineResult:
     """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
 
-    `settings` default to `ROBUST_REFINEMENT`; `initial` to `StepMagnitudes.default()`. With
+    `settings` default to `ROBUST_REFINEMENT`; `initial` to `StepMagnitudes.default()`. When
+    undetermined axes (travel in a direction the gist did not give, `gist_sim.refine.carrying`)
+    carry the best candidate's turn, the search runs again, with the full budget, with their
+    travel held at zero, until none does: the result is the last search's. With
     `tune_grasp`, the declared `grasp_variants` compete in the screen (each is a new pre-grasp
     solve). `robust_copies` perturbed copies of the scene (`PERTURBATIONS`, antithetic, seeded
     by the settings' seed plus `COPY_SEED_OFFSET`; default `default_copies(settings)`) score
@@ -110,22 +114,41 @@ def refine(
         nominal = scene if k == 0 else build(scene.cap, scene.hand_xml, scene.variation, params)
         options.append([nominal] + [build(scene.cap, scene.hand_xml, v, params) for v in variations])
     bar = _progress_bar(settings.budget, scene.cap.name) if progress else None
-
     best: list[Evaluation] = []
+    earlier = [0]  # rollouts of the searches before this one
 
     def on_batch(new: list[Evaluation], spent: int) -> None:
         best[:] = best_first(best + new)[:1]
         if bar is not None:
-            bar.update(spent - bar.n)
+            bar.update(earlier[0] + spent - bar.n)
             bar.set_postfix_str(f"best {best[0].outcome.rotation_deg:+.1f} deg")
 
+    start, held, passes = initial or StepMagnitudes.default(), (), []
     try:
         with Simulator(scene, nthread=nthread) as simulator:
             evaluator = SceneEvaluator(simulator, options, gist, timing)
-            result = optimise(evaluator, initial or StepMagnitudes.default(), settings, len(grasps), on_batch)
+            while True:
+                pairs = axis_pairs(held)
+                result = optimise(evaluator, start.without(pairs), settings, len(grasps), on_batch,
+                                  tuned_mask(settings, pairs))  # fmt: skip
+                rotation = result.best.outcome.rotation_deg
+                on = options[result.best.candidate.grasp][0]  # the nominal scene of the best's pre-grasp
+                axes = axis_ablation(on, gist, result.magnitudes, timing, nthread)
+                carrying = carrying_axes(rotation, axes)
+                if not carrying:
+                    break
+                passes.append({"held_axes": list(held), "rollouts": result.rollouts, "rotation_deg": rotation,
+                               "carrying_axes": list(carrying)})  # fmt: skip
+                held += carrying
+                earlier[0] += result.rollouts
+                if bar is not None:
+                    bar.total += settings.budget
     finally:
         if bar is not None:
             bar.close()
+    result.notes[:0] = [axis_pass_note(done) for done in passes]
+    result.rollouts += earlier[0]
+    result.held_axes, result.axis_passes = held, passes
     result.grasps = grasps
     result.wall_time_s = time.perf_counter() - clock
     return result
@@ -177,6 +200,8 @@ class CapRefinement:
             "preset": self.trial.gist.preset,
             "converged": self.result.converged,
             "rollouts": self.result.rollouts,
+            "held_axes": list(self.result.held_axes),
+            "axis_passes": list(self.result.axis_passes),
             **(self.certification or {}),
             "history": [e.to_dict() for e in self.result.history],
         }
@@ -214,6 +239,8 @@ class CapRefinement:
             "holding": list(r.holding),
             "max_penetration_mm": r.max_penetration_mm,
             "rollouts": result.rollouts,
+            "held_axes": list(result.held_axes),
+            "axis_passes": list(result.axis_passes),
             "budget": result.settings.budget,
             "robust_copies": self.robust_copies,
             "objective": result.settings.objective,
