@@ -9,7 +9,8 @@
    how many end within 90 +- 10 with no refinement. Target: >= 80% on each cap.
 2. Each committed size law at --diameters (none a table cap or a size the law was refined on):
    within 90 +- 10 with no refinement (target >= 80%), and the refiner warm-started from the law
-   (replay --refine): rollouts until 90 +- 5 (target <= 20).
+   (replay --refine): rollouts until 90 +- 5 (target <= 20), counting the searches whose turn
+   undetermined axes carried (gist_sim.refine.carrying) before the one that hit.
 3. The cross-size table with the laws (each gist the law of its name, else size_law.json):
    off-diagonal cells within 90 +- 10 (target >= 10 of 12).
 4. With --refine-law, the joint refinement itself: wall time (target <= 60 s on 2 cores) and rollouts.
@@ -108,19 +109,23 @@ def untabled_sizes(diameters: list[float]) -> None:
             settings = RefineSettings(budget=WARM_BUDGET, sweep_gains=WARM_SWEEP_GAINS)
             warm = refine(scene, trial.executed, initial=law.magnitudes(d), timing=law.timing,
                           settings=settings, robust_copies=0)  # fmt: skip
-            first = next((e.index + 1 for e in warm.history if e.converged), None)
+            # rollouts to the first hit, the searches whose turn undetermined axes carried included
+            earlier = sum(p["rollouts"] for p in warm.axis_passes)
+            first = next((earlier + e.index + 1 for e in warm.history if e.converged), None)
             rollouts.append(first)
+            searches = f" ({len(warm.axis_passes) + 1} searches: {', '.join(warm.held_axes)} held)"
             print(
                 f"   {d:g} mm: law {rotation:+6.1f} deg ({'within' if within(rotation) else 'outside'} "
                 "90 +- 10); warm-started: "
                 + (
                     f"90 +- 5 after {first} rollouts"
                     if first
-                    else f"not within 90 +- 5 in {WARM_BUDGET} rollouts"
+                    else f"not within 90 +- 5 in {warm.rollouts} rollouts"
                 )
+                + (searches if warm.axis_passes else "")
             )
         hits = sum(map(within, without))
-        refined = sum(r is not None for r in rollouts)
+        refined = sum(r is not None and r <= WARM_BUDGET for r in rollouts)
         print(
             f"   {path.name} without refinement: {hits}/{len(diameters)} within 90 +- 10 "
             f"{verdict(hits >= 0.8 * len(diameters))}; warm-started within 90 +- 5 in <= {WARM_BUDGET} "

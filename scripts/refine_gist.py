@@ -9,10 +9,12 @@
 
 Runs gist_sim.refine on the gist (robust preset, or --preset paper) of cap N's bundled
 demonstration (the twist phase the replay executes), starting from the default magnitudes,
-then certifies it (gist_sim.certify: the mirrored gist refined with the same budget, the idle
-gist, the ablation; --no-controls skips the controls and leaves certified null), and writes
-out/data/refined/capN.json (magnitudes, the pre-grasp used, rotation, converged, specificity,
-ablation, certified, rollouts, history, seed, versions), or into --out-dir. Only
+searching again with their travel held where undetermined axes (directions the gist did not
+give) carry the turn, then certifies it (gist_sim.certify: the mirrored gist refined with the
+same budget, the idle gist, the ablation; --no-controls skips the controls and leaves certified
+null), and writes out/data/refined/capN.json (magnitudes, the pre-grasp used, rotation,
+converged, specificity, ablation, certified, rollouts of every search, held_axes, axis_passes,
+history, seed, versions), or into --out-dir. Only
 --update-committed rewrites the committed data/refined/capN.json that the replay reads. Other
 hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
 --law refines the size law of each --cap's gist instead (gist_sim.refine.refine_law: the gist

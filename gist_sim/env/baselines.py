@@ -159,8 +159,10 @@ def cma_baseline(
 
 
 def first_reached_rollout(record: dict) -> int | None:
-    """Rollouts a refined record's history took up to its first evaluation within tolerance and held."""
-    used = 0
+    """Rollouts a refined record's history took up to its first evaluation within tolerance and held,
+    after its searches whose turn undetermined axes carried (`axis_passes`, which do not count as
+    reached: that turn was not the gist's)."""
+    used = sum(int(p["rollouts"]) for p in record.get("axis_passes", []))
     for evaluation in sorted(record.get("history", []), key=lambda e: e["index"]):
         used += int(evaluation["rollouts"])
         if evaluation["within_tolerance"] and evaluation["held"]:
@@ -174,8 +176,10 @@ def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
     clock = time.perf_counter()
     refined = load_refined(refined_path(cap))
     record = refined.record
+    searches = 1 + len(record.get("axis_passes", []))  # each search may spend the budget
     return _refiner_result(cap, f"gist refiner ({record.get('objective', 'nominal')} objective)", refined,
-                           int(record["budget"]), first_reached_rollout(record), samples, clock)  # fmt: skip
+                           searches * int(record["budget"]), first_reached_rollout(record), samples,
+                           clock)  # fmt: skip
 
 
 def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> BaselineResult:
@@ -185,8 +189,10 @@ def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> Baseline
     clock = time.perf_counter()
     refinement = refine_cap(cap, settings=RefineSettings(seed=seed))
     policy = refinement.policy()
-    return _refiner_result(cap, "gist refiner (nominal objective)", policy, refinement.result.settings.budget,
-                           first_reached_rollout(policy.record), samples, clock)  # fmt: skip
+    searches = 1 + len(refinement.result.axis_passes)
+    return _refiner_result(cap, "gist refiner (nominal objective)", policy,
+                           searches * refinement.result.settings.budget, first_reached_rollout(policy.record),
+                           samples, clock)  # fmt: skip
 
 
 def _refiner_result(cap: int, method: str, refined: RefinedPolicy, budget: int, to_reach: int | None,
@@ -207,8 +213,9 @@ def markdown(results: list[BaselineResult]) -> str:
         "# Baselines: the gist refiner beside CMA-ES and PPO without the gist",
         "",
         'Written by `scripts/baseline_rl.py` (see [environment.md](environment.md)). "to reach": rollouts',
-        "(the refiner: its history, every perturbed copy counted; CMA-ES) or environment steps (PPO:",
-        "training episodes) until",
+        "(the refiner: its history, every perturbed copy counted, and a search whose turn undetermined",
+        "axes carried counts whole, its budget too; CMA-ES) or environment steps (PPO: training",
+        "episodes) until",
         'the first rollout ends within 90 +- 5 deg held by two digits. "robust": perturbed scenes of the',
         "robustness study (seed 0) that the answer (the refined record, CMA-ES's first reached or best",
         'candidate, PPO\'s final deterministic policy) turns within 90 +- 10 deg. "wall": this machine.',
