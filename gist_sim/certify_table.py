@@ -50,7 +50,7 @@ class TableRow:
     def of(cls, refined: CapRefinement, variant: str) -> TableRow:
         """The row of a certified refinement (`certify_cap`) of `variant` on its cap."""
         keys = refined.replay_json()
-        report = {k: keys[k] for k in ("specificity", "ablation", "certified", "certification")}
+        report = {k: keys[k] for k in ("held_axes", "specificity", "ablation", "certified", "certification")}
         return cls(refined.cap, variant, refined.trial.path.name, refined.result.converged,
                    refined.replay.rotation_deg, report)  # fmt: skip
 
@@ -110,7 +110,8 @@ def _digits(names: Sequence[str]) -> str:
 def table_markdown(rows: Sequence[TableRow]) -> str:
     """A Markdown table, one row per demonstration, with the target met or missed."""
     columns = ("cap", "demo", "converged", "rotation", "mirrored", "idle", "margin", "carrying",
-               "undetermined axis carrying", "weak", "certified", "target")  # fmt: skip
+               "axes held (carried a search)", "undetermined axis carrying", "weak", "certified",
+               "target")  # fmt: skip
     lines = ["| " + " | ".join(columns) + " |", "|---" * len(columns) + "|"]
     for r in rows:
         s, why = r.report["specificity"], r.report["certification"]
@@ -119,7 +120,8 @@ def table_markdown(rows: Sequence[TableRow]) -> str:
             f"| {r.cap} | {r.demo.removesuffix('.csv')} | {'yes' if r.converged else 'no'} | "
             f"{r.rotation_deg:+.1f} | {s['mirrored_deg']:+.1f} | {s['idle_deg']:+.1f} | "
             f"{s['margin_deg']:.1f} | "
-            f"{_digits(why['carrying_digits'])} | {_digits(why['carrying_axes'])} | "
+            f"{_digits(why['carrying_digits'])} | {_digits(r.report.get('held_axes', []))} | "
+            f"{_digits(why['carrying_axes'])} | "
             f"{_digits(why['weak_digits'])} | {certified} | "
             f"{'n/a' if r.expected is None else 'met' if r.meets_target else 'MISSED'} |"
         )

@@ -128,6 +128,7 @@ def refine(
         with Simulator(scene, nthread=nthread) as simulator:
             evaluator = SceneEvaluator(simulator, options, gist, timing)
             while True:
+                best.clear()  # the progress bar shows this search's best
                 pairs = axis_pairs(held)
                 result = optimise(evaluator, start.without(pairs), settings, len(grasps), on_batch,
                                   tuned_mask(settings, pairs))  # fmt: skip
