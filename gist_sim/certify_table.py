@@ -120,7 +120,7 @@ def table_markdown(rows: Sequence[TableRow]) -> str:
             f"| {r.cap} | {r.demo.removesuffix('.csv')} | {'yes' if r.converged else 'no'} | "
             f"{r.rotation_deg:+.1f} | {s['mirrored_deg']:+.1f} | {s['idle_deg']:+.1f} | "
             f"{s['margin_deg']:.1f} | "
-            f"{_digits(why['carrying_digits'])} | {_digits(r.report.get('held_axes', []))} | "
+            f"{_digits(why['carrying_digits'])} | {_digits(r.report['held_axes'])} | "
             f"{_digits(why['carrying_axes'])} | "
             f"{_digits(why['weak_digits'])} | {certified} | "
             f"{'n/a' if r.expected is None else 'met' if r.meets_target else 'MISSED'} |"

@@ -32,6 +32,7 @@ from gist_sim.refine import (
     TRAINING_MM,
     WARM_SWEEP_GAINS,
     RefineSettings,
+    first_reached_rollout,
     law_files,
     load_law,
     load_refined,
@@ -109,9 +110,7 @@ def untabled_sizes(diameters: list[float]) -> None:
             settings = RefineSettings(budget=WARM_BUDGET, sweep_gains=WARM_SWEEP_GAINS)
             warm = refine(scene, trial.executed, initial=law.magnitudes(d), timing=law.timing,
                           settings=settings, robust_copies=0)  # fmt: skip
-            # rollouts to the first hit, the searches whose turn undetermined axes carried included
-            earlier = sum(p["rollouts"] for p in warm.axis_passes)
-            first = next((earlier + e.index + 1 for e in warm.history if e.converged), None)
+            first = first_reached_rollout(warm.to_json())  # earlier searches' rollouts included
             rollouts.append(first)
             searches = f" ({len(warm.axis_passes) + 1} searches: {', '.join(warm.held_axes)} held)"
             print(

@@ -33,6 +33,7 @@ from gist_sim.refine import (
     RefinedPolicy,
     RefineSettings,
     SeededCMA,
+    first_reached_rollout,
     load_refined,
     recorded_trial,
     refine_cap,
@@ -158,28 +159,14 @@ def cma_baseline(
     )  # fmt: skip
 
 
-def first_reached_rollout(record: dict) -> int | None:
-    """Rollouts a refined record's history took up to its first evaluation within tolerance and held,
-    after its searches whose turn undetermined axes carried (`axis_passes`, which do not count as
-    reached: that turn was not the gist's)."""
-    used = sum(int(p["rollouts"]) for p in record.get("axis_passes", []))
-    for evaluation in sorted(record.get("history", []), key=lambda e: e["index"]):
-        used += int(evaluation["rollouts"])
-        if evaluation["within_tolerance"] and evaluation["held"]:
-            return used
-    return None
-
-
 def gist_refiner_figures(cap: int, samples: int = 32) -> BaselineResult:
     """The committed refined record (first reached rollout in its history, its rotation) and its
     robustness study (seed 0)."""
     clock = time.perf_counter()
     refined = load_refined(refined_path(cap))
     record = refined.record
-    searches = 1 + len(record.get("axis_passes", []))  # each search may spend the budget
     return _refiner_result(cap, f"gist refiner ({record.get('objective', 'nominal')} objective)", refined,
-                           searches * int(record["budget"]), first_reached_rollout(record), samples,
-                           clock)  # fmt: skip
+                           samples, clock)  # fmt: skip
 
 
 def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> BaselineResult:
@@ -189,19 +176,22 @@ def gist_nominal_figures(cap: int, samples: int = 32, seed: int = 0) -> Baseline
     clock = time.perf_counter()
     refinement = refine_cap(cap, settings=RefineSettings(seed=seed))
     policy = refinement.policy()
-    searches = 1 + len(refinement.result.axis_passes)
-    return _refiner_result(cap, "gist refiner (nominal objective)", policy,
-                           searches * refinement.result.settings.budget, first_reached_rollout(policy.record),
-                           samples, clock)  # fmt: skip
+    return _refiner_result(cap, "gist refiner (nominal objective)", policy, samples, clock)
 
 
-def _refiner_result(cap: int, method: str, refined: RefinedPolicy, budget: int, to_reach: int | None,
-                    samples: int, clock: float) -> BaselineResult:  # fmt: skip
-    report = robustness(cap, refined, recorded_trial(refined.record).executed, samples=samples,
+def _refiner_result(
+    cap: int, method: str, refined: RefinedPolicy, samples: int, clock: float
+) -> BaselineResult:
+    """A refined record's figures: rollouts to its first reached one (`first_reached_rollout`), its
+    budget (per search: a search whose turn undetermined axes carried may spend it too), its
+    rotation and its robustness study."""
+    record = refined.record
+    report = robustness(cap, refined, recorded_trial(record).executed, samples=samples,
                         window_deg=ROBUST_WINDOW_DEG)  # fmt: skip
+    budget = (1 + len(record.get("axis_passes", []))) * int(record["budget"])
     return BaselineResult(
-        cap=cap, method=method, budget=budget, to_reach=to_reach,
-        rotation_deg=float(refined.record["rotation_deg"]), robust_within=sum(report.within),
+        cap=cap, method=method, budget=budget, to_reach=first_reached_rollout(record),
+        rotation_deg=float(record["rotation_deg"]), robust_within=sum(report.within),
         robust_samples=samples, wall_s=time.perf_counter() - clock, unit="rollouts",
     )  # fmt: skip
 

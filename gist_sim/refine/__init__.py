@@ -44,6 +44,7 @@ from gist_sim.refine.record import (
     REFINED_VERSION,
     GistSource,
     RefinedPolicy,
+    first_reached_rollout,
     load_refined,
     recorded_trial,
     refined_name,
@@ -79,5 +80,5 @@ __all__ = [
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
     "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes", "carrying_digits",
-    "undetermined_axes",
+    "undetermined_axes", "first_reached_rollout",
 ]  # fmt: skip

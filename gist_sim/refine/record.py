@@ -8,6 +8,7 @@ it uses.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +36,18 @@ def refined_name(cap: int, hand_xml: str | Path | None = None, cap_diameter: flo
     if cap_diameter is not None:
         name += f"_{cap_diameter:g}mm"
     return name + ".json"
+
+
+def first_reached_rollout(record: Mapping) -> int | None:
+    """Rollouts a refined record's history took up to its first evaluation within tolerance and held,
+    after its searches whose turn undetermined axes carried (`axis_passes`, which do not count as
+    reached: that turn was not the gist's)."""
+    used = sum(int(p["rollouts"]) for p in record.get("axis_passes", []))
+    for evaluation in sorted(record.get("history", []), key=lambda e: e["index"]):
+        used += int(evaluation["rollouts"])
+        if evaluation["within_tolerance"] and evaluation["held"]:
+            return used
+    return None
 
 
 def save_refined(record: dict, path: str | Path) -> Path:
