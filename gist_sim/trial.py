@@ -39,10 +39,10 @@ class Trial:
 #: gist and so its controls; none agreed with budget 120 or seeds 1-4 either); cap 4 trial 1
 #: 86.6, 56, yes (trial 4's gist, middle 1 then 2, did not converge: 77.9). Trials 1 of caps 3
 #: and 4 carry the paper's common twist gist (thumb 7, first 5, middle 2, ring 1). The committed
-#: records use the robust objective (16 copies, 2,040 rollouts a search) and the 1.2 s hold: cap
-#: 1 90.3 deg, 4,080 in two searches (the first one's turn rested on the ring finger's v3, an
-#: undetermined axis), 13 of 16 copies within 90 +- 10 (15 needed); cap 2 89.0, 1,632, 16 of 16;
-#: cap 3 88.1, 1,326, 16 of 16; cap 4 86.5, 731, 16 of 16.
+#: records use the robust objective and the 1.2 s hold: cap 1 (32 copies, 7,920 rollouts a
+#: search) 90.1 deg, 15,840 in two searches (the first one's turn rested on the ring finger's v3,
+#: an undetermined axis), 31 of 32 copies within 90 +- 10 (30 needed; with 16 copies: 90.3, 13 of
+#: 16); caps 2-4 (16 copies, 2,040 a search) 89.0, 1,632; 88.1, 1,326; 86.5, 731; 16 of 16 each.
 DEFAULT_TRIALS: dict[int, int] = {1: 1, 2: 2, 3: 1, 4: 1}
 
 

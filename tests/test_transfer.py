@@ -45,23 +45,20 @@ REPRODUCTION_TOLERANCE_DEG = 0.5
 #: 3 from 80.13 to 79.99 deg.
 COPY_WINDOW_DEG = 10.0
 COPY_SLACK_DEG = 1.0
-#: The caps whose committed refinement was accepted on its perturbed copies (gist_sim.trial's
-#: DEFAULT_TRIALS says what the others reached).
-ROBUST_RECORDS = (2, 3, 4)
 
 
 @pytest.mark.parametrize("cap", [1, 2, 3, 4])
 def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -> None:
     """The record's claim, checked where it has margin: the nominal replay reproduces the
-    recorded rotation (which met 90 +- 5), and where the record says its perturbed copies agreed
-    (caps 2-4), those copies (friction, thread friction, kp, mount) again end within
-    90 +- 10 in the recorded share (15 of 16) with the cap held."""
+    recorded rotation (which met 90 +- 5), and the perturbed copies the record was accepted on
+    (friction, thread friction, kp, mount) again end within 90 +- 10 in the recorded share (15 of
+    16; cap 1: 30 of 32) with the cap held."""
     path = replay.refined_path(cap)
     assert path.is_file(), "scripts/refine_gist.py --cap all --update-committed writes data/refined"
     refined = load_refined(path)
     record = refined.record
     assert record["converged"] and record["within_tolerance"] and record["objective"] == "robust"
-    assert record["robust"] is (cap in ROBUST_RECORDS)
+    assert record["robust"] is True
     assert set(record["versions"]) >= {"python", "mujoco", "numpy", "gist-sim"}
     result = replay.replay(cap=cap, **QUIET)
     assert result.magnitudes is not None and result.magnitudes.source.endswith(f"cap{cap}.json")
@@ -69,8 +66,6 @@ def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -
     assert abs(drift) <= REPRODUCTION_TOLERANCE_DEG, f"{drift:+.3f} deg off the record {record['versions']}"
     assert len(result.rotation.holding) >= 2, result.report()
 
-    if not record["robust"]:
-        return
     trial, timing = recorded_trial(record), PolicyTiming(**record["timing"])
     copies = PERTURBATIONS.sample(record["robust_copies"], COPY_SEED_OFFSET + record["seed"], antithetic=True)
     scenes_ = [scenes.build(scenes.cap_spec(cap), None, v, refined.grasp) for v in copies]
