@@ -100,7 +100,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--robust", type=int, metavar="K",
                    help=f"perturbed scenes per candidate (K+1 rollouts each; default "
                         f"{ROBUST_OBJECTIVE_COPIES}, of which {accepted} must end "
-                        f"within 90 +- 10); nominal: per hit, all within 90 +- 10 (default "
+                        f"within 90 +- 10, the same share of any K; cap 1's record: 32, with "
+                        f"--budget 7920); nominal: per hit, all within 90 +- 10 (default "
                         f"{DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(
