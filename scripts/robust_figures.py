@@ -23,12 +23,14 @@ import numpy as np
 from gist_sim import evaluate, gist, glove
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMO_SETS, FLICKER_PER_S, Demonstration
+from gist_sim.evaluate import real_data
+from gist_sim.evaluate.real_data import direction_runs
 from gist_sim.gist import robust as rg
 from gist_sim.glove import FINGERS
 from gist_sim.paths import shared_dir
 
-DBKS_TRIAL = "dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
-DBKS_CALIBRATION = "dbks_hbrs_grasp2014/00_calib-rad-su01.txt"
+DBKS_TRIAL = f"{real_data.DBKS_FOLDER}/{real_data.DBKS_TRIAL}"
+DBKS_CALIBRATION = f"{real_data.DBKS_FOLDER}/{real_data.DBKS_CALIBRATION}"
 DBKS_FINAL_REST = (233, 282)  # annotation frames 234-282 (1-based)
 #: Annotated phases (0-based frames) and what their labels should be.
 DBKS_PHASES = (
@@ -37,7 +39,7 @@ DBKS_PHASES = (
     ("retract-opening (open 1-4)", (164, 233), lambda labels: labels <= 4),
     ("final rest (idle)", DBKS_FINAL_REST, lambda labels: labels == gist.IDLE),
 )
-MANUS_FIST = "manus_metaglove_ciirc/angles_only/fist_opening_10times_CIIRC_L_angles.csv"
+MANUS_FIST = real_data.MANUS_FIST
 
 
 def load_quietly(path: Path) -> glove.GloveRecording:
@@ -51,13 +53,6 @@ def demo_scores(demos: list[Demonstration], methods: list[evaluate.Method]) -> d
     scores = evaluate.score_methods(demos, methods)
     keys = ("accuracy", "edit", "rest_pause_idle")
     return {name: {k: s.overall().summary()[k] for k in keys} for name, s in scores.items()}
-
-
-def direction_runs(labels: np.ndarray) -> int:
-    """Maximal runs of opening (1-4) or closing (5-8), idle frames left out."""
-    kinetic = labels[labels != gist.IDLE]
-    closing = kinetic >= 5
-    return int(closing.size and 1 + np.count_nonzero(closing[1:] != closing[:-1]))
 
 
 def still_stretch_rates(recording: glove.GloveRecording, window_s: float = 1.0) -> dict[str, list[float]]:

@@ -190,11 +190,26 @@ def test_sensor_sweep_reuses_the_same_motion():
 
 def test_real_data_phase_agreement(shared: Path):
     real = ev.real_data_agreement(shared)
-    phases = {p["phase"]: p for p in real["dbks_annotated"]["phases"]}
-    assert all(v == 1.0 for v in phases["retract-opening"]["first/middle/ring"].values())
-    manus = real["manus_fist_opening"]["agreement"]
+    paper = {p["phase"]: p for p in real["paper"]["dbks_annotated"]["phases"]}
+    assert all(v == 1.0 for v in paper["retract-opening"]["first/middle/ring"].values())
+    manus = real["paper"]["manus_fist_opening"]["agreement"]
     for finger in ("first", "middle", "ring"):
         assert manus[finger]["close"] > 0.8 and manus[finger]["open"] > 0.8
+    # The robust preset on the same files (measured): the final rest idle on every frame, the
+    # Manus strokes as 20 / 18 / 16 open/close runs (the PIP crosses its mid-range 16 times),
+    # the calibration session in 35-60 segments per finger (paper 110-135).
+    robust = real["robust"]
+    final_rest = [p for p in robust["dbks_annotated"]["phases"] if p["phase"] == ".rest"][-1]
+    assert all(v == 1.0 for v in final_rest["first/middle/ring"].values())
+    assert robust["manus_fist_opening"]["runs"] == {"first": 20, "middle": 18, "ring": 16}
+    assert robust["manus_fist_opening"]["strokes_in_file"] == {"first": 16, "middle": 16, "ring": 16}
+    segments = robust["dbks_annotated"]["calibration_segments"]
+    assert all(35 <= segments[f] <= 60 for f in FINGERS)
+    assert all(real["paper"]["dbks_annotated"]["calibration_segments"][f] >= 110 for f in FINGERS)
+    targets = ev.Evaluation("x", 0, {}, {}, real_data=real).real_targets()
+    assert targets["robust_real_dbks_final_rest_idle_ge_90"] == {"value": 100.0, "met": True}
+    assert targets["robust_real_manus_runs_20pm2"]["value"] == 16
+    assert not targets["robust_real_manus_runs_20pm2"]["met"]
 
 
 # --- gist fidelity: flicker, still fingers, variants ------------------------------------------
@@ -283,3 +298,27 @@ def test_evaluate_options_add_flicker_levels_and_the_robust_targets(tmp_path: Pa
     assert targets["robust_flicker_rest_pause_idle_ge_95"]["value"] > 90.0
     assert "Re-sensed with rest flicker 2.6/s (1 trials)" in result.markdown()
     assert json.loads(json.dumps(result.to_json()))["flicker"]["2.6"]["n_trials"] == 1
+
+
+def test_a_set_sensed_with_the_flicker_scores_the_robust_targets_on_its_own_trials(tmp_path: Path):
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    for suffix in (".csv", ".truth.json"):
+        name = f"cap3_trial1{suffix}"
+        (folder / name).write_bytes((demo.DEMO_SETS["demos_flicker"].folder / name).read_bytes())
+    result = ev.evaluate(folder, methods=[ev.robust_method()])
+    assert result.flicker == {} and result.flicker_per_s == demo.FLICKER_PER_S
+    own = result.methods["robust"].overall().summary()
+    targets = result.targets()
+    assert targets["robust_flicker_edit_ge_85"]["value"] == own["edit"]
+    assert (
+        targets["robust_flicker_edit_ge_85"]["ceiling"]
+        == result.methods[ev.CEILING].overall().summary()["edit"]
+    )
+    assert "| robust_flicker_edit_ge_85 |" in result.markdown()
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    for suffix in (".csv", ".truth.json"):  # the same trial without the flicker: no flicker targets
+        (shipped / f"cap3_trial1{suffix}").write_bytes((demo.DEMOS_DIR / f"cap3_trial1{suffix}").read_bytes())
+    plain = ev.evaluate(shipped, methods=[ev.robust_method()])
+    assert plain.flicker_per_s == 0.0 and not any(k.startswith("robust_flicker") for k in plain.targets())

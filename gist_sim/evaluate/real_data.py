@@ -37,7 +37,7 @@ def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonst
         out["real"] = None
         return out
     real = {}
-    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
+    folder = shared / "glove-real" / DBKS_FOLDER
     for path in sorted(folder.glob("*-su0*.txt")):
         if "annot" in path.name:
             continue
@@ -94,75 +94,120 @@ def _label_fractions(labels: np.ndarray) -> dict[str, float]:
     return {k: _phase_agreement(labels, k) for k in ("idle", "open", "close")}
 
 
-def real_data_agreement(shared: Path | None, sigma: float = 5.0) -> dict | None:
-    """Phase-level agreement on the annotated DB-KS trial and the Manus fist-opening recording.
+#: Settings per preset on the real recordings: the paper's idle test needs a deadband on the
+#: Manus glove's float degrees; the robust preset finds its own noise floor.
+MANUS_SETTINGS: dict[str, dict[str, float]] = {"paper": {"deadband": 0.5}, "robust": {}}
+#: The DB-KS annotated trial, its annotation and the calibration session (../shared/glove-real/...).
+DBKS_FOLDER = "dbks_hbrs_grasp2014"
+DBKS_TRIAL = "r_01_11_ex03-rad-004-grasp-su04.txt"
+DBKS_ANNOTATION = "01_11_ex03-rad-004-grasp-su04_annot-.txt"
+DBKS_CALIBRATION = "00_calib-rad-su01.txt"
+MANUS_FIST = "manus_metaglove_ciirc/angles_only/fist_opening_10times_CIIRC_L_angles.csv"
+#: The fingers the real-data checks score.
+REAL_FINGERS = ("first", "middle", "ring")
 
-    DB-KS: the annotation's rest and grasp-hold sections should be idle, retract-opening
-    should open (1-4); reach-overopen-closing opens and then closes, so only its fractions are
-    reported. Manus (60 Hz, float degrees, so a 0.5 degree deadband): phases come from the
-    recording itself, the mean finger flexion smoothed over 0.25 s rising (closing, > 20 deg/s),
-    falling (opening) or still (< 5 deg/s); fingers first..little.
+
+def direction_runs(labels: np.ndarray) -> int:
+    """Maximal runs of opening (1-4) or closing (5-8), idle frames left out: the strokes a
+    labelling sees."""
+    kinetic = labels[labels != IDLE]
+    closing = kinetic >= 5
+    return int(closing.size and 1 + np.count_nonzero(closing[1:] != closing[:-1]))
+
+
+def _load_quietly(path: Path) -> glove.GloveRecording:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", glove.GloveDataWarning)
+        return glove.load(path)
+
+
+def _dbks_agreement(folder: Path, preset: str, sigma: float) -> dict | None:
+    """The annotated trial's phases against their expected labels, and the calibration
+    session's segments per finger, with one preset."""
+    trial, annotation = folder / DBKS_TRIAL, folder / DBKS_ANNOTATION
+    if not (trial.exists() and annotation.exists()):
+        return None
+    recording = _load_quietly(trial)
+    g = gist.extract(recording, preset, sigma=sigma)
+    expected_of = {".rest": "idle", ".grasp": "idle", "retract-opening": "open"}
+    phases = []
+    for name, start, end in read_dbks_annotation(annotation, recording.n_frames):
+        expected = expected_of.get(name)
+        fingers = {}
+        for f in REAL_FINGERS:
+            labels = g.fingers[f].labels[start:end]
+            fingers[f] = _phase_agreement(labels, expected) if expected else _label_fractions(labels)
+        phases.append(
+            {"phase": name, "frames": [start, end], "expected": expected, "first/middle/ring": fingers}
+        )
+    out: dict = {"file": trial.name, "sigma": sigma, "phases": phases}
+    calibration = folder / DBKS_CALIBRATION
+    if calibration.exists():
+        segments = gist.extract(_load_quietly(calibration), preset, sigma=sigma).fingers
+        out["calibration_segments"] = {
+            "file": calibration.name,
+            **{f: len(s.segments) for f, s in segments.items()},
+        }
+    return out
+
+
+def _manus_agreement(path: Path, preset: str, sigma: float) -> dict:
+    """Agreement with the recording's own closing / opening / still phases, and the open/close
+    runs per finger against the strokes in the file, with one preset.
+
+    Phases: the mean finger flexion smoothed over 0.25 s rising (closing, > 20 deg/s), falling
+    (opening) or still (< 5 deg/s). Strokes: crossings of each finger's PIP mid-range.
     """
+    recording = _load_quietly(path)
+    g = gist.extract(recording, preset, sigma=sigma, **MANUS_SETTINGS[preset])
+    fingers4 = ("first", "middle", "ring", "little")
+    flexion = np.mean([recording.finger_values(f)[:, [1, 3]].sum(axis=1) for f in fingers4], axis=0)
+    width = max(1, int(round(0.25 * recording.rate_hz)))
+    speed = np.gradient(uniform_filter1d(flexion, width, mode="nearest")) * recording.rate_hz
+    reference = np.where(speed > 20.0, "close", np.where(speed < -20.0, "open", ""))
+    reference = np.where(np.abs(speed) < 5.0, "idle", reference)
+    agreement = {
+        f: {
+            kind: _phase_agreement(g.fingers[f].labels[reference == kind], kind)
+            for kind in ("close", "open", "idle")
+            if np.any(reference == kind)
+        }
+        for f in fingers4
+    }
+    strokes = {}
+    for f in REAL_FINGERS:
+        pip = recording.finger_values(f)[:, 1]
+        closed = pip > (pip.min() + pip.max()) / 2
+        strokes[f] = int(np.count_nonzero(closed[1:] != closed[:-1]))
+    return {
+        "file": path.name,
+        "sigma": sigma,
+        **MANUS_SETTINGS[preset],
+        "frames": {kind: int(np.sum(reference == kind)) for kind in ("close", "open", "idle")},
+        "agreement": agreement,
+        "runs": {f: direction_runs(g.fingers[f].labels) for f in REAL_FINGERS},
+        "strokes_in_file": strokes,
+    }
+
+
+def real_data_agreement(
+    shared: Path | None, sigma: float = 5.0, presets: Sequence[str] = tuple(MANUS_SETTINGS)
+) -> dict | None:
+    """Per preset: phase-level agreement on the annotated DB-KS trial (the rest and grasp-hold
+    sections should be idle, retract-opening should open (1-4); reach-overopen-closing opens and
+    then closes, so only its fractions are reported), the DB-KS calibration session's segments
+    per finger, and the Manus fist-opening recording's phases and open/close runs (60 Hz, float
+    degrees). None without ../shared; a preset's entry lacks a recording that is missing."""
     if shared is None:
         return None
+    real = shared / "glove-real"
     out: dict = {}
-    folder = shared / "glove-real" / "dbks_hbrs_grasp2014"
-    trial = folder / "r_01_11_ex03-rad-004-grasp-su04.txt"
-    annotation = folder / "01_11_ex03-rad-004-grasp-su04_annot-.txt"
-    if trial.exists() and annotation.exists():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", glove.GloveDataWarning)
-            recording = glove.load(trial)
-        g = gist.extract(recording, sigma=sigma)
-        expected_of = {".rest": "idle", ".grasp": "idle", "retract-opening": "open"}
-        phases = []
-        for name, start, end in read_dbks_annotation(annotation, recording.n_frames):
-            expected = expected_of.get(name)
-            fingers = {}
-            for f in ("first", "middle", "ring"):
-                labels = g.fingers[f].labels[start:end]
-                fingers[f] = _phase_agreement(labels, expected) if expected else _label_fractions(labels)
-            phases.append(
-                {"phase": name, "frames": [start, end], "expected": expected, "first/middle/ring": fingers}
-            )
-        out["dbks_annotated"] = {"file": trial.name, "sigma": sigma, "phases": phases}
-    manus = (
-        shared
-        / "glove-real"
-        / "manus_metaglove_ciirc"
-        / "angles_only"
-        / "fist_opening_10times_CIIRC_L_angles.csv"
-    )
-    if manus.is_file():
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", glove.GloveDataWarning)
-            recording = glove.load(manus)
-        g = gist.extract(recording, sigma=sigma, deadband=0.5)
-        flexion = np.mean(
-            [
-                recording.finger_values(f)[:, [1, 3]].sum(axis=1)
-                for f in ("first", "middle", "ring", "little")
-            ],
-            axis=0,
-        )
-        width = max(1, int(round(0.25 * recording.rate_hz)))
-        speed = np.gradient(uniform_filter1d(flexion, width, mode="nearest")) * recording.rate_hz
-        reference = np.where(speed > 20.0, "close", np.where(speed < -20.0, "open", ""))
-        reference = np.where(np.abs(speed) < 5.0, "idle", reference)
-        fingers = {}
-        for f in ("first", "middle", "ring", "little"):
-            labels = g.fingers[f].labels
-            fingers[f] = {
-                kind: _phase_agreement(labels[reference == kind], kind)
-                for kind in ("close", "open", "idle")
-                if np.any(reference == kind)
-            }
-        counts = {kind: int(np.sum(reference == kind)) for kind in ("close", "open", "idle")}
-        out["manus_fist_opening"] = {
-            "file": manus.name,
-            "sigma": sigma,
-            "deadband": 0.5,
-            "frames": counts,
-            "agreement": fingers,
-        }
+    for preset in presets:
+        entry: dict = {}
+        dbks = _dbks_agreement(real / DBKS_FOLDER, preset, sigma)
+        if dbks is not None:
+            entry["dbks_annotated"] = dbks
+        if (real / MANUS_FIST).is_file():
+            entry["manus_fist_opening"] = _manus_agreement(real / MANUS_FIST, preset, sigma)
+        out[preset] = entry
     return out

@@ -29,6 +29,7 @@ from gist_sim.evaluate.sweeps import (
     sigma_sweep,
 )
 from gist_sim.files import write_text
+from gist_sim.gist import PRESETS
 
 
 @dataclass
@@ -45,6 +46,8 @@ class Evaluation:
     ablation: dict | None = None
     twist: dict = field(default_factory=dict)
     flicker: dict[str, SetResult] = field(default_factory=dict)
+    #: The rest flicker (changes/s) every trial of the set was sensed with; None if they differ.
+    flicker_per_s: float | None = None
 
     def targets(self) -> dict:
         """The issue's targets at the default sensor model, each with the measured value (the
@@ -72,16 +75,28 @@ class Evaluation:
             **self.robust_targets(),
         }
 
+    def _flickery(self) -> tuple[dict[str, MethodScores], dict] | None:
+        """The robust labeller's scores and twist consensus on trials with the calibrated rest
+        flicker (`demo.FLICKER_PER_S`): the set itself when it was sensed so (`data/demos_flicker`),
+        else its re-sensed level; None if neither was evaluated."""
+        if self.flicker_per_s == demo.FLICKER_PER_S and ROBUST in self.methods:
+            return self.methods, self.twist
+        level = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
+        if level is None or ROBUST not in level.methods:
+            return None
+        return level.methods, level.twist
+
     def robust_targets(self) -> dict:
-        """The gist-fidelity targets of the robust labeller on the trials re-sensed with the
-        calibrated flicker (`demo.FLICKER_PER_S`), each with the `visible_truth` ceiling's value
-        where it has one; none unless that level was evaluated."""
-        flickery = self.flicker.get(f"{demo.FLICKER_PER_S:g}")
-        if flickery is None or ROBUST not in flickery.methods:
-            return {}
-        ceiling = flickery.methods[CEILING].overall().summary() if CEILING in flickery.methods else {}
-        r = flickery.methods[ROBUST].overall().summary()
-        twist = flickery.twist[ROBUST]
+        """The gist-fidelity targets of the robust labeller on trials with the calibrated flicker
+        (`_flickery`), each with the `visible_truth` ceiling's value where it has one, and on
+        the real recordings (`real_targets`)."""
+        flickery = self._flickery()
+        if flickery is None:
+            return self.real_targets()
+        methods, twists = flickery
+        ceiling = methods[CEILING].overall().summary() if CEILING in methods else {}
+        r = methods[ROBUST].overall().summary()
+        twist = twists[ROBUST]
         rows = {  # name: (summary key or None, value, met)
             "accuracy_ge_90": ("accuracy", r["accuracy"], r["accuracy"] >= 90.0),
             "edit_ge_85": ("edit", r["edit"], r["edit"] >= 85.0),
@@ -108,6 +123,43 @@ class Evaluation:
             out[f"robust_flicker_{name}"] = {"value": value, "met": bool(met)}
             if key in ceiling:
                 out[f"robust_flicker_{name}"]["ceiling"] = ceiling[key]
+        return {**out, **self.real_targets()}
+
+    def real_targets(self) -> dict:
+        """The robust preset's targets on the real recordings (`real_data_agreement`), where
+        they were read: Manus fist opening 20 +- 2 open/close runs for first, middle and ring
+        (the value: the farthest from 20), the DB-KS annotated final rest >= 90% idle and its
+        retract-opening labelled opening as the paper preset labels it (the values: the worst
+        finger's %)."""
+        real = (self.real_data or {}).get(ROBUST, {})
+        out: dict = {}
+        manus = real.get("manus_fist_opening")
+        if manus:
+            runs = manus["runs"]
+            worst = max(runs.values(), key=lambda n: abs(n - 20))
+            out["robust_real_manus_runs_20pm2"] = {
+                "value": worst,
+                "runs": runs,
+                "met": all(18 <= n <= 22 for n in runs.values()),
+            }
+        phases = real.get("dbks_annotated", {}).get("phases", [])
+        rests = [p for p in phases if p["phase"] == ".rest"]
+        if rests:
+            final = 100.0 * min(rests[-1]["first/middle/ring"].values())
+            out["robust_real_dbks_final_rest_idle_ge_90"] = {"value": final, "met": final >= 90.0}
+            paper = {
+                p["phase"]: p
+                for p in (self.real_data or {}).get("paper", {}).get("dbks_annotated", {}).get("phases", [])
+            }
+            for phase in phases:
+                if phase["phase"] == "retract-opening" and phase["phase"] in paper:
+                    opening = 100.0 * min(phase["first/middle/ring"].values())
+                    as_paper = 100.0 * min(paper[phase["phase"]]["first/middle/ring"].values())
+                    out["robust_real_dbks_retract_opening_as_paper"] = {
+                        "value": opening,
+                        "paper": as_paper,
+                        "met": opening >= as_paper,
+                    }
         return out
 
     def to_json(self) -> dict:
@@ -162,7 +214,11 @@ class Evaluation:
             for cap, sequences in entry["caps"].items():
                 cells = [" ".join(map(str, kinetic_motions(sequences[f]))) or "idle" for f in TWIST_GIST]
                 group = f"cap {cap}" if cap.isdigit() else cap
-                lines.append(f"| sigma={sigma} {group} | " + " | ".join(cells) + " |")
+                lines.append(f"| paper preset, sigma={sigma}, {group} | " + " | ".join(cells) + " |")
+        for group, fingers in self.twist.get(ROBUST, {}).get("groups", {}).items():
+            cells = [_consensus_cell(fingers[f]) for f in TWIST_GIST]
+            name = f"cap {group}" if group.isdigit() else group
+            lines.append(f"| robust preset, {name} | " + " | ".join(cells) + " |")
         if self.calibration is not None:
             lines += ["", "| sensor statistics | non-zero differences | steps 1-3 | 4 | 5 | >= 6 |"]
             lines.append("|---|---|---|---|---|---|")
@@ -176,27 +232,59 @@ class Evaluation:
                     + " | ".join(f"{100 * c:.0f}%" for c in cells)
                     + " |"
                 )
-        if self.real_data:
-            lines += [
-                "",
-                "| real recording, phase (expected) | agreement first / middle / ring |",
-                "|---|---|",
-            ]
-            for phase in self.real_data.get("dbks_annotated", {}).get("phases", []):
-                if phase["expected"] is None:
-                    continue
-                values = " / ".join(f"{100 * v:.0f}%" for v in phase["first/middle/ring"].values())
-                lines.append(f"| DB-KS {phase['phase']} {phase['frames']} ({phase['expected']}) | {values} |")
-            manus = self.real_data.get("manus_fist_opening")
-            if manus:
-                for kind in ("close", "open", "idle"):
-                    values = " / ".join(
-                        f"{100 * manus['agreement'][f][kind]:.0f}%" for f in ("first", "middle", "ring")
-                    )
-                    lines.append(
-                        f"| Manus fist opening, {kind} ({manus['frames'][kind]} frames) | {values} |"
-                    )
+        lines += real_data_table(self.real_data)
         return "\n".join(lines) + "\n"
+
+
+def _consensus_cell(row: dict) -> str:
+    """A finger's consensus twist motions, with the demonstrated ones where they differ."""
+    found = " ".join(map(str, row["found"])) or "idle"
+    return found if row["right"] else f"{found} (shown: {' '.join(map(str, row['demonstrated'])) or 'idle'})"
+
+
+def real_data_table(real: dict | None) -> list[str]:
+    """Markdown rows: each preset's agreement with the real recordings' phases, the Manus
+    open/close runs and the DB-KS calibration session's segments (nothing without them)."""
+    if not real:
+        return []
+    presets = [p for p in real if real[p]]
+    lines = [
+        "",
+        "| real recording (expected) | " + " | ".join(f"{p}: first / middle / ring" for p in presets) + " |",
+    ]
+    lines.append("|" + "---|" * (len(presets) + 1))
+    rows: dict[str, list[str]] = {}
+
+    def add(row: str, preset: str, values: list[str]) -> None:
+        rows.setdefault(row, [""] * len(presets))[presets.index(preset)] = " / ".join(values)
+
+    for preset in presets:
+        dbks = real[preset].get("dbks_annotated", {})
+        for phase in dbks.get("phases", []):
+            if phase["expected"] is not None:
+                row = f"DB-KS {phase['phase']} {phase['frames']} ({phase['expected']})"
+                add(row, preset, [f"{100 * v:.0f}%" for v in phase["first/middle/ring"].values()])
+        if "calibration_segments" in dbks:
+            row = "DB-KS calibration session, segments (thumb first middle ring little)"
+            segments = dbks["calibration_segments"]
+            add(row, preset, [" ".join(str(segments[f]) for f in demo.FINGERS)])
+        manus = real[preset].get("manus_fist_opening")
+        if manus:
+            for kind in ("close", "open", "idle"):
+                row = f"Manus fist opening, {kind} ({manus['frames'][kind]} frames)"
+                add(
+                    row,
+                    preset,
+                    [f"{100 * manus['agreement'][f][kind]:.0f}%" for f in ("first", "middle", "ring")],
+                )
+            strokes = "/".join(str(n) for n in manus["strokes_in_file"].values())
+            add(
+                f"Manus fist opening, open/close runs (PIP strokes {strokes})",
+                preset,
+                [str(n) for n in manus["runs"].values()],
+            )
+    lines += [f"| {row} | " + " | ".join(cells) + " |" for row, cells in rows.items()]
+    return lines
 
 
 def fidelity_table(methods: dict[str, MethodScores], twist: dict[str, dict]) -> list[str]:
@@ -248,8 +336,11 @@ def evaluate(
         methods=own.methods,
         consensus=consensus_summary(demonstrations, sigmas),
         calibration=calibration_comparison(shared, demonstrations),
-        real_data=real_data_agreement(shared),
+        real_data=real_data_agreement(shared, presets=(preset,) if preset else tuple(PRESETS)),
         twist=own.twist,
+        flicker_per_s=rates.pop()
+        if len(rates := {d.truth.sensor_model.flicker_per_s for d in demonstrations}) == 1
+        else None,
         flicker=flicker_evaluation(demonstrations, flicker_levels, methods) if flicker_levels else {},
     )
     if sweeps:
