@@ -31,6 +31,11 @@ from gist_sim.evaluate.sweeps import (
 from gist_sim.files import write_text
 from gist_sim.gist import PRESETS
 
+#: The open/close runs the Manus fist-opening recording should give (10 fists: 20 strokes), and
+#: by how many the robust preset may miss them (the gist-fidelity issue's target).
+MANUS_RUNS = 20
+MANUS_RUNS_TOLERANCE = 2
+
 
 @dataclass
 class Evaluation:
@@ -127,40 +132,43 @@ class Evaluation:
 
     def real_targets(self) -> dict:
         """The robust preset's targets on the real recordings (`real_data_agreement`), where
-        they were read: Manus fist opening 20 +- 2 open/close runs for first, middle and ring
-        (the value: the farthest from 20), the DB-KS annotated final rest >= 90% idle and its
-        retract-opening labelled opening as the paper preset labels it (the values: the worst
-        finger's %)."""
-        real = (self.real_data or {}).get(ROBUST, {})
+        they were read: Manus fist opening `MANUS_RUNS` +- `MANUS_RUNS_TOLERANCE` open/close runs
+        for first, middle and ring (the value: the farthest from it), the DB-KS annotated final
+        rest >= 90% idle and its retract-opening labelled opening as the paper preset labels it
+        (the values: the worst finger's %)."""
         out: dict = {}
-        manus = real.get("manus_fist_opening")
+        manus = (self.real_data or {}).get(ROBUST, {}).get("manus_fist_opening")
         if manus:
             runs = manus["runs"]
-            worst = max(runs.values(), key=lambda n: abs(n - 20))
             out["robust_real_manus_runs_20pm2"] = {
-                "value": worst,
+                "value": max(runs.values(), key=lambda n: abs(n - MANUS_RUNS)),
                 "runs": runs,
-                "met": all(18 <= n <= 22 for n in runs.values()),
+                "met": all(abs(n - MANUS_RUNS) <= MANUS_RUNS_TOLERANCE for n in runs.values()),
             }
-        phases = real.get("dbks_annotated", {}).get("phases", [])
-        rests = [p for p in phases if p["phase"] == ".rest"]
-        if rests:
-            final = 100.0 * min(rests[-1]["first/middle/ring"].values())
-            out["robust_real_dbks_final_rest_idle_ge_90"] = {"value": final, "met": final >= 90.0}
-            paper = {
-                p["phase"]: p
-                for p in (self.real_data or {}).get("paper", {}).get("dbks_annotated", {}).get("phases", [])
+        robust, paper = (self._dbks_worst(preset) for preset in (ROBUST, "paper"))
+        if ".rest" in robust:
+            out["robust_real_dbks_final_rest_idle_ge_90"] = {
+                "value": robust[".rest"],
+                "met": robust[".rest"] >= 90.0,
             }
-            for phase in phases:
-                if phase["phase"] == "retract-opening" and phase["phase"] in paper:
-                    opening = 100.0 * min(phase["first/middle/ring"].values())
-                    as_paper = 100.0 * min(paper[phase["phase"]]["first/middle/ring"].values())
-                    out["robust_real_dbks_retract_opening_as_paper"] = {
-                        "value": opening,
-                        "paper": as_paper,
-                        "met": opening >= as_paper,
-                    }
+        if "retract-opening" in robust and "retract-opening" in paper:
+            opening, as_paper = robust["retract-opening"], paper["retract-opening"]
+            out["robust_real_dbks_retract_opening_as_paper"] = {
+                "value": opening,
+                "paper": as_paper,
+                "met": opening >= as_paper,
+            }
         return out
+
+    def _dbks_worst(self, preset: str) -> dict[str, float]:
+        """Per annotated DB-KS phase with an expected label, the worst of first / middle / ring
+        in % (a repeated phase name: its last occurrence, so ".rest" is the final rest)."""
+        phases = (self.real_data or {}).get(preset, {}).get("dbks_annotated", {}).get("phases", [])
+        return {
+            p["phase"]: 100.0 * min(p["first/middle/ring"].values())
+            for p in phases
+            if p["expected"] is not None
+        }
 
     def to_json(self) -> dict:
         return {
