@@ -2,8 +2,10 @@
 
 - `check_outputs(outputs, inputs)` runs before any work: every output must have an allowed
   suffix, lie in an existing folder that takes a new file, not be a folder itself, not be
-  written twice, and not be one of the command's inputs (the same file by (st_dev, st_ino),
-  so symlinks and hard links are caught too).
+  written twice, not be one of the command's inputs (the same file by (st_dev, st_ino),
+  so symlinks and hard links are caught too), and not lie in the checkout's committed content
+  (`gist_sim.paths.COMMITTED`) unless it is what `--update-committed` regenerates
+  (`regenerated_path`).
 - `write_atomically(path, write)` lets `write` fill a hidden temporary file beside `path`,
   named `.<name>.gist-sim-tmp-<pid>-<random><suffix>`, then renames it into place. The
   temporary file is removed on any failure, on Ctrl-C and, under `terminate_cleanly()`
@@ -20,11 +22,12 @@ import os
 import re
 import signal
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import FrameType
 
 from gist_sim.errors import GistSimError
+from gist_sim.paths import COMMITTED, OUT_DIR, REPO_ROOT
 
 #: What every temporary file's name contains, between the target's name and the writer's pid.
 TEMP_MARK = ".gist-sim-tmp-"
@@ -75,6 +78,17 @@ def remove_made_folders(keep: bool = False) -> None:
         if not keep:
             with contextlib.suppress(OSError):
                 folder.rmdir()  # only an empty folder goes
+
+
+def regenerated_path(committed: Path, update_committed: bool) -> Path:
+    """Where to regenerate the committed file or folder `committed` (inside the checkout):
+    `committed` itself with `--update-committed`, else the same path under `OUT_DIR`, whose
+    folders are created (a folder's own, a file's parent)."""
+    if update_committed:
+        return committed
+    target = OUT_DIR / committed.relative_to(REPO_ROOT)
+    make_folders(target if committed.is_dir() else target.parent)  # removed again if the command fails
+    return target
 
 
 def temporary_name(path: Path) -> str:
@@ -171,11 +185,16 @@ def folder_files(folder: str | Path) -> list[Path]:
 def check_outputs(
     outputs: Mapping[str, tuple[str | Path | None, str | Sequence[str]]],
     inputs: Iterable[str | Path | None] = (),
+    *,
+    committed: Collection[str] = (),
 ) -> dict[str, Path | None]:
-    """Fail before any work if an output cannot be written where asked or would replace an input.
+    """Fail before any work if an output cannot be written where asked, would replace an input
+    or would write into the checkout's committed content.
 
     `outputs` maps an option's name (for the message, e.g. "--json") to (path or None, allowed
-    suffixes; "/" for a folder). Returns the same keys with `Path`s (None passes through).
+    suffixes; "/" for a folder). `committed` names the outputs that may lie in the committed
+    content: those a command regenerates there under `--update-committed`. Returns the same keys
+    with `Path`s (None passes through).
     """
     inputs = [Path(p) for p in inputs if p is not None]
     checked: dict[str, Path | None] = {}
@@ -184,11 +203,17 @@ def check_outputs(
         if path is None:
             checked[option] = None
             continue
+        if not str(path).strip():
+            raise GistSimError(
+                f"{option} is an empty path: give a {'folder' if suffixes == '/' else 'file name'}"
+            )
         path = Path(path)
         if suffixes == "/":
             _check_folder(option, path)
         else:
             _check_file(option, path, suffixes, inputs)
+        if option not in committed:
+            _refuse_committed(option, path)
         key = _identity(path)
         if key in seen:
             raise GistSimError(f"{option} {path} is also {seen[key]}: give each output its own path")
@@ -212,6 +237,8 @@ def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: 
     if path.is_dir():
         raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
     if not path.parent.is_dir():
+        if path.parent.exists():
+            raise GistSimError(f"{name}{path}: {path.parent} is a file, not a folder; choose another output")
         raise GistSimError(f"{name}{path}: folder {path.parent} does not exist; create it first")
     _refuse_input(f"{name}{path}", path, inputs)
     if path.is_symlink():
@@ -239,6 +266,19 @@ def _probe_writable(label: str, path: Path) -> None:
         ) from None
     os.close(fd)
     os.unlink(probe)
+
+
+def _refuse_committed(option: str, path: Path) -> None:
+    """Refuse an output in (or a folder of) the checkout's committed content: a documented command
+    never changes the checkout, and a typo must not replace a committed record or demonstration."""
+    real = Path(os.path.realpath(path))
+    for part in COMMITTED:
+        if real == part or part in real.parents:
+            name = "" if option == "output" else f"{option} "
+            raise GistSimError(
+                f"{name}{path} is in the project's committed {part.relative_to(REPO_ROOT)}: write "
+                f"elsewhere (out/ is git-ignored); the scripts that regenerate it take --update-committed"
+            )
 
 
 def _refuse_input(label: str, path: Path, inputs: Sequence[Path]) -> None:

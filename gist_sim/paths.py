@@ -5,8 +5,6 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from gist_sim.files import make_folders
-
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ASSETS_DIR = REPO_ROOT / "assets"
 HAND_XML = ASSETS_DIR / "shadow_hand" / "right_hand.xml"
@@ -19,16 +17,14 @@ DATA_DIR = REPO_ROOT / "data"
 #: changes the checkout.
 OUT_DIR = Path("out")
 
-
-def regenerated_path(committed: Path, update_committed: bool) -> Path:
-    """Where to regenerate the committed file or folder `committed` (inside the checkout):
-    `committed` itself with `--update-committed`, else the same path under `OUT_DIR`, whose
-    folders are created (a folder's own, a file's parent)."""
-    if update_committed:
-        return committed
-    target = OUT_DIR / committed.relative_to(REPO_ROOT)
-    make_folders(target if committed.is_dir() else target.parent)  # removed again if the command fails
-    return target
+#: The checkout's committed content: every file git tracks lies in one of these. No command
+#: writes there but the regenerating scripts under `--update-committed`
+#: (`gist_sim.files.check_outputs`).
+COMMITTED: tuple[Path, ...] = tuple(
+    REPO_ROOT / name
+    for name in (".ci", "assets", "data", "docs", "gist_sim", "scenes", "scripts", "tests",
+                 ".gitignore", "README.md", "constraints.txt", "pyproject.toml")
+)  # fmt: skip
 
 
 def shared_dir() -> Path | None:

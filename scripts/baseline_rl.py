@@ -27,8 +27,8 @@ from gist_sim.env.baselines import (
     gist_refiner_figures,
     markdown,
 )
-from gist_sim.files import check_outputs, write_text
-from gist_sim.paths import REPO_ROOT, regenerated_path
+from gist_sim.files import check_outputs, regenerated_path, write_text
+from gist_sim.paths import REPO_ROOT
 
 METHODS = ("gist", "cma", "ppo")
 

@@ -13,8 +13,8 @@ from pathlib import Path
 from gist_sim import evaluate
 from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.demo import DEMO_SETS, DEMOS_DIR
-from gist_sim.files import check_outputs, folder_files, write_text
-from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
+from gist_sim.files import check_outputs, folder_files, regenerated_path, write_text
+from gist_sim.paths import REPO_ROOT, shared_dir
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -42,15 +42,17 @@ def main(argv: list[str] | None = None) -> int:
         )
         for folder in (args.demos, args.variants):  # both, before the minutes of work on the first
             evaluate.demo_paths(folder)
+        outputs = {
+            "--out": (args.out, "/"),
+            "--json": (args.json, ".json"),
+            "--markdown": (args.markdown, ".md"),
+            "--out (eval_variants.json)": (variants_json, ".json"),
+            "--out (eval_variants.md)": (variants_markdown, ".md"),
+        }
         check_outputs(
-            {
-                "--out": (args.out, "/"),
-                "--json": (args.json, ".json"),
-                "--markdown": (args.markdown, ".md"),
-                "--out (eval_variants.json)": (variants_json, ".json"),
-                "--out (eval_variants.md)": (variants_markdown, ".md"),
-            },
+            outputs,
             folder_files(args.demos) + folder_files(args.variants),
+            committed=list(outputs) if args.update_committed else (),
         )
         levels = evaluate.FLICKER_LEVELS
         result = evaluate.evaluate(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from gist_sim import validate
 from gist_sim.cli import (
     ArgumentParser,
     add_update_committed,
@@ -18,9 +19,8 @@ from gist_sim.cli import (
     refuse_outputs_with_update_committed,
     run_cli,
 )
-from gist_sim.demo import DEMO_SEED, DEMO_SETS
-from gist_sim.files import check_outputs
-from gist_sim.paths import regenerated_path
+from gist_sim.demo import DEMO_SEED, DEMO_SETS, MAX_TRIALS
+from gist_sim.files import check_outputs, regenerated_path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,13 +45,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.caps is not None:
             chosen = replace(chosen, caps=tuple(args.caps))
         if args.trials is not None:
-            chosen = replace(chosen, trials=args.trials)
+            chosen = replace(chosen, trials=validate.whole(args.trials, "--trials", 1, MAX_TRIALS))
         if args.flicker is not None:
             chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=args.flicker))
         if args.update_committed:
             chosen.folder.mkdir(exist_ok=True)
         args.out = args.out or str(regenerated_path(chosen.folder, args.update_committed))
-        check_outputs({"--out": (args.out, "/")})
+        check_outputs({"--out": (args.out, "/")}, committed=("--out",) if args.update_committed else ())
         written = chosen.write(args.out, seed=args.seed)
         print(f"wrote {len(written)} files to {args.out}")
         return 0

@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
-from gist_sim.files import check_outputs
-from gist_sim.paths import HAND_XML, SCENES_DIR, regenerated_path
+from gist_sim.files import check_outputs, regenerated_path
+from gist_sim.paths import HAND_XML, SCENES_DIR
 from gist_sim.scene import CAPS, write_scene_files
 
 
@@ -24,7 +24,8 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         args.out_dir = args.out_dir or regenerated_path(SCENES_DIR, args.update_committed)
         scenes = {f"scene {n}": (args.out_dir / f"cap{n}.xml", ".xml") for n in CAPS}
-        check_outputs({"--out-dir": (args.out_dir, "/")} | scenes, [HAND_XML])
+        outputs = {"--out-dir": (args.out_dir, "/")} | scenes
+        check_outputs(outputs, [HAND_XML], committed=list(outputs) if args.update_committed else ())
         for path in write_scene_files(args.out_dir):
             print(f"wrote {path}")
         return 0

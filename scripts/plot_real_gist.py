@@ -14,11 +14,11 @@ from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs
+from gist_sim.files import check_outputs, regenerated_path
 from gist_sim.gist import extract
 from gist_sim.glove import load
 from gist_sim.glove.dbks import annotation_path, read_dbks_annotation
-from gist_sim.paths import REPO_ROOT, regenerated_path, shared_dir
+from gist_sim.paths import REPO_ROOT, shared_dir
 from gist_sim.plot import plot_gists
 
 DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
@@ -42,7 +42,11 @@ def main(argv: list[str] | None = None) -> int:
             raise GistSimError("../shared is absent; this script draws a recording from it")
         source = shared / args.recording
         annotated = annotation_path(source)
-        check_outputs({"output": (args.output, ".png")}, [source, annotated])
+        check_outputs(
+            {"output": (args.output, ".png")},
+            [source, annotated],
+            committed=("output",) if args.update_committed else (),
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)

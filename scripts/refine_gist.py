@@ -35,9 +35,9 @@ from gist_sim.certify import certify_cap, report_lines
 from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs, write_json
+from gist_sim.files import check_outputs, regenerated_path, write_json
 from gist_sim.gist import PRESETS
-from gist_sim.paths import REPO_ROOT, regenerated_path
+from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, MAX_HOLD_S
 from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
@@ -147,10 +147,12 @@ def main(argv: list[str] | None = None) -> int:
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
         played = [demo_path(cap, demo) for cap, demo in demos.items()]
         records = {c: out_dir / refined_name(c, args.hand_xml, args.cap_diameter) for c in args.cap}
+        record_outputs = {f"the cap {cap} record": (path, ".json") for cap, path in records.items()}
         check_outputs(
             {"--out-dir": (out_dir, "/"), "--json": (args.json, ".json"), "--plot": (args.plot, ".png")}
-            | {f"the cap {cap} record": (path, ".json") for cap, path in records.items()},
+            | record_outputs,
             [args.hand_xml, *played, *map(truth_path, played)],
+            committed=["--out-dir", *record_outputs] if args.update_committed else (),
         )
         base = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
         settings = dataclasses.replace(
@@ -197,9 +199,11 @@ def refine_size_law(args: argparse.Namespace, out_dir: Path) -> int:
     demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
     played = {cap: demo_path(cap, demo) for cap, demo in demos.items()}
     paths = {cap: law_path(cap, out_dir) for cap in args.cap}
+    outputs = {"--out-dir": (out_dir, "/")} | {f"cap {c}'s size law": (p, ".json") for c, p in paths.items()}
     check_outputs(
-        {"--out-dir": (out_dir, "/")} | {f"cap {c}'s size law": (p, ".json") for c, p in paths.items()},
+        outputs,
         [f for path in played.values() for f in (path, truth_path(path))],
+        committed=list(outputs) if args.update_committed else (),
     )
     settings = RefineSettings(budget=LAW_BUDGET if args.budget is None else args.budget, seed=args.seed)
     converged = True

@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         if args.samples < 1:
             raise GistSimError(f"--samples must be at least 1, got {args.samples}")
-        validate.number(args.window, "--window", 0.0, lo_open=True, unit="deg")
+        validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")  # beyond: every run
         if not args.refined_dir.is_dir():
             raise GistSimError(
                 f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"

@@ -269,3 +269,48 @@ def test_a_reader_that_closes_the_pipe_ends_the_command_quietly() -> None:
         err
     )  # the shell's status, not the module's constant
     assert "error" not in err and "Exception" not in err, err
+
+
+def test_a_scene_given_as_the_hand_names_the_clash(tmp_path: Path, capsys) -> None:
+    """It was 'unexpected ValueError: Error: repeated name 'grid' in texture (a bug: ...)'."""
+    from gist_sim.paths import SCENES_DIR
+
+    argv = ["render", "--hand-xml", SCENES_DIR / "cap3.xml", "-o", tmp_path / "r.png"]
+    err = fails_with(
+        "gist-sim", argv, "names body 'bottle' as the scene does: give the hand's own MJCF", capsys
+    )
+    assert "a bug" not in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("name", "argv", "message"),
+    [("gist-sim", ["extract", RECORDING, "-o", ""], "an empty argument after -o: give a value"),
+     ("refine_gist", ["--out-dir", "", "--quiet"], "an empty argument after --out-dir: give a value"),
+     ("refine_gist", ["--out-dir=", "--quiet"], "an empty argument in --out-dir=: give a value")],
+)  # fmt: skip
+def test_an_empty_argument_is_refused(name: str, argv: list[str], message: str, capsys) -> None:
+    """`Path("")` is the current folder: `--out-dir ""` refined and wrote cap3.json into it."""
+    fails_with(name, argv, message, capsys)
+
+
+def test_an_output_under_a_file_says_file(tmp_path: Path, capsys) -> None:
+    """It said 'folder <file> does not exist' of a file that exists."""
+    (tmp_path / "f.csv").write_text("x\n")
+    argv = ["extract", RECORDING, "-o", tmp_path / "f.csv" / "g.json"]
+    fails_with(
+        "gist-sim", argv, f"{tmp_path / 'f.csv'} is a file, not a folder; choose another output", capsys
+    )
+
+
+def test_a_file_without_rate_or_time_says_which_rate_it_is_read_at(tmp_path: Path) -> None:
+    import numpy as np
+
+    from gist_sim import glove
+
+    path = tmp_path / "r.npz"
+    np.savez(path, values=np.tile(np.arange(22.0), (5, 1)))
+    with pytest.warns(
+        glove.GloveDataWarning, match=r"no frame rate or timestamps in the file; read at 100 Hz"
+    ):
+        assert glove.load(path).rate_hz == 100.0

@@ -20,6 +20,7 @@ import pytest
 
 from gist_sim import cli
 from gist_sim.demo import DEMOS_DIR
+from gist_sim.files import regenerated_path
 from gist_sim.paths import REPO_ROOT
 from gist_sim.replay import REFINED_DIR
 
@@ -130,6 +131,41 @@ def test_outputs_over_inputs_or_unusable_are_refused_before_work(
     assert snapshot(work) == before  # nothing written, nothing replaced, no temporary left
 
 
+#: (runner, argv with {r} for the checkout): outputs aimed into the committed checkout.
+INTO_CHECKOUT = [
+    ("gist-sim", "extract {r}/data/demos/cap3_trial1.csv -o {r}/data/demos/cap3_trial1.gist.json"),
+    ("gist-sim", "evaluate {r}/data/demos --json {r}/data/refined/cap3.json"),
+    ("hold_study", "--cap 3 --json {r}/data/refined/cap3.json"),
+    ("certify_table", "--caps 3 --variants --json {r}/data/demos/cap3_trial1.truth.json"),
+    ("refine_gist", "--budget 3 --out-dir {r}/data/refined --quiet"),
+    ("robustness", "--cap 3 --samples 1 --json {r}/data/refined/cap1.json --quiet"),
+    ("make_demos", "--out {r}/data/demos --caps 3 --trials 1 --seed 7"),
+    ("make_scenes", "--out-dir {r}/scenes/bottle_caps"),
+    ("baseline_rl", "--out {r}/README.md"),
+]
+
+
+@pytest.mark.parametrize(("command", "argv"), INTO_CHECKOUT, ids=[f"{c} {a}" for c, a in INTO_CHECKOUT])
+def test_outputs_into_the_committed_checkout_are_refused_before_work(
+    capsys: pytest.CaptureFixture[str], command: str, argv: str
+) -> None:
+    """Only --update-committed writes into data/, docs/, scenes/, ... (a typo must not replace a
+    committed record or demonstration, and a documented command never dirties the checkout)."""
+    folders = [
+        REPO_ROOT / "data" / "demos",
+        REPO_ROOT / "data" / "refined",
+        REPO_ROOT / "scenes" / "bottle_caps",
+    ]
+    before = [snapshot(f) for f in folders], (REPO_ROOT / "README.md").read_bytes()
+    code = call(runner(command), argv.format(r=REPO_ROOT).split())
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "is in the project's committed " in err and "--update-committed" in err, (
+        err
+    )
+    assert ([snapshot(f) for f in folders], (REPO_ROOT / "README.md").read_bytes()) == before
+
+
 @pytest.mark.parametrize("name", ["gist-sim", *ALL_SCRIPTS])
 def test_argument_errors_are_one_line_with_a_help_hint(name: str, capsys: pytest.CaptureFixture[str]) -> None:
     prog = "gist-sim" if name == "gist-sim" else f"{name}.py"
@@ -209,8 +245,6 @@ def test_a_script_in_a_fresh_process_fails_in_one_line(work: Path) -> None:
 
 
 def test_regenerated_path_goes_under_out_unless_asked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
-    from gist_sim.paths import regenerated_path
-
     monkeypatch.chdir(tmp_path)
     assert regenerated_path(REFINED_DIR, update_committed=True) == REFINED_DIR
     assert regenerated_path(REFINED_DIR, update_committed=False) == Path("out/data/refined")

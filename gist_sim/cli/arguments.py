@@ -4,6 +4,7 @@ errors (`ArgumentParser`) and the argument types the commands share."""
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import NoReturn
 
 from gist_sim.validate import MAX_SEED
@@ -57,6 +58,17 @@ class ArgumentParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201 (argparse's signature)
+        """argparse's, refusing an empty argument first: no option or file here takes one, and
+        `Path("")` is the current folder, so `--out-dir ""` wrote into it."""
+        argv = sys.argv[1:] if args is None else [str(a) for a in args]
+        for i, arg in enumerate(argv):
+            if arg.strip() and not (arg.startswith("--") and arg.endswith("=")):
+                continue
+            where = f"in {arg}" if arg.strip() else f"after {argv[i - 1]}" if i else "first"
+            self.error(f"an empty argument {where}: give a value")
+        return super().parse_known_args(argv, namespace)
 
 
 def add_update_committed(parser: argparse.ArgumentParser, committed: str) -> None:

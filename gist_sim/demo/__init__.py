@@ -33,6 +33,7 @@ from gist_sim.demo.demonstration import (
 )
 from gist_sim.demo.files import (
     DEMOS_DIR,
+    MAX_TRIALS,
     bundled_demo,
     bundled_demos,
     load_demo,
@@ -62,6 +63,7 @@ from gist_sim.paths import DATA_DIR
 __all__ = [
     "CAP_DIAMETERS_MM", "DATA_DIR", "DEFAULT_SENSOR", "DEMOS_DIR", "DEMO_SEED", "DEMO_SETS", "FINGERS",
     "FLICKER_PER_S", "FLICKER_SENSOR", "IDLE", "JOINTS", "JOINT_GROUPS", "JOINT_INDEX", "MAX_SENSOR_SCALE",
+    "MAX_TRIALS",
     "PAPER", "PHASES", "SHADOW_CALIBRATION", "TWIST_GIST", "VARIANTS", "DemoSet", "Demonstration",
     "Disturbances", "GroundTruth", "Primitive", "SensorModel", "SensorStatistics", "TrialPlan",
     "TwistVariant", "bundled_demo", "bundled_demos", "calibration_gain_offset", "channel_quantum",

@@ -41,6 +41,10 @@ def _compact_json(data: dict) -> str:
     return re.sub(r"\[\s+([^\[\]{}]*?)\s+\]", lambda m: "[" + " ".join(m.group(1).split()) + "]", text) + "\n"
 
 
+#: Trials per cap and variant that `write_demos` writes at most (about 40 kB each).
+MAX_TRIALS = 200
+
+
 def write_demos(
     out_dir: str | Path = DEMOS_DIR,
     caps: Iterable[int] = (1, 2, 3, 4),
@@ -49,7 +53,9 @@ def write_demos(
     sensor: SensorModel = DEFAULT_SENSOR,
     variants: Iterable[str] = (PAPER,),
 ) -> list[Path]:
-    """Generate and write `[variant_]capN_trialK.csv` + `.truth.json` for every variant, cap and trial."""
+    """Generate and write `[variant_]capN_trialK.csv` + `.truth.json` for every variant, cap and trial
+    (at most `MAX_TRIALS` per cap: a typo of 100000 wrote 300 MB before anyone noticed)."""
+    validate.whole(trials, "trials", 1, MAX_TRIALS)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []

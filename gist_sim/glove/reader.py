@@ -57,6 +57,13 @@ def finish(
                 "--rate is for files without time: leave it out"
             )
     else:
+        if not (request.rate_hz or rate_hz):
+            warnings.warn(
+                f"{path}: no frame rate or timestamps in the file; read at {DEFAULT_RATE_HZ:g} Hz "
+                "(pass --rate to give its rate)",
+                GloveDataWarning,
+                stacklevel=2,
+            )
         rate_hz = request.rate_hz or rate_hz or DEFAULT_RATE_HZ
     validate.number(rate_hz, f"{path}: the frame rate", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
     mapping = request.channel_map or channel_map

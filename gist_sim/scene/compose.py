@@ -158,6 +158,24 @@ def _palm_pose(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     return data.xpos[palm].copy(), data.xmat[palm].reshape(3, 3).copy()
 
 
+#: The element lists of an MjSpec whose names must be unique in a compiled model, and the name
+#: of one element of each.
+_NAMED = {"bodies": "body", "geoms": "geom", "sites": "site", "cameras": "camera", "lights": "light",
+          "materials": "material", "textures": "texture", "meshes": "mesh", "joints": "joint"}  # fmt: skip
+
+
+def _shared_names(scene: mujoco.MjSpec, hand: mujoco.MjSpec) -> str:
+    """The first element the hand names as the scene already does ("geom 'floor'"), or ''. A hand
+    file that is a whole scene (its own floor, lights) would otherwise fail to compile. The world
+    body is everyone's: attaching merges it."""
+    for kind, one in _NAMED.items():
+        taken = {e.name for e in getattr(scene, kind) if e.name and e.name != "world"}
+        for element in getattr(hand, kind):
+            if element.name in taken:
+                return f"{one} '{element.name}'"
+    return ""
+
+
 def compose_spec(
     cap: CapSpec, hand_xml: str | Path | None = None, variation: SceneVariation = SceneVariation()
 ) -> mujoco.MjSpec:
@@ -167,7 +185,8 @@ def compose_spec(
     placed so that the palm frame lands palm-down at the cap's `mount_pose`. Compile the
     result inside `quiet_hand_attach()`.
     """
-    hand, model = _hand_spec(resolve_hand_xml(hand_xml))
+    hand_path = resolve_hand_xml(hand_xml)
+    hand, model = _hand_spec(hand_path)
     palm_pos_h, palm_rot_h = _palm_pose(model)
 
     spec = mujoco.MjSpec()
@@ -194,6 +213,12 @@ def compose_spec(
         contype=0,
         conaffinity=0,
     )
+    clash = _shared_names(spec, hand)
+    if clash:
+        raise GistSimError(
+            f"hand model {hand_path} names {clash} as the scene does: give the hand's own MJCF, not a "
+            f"scene that includes it (the scene adds its floor, lights and cameras), e.g. {HAND_XML}"
+        )
     with quiet_hand_attach():
         spec.attach(hand, frame=mount.add_frame(), prefix="")
 
