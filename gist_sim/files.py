@@ -285,13 +285,13 @@ def _refuse_input(label: str, path: Path, inputs: Sequence[Path]) -> None:
     if not os.path.lexists(path):
         return
     for source in inputs:
-        if _same_file(path, source):
+        if same_file(path, source):
             raise GistSimError(
                 f"{label} is the input {source}: writing it would destroy the input; choose another output"
             )
 
 
-def _same_file(a: Path, b: Path) -> bool:
+def same_file(a: Path, b: Path) -> bool:
     """The same file by (st_dev, st_ino) (symlinks followed, hard links caught), or the same path."""
     try:
         return os.path.samefile(a, b)

@@ -57,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
         reports = []
         for cap, path in paths.items():
             if not path.is_file():
-                raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
+                what = "is a folder, not a record" if path.is_dir() else "is missing"
+                raise GistSimError(f"{path} {what}: run scripts/refine_gist.py --cap {cap} first")
             refined = load_refined(path)
             executed = recorded_trial(refined.record, str(path)).executed
             report = robustness(cap, refined, executed, samples=args.samples, seed=args.seed,

@@ -314,3 +314,21 @@ def test_a_file_without_rate_or_time_says_which_rate_it_is_read_at(tmp_path: Pat
         glove.GloveDataWarning, match=r"no frame rate or timestamps in the file; read at 100 Hz"
     ):
         assert glove.load(path).rate_hz == 100.0
+
+
+def test_the_same_gist_twice_in_a_consensus_is_refused(tmp_path: Path, capsys) -> None:
+    """It combined them, counting that trial's vote twice."""
+    gist = tmp_path / "a.json"
+    assert call(runner("gist-sim"), ["extract", RECORDING, "-o", gist], "gist-sim") == 0
+    capsys.readouterr()  # the recording's warning
+    twin = tmp_path / "twin.json"
+    twin.hardlink_to(gist)
+    argv = ["consensus", gist, twin, "-o", tmp_path / "c.json"]
+    fails_with("gist-sim", argv, f"{twin} is {gist} again: give each trial's gist once", capsys)
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_a_record_that_is_a_folder_says_folder(tmp_path: Path, capsys) -> None:
+    (tmp_path / "cap3.json").mkdir()
+    message = f"{tmp_path / 'cap3.json'} is a folder, not a record: run scripts/refine_gist.py --cap 3 first"
+    fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)

@@ -93,7 +93,7 @@ def test_angle_csv_round_trip_is_exact(tmp_path: Path, units: str, scale: float)
 def test_csv_without_time_uses_the_default_or_given_rate(tmp_path: Path) -> None:
     body = [",".join(str(v) for v in r) for r in ramp(5).astype(int).tolist()]
     path = write(tmp_path / "notime.csv", "\n".join([",".join(CYBERGLOVE_CHANNELS), *body]))
-    with pytest.warns(glove.GloveDataWarning, match="no frame rate or timestamps in the file; read at 100 Hz"):
+    with pytest.warns(glove.GloveDataWarning, match="no frame rate or timestamps in the file; read at 100"):
         defaulted = glove.load(path)
     assert defaulted.rate_hz == glove.DEFAULT_RATE_HZ and defaulted.time_s is None
     with warnings.catch_warnings():

@@ -16,6 +16,7 @@ from gist_sim.files import (
     check_output,
     check_outputs,
     folder_files,
+    same_file,
 )
 
 if TYPE_CHECKING:
@@ -193,6 +194,10 @@ def _run_consensus(args: argparse.Namespace) -> int:
     from gist_sim.gist import ActionGist, consensus
 
     check_outputs({"output": (args.output, ".json")}, args.gists)
+    for i, path in enumerate(args.gists):  # the same trial twice would count its vote twice
+        twin = next((other for other in args.gists[:i] if same_file(path, other)), None)
+        if twin is not None:
+            raise GistSimError(f"{path} is {twin} again: give each trial's gist once")
     gists = [ActionGist.load(path) for path in args.gists]
     try:
         popular = consensus(gists)

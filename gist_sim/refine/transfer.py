@@ -39,8 +39,9 @@ def transfer_table(
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
         if not path.is_file():
+            what = "is a folder, not a record" if path.is_dir() else "is missing"
             raise GistSimError(
-                f"{path} is missing: run scripts/refine_gist.py --cap {cap} --update-committed first"
+                f"{path} {what}: run scripts/refine_gist.py --cap {cap} --update-committed first"
             )
         refined[cap] = load_refined(path)
     gists = {cap: recorded_trial(r.record, str(Path(refined_dir) / f"cap{cap}.json")).executed
