@@ -8,6 +8,7 @@ The refiner tunes the magnitudes of this slice and the replay executes it.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,13 +76,17 @@ def load_trial(
         demonstration = demos.load_demo(path)
         recording, annotated = demonstration.recording, demonstration.truth.phase_range("twist")
     else:
+        with warnings.catch_warnings(record=True) as notes:  # a file that is no recording says so first
+            warnings.simplefilter("always")
+            recording, annotated = glove.load(path), None
         if frames is None:
             todo = "pass --frames START:END" if named_by is None else f"give {named_by}.frames [START, END]"
             raise GistSimError(
                 f"{path} has no phase annotation ({demos.truth_path(path).name}): {todo} "
                 "for the part to execute (grasped -> cap turned)"
             )
-        recording, annotated = glove.load(path), None
+        for note in notes:  # the recording's own warnings, once the window is known
+            warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
     window = frames if frames is not None else annotated
     start, end = window
     if not 0 <= start < end <= recording.n_frames:

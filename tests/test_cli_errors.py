@@ -332,3 +332,12 @@ def test_a_record_that_is_a_folder_says_folder(tmp_path: Path, capsys) -> None:
     (tmp_path / "cap3.json").mkdir()
     message = f"{tmp_path / 'cap3.json'} is a folder, not a record: run scripts/refine_gist.py --cap 3 first"
     fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)
+
+
+def test_a_demo_that_is_no_recording_says_so_before_asking_for_frames(tmp_path: Path, capsys) -> None:
+    """It asked for --frames (no .truth.json beside it) of an empty or unreadable file."""
+    (tmp_path / "empty.csv").write_text("")
+    argv = ["--demo", tmp_path / "empty.csv", "--quiet"]
+    fails_with(
+        "replay_gist", argv, f"{tmp_path / 'empty.csv'}: the file is empty; record at least 2 frames", capsys
+    )
