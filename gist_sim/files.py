@@ -203,10 +203,6 @@ def check_outputs(
         if path is None:
             checked[option] = None
             continue
-        if not str(path).strip():
-            raise GistSimError(
-                f"{option} is an empty path: give a {'folder' if suffixes == '/' else 'file name'}"
-            )
         path = Path(path)
         if suffixes == "/":
             _check_folder(option, path)
@@ -227,9 +223,15 @@ def check_output(path: str | Path | None, suffixes: str | Sequence[str], *inputs
     return check_outputs({"output": (path, suffixes)}, inputs)["output"]
 
 
+def _named(option: str) -> str:
+    """How a message names an output: by its option ("--json "), or not at all for a command's
+    single unnamed output."""
+    return "" if option == "output" else f"{option} "
+
+
 def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: list[Path]) -> None:
     allowed = (suffixes,) if isinstance(suffixes, str) else tuple(suffixes)
-    name = "" if option == "output" else f"{option} "
+    name = _named(option)
     if path.name.lower() in allowed:  # ".png" is a hidden file without a suffix, to Python
         raise GistSimError(f"{name}{path}: give the output a name before {path.name}")
     if path.suffix.lower() not in allowed:
@@ -274,9 +276,8 @@ def _refuse_committed(option: str, path: Path) -> None:
     real = Path(os.path.realpath(path))
     for part in COMMITTED:
         if real == part or part in real.parents:
-            name = "" if option == "output" else f"{option} "
             raise GistSimError(
-                f"{name}{path} is in the project's committed {part.relative_to(REPO_ROOT)}: write "
+                f"{_named(option)}{path} is in the project's committed {part.relative_to(REPO_ROOT)}: write "
                 f"elsewhere (out/ is git-ignored); the scripts that regenerate it take --update-committed"
             )
 

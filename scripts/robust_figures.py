@@ -13,7 +13,6 @@ the idle-weight x switch-penalty sweep the defaults were chosen from.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import replace
 from itertools import product
 from pathlib import Path
@@ -24,7 +23,7 @@ from gist_sim import evaluate, gist, glove
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMO_SETS, FLICKER_PER_S, Demonstration
 from gist_sim.evaluate import real_data
-from gist_sim.evaluate.real_data import direction_runs
+from gist_sim.evaluate.real_data import direction_runs, load_quietly
 from gist_sim.gist import robust as rg
 from gist_sim.glove import FINGERS
 from gist_sim.paths import shared_dir
@@ -40,12 +39,6 @@ DBKS_PHASES = (
     ("final rest (idle)", DBKS_FINAL_REST, lambda labels: labels == gist.IDLE),
 )
 MANUS_FIST = real_data.MANUS_FIST
-
-
-def load_quietly(path: Path) -> glove.GloveRecording:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", glove.GloveDataWarning)
-        return glove.load(path)
 
 
 def demo_scores(demos: list[Demonstration], methods: list[evaluate.Method]) -> dict[str, dict[str, float]]:

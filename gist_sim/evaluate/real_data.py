@@ -7,6 +7,7 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
@@ -103,8 +104,9 @@ DBKS_TRIAL = "r_01_11_ex03-rad-004-grasp-su04.txt"
 DBKS_ANNOTATION = "01_11_ex03-rad-004-grasp-su04_annot-.txt"
 DBKS_CALIBRATION = "00_calib-rad-su01.txt"
 MANUS_FIST = "manus_metaglove_ciirc/angles_only/fist_opening_10times_CIIRC_L_angles.csv"
-#: The fingers the real-data checks score.
+#: The fingers the real-data checks score, and those whose mean flexion gives the Manus phases.
 REAL_FINGERS = ("first", "middle", "ring")
+MANUS_FINGERS = ("first", "middle", "ring", "little")
 
 
 def direction_runs(labels: np.ndarray) -> int:
@@ -115,78 +117,92 @@ def direction_runs(labels: np.ndarray) -> int:
     return int(closing.size and 1 + np.count_nonzero(closing[1:] != closing[:-1]))
 
 
-def _load_quietly(path: Path) -> glove.GloveRecording:
+def load_quietly(path: Path) -> glove.GloveRecording:
+    """A real recording, its data warnings (repeated frames, saturation) not shown: the checks
+    here score labels, and those notes are the recordings' known traits."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", glove.GloveDataWarning)
         return glove.load(path)
 
 
-def _dbks_agreement(folder: Path, preset: str, sigma: float) -> dict | None:
-    """The annotated trial's phases against their expected labels, and the calibration
+def _dbks_agreement(
+    trial: glove.GloveRecording,
+    phases: list[tuple[str, int, int]],
+    calibration: glove.GloveRecording | None,
+    preset: str,
+    sigma: float,
+) -> dict:
+    """The annotated trial's `phases` against their expected labels, and the calibration
     session's segments per finger, with one preset."""
-    trial, annotation = folder / DBKS_TRIAL, folder / DBKS_ANNOTATION
-    if not (trial.exists() and annotation.exists()):
-        return None
-    recording = _load_quietly(trial)
-    g = gist.extract(recording, preset, sigma=sigma)
+    g = gist.extract(trial, preset, sigma=sigma)
     expected_of = {".rest": "idle", ".grasp": "idle", "retract-opening": "open"}
-    phases = []
-    for name, start, end in read_dbks_annotation(annotation, recording.n_frames):
+    scored = []
+    for name, start, end in phases:
         expected = expected_of.get(name)
         fingers = {}
         for f in REAL_FINGERS:
             labels = g.fingers[f].labels[start:end]
             fingers[f] = _phase_agreement(labels, expected) if expected else _label_fractions(labels)
-        phases.append(
+        scored.append(
             {"phase": name, "frames": [start, end], "expected": expected, "first/middle/ring": fingers}
         )
-    out: dict = {"file": trial.name, "sigma": sigma, "phases": phases}
-    calibration = folder / DBKS_CALIBRATION
-    if calibration.exists():
-        segments = gist.extract(_load_quietly(calibration), preset, sigma=sigma).fingers
+    out: dict = {"file": DBKS_TRIAL, "sigma": sigma, "phases": scored}
+    if calibration is not None:
+        segments = gist.extract(calibration, preset, sigma=sigma).fingers
         out["calibration_segments"] = {
-            "file": calibration.name,
+            "file": DBKS_CALIBRATION,
             **{f: len(s.segments) for f, s in segments.items()},
         }
     return out
 
 
-def _manus_agreement(path: Path, preset: str, sigma: float) -> dict:
-    """Agreement with the recording's own closing / opening / still phases, and the open/close
-    runs per finger against the strokes in the file, with one preset.
+class _ManusReference(NamedTuple):
+    """What the Manus fist-opening recording itself says: each frame's phase ("close", "open",
+    "idle" or ""), and each scored finger's strokes (crossings of its PIP mid-range)."""
 
-    Phases: the mean finger flexion smoothed over 0.25 s rising (closing, > 20 deg/s), falling
-    (opening) or still (< 5 deg/s). Strokes: crossings of each finger's PIP mid-range.
-    """
-    recording = _load_quietly(path)
-    g = gist.extract(recording, preset, sigma=sigma, **MANUS_SETTINGS[preset])
-    fingers4 = ("first", "middle", "ring", "little")
-    flexion = np.mean([recording.finger_values(f)[:, [1, 3]].sum(axis=1) for f in fingers4], axis=0)
+    phase: np.ndarray
+    strokes: dict[str, int]
+
+
+def _manus_reference(recording: glove.GloveRecording) -> _ManusReference:
+    """Phases from the mean finger flexion smoothed over 0.25 s: rising (closing, > 20 deg/s),
+    falling (opening, < -20) or still (< 5 deg/s)."""
+    flexion = np.mean([recording.finger_values(f)[:, [1, 3]].sum(axis=1) for f in MANUS_FINGERS], axis=0)
     width = max(1, int(round(0.25 * recording.rate_hz)))
     speed = np.gradient(uniform_filter1d(flexion, width, mode="nearest")) * recording.rate_hz
-    reference = np.where(speed > 20.0, "close", np.where(speed < -20.0, "open", ""))
-    reference = np.where(np.abs(speed) < 5.0, "idle", reference)
-    agreement = {
-        f: {
-            kind: _phase_agreement(g.fingers[f].labels[reference == kind], kind)
-            for kind in ("close", "open", "idle")
-            if np.any(reference == kind)
-        }
-        for f in fingers4
-    }
+    phase = np.where(speed > 20.0, "close", np.where(speed < -20.0, "open", ""))
+    phase = np.where(np.abs(speed) < 5.0, "idle", phase)
     strokes = {}
     for f in REAL_FINGERS:
         pip = recording.finger_values(f)[:, 1]
         closed = pip > (pip.min() + pip.max()) / 2
         strokes[f] = int(np.count_nonzero(closed[1:] != closed[:-1]))
+    return _ManusReference(phase, strokes)
+
+
+def _manus_agreement(
+    recording: glove.GloveRecording, reference: _ManusReference, preset: str, sigma: float
+) -> dict:
+    """Agreement with the recording's own phases, and the open/close runs per finger against
+    the strokes in the file, with one preset."""
+    g = gist.extract(recording, preset, sigma=sigma, **MANUS_SETTINGS[preset])
+    kinds = ("close", "open", "idle")
+    agreement = {
+        f: {
+            k: _phase_agreement(g.fingers[f].labels[reference.phase == k], k)
+            for k in kinds
+            if np.any(reference.phase == k)
+        }
+        for f in MANUS_FINGERS
+    }
     return {
-        "file": path.name,
+        "file": Path(MANUS_FIST).name,
         "sigma": sigma,
         **MANUS_SETTINGS[preset],
-        "frames": {kind: int(np.sum(reference == kind)) for kind in ("close", "open", "idle")},
+        "frames": {k: int(np.sum(reference.phase == k)) for k in kinds},
         "agreement": agreement,
         "runs": {f: direction_runs(g.fingers[f].labels) for f in REAL_FINGERS},
-        "strokes_in_file": strokes,
+        "strokes_in_file": reference.strokes,
     }
 
 
@@ -197,17 +213,21 @@ def real_data_agreement(
     sections should be idle, retract-opening should open (1-4); reach-overopen-closing opens and
     then closes, so only its fractions are reported), the DB-KS calibration session's segments
     per finger, and the Manus fist-opening recording's phases and open/close runs (60 Hz, float
-    degrees). None without ../shared; a preset's entry lacks a recording that is missing."""
+    degrees). None without ../shared; a preset's entry lacks a recording that is missing. Each
+    recording is read once for all presets."""
     if shared is None:
         return None
-    real = shared / "glove-real"
-    out: dict = {}
-    for preset in presets:
-        entry: dict = {}
-        dbks = _dbks_agreement(real / DBKS_FOLDER, preset, sigma)
-        if dbks is not None:
-            entry["dbks_annotated"] = dbks
-        if (real / MANUS_FIST).is_file():
-            entry["manus_fist_opening"] = _manus_agreement(real / MANUS_FIST, preset, sigma)
-        out[preset] = entry
+    real, dbks = shared / "glove-real", shared / "glove-real" / DBKS_FOLDER
+    out: dict = {preset: {} for preset in presets}
+    if (dbks / DBKS_TRIAL).exists() and (dbks / DBKS_ANNOTATION).exists():
+        trial = load_quietly(dbks / DBKS_TRIAL)
+        phases = read_dbks_annotation(dbks / DBKS_ANNOTATION, trial.n_frames)
+        calibration = load_quietly(dbks / DBKS_CALIBRATION) if (dbks / DBKS_CALIBRATION).exists() else None
+        for preset in presets:
+            out[preset]["dbks_annotated"] = _dbks_agreement(trial, phases, calibration, preset, sigma)
+    if (real / MANUS_FIST).is_file():
+        manus = load_quietly(real / MANUS_FIST)
+        reference = _manus_reference(manus)
+        for preset in presets:
+            out[preset]["manus_fist_opening"] = _manus_agreement(manus, reference, preset, sigma)
     return out
