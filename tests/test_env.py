@@ -14,6 +14,7 @@ from test_cli_safety import script
 
 from gist_sim.env import GistAgent, cap_environment, run_episode
 from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
 from gist_sim.paths import REPO_ROOT
 from gist_sim.refine import load_refined, recorded_trial
 from gist_sim.replay import refined_path, replay
@@ -87,6 +88,23 @@ def test_episode_ends_at_the_target() -> None:
     assert len(timesteps) - 1 <= agent.ticks
     rewards = sum(t.reward for t in timesteps[1:])
     assert rewards == pytest.approx(1.0 - abs(90.0 - last.observation["cap_angle_deg"][0]) / 90.0)
+
+
+def test_touching_is_the_scenes_distal_contact_on_every_tick() -> None:
+    """The observation's per-digit lookup agrees with `Scene.cap_contacts`, which walks the contacts
+    body by body, on every tick of cap 1's replay (fingers arrive, leave and slide on the cap)."""
+    agent = GistAgent.for_cap(1)
+    env = cap_environment(1, end_at_target=False, time_limit_s=agent.duration_s)
+    timestep, seen = env.reset(), set()
+    while True:
+        distal = env.scene.cap_contacts(env.physics.data).distal
+        expected = [float(distal[f]) for f in FINGERS]
+        assert timestep.observation["touching"].tolist() == expected
+        seen.add(tuple(expected))
+        if timestep.last():
+            break
+        timestep = env.step(agent.step(timestep))
+    assert len(seen) >= 2  # the test saw the set of touching digits change
 
 
 def test_opening_the_hand_ends_the_episode_on_a_lost_grasp() -> None:

@@ -69,8 +69,7 @@ class Observer:
     hand_dof: np.ndarray | slice  # their dof addresses
     cap_qpos: int
     cap_dof: int
-    pair_digit: np.ndarray  # (ngeom * ngeom,) digit of a (cap geom, distal geom) pair, either order, else -1
-    pair_index: np.ndarray  # (2,) a contact's flat pair index: geom pair @ pair_index
+    pair_digit: dict[tuple[int, int], int]  # digit of each (cap geom, distal geom) pair, either order
 
     @classmethod
     def of(cls, scene: Scene) -> Observer:
@@ -81,19 +80,22 @@ class Observer:
             for j in range(model.njnt)
             if j != cap_joint and model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE
         ]
-        pair_digit = np.full((model.ngeom, model.ngeom), -1, dtype=np.int64)
-        cap = model.geom_bodyid == scene.cap_body_id
+
+        def geoms(body: int) -> list[int]:
+            return np.flatnonzero(model.geom_bodyid == body).tolist()
+
+        cap = geoms(scene.cap_body_id)
+        pair_digit = {}
         for k, finger in enumerate(FINGERS):
-            distal = model.geom_bodyid == model.body(distal_body_name(finger)).id
-            pair_digit[np.ix_(cap, distal)] = pair_digit[np.ix_(distal, cap)] = k
+            for distal in geoms(model.body(distal_body_name(finger)).id):
+                pair_digit.update({(c, distal): k for c in cap} | {(distal, c): k for c in cap})
         return cls(
             hinges=len(hinges),
             hand_qpos=_contiguous(model.jnt_qposadr[hinges]),
             hand_dof=_contiguous(model.jnt_dofadr[hinges]),
             cap_qpos=int(model.jnt_qposadr[cap_joint]),
             cap_dof=int(model.jnt_dofadr[cap_joint]),
-            pair_digit=pair_digit.reshape(-1),
-            pair_index=np.array([model.ngeom, 1]),
+            pair_digit=pair_digit,
         )
 
     def specs(self, nu: int) -> dict[str, specs.Array]:
@@ -104,11 +106,16 @@ class Observer:
         return arrays  # the rest unbounded: joints overshoot their soft limits, speeds have no bound
 
     def touching(self, data: mujoco.MjData) -> np.ndarray:
-        """(5,) 1.0 per digit whose distal link touches the cap (`Scene.cap_contacts`' distal, vectorised)."""
+        """(5,) 1.0 per digit whose distal link touches the cap (`Scene.cap_contacts`' distal).
+
+        A dict lookup per contact: an episode has 1-5 contacts a tick, where this takes a third
+        of the time of the same lookup in arrays (numpy's call overhead dominates)."""
         out = np.zeros(len(FINGERS))
-        if data.ncon:
-            digit = self.pair_digit[data.contact.geom @ self.pair_index]
-            out[digit[digit >= 0]] = 1.0
+        pair_digit = self.pair_digit
+        for pair in data.contact.geom.tolist():
+            digit = pair_digit.get(tuple(pair))
+            if digit is not None:
+                out[digit] = 1.0
         return out
 
     def observe(self, data: mujoco.MjData, touching: np.ndarray | None = None) -> dict[str, np.ndarray]:
