@@ -13,7 +13,7 @@ from gist_sim import scene as scenes
 from gist_sim.errors import GistSimError
 from gist_sim.policy import scene_controls
 from gist_sim.refine import load_refined, recorded_trial
-from gist_sim.sim import BLOW_UP, StateLayout, blow_up, rollout
+from gist_sim.sim import BLOW_UP, BlowUpCheck, StateLayout, blow_up, rollout
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +94,40 @@ def test_blow_up_names_the_quantity_the_joint_and_the_time(cap3: scenes.Scene, c
     assert message.startswith(f"blew up at t = {row * model.opt.timestep:.3f} s (step {row}): ")
     if change != "cap":
         assert f"joint {model.joint(joint).name} " in message
+
+
+def test_the_per_tick_check_agrees_with_the_explained_one(cap3: scenes.Scene) -> None:
+    """`BlowUpCheck.within` (the environment's every-tick test) passes exactly the single states in
+    which `BlowUpCheck.__call__` finds nothing, on states just inside and just past each bound, and
+    fails non-finite ones."""
+    model, cap = cap3.model, cap3.cap_qpos_index
+    check = BlowUpCheck.of(model, cap)
+    layout = StateLayout.of(model)
+    rng = np.random.default_rng(5)
+    verdicts = []
+    for _ in range(300):
+        state = np.zeros(layout.size)
+        qpos = np.zeros(model.nq)
+        j = check.limited_qpos
+        qpos[j] = rng.uniform(check.low - 0.99, check.high + 0.99)  # the overshoot bound is 1 rad
+        qpos[cap] = np.radians(rng.uniform(-3590.0, 3590.0))
+        qvel = rng.uniform(-499.0, 499.0, model.nv)
+        past = rng.integers(4)  # 0: nothing past a bound; else one range, the cap angle or one speed
+        if past == 1:
+            k = rng.integers(len(j))
+            qpos[j[k]] = rng.choice([check.low[k] - 1.01, check.high[k] + 1.01])
+        elif past == 2:
+            qpos[cap] = np.radians(rng.choice([-3610.0, 3610.0]))
+        elif past == 3:
+            qvel[rng.integers(model.nv)] = rng.choice([-501.0, 501.0])
+        state[layout.qpos], state[layout.qvel] = qpos, qvel
+        within = check.within(qpos, qvel)
+        assert within == (check(state[None], layout) is None)
+        assert within == (past == 0)
+        verdicts.append(within)
+    assert 0 < sum(verdicts) < len(verdicts)
+    for bad in (np.nan, np.inf, -np.inf):
+        for coordinate in (int(check.limited_qpos[0]), cap):
+            qpos = np.zeros(model.nq)
+            qpos[coordinate] = bad
+            assert not check.within(qpos, np.zeros(model.nv))

@@ -37,6 +37,8 @@ class BlowUpCheck:
     limited_qpos: np.ndarray  # their qpos addresses
     low: np.ndarray
     high: np.ndarray
+    qpos_low: np.ndarray  # (nq,) `low` and `high` spread over every qpos, -inf / +inf where unlimited:
+    qpos_high: np.ndarray  # `within` then needs no gather, a third of its time in an episode
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cap_qpos: int, bounds: BlowUpBounds = BLOW_UP) -> BlowUpCheck:
@@ -45,16 +47,27 @@ class BlowUpCheck:
         )
         limited = np.flatnonzero(model.jnt_limited.astype(bool) & moving)
         low, high = model.jnt_range[limited].T.copy()
-        return cls(model, cap_qpos, bounds, limited, model.jnt_qposadr[limited].copy(), low, high)
+        qpos_low, qpos_high = np.full(model.nq, -np.inf), np.full(model.nq, np.inf)
+        qpos_low[model.jnt_qposadr[limited]], qpos_high[model.jnt_qposadr[limited]] = low, high
+        return cls(
+            model,
+            cap_qpos,
+            bounds,
+            limited,
+            model.jnt_qposadr[limited].copy(),
+            low,
+            high,
+            qpos_low,
+            qpos_high,
+        )
 
     def within(self, qpos: np.ndarray, qvel: np.ndarray) -> bool:
         """Whether one state is inside every bound but the per-step motion (False if non-finite)."""
         bounds = self.bounds
-        ranged = qpos[self.limited_qpos]
         return bool(
             # the 2-norm bounds every |qvel| from above: one cheap C call decides the usual case
             (mujoco.mju_norm(qvel) <= bounds.speed or np.abs(qvel).max() <= bounds.speed)
-            and np.maximum(ranged - self.high, self.low - ranged).max() <= bounds.overshoot
+            and np.maximum(qpos - self.qpos_high, self.qpos_low - qpos).max() <= bounds.overshoot
             and abs(math.degrees(qpos[self.cap_qpos])) <= bounds.cap_deg
         )
 
