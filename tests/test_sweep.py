@@ -72,6 +72,7 @@ def test_config_grid_and_one_line_errors(tmp_path: Path) -> None:
         "[axs]": "unknown key 'axs'",
         "[axes]\nhands = ['left.xml']": "is not 'project', 'menagerie' or an existing hand MJCF file",
         "[axes\n": "not valid TOML",
+        "# nothing but a comment\n": "declares nothing",
     }
     for text, message in bad.items():
         with pytest.raises(GistSimError, match=message.replace("(", r"\(").replace("*", r"\*")):

@@ -93,6 +93,11 @@ def load_config(path: str | Path) -> SweepConfig:
 
 def parse_config(doc: dict, where: str, folder: Path = REPO_ROOT) -> SweepConfig:
     """A sweep from a parsed TOML document; relative paths are tried against `folder`, then the repo."""
+    if not doc:  # every key has a default, but an empty file is a wrong file far more often than a wish
+        raise GistSimError(
+            f"{where}: declares nothing (an empty or comments-only file); "
+            "`python scripts/sweep.py --example` prints one to start from"
+        )
     unknown = sorted(set(doc) - set(_TOP_KEYS))
     if unknown:
         raise GistSimError(f"{where}: unknown key {unknown[0]!r}: use {', '.join(_TOP_KEYS)}")
