@@ -2,7 +2,9 @@
 
 Targets (issue 2, Sec. 5): whole-glove extraction (5 fingers) of 540,000 frames at
 >= 500,000 frames/s for sigma 5 and >= 150,000 frames/s for sigma 20; >= 100x the
-reference at 10,000 frames; peak memory linear in N.
+reference at 10,000 frames; peak memory linear in N. The robust preset (gist fidelity issue),
+through the same `extract(recording, "robust")` call: >= 500,000 frames/s at sigma 5
+(`bench_robust.py` times its stages).
 
     python scripts/bench_extract.py [--frames 540000] [--seed 0] [--repeats 3]
 """
@@ -70,12 +72,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     big = synthetic_recording(args.frames, args.seed)
-    for sigma, target in ((5.0, 500_000), (20.0, 150_000)):
-        seconds = best_time(lambda s=sigma: extract(big, sigma=s), args.repeats)
+    runs = (("paper", 5.0, 500_000), ("paper", 20.0, 150_000), ("robust", 5.0, 500_000))
+    for preset, sigma, target in runs:
+        seconds = best_time(lambda p=preset, s=sigma: extract(big, p, sigma=s), args.repeats)
         rate = args.frames / seconds
         verdict = "ok" if rate >= target else "BELOW TARGET"
         print(
-            f"sigma {sigma:4.1f}: {args.frames} frames x 5 fingers in {seconds:.3f} s = "
+            f"{preset:>6} preset, sigma {sigma:4.1f}: {args.frames} frames x 5 fingers in {seconds:.3f} s = "
             f"{rate:,.0f} frames/s (target {target:,}: {verdict})"
         )
 
