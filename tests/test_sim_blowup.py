@@ -96,6 +96,7 @@ def test_blow_up_names_the_quantity_the_joint_and_the_time(cap3: scenes.Scene, c
         assert f"joint {model.joint(joint).name} " in message
 
 
+@pytest.mark.filterwarnings("ignore:invalid value encountered in subtract:RuntimeWarning")  # inf - inf
 def test_the_per_tick_check_agrees_with_the_explained_one(cap3: scenes.Scene) -> None:
     """`BlowUpCheck.within` (the environment's every-tick test) passes exactly the single states in
     which `BlowUpCheck.__call__` finds nothing, on states just inside and just past each bound, and

@@ -37,8 +37,8 @@ class BlowUpCheck:
     limited_qpos: np.ndarray  # their qpos addresses
     low: np.ndarray
     high: np.ndarray
-    qpos_low: np.ndarray  # (nq,) `low` and `high` spread over every qpos, -inf / +inf where unlimited:
-    qpos_high: np.ndarray  # `within` then needs no gather, a third of its time in an episode
+    qpos_low: np.ndarray  # (nq,) `low` and `high` spread over every qpos, -inf / +inf where unlimited,
+    qpos_high: np.ndarray  # so that `within` compares without a gather (it runs every tick)
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cap_qpos: int, bounds: BlowUpBounds = BLOW_UP) -> BlowUpCheck:
@@ -62,7 +62,8 @@ class BlowUpCheck:
         )
 
     def within(self, qpos: np.ndarray, qvel: np.ndarray) -> bool:
-        """Whether one state is inside every bound but the per-step motion (False if non-finite)."""
+        """Whether one state is inside every bound but the per-step motion (False if non-finite; an
+        infinite qpos on an unlimited coordinate also gives numpy's invalid-value warning)."""
         bounds = self.bounds
         return bool(
             # the 2-norm bounds every |qvel| from above: one cheap C call decides the usual case
