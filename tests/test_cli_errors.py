@@ -309,7 +309,7 @@ def test_a_file_without_rate_or_time_says_which_rate_it_is_read_at(tmp_path: Pat
     from gist_sim import glove
 
     path = tmp_path / "r.npz"
-    np.savez(path, values=np.tile(np.arange(22.0), (5, 1)))
+    np.savez(path, values=100.0 + np.arange(5.0)[:, None] + np.arange(22.0))  # no repeats, none at a limit
     with pytest.warns(
         glove.GloveDataWarning, match=r"no frame rate or timestamps in the file; read at 100 Hz"
     ):

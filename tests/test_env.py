@@ -139,6 +139,9 @@ def test_a_bad_action_is_a_one_line_error(env3) -> None:
         cap_environment(3, action="joints")
 
 
+# check_env's advice on unbounded Box observations: joint speeds have no bound, and the joints
+# overshoot their soft ranges (gist_sim.env.spaces), so -inf/+inf are the true bounds.
+@pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is:UserWarning")
 def test_gymnasium_env_passes_the_checker_and_is_seeded() -> None:
     gymnasium = pytest.importorskip("gymnasium")
     from gymnasium.utils.env_checker import check_env
