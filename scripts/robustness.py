@@ -20,7 +20,7 @@ from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_json
-from gist_sim.refine import load_refined, recorded_trial, robustness
+from gist_sim.refine import RobustnessReport, load_refined, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
 
@@ -39,6 +39,16 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--json", metavar="OUT.json", help="also write every run as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
+
+
+def miss_line(report: RobustnessReport) -> str:
+    """What the runs outside the window have in common: each perturbation's mean there and within."""
+    profile = report.miss_profile()
+    scales = (("friction_scale", "contact friction"), ("thread_friction_scale", "thread friction"),
+              ("kp_scale", "kp"))  # fmt: skip
+    parts = [f"{label} x{profile[name][0]:.2f} (x{profile[name][1]:.2f})" for name, label in scales]
+    outside, within = profile["mount_offset_mm"]
+    return ", ".join([*parts, f"mount offset {outside:.1f} mm ({within:.1f})"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"({100 * report.rate:.0f}%), mean {summary['mean_deg']:.1f}, sd {summary['sd_deg']:.1f}, "
                 f"min {summary['min_deg']:.1f} deg ({report.wall_time_s:.1f} s)"
             )
+            if not all(report.within):
+                outside = len(report.within) - sum(report.within)
+                print(f"  the {outside} outside, mean (within): {miss_line(report)}")
         if args.json is not None:
             write_json(args.json, {"caps": reports})
             print(f"wrote {args.json}")

@@ -29,6 +29,7 @@ from gist_sim.refine import (
     Candidate,
     Outcome,
     RefineSettings,
+    RobustnessReport,
     TransferCell,
     law_path,
     load_law,
@@ -287,6 +288,24 @@ def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap
     assert report.rate == np.mean([abs(r - 90.0) <= 10.0 for r in report.rotations_deg])
     summary = report.to_json()
     assert summary["samples"] == 4 and len(summary["runs"]) == 4 and "kp_scale" in summary["runs"][0]
+
+
+def test_the_miss_profile_says_what_the_runs_outside_the_window_share() -> None:
+    """Means over the misses (an unstable run is one) and over the hits, per perturbation;
+    null in the JSON where a side has no run."""
+    variations = [
+        scenes.SceneVariation(friction_scale=f, kp_scale=k, mount_offset=(0.003, 0.0, 0.004))
+        for f, k in ((0.8, 1.1), (0.76, 0.9), (1.2, 1.0), (1.0, 1.0))
+    ]
+    report = RobustnessReport(3, [60.0, float("nan"), 91.0, 85.0], [()] * 4, variations, 90.0, 10.0, 0.0)
+    profile = report.miss_profile()
+    assert profile["friction_scale"] == pytest.approx((0.78, 1.1))
+    assert profile["kp_scale"] == pytest.approx((1.0, 1.0))
+    assert profile["thread_friction_scale"] == (1.0, 1.0)
+    assert profile["mount_offset_mm"] == pytest.approx((5.0, 5.0))
+    all_within = dataclasses.replace(report, rotations_deg=[90.0] * 4).to_json()["miss_profile"]
+    assert all_within["friction_scale"] == {"outside": None, "within": pytest.approx(0.94)}
+    json.dumps(all_within, allow_nan=False)  # valid JSON
 
 
 def test_refine_script_writes_its_files_and_refuses_a_missing_folder(tmp_path) -> None:

@@ -39,6 +39,25 @@ class RobustnessReport:
         """Fraction of samples within target +- window."""
         return float(np.mean(self.within)) if self.within else 0.0
 
+    def miss_profile(self) -> dict[str, tuple[float, float]]:
+        """Per perturbation, its mean over the runs outside the window (unstable ones included)
+        and over those within (NaN where there are none): which perturbation the misses share,
+        e.g. a low contact friction, where the tip slides over the cap."""
+        within = np.asarray(self.within, dtype=bool)
+        values = {
+            "friction_scale": [v.friction_scale for v in self.variations],
+            "thread_friction_scale": [v.thread_friction_scale for v in self.variations],
+            "kp_scale": [v.kp_scale for v in self.variations],
+            "mount_offset_mm": [1000.0 * float(np.linalg.norm(v.mount_offset)) for v in self.variations],
+        }
+
+        def mean(x: np.ndarray) -> float:
+            return float(x.mean()) if x.size else float("nan")
+
+        return {
+            name: (mean(np.asarray(x)[~within]), mean(np.asarray(x)[within])) for name, x in values.items()
+        }
+
     def to_json(self) -> dict:
         rotations = np.asarray(self.rotations_deg)
         return {
@@ -52,11 +71,19 @@ class RobustnessReport:
             "sd_deg": float(np.nanstd(rotations)),
             "min_deg": float(np.nanmin(rotations)),
             "wall_time_s": self.wall_time_s,
+            "miss_profile": {  # null where no run is outside (or none within)
+                name: {"outside": _number(outside), "within": _number(within)}
+                for name, (outside, within) in self.miss_profile().items()
+            },
             "runs": [
                 {"rotation_deg": r, "holding": list(h), **dataclasses.asdict(v)}
                 for r, h, v in zip(self.rotations_deg, self.holding, self.variations, strict=True)
             ],
         }
+
+
+def _number(value: float) -> float | None:
+    return None if np.isnan(value) else value
 
 
 def robustness(
