@@ -210,6 +210,9 @@ def test_real_data_phase_agreement(shared: Path):
     assert targets["robust_real_dbks_final_rest_idle_ge_90"] == {"value": 100.0, "met": True}
     assert targets["robust_real_manus_runs_20pm2"]["value"] == 16
     assert not targets["robust_real_manus_runs_20pm2"]["met"]
+    assert targets["robust_real_manus_runs_as_file_strokes_pm2"] == {  # the first finger: 4 runs too many
+        "value": 4, "runs_minus_strokes": {"first": 4, "middle": 2, "ring": 0}, "met": False
+    }  # fmt: skip
 
 
 # --- gist fidelity: flicker, still fingers, variants ------------------------------------------

@@ -133,9 +133,11 @@ class Evaluation:
     def real_targets(self) -> dict:
         """The robust preset's targets on the real recordings (`real_data_agreement`), where
         they were read: Manus fist opening `MANUS_RUNS` +- `MANUS_RUNS_TOLERANCE` open/close runs
-        for first, middle and ring (the value: the farthest from it), the DB-KS annotated final
-        rest >= 90% idle and its retract-opening labelled opening as the paper preset labels it
-        (the values: the worst finger's %)."""
+        for first, middle and ring (the value: the farthest from it), and as many runs as the
+        file's own strokes per finger, +- the same tolerance (the file holds 16 strokes per
+        finger, not the issue's 20; the value: the farthest finger's runs minus its strokes);
+        the DB-KS annotated final rest >= 90% idle and its retract-opening labelled opening as
+        the paper preset labels it (the values: the worst finger's %)."""
         out: dict = {}
         manus = (self.real_data or {}).get(ROBUST, {}).get("manus_fist_opening")
         if manus:
@@ -144,6 +146,12 @@ class Evaluation:
                 "value": max(runs.values(), key=lambda n: abs(n - MANUS_RUNS)),
                 "runs": runs,
                 "met": all(abs(n - MANUS_RUNS) <= MANUS_RUNS_TOLERANCE for n in runs.values()),
+            }
+            excess = {f: n - manus["strokes_in_file"][f] for f, n in runs.items()}
+            out["robust_real_manus_runs_as_file_strokes_pm2"] = {
+                "value": max(excess.values(), key=abs),
+                "runs_minus_strokes": excess,
+                "met": all(abs(d) <= MANUS_RUNS_TOLERANCE for d in excess.values()),
             }
         robust, paper = (self._dbks_worst(preset) for preset in (ROBUST, "paper"))
         if ".rest" in robust:
