@@ -114,6 +114,19 @@ def test_robustness_refuses_a_window_that_counts_nothing(window: str, message: s
     fails_with("robustness", ["--cap", "3", "--window", window, "--quiet"], message, capsys)
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--cap", "all"], "--cap takes one table cap: a gain study compares gains on one policy"),
+        (["--gains", "0"], "--gains must be > 0, got 0.0"),
+        (["--gains", "nan"], "--gains must be a finite number, got nan"),
+        (["--copies", "4", "--seeds", "1"], "argument --seeds: not allowed with argument --copies"),
+    ],
+)
+def test_a_gain_study_refuses_what_it_cannot_run(argv: list[str], message: str, capsys) -> None:
+    fails_with("gain_study", [*argv, "--quiet"], message, capsys)
+
+
 #: (script, argv, the argparse line): each was a traceback-like 'unexpected ...Error (a bug ...)',
 #: a silent nonsense figure (bench_hand --steps -1, bench_rollout --batch 0) or an error after the work.
 COUNT_ARGUMENTS = [

@@ -31,11 +31,13 @@ from gist_sim.refine import (
     RefineSettings,
     RobustnessReport,
     TransferCell,
+    gain_study,
     law_path,
     load_law,
     load_refined,
     optimise,
     plot_history,
+    recorded_trial,
     refine,
     refine_cap,
     refined_name,
@@ -288,6 +290,23 @@ def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap
     assert report.rate == np.mean([abs(r - 90.0) <= 10.0 for r in report.rotations_deg])
     summary = report.to_json()
     assert summary["samples"] == 4 and len(summary["runs"]) == 4 and "kp_scale" in summary["runs"][0]
+
+
+def test_a_gain_study_at_gain_one_is_the_robustness_study_and_scales_only_its_digits() -> None:
+    """Cap 3's committed record: gain 1 reproduces `robustness` on the same perturbed scenes and
+    the replay's nominal turn; a gain scales the named digit's travels alone (to whole quanta)."""
+    refined = load_refined(replay.refined_path(3))
+    gist = recorded_trial(refined.record).executed
+    study = robustness(3, refined, gist, samples=3, seed=7)
+    one, scaled = gain_study(3, refined, gist, [1.0, 0.5], ["first"], study.variations)
+    assert one.rotations_deg == tuple(study.rotations_deg) and one.within == tuple(study.within)
+    assert one.nominal_deg == pytest.approx(replay.replay(cap=3, progress=False, notify=lambda message: None).rotation_deg)
+    assert scaled.nominal_deg < one.nominal_deg - 20  # half the first finger's travel: it turns far less
+    half = refined.magnitudes.scaled(["first"], 0.5)
+    row = FINGERS.index("first")
+    np.testing.assert_array_equal(half.quanta[row], np.round(refined.magnitudes.quanta[row] * 0.5))
+    others = [i for i in range(len(FINGERS)) if i != row]
+    np.testing.assert_array_equal(half.quanta[others], refined.magnitudes.quanta[others])
 
 
 def test_the_miss_profile_says_what_the_runs_outside_the_window_share() -> None:

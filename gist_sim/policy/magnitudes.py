@@ -79,6 +79,13 @@ class StepMagnitudes:
             quanta[FINGERS.index(digit), GROUPS.index(group)] = 0
         return StepMagnitudes(quanta, self.quantum_deg)
 
+    def scaled(self, digits: Iterable[str], gain: float) -> StepMagnitudes:
+        """These magnitudes with every travel of `digits` times `gain`, on the nearest lattice point."""
+        degrees = self.degrees.astype(float)
+        rows = [FINGERS.index(digit) for digit in digits]
+        degrees[rows] *= validate.number(gain, "gain", 0.0)
+        return StepMagnitudes.from_degrees(degrees, self.quantum_deg)
+
     @property
     def degrees(self) -> np.ndarray:
         """(5, 3) travel over the executed gist in degrees."""

@@ -8,7 +8,7 @@ them), `optimiser` (`optimise`), `carrying` (what carries a turn; the undetermin
 `scene_evaluator` (rollouts on a cap's scenes and their
 perturbed copies), `record` (the refined files `data/refined/capN.json`), `size_law` (the size
 law and its record), `refinement` (`refine`, `refine_cap`, `CapRefinement`), `law_refinement`
-(`refine_law`), `robustness_study` (`robustness`), `transfer` (the cross-size transfer table)
+(`refine_law`), `robustness_study` (`robustness`, `gain_study`), `transfer` (the cross-size transfer table)
 and `history_plot` (`plot_history`). Every public name is importable from here.
 """
 
@@ -63,7 +63,7 @@ from gist_sim.refine.refinement import (
     refine,
     refine_cap,
 )
-from gist_sim.refine.robustness_study import RobustnessReport, robustness
+from gist_sim.refine.robustness_study import GainOutcome, RobustnessReport, gain_study, robustness
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
 from gist_sim.refine.size_law import LAW_PATH, REFERENCE_MM, SizeLaw, law_files, law_for, law_path, load_law
 from gist_sim.refine.transfer import TransferCell, off_diagonal_within, transfer_markdown, transfer_table
@@ -80,5 +80,5 @@ __all__ = [
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
     "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes", "carrying_digits",
-    "undetermined_axes", "first_reached_rollout",
+    "undetermined_axes", "first_reached_rollout", "GainOutcome", "gain_study",
 ]  # fmt: skip

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -80,6 +81,60 @@ class RobustnessReport:
                 for r, h, v in zip(self.rotations_deg, self.holding, self.variations, strict=True)
             ],
         }
+
+
+@dataclass(frozen=True)
+class GainOutcome:
+    """A refined policy with some digits' travels scaled by `gain`, on the nominal scene and on
+    perturbed ones (`gain_study`)."""
+
+    gain: float
+    nominal_deg: float
+    rotations_deg: tuple[float, ...]  # per perturbed scene (nan: unstable)
+    within: tuple[bool, ...]  # per perturbed scene, within target +- window
+
+    def to_json(self) -> dict:
+        return {"gain": self.gain, "nominal_deg": self.nominal_deg, "within": int(sum(self.within)),
+                "samples": len(self.within), "rotations_deg": list(self.rotations_deg)}  # fmt: skip
+
+
+def gain_study(
+    cap: int,
+    refined: RefinedPolicy,
+    gist: ActionGist,
+    gains: Sequence[float],
+    digits: Sequence[str],
+    variations: Sequence[SceneVariation],
+    window_deg: float = 10.0,
+    target_deg: float = 90.0,
+    progress: bool = False,
+) -> list[GainOutcome]:
+    """`refined` with the travels of `digits` times each gain, on the nominal scene and on the
+    perturbed `variations` (each solving its own pre-grasp, as in `robustness`): how a common
+    gain trades the nominal turn against the share of perturbed scenes within the window. The
+    scenes are built once; every gain runs in one batch."""
+    from tqdm import tqdm
+
+    timing = PolicyTiming(**refined.record.get("timing", {}))
+    spec = cap_spec(cap)
+    every = [SceneVariation(), *variations]  # the nominal scene first
+    scenes = [
+        build(spec, None, v, refined.grasp)
+        for v in tqdm(every, desc=f"scenes cap{cap}", leave=False, disable=not progress)
+    ]
+    with Simulator(scenes[0]) as simulator:
+        evaluator = SceneEvaluator(simulator, [scenes], gist, timing)
+        candidates = [Candidate(refined.magnitudes.scaled(digits, g)) for g in gains]
+        outcomes = evaluator(candidates, with_copies=True)
+    return [
+        GainOutcome(
+            float(g),
+            o.rotation_deg,
+            o.rotations_deg[1:],
+            tuple(bool(abs(r - target_deg) <= window_deg) for r in o.rotations_deg[1:]),
+        )
+        for g, o in zip(gains, outcomes, strict=True)
+    ]
 
 
 def _number(value: float) -> float | None:

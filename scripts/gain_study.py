@@ -1,0 +1,93 @@
+#!/usr/bin/env python
+"""How a common gain on some digits' travels trades the nominal turn against robustness.
+
+    python scripts/gain_study.py --cap 3
+    python scripts/gain_study.py --cap 3 --digits first --seeds 11 23 37 --gains 1.0 0.92
+
+The committed data/refined/capN.json (or --refined-dir) runs with the travels of --digits times
+each of --gains, on the nominal scene and on perturbed scenes: by default --copies of the
+refiner's own antithetic copies (the seed it refined with, plus 1000; its 16 are the first of
+them), or with --seeds the robustness study's 32 scenes per seed (`scripts/robustness.py`).
+Prints, per gain, the nominal rotation and how many perturbed scenes end within 90 +- --window,
+in all and below 0.85x contact friction (where the turning finger slides). See
+docs/transfer.md, "Robust optimisation".
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from gist_sim import validate
+from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
+from gist_sim.errors import GistSimError
+from gist_sim.files import check_outputs, write_json
+from gist_sim.glove import FINGERS
+from gist_sim.refine import COPY_SEED_OFFSET, PERTURBATIONS, gain_study, load_refined, recorded_trial
+from gist_sim.replay import REFINED_DIR
+
+LOW_FRICTION = 0.85
+DEFAULT_GAINS = (0.86, 0.88, 0.9, 0.92, 0.94, 0.96, 0.98, 1.0, 1.02)
+
+
+def parse(argv: list[str] | None = None) -> argparse.Namespace:
+    p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
+    p.add_argument("--cap", type=cap_selection, default=[3], metavar="N", help="one table cap (default 3)")
+    p.add_argument(
+        "--digits", nargs="+", default=["first"], choices=FINGERS, help="digits scaled (default first)"
+    )
+    p.add_argument("--gains", type=float, nargs="+", default=list(DEFAULT_GAINS), help="travel gains")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--copies", type=positive_int, default=64, help="refiner copies (default 64)")
+    where.add_argument("--seeds", type=random_seed, nargs="+", help="robustness-study seeds, 32 scenes each")
+    p.add_argument("--window", type=float, default=10.0, help="counted within 90 +- this (default 10)")
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--json", metavar="OUT.json", help="also write every gain's rotations as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse(argv)
+
+    def run() -> int:
+        if len(args.cap) != 1:
+            raise GistSimError("--cap takes one table cap: a gain study compares gains on one policy")
+        cap = args.cap[0]
+        gains = [validate.number(g, "--gains", 0.0, 4.0, lo_open=True) for g in args.gains]
+        validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")
+        path = args.refined_dir / f"cap{cap}.json"
+        check_outputs({"--json": (args.json, ".json")}, [path])
+        if not path.is_file():
+            raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
+        refined = load_refined(path)
+        gist = recorded_trial(refined.record, str(path)).executed
+        if args.seeds:
+            variations = [v for s in args.seeds for v in PERTURBATIONS.sample(32, s)]
+            source = f"robustness-study seeds {', '.join(map(str, args.seeds))}"
+        else:
+            seed = COPY_SEED_OFFSET + int(refined.record.get("seed", 0))
+            variations = PERTURBATIONS.sample(args.copies, seed, antithetic=True)
+            source = f"{args.copies} refiner copies (antithetic, seed {seed})"
+        outcomes = gain_study(cap, refined, gist, gains, args.digits, variations, args.window,
+                              progress=not args.quiet)  # fmt: skip
+        low = [v.friction_scale < LOW_FRICTION for v in variations]
+        print(f"cap {cap}, {path}: the travels of {', '.join(args.digits)} times a gain, on {source}")
+        print(f"{'gain':>6} {'nominal':>9} {'within 90 +- ' + format(args.window, 'g'):>16} "
+              f"{'below ' + format(LOW_FRICTION, 'g') + 'x friction':>22}")  # fmt: skip
+        for o in outcomes:
+            low_within = sum(w for w, lo in zip(o.within, low, strict=True) if lo)
+            print(f"{o.gain:>6.2f} {o.nominal_deg:>+8.1f}  {sum(o.within):>7}/{len(o.within):<8}"
+                  f" {low_within:>13}/{sum(low)}")  # fmt: skip
+        if args.json is not None:
+            write_json(args.json, {"cap": cap, "digits": args.digits, "perturbed": source,
+                                   "gains": [o.to_json() for o in outcomes]})  # fmt: skip
+            print(f"wrote {args.json}")
+        return 0
+
+    return run_cli(run)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
