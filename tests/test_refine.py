@@ -300,7 +300,8 @@ def test_a_gain_study_at_gain_one_is_the_robustness_study_and_scales_only_its_di
     study = robustness(3, refined, gist, samples=3, seed=7)
     one, scaled = gain_study(3, refined, gist, [1.0, 0.5], ["first"], study.variations)
     assert one.rotations_deg == tuple(study.rotations_deg) and one.within == tuple(study.within)
-    assert one.nominal_deg == pytest.approx(replay.replay(cap=3, progress=False, notify=lambda message: None).rotation_deg)
+    replayed = replay.replay(cap=3, progress=False, notify=lambda message: None)
+    assert one.nominal_deg == pytest.approx(replayed.rotation_deg)
     assert scaled.nominal_deg < one.nominal_deg - 20  # half the first finger's travel: it turns far less
     half = refined.magnitudes.scaled(["first"], 0.5)
     row = FINGERS.index("first")
