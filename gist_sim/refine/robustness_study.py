@@ -15,7 +15,7 @@ from gist_sim.policy import PolicyTiming
 from gist_sim.refine.objective import Candidate
 from gist_sim.refine.record import RefinedPolicy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
-from gist_sim.scene import SceneVariation, build, cap_spec
+from gist_sim.scene import Scene, SceneVariation, build, cap_spec
 from gist_sim.sim import Simulator
 
 
@@ -33,7 +33,7 @@ class RobustnessReport:
 
     @property
     def within(self) -> list[bool]:
-        return [bool(abs(r - self.target_deg) <= self.window_deg) for r in self.rotations_deg]
+        return list(_within(self.rotations_deg, self.target_deg, self.window_deg))
 
     @property
     def rate(self) -> float:
@@ -113,17 +113,9 @@ def gain_study(
     perturbed `variations` (each solving its own pre-grasp, as in `robustness`): how a common
     gain trades the nominal turn against the share of perturbed scenes within the window. The
     scenes are built once; every gain runs in one batch."""
-    from tqdm import tqdm
-
-    timing = PolicyTiming(**refined.record.get("timing", {}))
-    spec = cap_spec(cap)
-    every = [SceneVariation(), *variations]  # the nominal scene first
-    scenes = [
-        build(spec, None, v, refined.grasp)
-        for v in tqdm(every, desc=f"scenes cap{cap}", leave=False, disable=not progress)
-    ]
+    scenes = _scenes(cap, [SceneVariation(), *variations], refined, progress=progress)  # nominal first
     with Simulator(scenes[0]) as simulator:
-        evaluator = SceneEvaluator(simulator, [scenes], gist, timing)
+        evaluator = SceneEvaluator(simulator, [scenes], gist, refined.timing)
         candidates = [Candidate(refined.magnitudes.scaled(digits, g)) for g in gains]
         outcomes = evaluator(candidates, with_copies=True)
     return [
@@ -131,9 +123,32 @@ def gain_study(
             float(g),
             o.rotation_deg,
             o.rotations_deg[1:],
-            tuple(bool(abs(r - target_deg) <= window_deg) for r in o.rotations_deg[1:]),
+            _within(o.rotations_deg[1:], target_deg, window_deg),
         )
         for g, o in zip(gains, outcomes, strict=True)
+    ]
+
+
+def _within(rotations_deg: Sequence[float], target_deg: float, window_deg: float) -> tuple[bool, ...]:
+    """Per rotation, whether it ends within target +- window (an unstable run's nan never does)."""
+    return tuple(bool(abs(r - target_deg) <= window_deg) for r in rotations_deg)
+
+
+def _scenes(
+    cap: int,
+    variations: Sequence[SceneVariation],
+    refined: RefinedPolicy,
+    hand_xml: str | Path | None = None,
+    cap_diameter: float | None = None,
+    progress: bool = False,
+) -> list[Scene]:
+    """Cap `cap`'s scene under each variation, each solving its own pre-grasp with `refined`'s options."""
+    from tqdm import tqdm
+
+    spec = cap_spec(cap, cap_diameter)
+    return [
+        build(spec, hand_xml, v, refined.grasp)
+        for v in tqdm(variations, desc=f"perturbed scenes cap{cap}", leave=False, disable=not progress)
     ]
 
 
@@ -161,16 +176,10 @@ def robustness(
     scene: the hand still finds the cap), so the study tests the open-loop steps, not the IK.
     `timing` defaults to the one stored in the refined record.
     """
-    from tqdm import tqdm
-
     clock = time.perf_counter()
-    timing = timing or PolicyTiming(**refined.record.get("timing", {}))
+    timing = timing or refined.timing
     variations = ranges.sample(samples, seed)
-    spec = cap_spec(cap, cap_diameter)
-    scenes = [
-        build(spec, hand_xml, v, refined.grasp)
-        for v in tqdm(variations, desc=f"perturbed scenes cap{cap}", leave=False, disable=not progress)
-    ]
+    scenes = _scenes(cap, variations, refined, hand_xml, cap_diameter, progress)
     with Simulator(scenes[0]) as simulator:
         evaluator = SceneEvaluator(simulator, [[s] for s in scenes], gist, timing)
         outcomes = evaluator([Candidate(refined.magnitudes, k) for k in range(len(scenes))])
