@@ -23,7 +23,7 @@ from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_see
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
 from gist_sim.glove import FINGERS
-from gist_sim.refine import COPY_SEED_OFFSET, PERTURBATIONS, gain_study, load_refined, recorded_trial
+from gist_sim.refine import COPY_SEED_OFFSET, PERTURBATIONS, gain_study, load_cap_record, recorded_trial
 from gist_sim.replay import REFINED_DIR
 
 LOW_FRICTION = 0.85
@@ -59,9 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")
         path = args.refined_dir / f"cap{cap}.json"
         check_outputs({"--json": (args.json, ".json")}, [path])
-        if not path.is_file():
-            raise GistSimError(f"{path} is missing: run scripts/refine_gist.py --cap {cap} first")
-        refined = load_refined(path)
+        refined = load_cap_record(path, cap)
         gist = recorded_trial(refined.record, str(path)).executed
         if args.seeds:
             variations = [v for s in args.seeds for v in PERTURBATIONS.sample(32, s)]

@@ -20,7 +20,7 @@ from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_json
-from gist_sim.refine import RobustnessReport, load_refined, recorded_trial, robustness
+from gist_sim.refine import RobustnessReport, load_cap_record, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
 
@@ -66,10 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         reports = []
         for cap, path in paths.items():
-            if not path.is_file():
-                what = "is a folder, not a record" if path.is_dir() else "is missing"
-                raise GistSimError(f"{path} {what}: run scripts/refine_gist.py --cap {cap} first")
-            refined = load_refined(path)
+            refined = load_cap_record(path, cap)
             executed = recorded_trial(refined.record, str(path)).executed
             report = robustness(cap, refined, executed, samples=args.samples, seed=args.seed,
                                 window_deg=args.window, progress=not args.quiet)  # fmt: skip

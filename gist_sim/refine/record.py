@@ -92,6 +92,16 @@ def load_refined(path: str | Path) -> RefinedPolicy:
     return refined_policy(validate.read_json(path, "refined record"), str(path))
 
 
+def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> RefinedPolicy:
+    """`load_refined(path)` for a command that needs table cap `cap`'s record: a missing one, or
+    a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`)."""
+    path = Path(path)
+    if not path.is_file():
+        what = "is a folder, not a record" if path.is_dir() else "is missing"
+        raise GistSimError(f"{path} {what}: run {command or f'scripts/refine_gist.py --cap {cap}'} first")
+    return load_refined(path)
+
+
 def refined_policy(record: object, where: str = "refined record") -> RefinedPolicy:
     """The policy a refined record describes, with every field it uses checked (named under `where`).
 

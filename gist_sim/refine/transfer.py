@@ -7,9 +7,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from gist_sim.errors import GistSimError
 from gist_sim.policy import PolicyTiming, scene_controls
-from gist_sim.refine.record import REFINED_DIR, load_refined, recorded_trial
+from gist_sim.refine.record import REFINED_DIR, load_cap_record, recorded_trial
 from gist_sim.refine.size_law import SizeLaw, law_for
 from gist_sim.scene import load as load_scene
 from gist_sim.signature import GistName
@@ -38,12 +37,7 @@ def transfer_table(
     refined = {}
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
-        if not path.is_file():
-            what = "is a folder, not a record" if path.is_dir() else "is missing"
-            raise GistSimError(
-                f"{path} {what}: run scripts/refine_gist.py --cap {cap} --update-committed first"
-            )
-        refined[cap] = load_refined(path)
+        refined[cap] = load_cap_record(path, cap, f"scripts/refine_gist.py --cap {cap} --update-committed")
     gists = {cap: recorded_trial(r.record, str(Path(refined_dir) / f"cap{cap}.json")).executed
              for cap, r in refined.items()}  # fmt: skip
     chosen = {k: law_for(GistName.of(gists[k]), laws) or laws[0] for k in caps} if laws else {}
