@@ -15,7 +15,7 @@ from gist_sim.demo import TWIST_GIST, kinetic_motions
 from gist_sim.evaluate.fidelity import CEILING, consensus_summary
 from gist_sim.evaluate.methods import BASELINES, ROBUST, SIGMAS, Method, default_methods, gmrf
 from gist_sim.evaluate.metrics import BOUNDARY_MARGIN
-from gist_sim.evaluate.real_data import calibration_comparison, real_data_agreement
+from gist_sim.evaluate.real_data import REAL_FINGERS, calibration_comparison, real_data_agreement
 from gist_sim.evaluate.scores import MethodScores
 from gist_sim.evaluate.scoring import SetResult, evaluate_set, load_demos
 from gist_sim.evaluate.sweeps import (
@@ -291,7 +291,7 @@ def real_data_table(real: dict | None) -> list[str]:
                 add(
                     row,
                     preset,
-                    [f"{100 * manus['agreement'][f][kind]:.0f}%" for f in ("first", "middle", "ring")],
+                    [f"{100 * manus['agreement'][f][kind]:.0f}%" for f in REAL_FINGERS],
                 )
             strokes = "/".join(str(n) for n in manus["strokes_in_file"].values())
             add(
@@ -301,6 +301,12 @@ def real_data_table(real: dict | None) -> list[str]:
             )
     lines += [f"| {row} | " + " | ".join(cells) + " |" for row, cells in rows.items()]
     return lines
+
+
+def _common_flicker(demonstrations: Sequence[demo.Demonstration]) -> float | None:
+    """The rest flicker (changes/s) every trial was sensed with; None if they differ."""
+    rates = {d.truth.sensor_model.flicker_per_s for d in demonstrations}
+    return rates.pop() if len(rates) == 1 else None
 
 
 def fidelity_table(methods: dict[str, MethodScores], twist: dict[str, dict]) -> list[str]:
@@ -354,9 +360,7 @@ def evaluate(
         calibration=calibration_comparison(shared, demonstrations),
         real_data=real_data_agreement(shared, presets=(preset,) if preset else tuple(PRESETS)),
         twist=own.twist,
-        flicker_per_s=rates.pop()
-        if len(rates := {d.truth.sensor_model.flicker_per_s for d in demonstrations}) == 1
-        else None,
+        flicker_per_s=_common_flicker(demonstrations),
         flicker=flicker_evaluation(demonstrations, flicker_levels, methods) if flicker_levels else {},
     )
     if sweeps:
