@@ -37,7 +37,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--digits", nargs="+", default=["first"], choices=FINGERS, help="digits scaled (default first)"
     )
-    p.add_argument("--gains", type=float, nargs="+", default=list(DEFAULT_GAINS), help="travel gains")
+    p.add_argument(
+        "--gains", type=float, nargs="+", default=list(DEFAULT_GAINS),
+        help="travel gains (default 0.86-1.02 in steps of 0.02)",
+    )  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument("--copies", type=positive_int, default=64, help="refiner copies (default 64)")
     where.add_argument("--seeds", type=random_seed, nargs="+", help="robustness-study seeds, 32 scenes each")
