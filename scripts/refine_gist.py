@@ -43,6 +43,7 @@ from gist_sim.refine import (
     DEFAULT_ROBUST_COPIES,
     LAW_BUDGET,
     OBJECTIVES,
+    POLISH_GAINS,
     ROBUST_OBJECTIVE_COPIES,
     ROBUST_REFINEMENT,
     RefineSettings,
@@ -58,7 +59,9 @@ from gist_sim.replay import REFINED_DIR, demo_path
 from gist_sim.trial import load_trial
 
 #: Options of a cap's refinement that `--law` does not take.
-NOT_WITH_LAW = ("hand_xml", "cap_diameter", "tune_grasp", "robust", "hold", "json", "plot", "no_controls")
+NOT_WITH_LAW = (
+    "hand_xml", "cap_diameter", "tune_grasp", "robust", "polish", "hold", "json", "plot", "no_controls",
+)
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -103,6 +106,11 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                         f"within 90 +- 10, the same share of any K; cap 1's record: 32, with "
                         f"--budget 7920); nominal: per hit, all within 90 +- 10 (default "
                         f"{DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
+    p.add_argument("--polish", type=int, metavar="K",
+                   help=f"after an accepted hit, its travels at common gains "
+                        f"{', '.join(map(str, POLISH_GAINS))} on K further perturbed scenes (a "
+                        f"Sobol design, a power of two), keeping the gain with most within 90 +- 10 "
+                        f"(default {ROBUST_REFINEMENT.polish_copies}; nominal objective: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--out-dir",
@@ -156,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         base = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
         settings = dataclasses.replace(
-            base, budget=base.budget if args.budget is None else args.budget, seed=args.seed
+            base, budget=base.budget if args.budget is None else args.budget, seed=args.seed,
+            polish_copies=base.polish_copies if args.polish is None else args.polish,
         )
         timing = DEFAULT_TIMING
         if args.hold is not None:  # checked here to name the option ('hold_s must be ...' did not)

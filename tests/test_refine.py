@@ -46,6 +46,7 @@ from gist_sim.refine import (
     transfer_markdown,
 )
 from gist_sim.refine.directions import Line
+from gist_sim.refine.polish import polish
 from gist_sim.signature import GistName
 
 #: Per (digit, group), the degrees of cap rotation `PER` quanta add: some groups work against
@@ -445,3 +446,65 @@ def test_a_turn_an_undetermined_axis_carries_is_searched_again_with_that_travel_
     assert result.rollouts == sum(p["rollouts"] for p in result.axis_passes) + sum(
         e.rollouts for e in result.history
     )
+
+
+def _polish_run(start: StepMagnitudes, nominal: dict[float, float], extra: dict[float, list[float]],
+                search_copies: int = 2):  # fmt: skip
+    """A `polish` run function on a made-up cap: per gain (of the travels against `start`'s),
+    the nominal rotation, the search copies at +-1 deg of it, and `extra` as the polish copies'
+    rotations."""
+
+    def run(magnitudes: list[StepMagnitudes]) -> list[Outcome]:
+        out = []
+        for m in magnitudes:
+            gain = round(float(m.quanta[1, 0] / start.quanta[1, 0]), 2)
+            r = nominal[gain]
+            search = [r + (-1) ** k for k in range(search_copies)]
+            out.append(Outcome(r, ("thumb", "first"), 0.3, (r, *search, *extra[gain])))
+        return out
+
+    return run
+
+
+def test_the_polish_keeps_the_eligible_gain_with_most_copies_within_then_within_tolerance() -> None:
+    settings = RefineSettings(polish_copies=4, polish_gains=(0.9, 0.95, 1.05))
+    start = StepMagnitudes.from_degrees(np.full((5, 3), 40.0))
+    accepted = optimise(lambda cs: [Outcome(90.0, ("thumb", "first"), 0.3)] * len(cs), start,
+                        RefineSettings(budget=1, sweep_gains=(1.0,))).best  # fmt: skip
+    assert accepted.converged
+    nominal = {0.9: 84.0, 0.95: 88.0, 1.0: 90.0, 1.05: 93.0}
+    extra = {
+        0.9: [90.0, 90.0, 90.0, 90.0],  # every copy within, but the nominal misses the tolerance
+        0.95: [88.0, 82.0, 81.0, 60.0],  # 3 within +-10, 1 within +-5
+        1.0: [90.0, 70.0, 70.0, 70.0],  # the accepted hit: 1 within
+        1.05: [92.0, 94.0, 99.0, 50.0],  # 3 within +-10, 2 within +-5: kept over 0.95
+    }
+    done, entries = polish(_polish_run(start, nominal, extra), accepted, settings, 2, seed=7, first_index=5)
+    assert done.gain == 1.05 and done.seed == 7 and done.copies == 4
+    assert [(c.gain, c.within_window, c.within_tolerance, c.eligible) for c in done.counts] == [
+        (0.9, 4, 4, False), (0.95, 3, 1, True), (1.0, 1, 1, True), (1.05, 3, 2, True)
+    ]  # fmt: skip
+    assert done.rollouts == 4 * (1 + 2 + 4) and all(e.rollouts == 7 for e in entries)
+    assert [e.index for e in entries] == [5, 6, 7, 8] and {e.stage for e in entries} == {"polish"}
+    # each entry's outcome is the nominal scene and the search's copies, as in the search
+    assert entries[3].outcome.rotations_deg == (93.0, 94.0, 92.0) and entries[3].converged
+    assert not entries[0].within_tolerance and not entries[0].converged
+    # nothing better than the accepted hit: it stays (gain 1)
+    worse = {g: [70.0] * 4 for g in nominal} | {1.0: [90.0, 70.0, 70.0, 70.0]}
+    assert polish(_polish_run(start, nominal, worse), accepted, settings, 2, 7, 0)[0].gain == 1.0
+
+
+def test_the_polish_copies_are_a_seeded_sobol_design_one_scene_in_each_stratum() -> None:
+    a, b = PERTURBATIONS.quasi_random(64, seed=3), PERTURBATIONS.quasi_random(64, seed=3)
+    assert a == b and a != PERTURBATIONS.quasi_random(64, seed=4)
+    friction = np.array([v.friction_scale for v in a])
+    # a (t, m, s)-net in base 2: each 1/64th of the friction range holds exactly one scene
+    strata = np.floor((friction - 0.75) / 0.5 * 64).astype(int)
+    assert sorted(strata.tolist()) == list(range(64))
+    for v in a:
+        assert 0.5 <= v.thread_friction_scale <= 1.5 and 0.8 <= v.kp_scale <= 1.2
+        assert max(abs(x) for x in v.mount_offset) <= 0.002
+    with pytest.raises(GistSimError, match="power of two scenes, got 48"):
+        PERTURBATIONS.quasi_random(48, seed=0)
+    with pytest.raises(GistSimError, match="polish copies must be 0 or a power of two, got 12"):
+        RefineSettings(polish_copies=12)

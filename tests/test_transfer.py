@@ -76,6 +76,26 @@ def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -
     assert np.mean(within) >= record["robust_share"] - 1e-9, [r.rotation_deg for r in turned]
 
 
+@pytest.mark.parametrize("cap", [2, 3])
+def test_a_polished_policy_keeps_its_count_on_the_polish_copies(cap: int) -> None:
+    """The polish's claim on the caps whose travels it scaled: the committed travels on the
+    record's 64 Sobol copies end within 90 +- 10 about as often as recorded (2 fewer at most),
+    more often than the search's own travels did there, and in at least 90% of them."""
+    refined = load_refined(replay.refined_path(cap))
+    record = refined.record
+    polished = record["polish"]
+    counts = {g["gain"]: g["within_window"] for g in polished["gains"]}
+    assert polished["gain"] != 1.0 and counts[polished["gain"]] > counts[1.0]
+    trial, timing = recorded_trial(record), PolicyTiming(**record["timing"])
+    copies = PERTURBATIONS.quasi_random(polished["copies"], polished["seed"])
+    scenes_ = [scenes.build(scenes.cap_spec(cap), None, v, refined.grasp) for v in copies]
+    controls = [scene_controls(s, trial.executed, refined.magnitudes, timing) for s in scenes_]
+    with Simulator(scenes_[0]) as simulator:
+        turned = [r.rotation_deg for r in simulator.run(controls, scenes_)]
+    within = sum(abs(r - replay.TARGET_DEG) <= COPY_WINDOW_DEG + COPY_SLACK_DEG for r in turned)
+    assert within >= max(counts[polished["gain"]] - 2, 0.9 * len(copies)), turned
+
+
 def test_the_same_inputs_give_the_same_angle() -> None:
     first = replay.replay(cap=3, **QUIET)
     second = replay.replay(cap=3, **QUIET)

@@ -10,7 +10,8 @@ from gist_sim.files import write_atomically
 from gist_sim.refine.objective import RefineResult
 
 STAGE_COLOURS = {"sweep": "#7f7f7f", "screen": "#bcbd22", "probe": "#17becf", "verify": "#9467bd",
-                 "line": "#d62728", "cma": "#1f77b4", "centre": "#2ca02c"}  # fmt: skip
+                 "line": "#d62728", "cma": "#1f77b4", "centre": "#2ca02c",
+                 "polish": "#ff7f0e"}  # fmt: skip
 
 
 def plot_history(results: dict[str, RefineResult], path: str | Path) -> Path:

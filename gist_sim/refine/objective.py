@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,10 +19,16 @@ from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
 
+if TYPE_CHECKING:
+    from gist_sim.refine.polish import Polish
+
 #: The start's gain sweep when the start is already a refined policy (a size law or a record):
 #: chosen on the law's check sizes 27.5, 35, 47.5 and 75 mm, where it reached 90 +- 5 in 2, 4, 1
 #: and 18 rollouts (with 1, 0.9, 1.1, 1.2: 3, none, 1, 18 of 20).
 WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 1.05, 1.1, 0.95)
+
+#: The common gains the polish tries on an accepted hit's travels (1.0: the hit itself).
+POLISH_GAINS: tuple[float, ...] = (0.90, 0.92, 0.94, 0.96, 0.98, 1.0, 1.02, 1.04)
 
 #: What a candidate is scored on: "nominal", the nominal scene (perturbed copies only verify its
 #: hits), or "robust", the nominal scene and every perturbed copy (the mean error over them).
@@ -55,6 +62,10 @@ class RefineSettings:
     sigma_fraction: float = 0.5  # CMA-ES initial step, as a fraction of the mean tuned quanta
     centre: bool = True  # after a hit in the outer half of the tolerance, one more step toward the target
     tuned_fingers: tuple[str, ...] = TUNED_FINGERS
+    #: After an accepted hit, its travels at each of `polish_gains` on this many further copies (a
+    #: power of two: a Sobol design; 0: no polish); see `gist_sim.refine.polish`.
+    polish_copies: int = 0
+    polish_gains: tuple[float, ...] = POLISH_GAINS
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -68,6 +79,10 @@ class RefineSettings:
             raise GistSimError(f"the robust share must be in (0, 1], got {self.robust_share}")
         if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
             raise GistSimError("the batch size must be positive and the line candidates within it")
+        if self.polish_copies < 0 or self.polish_copies & (self.polish_copies - 1):
+            raise GistSimError(f"the polish copies must be 0 or a power of two, got {self.polish_copies}")
+        if not self.polish_gains or min(self.polish_gains) <= 0:
+            raise GistSimError(f"the polish gains must be positive, got {list(self.polish_gains)}")
         unknown = sorted(set(self.tuned_fingers) - set(FINGERS))
         if unknown or not self.tuned_fingers:
             raise GistSimError(f"tuned fingers must be a non-empty subset of {list(FINGERS)}, got {unknown}")
@@ -162,6 +177,7 @@ class RefineResult:
     #: rotation_deg, carrying_axes. `rollouts` counts them all; `history` is this search's.
     held_axes: tuple[str, ...] = ()
     axis_passes: list[dict] = field(default_factory=list)
+    polish: Polish | None = None  # the last stage's gains (None: not polished); `best` is its kept entry
 
     @property
     def magnitudes(self) -> StepMagnitudes:
@@ -181,6 +197,7 @@ class RefineResult:
             "rollouts": self.rollouts,
             "held_axes": list(self.held_axes),
             "axis_passes": list(self.axis_passes),
+            "polish": None if self.polish is None else self.polish.to_json(),
             "rotation_deg": self.best.outcome.rotation_deg,
             "magnitudes": self.magnitudes.to_dict(),
             "grasp": None if self.grasp is None else dataclasses.asdict(self.grasp),
@@ -196,6 +213,14 @@ class RefineResult:
 def is_held(outcome: Outcome, settings: RefineSettings) -> bool:
     """At least `min_digits` digits on the cap and penetration below the limit."""
     return len(outcome.digits) >= settings.min_digits and outcome.penetration_mm < settings.max_penetration_mm
+
+
+def is_robust(outcome: Outcome, settings: RefineSettings) -> bool:
+    """At least `robust_share` of the perturbed copies (the rotations after the nominal one)
+    within the robust window (an unstable copy, NaN, counts as outside)."""
+    copies = np.asarray(outcome.all_rotations[1:])
+    within = np.abs(copies - settings.target_deg) <= settings.robust_window_deg
+    return bool(np.mean(within) >= settings.robust_share - 1e-9)
 
 
 def aimed_rotation_deg(outcome: Outcome, settings: RefineSettings) -> float:

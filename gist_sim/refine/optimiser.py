@@ -53,12 +53,12 @@ from gist_sim.refine.objective import (
     Candidate,
     EvaluateFn,
     Evaluation,
-    Outcome,
     RefineResult,
     RefineSettings,
     aimed_rotation_deg,
     best_first,
     is_held,
+    is_robust,
     score,
 )
 
@@ -142,14 +142,6 @@ def _current(history: Sequence[Evaluation]) -> list[Evaluation]:
     return [e for e in history if e.robust is not None or not any(_same(e, c) for c in checked)]
 
 
-def _robust(outcome: Outcome, settings: RefineSettings) -> bool:
-    """At least `robust_share` of the perturbed copies (the rotations after the nominal one)
-    within the robust window (an unstable copy, NaN, counts as outside)."""
-    copies = np.asarray(outcome.all_rotations[1:])
-    within = np.abs(copies - settings.target_deg) <= settings.robust_window_deg
-    return bool(np.mean(within) >= settings.robust_share - 1e-9)
-
-
 def optimise(
     evaluate: EvaluateFn,
     start: StepMagnitudes,
@@ -205,7 +197,7 @@ def optimise(
         for candidate, outcome, stage in zip(candidates, outcomes, stages, strict=True):
             held = bool(is_held(outcome, settings))
             within = bool(abs(outcome.rotation_deg - settings.target_deg) <= settings.tolerance_deg)
-            robust = _robust(outcome, settings) if with_copies and copies else None
+            robust = is_robust(outcome, settings) if with_copies and copies else None
             converged = held and within and (copies == 0 or robust is True)
             index = len(history) + len(new)
             scored = score(outcome, settings)

@@ -21,8 +21,9 @@ from gist_sim.paths import REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
 from gist_sim.refine.carrying import axis_ablation, axis_pairs, axis_pass_note, carrying_axes
-from gist_sim.refine.objective import Evaluation, RefineResult, RefineSettings, best_first
+from gist_sim.refine.objective import Candidate, Evaluation, RefineResult, RefineSettings, best_first
 from gist_sim.refine.optimiser import optimise, tuned_mask
+from gist_sim.refine.polish import polish, polish_rollouts
 from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
 from gist_sim.scene import Scene, build
@@ -36,11 +37,14 @@ from gist_sim.trial import Trial, load_trial
 #: 90 +- 10 from 60% (none) to 68%; 2 copies reach 65%.
 DEFAULT_ROBUST_COPIES = 4
 #: The robust objective's perturbed copies (eight antithetic pairs), the share of them an
-#: accepted hit brings within 90 +- 10 (15 of 16) and its budget (120 candidates on 17 scenes).
+#: accepted hit brings within 90 +- 10 (15 of 16), its budget (120 candidates on 17 scenes) and
+#: the polish of the accepted hit on 64 Sobol copies (`gist_sim.refine.polish`).
 #: Measured on the committed demonstrations (perturbation seeds 5 and 11, 32 samples each, not
 #: the copies' seed): see docs/transfer.md, "Robust optimisation".
 ROBUST_OBJECTIVE_COPIES = 16
-ROBUST_REFINEMENT = RefineSettings(objective="robust", robust_share=15 / 16, budget=120 * 17)
+ROBUST_REFINEMENT = RefineSettings(
+    objective="robust", robust_share=15 / 16, budget=120 * 17, polish_copies=64
+)
 
 
 def default_copies(settings: RefineSettings) -> int:
@@ -144,6 +148,14 @@ def refine(
                 earlier[0] += result.rollouts
                 if bar is not None:
                     bar.total += settings.budget
+            if settings.polish_copies and result.best.converged:
+                if bar is not None:
+                    bar.total += polish_rollouts(settings, robust_copies)
+                on = result.best.candidate.grasp
+                scenes = options[on] + _copies(scene, grasps[on], settings)
+                _polish(result, SceneEvaluator(simulator, [scenes], gist, timing), robust_copies)
+                if bar is not None:
+                    bar.update(earlier[0] + result.rollouts - bar.n)
     finally:
         if bar is not None:
             bar.close()
@@ -153,6 +165,31 @@ def refine(
     result.grasps = grasps
     result.wall_time_s = time.perf_counter() - clock
     return result
+
+
+def _copies(scene: Scene, grasp: GraspParams, settings: RefineSettings) -> list[Scene]:
+    """The polish copies of `scene` on pre-grasp `grasp`: a Sobol design over `PERTURBATIONS`,
+    seeded like the search's copies."""
+    variations = PERTURBATIONS.quasi_random(settings.polish_copies, COPY_SEED_OFFSET + settings.seed)
+    return [build(scene.cap, scene.hand_xml, v, grasp) for v in variations]
+
+
+def _polish(result: RefineResult, evaluator: SceneEvaluator, search_copies: int) -> None:
+    """Polish `result`'s accepted best in place (`gist_sim.refine.polish`) on `evaluator`, whose
+    one option is the best's pre-grasp scenes: nominal, the search's copies, the polish copies."""
+    seed = COPY_SEED_OFFSET + result.settings.seed
+    done, entries = polish(
+        lambda ms: evaluator([Candidate(m) for m in ms], with_copies=True),
+        result.best, result.settings, search_copies, seed, len(result.history),
+    )  # fmt: skip
+    kept = next(k for k, c in enumerate(done.counts) if c.gain == done.gain)
+    result.history.extend(entries)
+    result.best, result.polish = entries[kept], done
+    result.rollouts += done.rollouts
+    result.notes.append(
+        f"polish: gain {done.gain:g} on the travels ({done.counts[kept].within_window} of {done.copies} "
+        f"Sobol copies within +-{result.settings.robust_window_deg:g} deg)"
+    )
 
 
 def _progress_bar(total: int, label: str):
@@ -203,6 +240,7 @@ class CapRefinement:
             "rollouts": self.result.rollouts,
             "held_axes": list(self.result.held_axes),
             "axis_passes": list(self.result.axis_passes),
+            "polish": None if self.result.polish is None else self.result.polish.to_json(),
             **(self.certification or {}),
             "history": [e.to_dict() for e in self.result.history],
         }
@@ -242,6 +280,7 @@ class CapRefinement:
             "rollouts": result.rollouts,
             "held_axes": list(result.held_axes),
             "axis_passes": list(result.axis_passes),
+            "polish": None if result.polish is None else result.polish.to_json(),
             "budget": result.settings.budget,
             "robust_copies": self.robust_copies,
             "objective": result.settings.objective,

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.stats import qmc
 
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
@@ -88,6 +89,22 @@ class PerturbationRanges:
         u = rng.uniform(-1.0, 1.0, size=((count + 1) // 2 if antithetic else count, 6))
         if antithetic:
             u = np.stack([u, -u], axis=1).reshape(-1, 6)[:count]
+        return self._variations(u)
+
+    def quasi_random(self, count: int, seed: int) -> list[SceneVariation]:
+        """`count` (a power of two) variations from a scrambled Sobol design over the ranges.
+
+        A Sobol set covers the six-dimensional box evenly, corners included, where an equally
+        large random set may leave a corner empty: the misses sit in one (low contact friction
+        with the wrist moved), and 64 random copies held 3-8 such scenes by the seed.
+        """
+        if count < 1 or count & (count - 1):
+            raise GistSimError(f"a Sobol design takes a power of two scenes, got {count}")
+        sobol = qmc.Sobol(d=6, scramble=True, seed=seed)
+        return self._variations(2.0 * sobol.random_base2(count.bit_length() - 1) - 1.0)
+
+    def _variations(self, u: np.ndarray) -> list[SceneVariation]:
+        """The variations at `u`, (n, 6) in [-1, 1]: friction, thread friction, kp, mount x/y/z."""
         return [
             SceneVariation(
                 friction_scale=float(1.0 + self.friction * row[0]),
