@@ -33,7 +33,9 @@ from gist_sim.refine.objective import (
     EvaluateFn,
     Evaluation,
     Evaluator,
+    GainCount,
     Outcome,
+    Polish,
     RefineResult,
     RefineSettings,
     is_held,
@@ -41,7 +43,7 @@ from gist_sim.refine.objective import (
     score,
 )
 from gist_sim.refine.optimiser import SeededCMA, optimise, to_lattice, tuned_mask
-from gist_sim.refine.polish import GainCount, Polish, polish
+from gist_sim.refine.polish import polish
 from gist_sim.refine.record import (
     REFINED_DIR,
     REFINED_FORMAT,

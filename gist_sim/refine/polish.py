@@ -16,7 +16,6 @@ accepted hit) always is, so the polish never makes a refinement worse on its cop
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,55 +23,14 @@ from gist_sim.policy import StepMagnitudes
 from gist_sim.refine.objective import (
     Candidate,
     Evaluation,
+    GainCount,
     Outcome,
+    Polish,
     RefineSettings,
     is_held,
     is_robust,
     score,
 )
-
-
-@dataclass(frozen=True)
-class GainCount:
-    """One gain of the polish: its nominal rotation and its count on the polish copies."""
-
-    gain: float
-    rotation_deg: float  # nominal scene
-    within_window: int  # polish copies within target +- robust window
-    within_tolerance: int  # ... within target +- tolerance
-    eligible: bool  # the search would accept it (held, within tolerance, its copies agreeing)
-
-    def rank(self) -> tuple[int, int, float]:
-        """Higher is better: the count within the window, then within the tolerance, then near 1."""
-        return (self.within_window, self.within_tolerance, -abs(self.gain - 1.0))
-
-
-@dataclass(frozen=True)
-class Polish:
-    """What the polish tried and kept (the record's `polish` key)."""
-
-    gain: float  # the kept gain (1.0: the accepted hit unchanged)
-    counts: tuple[GainCount, ...]
-    copies: int  # polish copies (Sobol design)
-    seed: int  # the design's scramble seed
-    rollouts: int
-    rotations_deg: tuple[tuple[float, ...], ...]  # per gain, every polish copy's rotation
-
-    def to_json(self) -> dict:
-        return {
-            "gain": self.gain,
-            "copies": self.copies,
-            "design": "scrambled Sobol",
-            "seed": self.seed,
-            "rollouts": self.rollouts,
-            "gains": [
-                {"gain": c.gain, "rotation_deg": c.rotation_deg, "within_window": c.within_window,
-                 "within_tolerance": c.within_tolerance, "eligible": c.eligible,
-                 "rotations_deg": [None if np.isnan(r) else r for r in rotations]}
-                for c, rotations in zip(self.counts, self.rotations_deg, strict=True)
-            ],
-        }  # fmt: skip
-
 
 #: Runs magnitudes on the nominal scene, the search's copies, then the polish copies (in that order).
 RunFn = Callable[[Sequence[StepMagnitudes]], Sequence[Outcome]]
