@@ -187,9 +187,9 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
     # Not refined for this hand, the committed cap-3 travels turn the cap by 102.8 deg (measured;
-    # 101.2 before the polish, 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick policy). The outcome is
-    # contact-sensitive (with the per-tick policy 0.1 % more gain or friction, or the mount 10 um
-    # higher, moved it by -4.0 to +1.0 deg), hence the 6-deg tolerance.
+    # 101.2 before the polish, 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick
+    # policy). The outcome is contact-sensitive (with the per-tick policy 0.1 % more gain or
+    # friction, or the mount 10 um higher, moved it by -4.0 to +1.0 deg), hence the 6-deg tolerance.
     assert result.rotation_deg == pytest.approx(102.8, abs=6.0), result.report()
     assert result.rotation.steps > 0 and result.rotation.warnings == {}
 
