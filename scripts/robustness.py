@@ -3,10 +3,14 @@
 
     python scripts/robustness.py --cap all
     python scripts/robustness.py --cap 3 --samples 64 --json robustness.json
+    python scripts/robustness.py --cap all --seed 0 5 11 23 37 41 53 61 67
 
 For every cap, the committed data/refined/capN.json (or --refined-dir) runs on --samples
 seeded perturbations of its scene (contact friction +-25%, thread friction +-50%, actuator
 kp +-20%, wrist mount +-2 mm per axis); prints the fraction of runs within 90 +- 10 deg.
+With several --seed values each seed draws its own scenes, and a table per cap and seed ends
+the run, with how many seeds reach --target (a rate that must hold at any seed is met only
+where it holds at each).
 """
 
 from __future__ import annotations
@@ -31,7 +35,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
     p.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
-    p.add_argument("--seed", type=random_seed, default=0, help="seed of the perturbations (default 0)")
+    p.add_argument("--seed", type=random_seed, nargs="+", default=[0], metavar="SEED",
+                   help="seed(s) of the perturbations, each its own --samples scenes (default 0)")
+    p.add_argument("--target", type=float, default=90.0, metavar="PCT",
+                   help="with several seeds, count the seeds whose rate is at least this (default 90)")
     p.add_argument(
         "--window", type=float, default=10.0, help="counted within 90 +- this many deg (default 10)"
     )
@@ -51,6 +58,25 @@ def miss_line(report: RobustnessReport) -> str:
     return ", ".join([*parts, f"mount offset {outside:.1f} mm ({within:.1f})"])
 
 
+def seed_table(within: dict[tuple[int, int], int], caps: list[int], seeds: list[int], samples: int,
+               target_pct: float) -> str:
+    """A Markdown table, a row per seed and a column per cap, of the runs within the window; then
+    per cap the total and how many seeds reach `target_pct` (the worst seed named)."""
+    lines = ["| seed | " + " | ".join(f"cap {c}" for c in caps) + " |", "|---|" + "---|" * len(caps)]
+    lines += [f"| {s} | " + " | ".join(f"{within[c, s]}/{samples}" for c in caps) + " |" for s in seeds]
+    lines.append("")
+    for c in caps:
+        counts = [within[c, s] for s in seeds]
+        total, runs = sum(counts), samples * len(seeds)
+        worst = seeds[counts.index(min(counts))]
+        reached = sum(100.0 * k / samples >= target_pct for k in counts)
+        lines.append(
+            f"cap {c}: {total}/{runs} ({100 * total / runs:.1f}%); {reached} of {len(seeds)} seeds at "
+            f">= {target_pct:g}% (worst: seed {worst}, {min(counts)}/{samples})"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
@@ -58,30 +84,38 @@ def main(argv: list[str] | None = None) -> int:
         if args.samples < 1:
             raise GistSimError(f"--samples must be at least 1, got {args.samples}")
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")  # beyond: every run
+        validate.number(args.target, "--target", 0.0, 100.0, unit="%")
         if not args.refined_dir.is_dir():
             raise GistSimError(
                 f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"
             )
         paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
-        reports = []
+        seeds = list(dict.fromkeys(args.seed))  # a repeated seed draws the same scenes
+        reports, within = [], {}
         for cap, path in paths.items():
             refined = load_cap_record(path, cap)
             executed = recorded_trial(refined.record, str(path)).executed
-            report = robustness(cap, refined, executed, samples=args.samples, seed=args.seed,
-                                window_deg=args.window, progress=not args.quiet)  # fmt: skip
-            summary = report.to_json()
-            reports.append(summary)
-            print(
-                f"cap {cap}: {summary['within']}/{summary['samples']} within 90 +- {args.window:g} deg "
-                f"({100 * report.rate:.0f}%), mean {summary['mean_deg']:.1f}, sd {summary['sd_deg']:.1f}, "
-                f"min {summary['min_deg']:.1f} deg ({report.wall_time_s:.1f} s)"
-            )
-            if not all(report.within):
-                outside = len(report.within) - sum(report.within)
-                print(f"  the {outside} outside, mean (within): {miss_line(report)}")
+            for seed in seeds:
+                report = robustness(cap, refined, executed, samples=args.samples, seed=seed,
+                                    window_deg=args.window, progress=not args.quiet)  # fmt: skip
+                summary = {"seed": seed, **report.to_json()}
+                reports.append(summary)
+                within[cap, seed] = summary["within"]
+                label = f"cap {cap}" if len(seeds) == 1 else f"cap {cap}, seed {seed}"
+                print(
+                    f"{label}: {summary['within']}/{summary['samples']} within 90 +- {args.window:g} deg "
+                    f"({100 * report.rate:.0f}%), mean {summary['mean_deg']:.1f}, "
+                    f"sd {summary['sd_deg']:.1f}, min {summary['min_deg']:.1f} deg "
+                    f"({report.wall_time_s:.1f} s)"
+                )
+                if not all(report.within):
+                    outside = len(report.within) - sum(report.within)
+                    print(f"  the {outside} outside, mean (within): {miss_line(report)}")
+        if len(seeds) > 1:
+            print(seed_table(within, list(paths), seeds, args.samples, args.target))
         if args.json is not None:
-            write_json(args.json, {"caps": reports})
+            write_json(args.json, {"seeds": seeds, "caps": reports})
             print(f"wrote {args.json}")
         return 0
 

@@ -114,6 +114,11 @@ def test_robustness_refuses_a_window_that_counts_nothing(window: str, message: s
     fails_with("robustness", ["--cap", "3", "--window", window, "--quiet"], message, capsys)
 
 
+def test_robustness_refuses_a_target_rate_no_seed_can_reach(capsys) -> None:
+    fails_with("robustness", ["--cap", "3", "--seed", "0", "5", "--target", "150", "--quiet"],
+               "error: --target must be <= 100 %, got 150.0", capsys)  # fmt: skip
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [

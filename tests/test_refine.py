@@ -293,6 +293,33 @@ def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap
     assert summary["samples"] == 4 and len(summary["runs"]) == 4 and "kp_scale" in summary["runs"][0]
 
 
+def test_the_robustness_script_tables_several_seeds_and_counts_those_at_the_target(tmp_path) -> None:
+    """`robustness.py --seed 0 7`: each seed's count is the study's at that seed (cap 3's
+    committed record, 2 scenes each, a 3-deg window so that runs fall outside), and the summary
+    counts the seeds at --target and names the worst."""
+    refined = load_refined(replay.refined_path(3))
+    gist = recorded_trial(refined.record).executed
+    expected = {
+        s: sum(robustness(3, refined, gist, samples=2, seed=s, window_deg=3.0).within) for s in (0, 7)
+    }
+    out = tmp_path / "robustness.json"
+    args = ["--cap", "3", "--samples", "2", "--seed", "0", "7", "--window", "3", "--target", "100"]
+    done = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "robustness.py"), *args, "--quiet",
+                           "--json", str(out)], capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    written = json.loads(out.read_text())
+    assert written["seeds"] == [0, 7]
+    counts = {(c["cap"], c["seed"]): c["within"] for c in written["caps"]}
+    assert counts == {(3, s): k for s, k in expected.items()}
+    assert f"| 0 | {expected[0]}/2 |" in done.stdout and f"| 7 | {expected[7]}/2 |" in done.stdout
+    worst = min(expected, key=lambda s: (expected[s], s))
+    reached = sum(k == 2 for k in expected.values())
+    assert (
+        f"cap 3: {sum(expected.values())}/4 ({25 * sum(expected.values()):.1f}%); {reached} of 2 seeds at "
+        f">= 100% (worst: seed {worst}, {expected[worst]}/2)"
+    ) in done.stdout
+
+
 def test_a_gain_study_at_gain_one_is_the_robustness_study_and_scales_only_its_digits() -> None:
     """Cap 3's committed record: gain 1 reproduces `robustness` on the same perturbed scenes and
     the replay's nominal turn; a gain scales the named digit's travels alone (to whole quanta)."""
