@@ -63,13 +63,13 @@ def polish(
         held = is_held(own, settings)
         within = bool(abs(own.rotation_deg - settings.target_deg) <= settings.tolerance_deg)
         robust = is_robust(own, settings)
+        converged = held and within and robust  # what the search itself would accept
         errors = np.abs(extra - settings.target_deg)
         counts.append(GainCount(gain, own.rotation_deg, int(np.sum(errors <= settings.robust_window_deg)),
                                 int(np.sum(errors <= settings.tolerance_deg)),
-                                gain == 1.0 or (held and within and robust)))  # fmt: skip
+                                gain == 1.0 or converged))  # fmt: skip
         rotations.append(tuple(float(r) for r in extra))
         candidate = Candidate(m, accepted.candidate.grasp)
-        converged = held and within and robust
         entries.append(Evaluation(first_index + k, batch, "polish", candidate, own, held, within,
                                   score(own, settings), cost, robust, converged))  # fmt: skip
     kept = max((c for c in counts if c.eligible), key=GainCount.rank)
