@@ -476,18 +476,21 @@ def test_a_turn_an_undetermined_axis_carries_is_searched_again_with_that_travel_
 
 
 def _polish_run(start: StepMagnitudes, nominal: dict[float, float], extra: dict[float, list[float]],
-                search_copies: int = 2):  # fmt: skip
+                search_copies: int = 2, search: dict[float, list[float]] | None = None,
+                dropped: frozenset[float] = frozenset()):  # fmt: skip
     """A `polish` run function on a made-up cap: per gain (of the travels against `start`'s),
-    the nominal rotation, the search copies at +-1 deg of it, and `extra` as the polish copies'
-    rotations."""
+    the nominal rotation, the search copies (`search[gain]`, else at +-1 deg of the nominal), and
+    `extra` as the polish copies' rotations; at the gains in `dropped` only the thumb is left on
+    the cap (not held)."""
 
     def run(magnitudes: list[StepMagnitudes]) -> list[Outcome]:
         out = []
         for m in magnitudes:
             gain = round(float(m.quanta[1, 0] / start.quanta[1, 0]), 2)
             r = nominal[gain]
-            search = [r + (-1) ** k for k in range(search_copies)]
-            out.append(Outcome(r, ("thumb", "first"), 0.3, (r, *search, *extra[gain])))
+            copies = (search or {}).get(gain, [r + (-1) ** k for k in range(search_copies)])
+            digits = ("thumb",) if gain in dropped else ("thumb", "first")
+            out.append(Outcome(r, digits, 0.3, (r, *copies, *extra[gain])))
         return out
 
     return run
@@ -519,6 +522,32 @@ def test_the_polish_keeps_the_eligible_gain_with_most_copies_within_then_within_
     # nothing better than the accepted hit: it stays (gain 1)
     worse = {g: [70.0] * 4 for g in nominal} | {1.0: [90.0, 70.0, 70.0, 70.0]}
     assert polish(_polish_run(start, nominal, worse), accepted, settings, 2, 7, 0)[0].gain == 1.0
+
+
+def test_a_gain_the_search_would_refuse_is_not_kept_however_many_polish_copies_it_brings() -> None:
+    settings = RefineSettings(polish_copies=4, polish_gains=(0.9, 0.95, 1.05), robust_share=0.5)
+    start = StepMagnitudes.from_degrees(np.full((5, 3), 40.0))
+    accepted = optimise(lambda cs: [Outcome(90.0, ("thumb", "first"), 0.3)] * len(cs), start,
+                        RefineSettings(budget=1, sweep_gains=(1.0,))).best  # fmt: skip
+    nominal = {0.9: 89.0, 0.95: 91.0, 1.0: 90.0, 1.05: 92.0}
+    extra = {0.9: [90.0] * 4, 0.95: [90.0] * 4, 1.0: [90.0, 70.0, 70.0, 70.0], 1.05: [90.0, 90.0, 90.0, 70.0]}
+    # 0.9: nominal within, but only 1 of its 4 search copies within +-10 (the share asks 2);
+    # 0.95: every copy within, but the cap is left with one digit on it
+    search = {0.9: [89.0, 60.0, 60.0, 60.0]}
+    run = _polish_run(start, nominal, extra, 4, search, dropped=frozenset({0.95}))
+    done, entries = polish(run, accepted, settings, 4, seed=7, first_index=0)
+    assert [(c.gain, c.within_window, c.eligible) for c in done.counts] == [
+        (0.9, 4, False), (0.95, 4, False), (1.0, 1, True), (1.05, 3, True)
+    ]  # fmt: skip
+    assert done.gain == 1.05
+    assert entries[0].within_tolerance and entries[0].robust is False and not entries[0].converged
+    assert not entries[1].held and entries[1].robust is True and not entries[1].converged
+    # without search copies the search accepts on the nominal scene alone, and so does the polish
+    alone = polish(_polish_run(start, nominal, extra, 0), accepted, settings, 0, seed=7, first_index=0)
+    # (0.9 and 0.95 tie on both counts; 0.95 is nearer 1)
+    assert alone[0].gain == 0.95 and [c.eligible for c in alone[0].counts] == [True] * 4
+    assert all(e.robust is None and e.converged for e in alone[1])
+    assert alone[0].rollouts == 4 * (1 + 0 + 4)
 
 
 def test_the_polish_copies_are_a_seeded_sobol_design_one_scene_in_each_stratum() -> None:

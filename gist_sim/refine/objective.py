@@ -124,14 +124,15 @@ class Evaluation:
 
     index: int
     batch: int
-    stage: str  # "screen", "line" or "cma"
+    stage: str  # the search stage: "screen", "sweep", "probe", "line", "cma", "centre", "verify" or "polish"
     candidate: Candidate
     outcome: Outcome
     held: bool
     within_tolerance: bool
     score: float
     rollouts: int  # what it cost: 1, or 1 + copies when run on the perturbed copies too
-    robust: bool | None  # every perturbed copy within the robust window (None: not run on copies)
+    #: `robust_share` of the perturbed copies within the robust window (None: not run on copies)
+    robust: bool | None
     converged: bool  # held, within tolerance, and robust when the refinement has copies
 
     def to_dict(self) -> dict:
@@ -163,7 +164,8 @@ class GainCount:
     rotation_deg: float  # nominal scene
     within_window: int  # polish copies within target +- robust window
     within_tolerance: int  # ... within target +- tolerance
-    eligible: bool  # the search would accept it (held, within tolerance, its copies agreeing)
+    #: gain 1 (the accepted hit), or the search would accept it (held, within tolerance, its copies agreeing)
+    eligible: bool
 
     def rank(self) -> tuple[int, int, float]:
         """Higher is better: the count within the window, then within the tolerance, then near 1."""
@@ -209,7 +211,8 @@ class RefineResult:
     notes: list[str] = field(default_factory=list)
     grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
     wall_time_s: float = 0.0
-    robust: bool | None = None  # the best also ended within the robust window on every copy (None: no copies)
+    #: the best also ended within the robust window on `robust_share` of the copies (None: no copies)
+    robust: bool | None = None
     #: Undetermined axes ("ring v3") whose travel this search held because they carried an earlier
     #: search's turn (`gist_sim.refine.carrying`), and those earlier searches: held_axes, rollouts,
     #: rotation_deg, carrying_axes. `rollouts` counts them all; `history` is this search's.

@@ -326,6 +326,7 @@ def optimise(
         notes.append(f"not converged in {spent()} rollouts: best {best.outcome.rotation_deg:.1f} deg")
     elif copies and not robust:
         notes.append(
-            f"no hit agreed on all {copies} perturbed copies within +-{settings.robust_window_deg:g} deg"
+            f"no hit had {settings.robust_share:.0%} of its {copies} perturbed copies within "
+            f"+-{settings.robust_window_deg:g} deg"
         )
     return RefineResult(converged, best, history, spent(), settings, notes, robust=robust)

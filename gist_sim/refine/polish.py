@@ -45,11 +45,12 @@ def polish(
     first_index: int,
 ) -> tuple[Polish, list[Evaluation]]:
     """The polish of `accepted` (a converged evaluation of the search, which ran on
-    `search_copies` copies): `settings.polish_gains` on its tuned digits' travels, each run by
-    `run`. Returns the polish and one history entry per gain (stage "polish", indices from
-    `first_index`, outcomes on the nominal scene and the search's copies, so that `score`,
-    `robust` and `converged` mean what they mean in the search); the kept gain's entry is the
-    refinement's best."""
+    `search_copies` copies, perhaps none): `settings.polish_gains` on its tuned digits' travels,
+    each run by `run` (the polish copies drawn with `seed`, which the polish records). Returns
+    the polish and one history entry per gain (stage "polish", indices from `first_index`,
+    outcomes on the nominal scene and the search's copies, so that `score`, `robust` and
+    `converged` mean what they mean in the search); the kept gain's entry is the refinement's
+    best."""
     gains = polish_gains(settings)
     magnitudes = [accepted.candidate.magnitudes.scaled(settings.tuned_fingers, g) for g in gains]
     outcomes = list(run(magnitudes))
@@ -62,8 +63,8 @@ def polish(
         extra = np.asarray(outcome.rotations_deg[1 + search_copies :], dtype=float)
         held = is_held(own, settings)
         within = bool(abs(own.rotation_deg - settings.target_deg) <= settings.tolerance_deg)
-        robust = is_robust(own, settings)
-        converged = held and within and robust  # what the search itself would accept
+        robust = is_robust(own, settings) if search_copies else None
+        converged = held and within and robust is not False  # what the search itself would accept
         errors = np.abs(extra - settings.target_deg)
         counts.append(GainCount(gain, own.rotation_deg, int(np.sum(errors <= settings.robust_window_deg)),
                                 int(np.sum(errors <= settings.tolerance_deg)),
@@ -74,7 +75,8 @@ def polish(
                                   score(own, settings), cost, robust, converged))  # fmt: skip
     kept = max((c for c in counts if c.eligible), key=GainCount.rank)
     copies = settings.polish_copies
-    return Polish(kept.gain, tuple(counts), copies, seed, cost * len(gains), tuple(rotations)), entries
+    rollouts = polish_rollouts(settings, search_copies)
+    return Polish(kept.gain, tuple(counts), copies, seed, rollouts, tuple(rotations)), entries
 
 
 def polish_gains(settings: RefineSettings) -> tuple[float, ...]:

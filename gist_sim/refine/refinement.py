@@ -152,8 +152,9 @@ def refine(
                 if bar is not None:
                     bar.total += polish_rollouts(settings, robust_copies)
                 on = result.best.candidate.grasp
-                scenes = options[on] + _copies(scene, grasps[on], settings)
-                _polish(result, SceneEvaluator(simulator, [scenes], gist, timing), robust_copies)
+                seed = COPY_SEED_OFFSET + settings.seed
+                scenes = options[on] + _copies(scene, grasps[on], settings.polish_copies, seed)
+                _polish(result, SceneEvaluator(simulator, [scenes], gist, timing), robust_copies, seed)
                 if bar is not None:
                     bar.update(earlier[0] + result.rollouts - bar.n)
     finally:
@@ -167,17 +168,17 @@ def refine(
     return result
 
 
-def _copies(scene: Scene, grasp: GraspParams, settings: RefineSettings) -> list[Scene]:
-    """The polish copies of `scene` on pre-grasp `grasp`: a Sobol design over `PERTURBATIONS`,
-    seeded like the search's copies."""
-    variations = PERTURBATIONS.quasi_random(settings.polish_copies, COPY_SEED_OFFSET + settings.seed)
+def _copies(scene: Scene, grasp: GraspParams, n: int, seed: int) -> list[Scene]:
+    """n polish copies of `scene` on pre-grasp `grasp`: a Sobol design over `PERTURBATIONS`
+    drawn with `seed` (the search's copies use the same one)."""
+    variations = PERTURBATIONS.quasi_random(n, seed)
     return [build(scene.cap, scene.hand_xml, v, grasp) for v in variations]
 
 
-def _polish(result: RefineResult, evaluator: SceneEvaluator, search_copies: int) -> None:
+def _polish(result: RefineResult, evaluator: SceneEvaluator, search_copies: int, seed: int) -> None:
     """Polish `result`'s accepted best in place (`gist_sim.refine.polish`) on `evaluator`, whose
-    one option is the best's pre-grasp scenes: nominal, the search's copies, the polish copies."""
-    seed = COPY_SEED_OFFSET + result.settings.seed
+    one option is the best's pre-grasp scenes: nominal, the search's copies, the polish copies
+    (drawn with `seed`)."""
     done, entries = polish(
         lambda ms: evaluator([Candidate(m) for m in ms], with_copies=True),
         result.best, result.settings, search_copies, seed, len(result.history),
