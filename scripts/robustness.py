@@ -19,8 +19,10 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from gist_sim import validate
-from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_json
@@ -34,7 +36,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
-    p.add_argument("--samples", type=int, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument("--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)")
     p.add_argument("--seed", type=random_seed, nargs="+", default=[0], metavar="SEED",
                    help="seed(s) of the perturbations, each its own --samples scenes (default 0)")
     p.add_argument("--target", type=float, default=90.0, metavar="PCT",
@@ -49,30 +51,42 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def miss_line(report: RobustnessReport) -> str:
-    """What the runs outside the window have in common: each perturbation's mean there and within."""
+    """What the runs outside the window have in common: each perturbation's mean there and within
+    ("none within" where every run is outside)."""
     profile = report.miss_profile()
     scales = (("friction_scale", "contact friction"), ("thread_friction_scale", "thread friction"),
               ("kp_scale", "kp"))  # fmt: skip
-    parts = [f"{label} x{profile[name][0]:.2f} (x{profile[name][1]:.2f})" for name, label in scales]
-    outside, within = profile["mount_offset_mm"]
-    return ", ".join([*parts, f"mount offset {outside:.1f} mm ({within:.1f})"])
+
+    def within(value: float, text: str) -> str:
+        return "none within" if np.isnan(value) else text
+
+    parts = [f"{label} x{profile[name][0]:.2f} ({within(profile[name][1], f'x{profile[name][1]:.2f}')})"
+             for name, label in scales]  # fmt: skip
+    outside, inside = profile["mount_offset_mm"]
+    return ", ".join([*parts, f"mount offset {outside:.1f} mm ({within(inside, f'{inside:.1f}')})"])
+
+
+def _deg(value: float | None) -> str:
+    """A statistic of the rotations, or "-" where every run went unstable."""
+    return "-" if value is None else f"{value:.1f}"
 
 
 def seed_table(within: dict[tuple[int, int], int], caps: list[int], seeds: list[int], samples: int,
                target_pct: float) -> str:
     """A Markdown table, a row per seed and a column per cap, of the runs within the window; then
-    per cap the total and how many seeds reach `target_pct` (the worst seed named)."""
+    per cap the total and how many seeds reach `target_pct` (the worst seeds named, in the order given)."""
     lines = ["| seed | " + " | ".join(f"cap {c}" for c in caps) + " |", "|---|" + "---|" * len(caps)]
     lines += [f"| {s} | " + " | ".join(f"{within[c, s]}/{samples}" for c in caps) + " |" for s in seeds]
     lines.append("")
     for c in caps:
         counts = [within[c, s] for s in seeds]
         total, runs = sum(counts), samples * len(seeds)
-        worst = seeds[counts.index(min(counts))]
+        worst = [str(s) for s, k in zip(seeds, counts, strict=True) if k == min(counts)]
         reached = sum(100.0 * k / samples >= target_pct for k in counts)
         lines.append(
             f"cap {c}: {total}/{runs} ({100 * total / runs:.1f}%); {reached} of {len(seeds)} seeds at "
-            f">= {target_pct:g}% (worst: seed {worst}, {min(counts)}/{samples})"
+            f">= {target_pct:g}% (worst: seed{'s' * (len(worst) > 1)} {', '.join(worst)}, "
+            f"{min(counts)}/{samples})"
         )
     return "\n".join(lines)
 
@@ -81,8 +95,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        if args.samples < 1:
-            raise GistSimError(f"--samples must be at least 1, got {args.samples}")
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")  # beyond: every run
         validate.number(args.target, "--target", 0.0, 100.0, unit="%")
         if not args.refined_dir.is_dir():
@@ -105,8 +117,8 @@ def main(argv: list[str] | None = None) -> int:
                 label = f"cap {cap}" if len(seeds) == 1 else f"cap {cap}, seed {seed}"
                 print(
                     f"{label}: {summary['within']}/{summary['samples']} within 90 +- {args.window:g} deg "
-                    f"({100 * report.rate:.0f}%), mean {summary['mean_deg']:.1f}, "
-                    f"sd {summary['sd_deg']:.1f}, min {summary['min_deg']:.1f} deg "
+                    f"({100 * report.rate:.0f}%), mean {_deg(summary['mean_deg'])}, "
+                    f"sd {_deg(summary['sd_deg'])}, min {_deg(summary['min_deg'])} deg "
                     f"({report.wall_time_s:.1f} s)"
                 )
                 if not all(report.within):

@@ -144,6 +144,7 @@ COUNT_ARGUMENTS = [
     ("bench_rollout", ["--batch", "0"], "argument --batch: expected a whole number >= 1, got '0'"),
     ("bench_rollout", ["--repeat", "0"], "argument --repeat: expected a whole number >= 1, got '0'"),
     ("bench_transfer", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
+    ("robustness", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
     ("bench_law", ["--seeds", "-1"], "argument --seeds: expected a whole number >= 0, got '-1'"),
     ("baseline_rl", ["--ppo-steps", "x"], "argument --ppo-steps: expected a whole number >= 1, got 'x'"),
 ]

@@ -293,31 +293,56 @@ def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap
     assert summary["samples"] == 4 and len(summary["runs"]) == 4 and "kp_scale" in summary["runs"][0]
 
 
+def _script_module(name: str):
+    """scripts/<name>.py as a module, to call its functions."""
+    spec = importlib.util.spec_from_file_location(f"{name}_script", REPO_ROOT / "scripts" / f"{name}.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script
+
+
 def test_the_robustness_script_tables_several_seeds_and_counts_those_at_the_target(tmp_path) -> None:
-    """`robustness.py --seed 0 7`: each seed's count is the study's at that seed (cap 3's
+    """`robustness.py --seed 7 0`: each seed's count is the study's at that seed (cap 3's
     committed record, 2 scenes each, a 3-deg window so that runs fall outside), and the summary
-    counts the seeds at --target and names the worst."""
+    counts the seeds at --target and names the worst (every tied one, in the order given)."""
     refined = load_refined(replay.refined_path(3))
     gist = recorded_trial(refined.record).executed
     expected = {
         s: sum(robustness(3, refined, gist, samples=2, seed=s, window_deg=3.0).within) for s in (0, 7)
     }
     out = tmp_path / "robustness.json"
-    args = ["--cap", "3", "--samples", "2", "--seed", "0", "7", "--window", "3", "--target", "100"]
+    args = ["--cap", "3", "--samples", "2", "--seed", "7", "0", "--window", "3", "--target", "100"]
     done = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "robustness.py"), *args, "--quiet",
                            "--json", str(out)], capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 0, done.stderr
     written = json.loads(out.read_text())
-    assert written["seeds"] == [0, 7]
+    assert written["seeds"] == [7, 0]
     counts = {(c["cap"], c["seed"]): c["within"] for c in written["caps"]}
     assert counts == {(3, s): k for s, k in expected.items()}
     assert f"| 0 | {expected[0]}/2 |" in done.stdout and f"| 7 | {expected[7]}/2 |" in done.stdout
-    worst = min(expected, key=lambda s: (expected[s], s))
+    low = min(expected.values())
+    worst = [str(s) for s in (7, 0) if expected[s] == low]
+    named = f"seed{'s' * (len(worst) > 1)} {', '.join(worst)}"
     reached = sum(k == 2 for k in expected.values())
     assert (
         f"cap 3: {sum(expected.values())}/4 ({25 * sum(expected.values()):.1f}%); {reached} of 2 seeds at "
-        f">= 100% (worst: seed {worst}, {expected[worst]}/2)"
+        f">= 100% (worst: {named}, {low}/2)"
     ) in done.stdout
+
+
+def test_a_robustness_report_with_unstable_runs_writes_strict_json_and_says_none_within() -> None:
+    """An unstable run (NaN) is null in the JSON, which then parses strictly; with every run
+    unstable the statistics are null and the miss line says there is no run within."""
+    script = _script_module("robustness")
+    varied = [scenes.SceneVariation(friction_scale=0.8), scenes.SceneVariation(friction_scale=1.2)]
+    report = RobustnessReport(3, [float("nan"), 88.0], [(), ("first",)], varied, 90.0, 10.0, 0.1)
+    written = json.loads(json.dumps(report.to_json(), allow_nan=False))
+    assert [r["rotation_deg"] for r in written["runs"]] == [None, 88.0] and written["min_deg"] == 88.0
+    assert "contact friction x0.80 (x1.20)" in script.miss_line(report)
+    lost = RobustnessReport(3, [float("nan")] * 2, [(), ()], varied, 90.0, 10.0, 0.1)
+    stats = json.loads(json.dumps(lost.to_json(), allow_nan=False))
+    assert (stats["mean_deg"], stats["sd_deg"], stats["min_deg"], stats["within"]) == (None, None, None, 0)
+    assert script.miss_line(lost).startswith("contact friction x1.00 (none within), thread friction")
 
 
 def test_a_gain_study_at_gain_one_is_the_robustness_study_and_scales_only_its_digits() -> None:
@@ -412,9 +437,7 @@ def test_cap_selection_takes_1_to_4_or_all_and_the_scripts_say_what_else(capsys)
     for text in ("5", "0", "All", "", "3,4"):
         with pytest.raises(argparse.ArgumentTypeError, match=f"expected 1, 2, 3, 4 or all, got {text!r}"):
             cap_selection(text)
-    spec = importlib.util.spec_from_file_location("refine_gist", REPO_ROOT / "scripts" / "refine_gist.py")
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = _script_module("refine_gist")
     assert script.parse(["--cap", "all"]).cap == [1, 2, 3, 4]
     with pytest.raises(SystemExit) as exit_:
         script.parse(["--cap", "five"])

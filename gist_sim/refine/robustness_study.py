@@ -60,7 +60,8 @@ class RobustnessReport:
         }
 
     def to_json(self) -> dict:
-        rotations = np.asarray(self.rotations_deg)
+        rotations = np.asarray(self.rotations_deg, dtype=float)
+        finite = bool(np.isfinite(rotations).any())
         return {
             "cap": self.cap,
             "samples": len(self.rotations_deg),
@@ -68,16 +69,16 @@ class RobustnessReport:
             "rate": self.rate,
             "target_deg": self.target_deg,
             "window_deg": self.window_deg,
-            "mean_deg": float(np.nanmean(rotations)),
-            "sd_deg": float(np.nanstd(rotations)),
-            "min_deg": float(np.nanmin(rotations)),
+            "mean_deg": float(np.nanmean(rotations)) if finite else None,  # null: every run unstable
+            "sd_deg": float(np.nanstd(rotations)) if finite else None,
+            "min_deg": float(np.nanmin(rotations)) if finite else None,
             "wall_time_s": self.wall_time_s,
             "miss_profile": {  # null where no run is outside (or none within)
                 name: {"outside": _number(outside), "within": _number(within)}
                 for name, (outside, within) in self.miss_profile().items()
             },
             "runs": [
-                {"rotation_deg": r, "holding": list(h), **dataclasses.asdict(v)}
+                {"rotation_deg": _number(r), "holding": list(h), **dataclasses.asdict(v)}  # null: unstable
                 for r, h, v in zip(self.rotations_deg, self.holding, self.variations, strict=True)
             ],
         }
@@ -94,8 +95,9 @@ class GainOutcome:
     within: tuple[bool, ...]  # per perturbed scene, within target +- window
 
     def to_json(self) -> dict:
-        return {"gain": self.gain, "nominal_deg": self.nominal_deg, "within": int(sum(self.within)),
-                "samples": len(self.within), "rotations_deg": list(self.rotations_deg)}  # fmt: skip
+        return {"gain": self.gain, "nominal_deg": _number(self.nominal_deg), "within": int(sum(self.within)),
+                "samples": len(self.within),
+                "rotations_deg": [_number(r) for r in self.rotations_deg]}  # fmt: skip (null: unstable)
 
 
 def gain_study(
