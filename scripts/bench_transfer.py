@@ -12,7 +12,10 @@
 2. Each freshly refined policy on --samples seeded perturbations (contact friction +-25%,
    thread friction +-50%, kp +-20%, mount +-2 mm). Target: >= 80% within 90 +- 10 deg.
 3. Whether the fresh magnitudes equal the committed data/refined/capN.json, and where the
-   record was refined with other settings (objective, copies, budget), which ones.
+   record was refined with other settings (`settings_differences`: objective, copies, budget,
+   seed, share, polish copies, timing, pre-grasp, demonstration and preset), which ones.
+
+Exits 1 when a target of steps 1 or 2 fails.
 
 Rollout cost against raw mj_step and the thread scaling are in scripts/bench_rollout.py.
 """
@@ -39,8 +42,35 @@ CAPS = (1, 2, 3, 4)
 NOMINAL_WALL_S = 60.0
 
 
+#: What a refinement's record says about how it was found, as (name, key path) pairs.
+RECORD_SETTINGS = (
+    ("objective", ("objective",)), ("robust_copies", ("robust_copies",)), ("budget", ("budget",)),
+    ("seed", ("seed",)), ("robust_share", ("robust_share",)), ("polish copies", ("polish", "copies")),
+    ("timing", ("timing",)), ("grasp_is_default", ("grasp_is_default",)), ("demo", ("gist_source", "demo")),
+    ("frames", ("gist_source", "frames")), ("preset", ("gist_source", "preset")),
+)  # fmt: skip
+
+
 def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
+
+
+def _setting(record: dict, path: tuple[str, ...]) -> object:
+    """The value at `path` in a record (None where a level is missing or null)."""
+    value: object = record
+    for key in path:
+        value = value.get(key) if isinstance(value, dict) else None
+    return value
+
+
+def settings_differences(committed: dict, fresh: dict) -> list[str]:
+    """The settings (`RECORD_SETTINGS`) in which a committed record differs from a fresh one,
+    each as "name committed-value"."""
+    return [
+        f"{name} {_setting(committed, path)}"
+        for name, path in RECORD_SETTINGS
+        if _setting(committed, path) != _setting(fresh, path)
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,10 +104,12 @@ def main(argv: list[str] | None = None) -> int:
     converged = all(r.result.converged for r in refined.values())
     if args.objective == "robust":
         accepted = all(r.result.robust is True for r in refined.values())
+        passed = [converged, accepted]
         print(f"   all converged: {verdict(converged)}; all accepted on their copies: {verdict(accepted)}; "
               f"wall {total:.1f} s")  # fmt: skip
     else:
         most = max(r.result.rollouts for r in refined.values())
+        passed = [converged, most <= settings.budget, total <= NOMINAL_WALL_S]
         print(
             f"   all converged: {verdict(converged)}; most rollouts {most} <= {settings.budget}: "
             f"{verdict(most <= settings.budget)}; wall {total:.1f} s <= {NOMINAL_WALL_S:g} s: "
@@ -94,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{report.wall_time_s:.1f} s)"
             f" {verdict(report.rate >= 0.8)}"
         )
+        passed.append(report.rate >= 0.8)
 
     print("3. fresh refinement = committed data/refined/capN.json")
     for cap, r in refined.items():
@@ -103,13 +136,11 @@ def main(argv: list[str] | None = None) -> int:
             continue
         committed = load_refined(path)
         same = np.array_equal(committed.magnitudes.quanta, r.result.magnitudes.quanta)
-        record = committed.record
-        ours = {"objective": args.objective, "robust_copies": copies, "budget": settings.budget}
-        other = [f"{k} {record.get(k)}" for k, v in ours.items() if record.get(k) != v]
+        other = settings_differences(committed.record, r.record())
         state = "same magnitudes" if same else "DIFFERENT magnitudes"
         settings_note = f" (the record was refined with {', '.join(other)})" if other else ""
         print(f"   cap {cap}: {state}{settings_note}")
-    return 0
+    return 0 if all(passed) else 1
 
 
 if __name__ == "__main__":

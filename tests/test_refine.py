@@ -330,6 +330,20 @@ def test_the_robustness_script_tables_several_seeds_and_counts_those_at_the_targ
     ) in done.stdout
 
 
+def test_the_transfer_benchmark_names_each_setting_a_record_was_refined_with_otherwise() -> None:
+    differences = _script_module("bench_transfer").settings_differences
+    committed = json.loads(replay.refined_path(3).read_text())
+    fresh = copy.deepcopy(committed)
+    assert differences(committed, fresh) == []
+    fresh["seed"], fresh["polish"], fresh["robust_share"] = 1, None, 1.0
+    fresh["timing"]["hold_s"], fresh["gist_source"]["preset"] = 0.2, "paper"
+    timing = committed["timing"]
+    assert differences(committed, fresh) == [
+        f"seed {committed['seed']}", f"robust_share {committed['robust_share']}",
+        f"polish copies {committed['polish']['copies']}", f"timing {timing}", "preset robust",
+    ]  # fmt: skip
+
+
 def test_a_robustness_report_with_unstable_runs_writes_strict_json_and_says_none_within() -> None:
     """An unstable run (NaN) is null in the JSON, which then parses strictly; with every run
     unstable the statistics are null and the miss line says there is no run within."""
