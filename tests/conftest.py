@@ -16,7 +16,7 @@ from hypothesis.configuration import set_hypothesis_home_dir  # noqa: E402
 
 from gist_sim.paths import shared_dir  # noqa: E402
 
-settings.register_profile("gist-sim", database=None)
+settings.register_profile("gist-sim", database=None, derandomize=True)  # the same examples every run
 settings.load_profile("gist-sim")
 #: Hypothesis caches constants and unicode data under its home folder (default ./.hypothesis)
 #: even without a database: a temporary folder, removed at exit.
