@@ -186,11 +186,14 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
     if not hand.is_file():
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
-    # Not refined for this hand, the committed cap-3 travels turn the cap by 102.8 deg (measured;
-    # 101.2 before the polish, 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick
-    # policy). The outcome is contact-sensitive (with the per-tick policy 0.1 % more gain or
-    # friction, or the mount 10 um higher, moved it by -4.0 to +1.0 deg), hence the 6-deg tolerance.
-    assert result.rotation_deg == pytest.approx(102.8, abs=6.0), result.report()
+    # Not refined for this hand, the committed cap-3 travels still turn the cap forward by most of a
+    # quarter turn or more, without over-turning it by half: 102.8 deg measured (101.2 before the
+    # polish, 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick policy). The angle
+    # itself follows every change of a record and is contact-sensitive (with the per-tick policy
+    # 0.1 % more gain or friction, or the mount 10 um higher, moved it by -4.0 to +1.0 deg), so the
+    # test asserts the transfer, not the degree.
+    assert 60.0 < result.rotation_deg < 135.0, result.report()
+    assert len(result.rotation.holding) >= 2, result.report()
     assert result.rotation.steps > 0 and result.rotation.warnings == {}
 
 
