@@ -6,6 +6,7 @@ simulation, or after a few rollouts at most.
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from test_cli_safety import call, runner, script
 
 from gist_sim.cli import run_cli
 from gist_sim.demo import DEMOS_DIR
+from gist_sim.paths import REPO_ROOT
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
 script("bench_extract")  # bench_robust.py imports it from its own folder, as `python scripts/...` does
@@ -29,6 +31,20 @@ def fails_with(command: str, argv: list[object], message: str, capsys: pytest.Ca
     assert code == 2, err
     assert err.count("\n") == 1 and message in err, err
     return err
+
+
+@pytest.mark.parametrize(
+    "argv", [["-m", "gist_sim", "--help"], [str(REPO_ROOT / "scripts" / "robustness.py"), "--help"]]
+)
+def test_a_mujoco_gl_that_mujoco_refuses_is_one_line_not_a_traceback_even_for_help(argv: list[str]) -> None:
+    """`import mujoco` raised RuntimeError: every command, --help included, ended in a traceback."""
+    env = dict(os.environ, MUJOCO_GL="bogus")
+    done = subprocess.run([sys.executable, *argv], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 2 and done.stdout == "", done.stderr
+    assert done.stderr == (
+        "error: MUJOCO_GL='bogus' is not a rendering backend mujoco knows: set it to egl or osmesa "
+        "(offscreen) or glfw (a display), or unset it\n"
+    )
 
 
 def test_a_huge_switch_penalty_is_refused_not_a_flood_of_overflow_warnings(capsys) -> None:
