@@ -36,6 +36,7 @@ from gist_sim.sweep import (
     EXAMPLE,
     WarpSettings,
     compare_rows,
+    figure_paths,
     load_config,
     read_results,
     run_sweep,
@@ -76,8 +77,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help="print a small example config (48 cells, about 10 s on 2 cores)")  # fmt: skip
     p.add_argument("--report", metavar="RESULTS", help="print the success table of RESULTS, write figures")
     p.add_argument("--figures", metavar="STEM",
-                   help="--report: figure path stem (default: RESULTS without .parquet; _rotation.png, "
-                   "_heatmap.png, _rates.png are added)")  # fmt: skip
+                   help="--report: figure path stem, or a folder to write them in (default: RESULTS "
+                   "without .parquet; _rotation.png, _heatmap.png, _rates.png are added)")  # fmt: skip
     p.add_argument("--compare", metavar="BASELINE.parquet", help="run CONFIG, then gate it against BASELINE")
     p.add_argument(
         "--tolerance",
@@ -115,11 +116,15 @@ def warp_settings(args: argparse.Namespace) -> WarpSettings | None:
 
 def report(args: argparse.Namespace) -> int:
     rows, meta = read_results(args.report, need_rows="to report")
-    print(f"{args.report}: {len(rows)} of {meta.get('cells', '?')} cells")
-    print(success_table(rows))
     stem = Path(args.figures) if args.figures else Path(args.report).with_suffix("")
+    if stem.is_dir():  # a folder: the figures go inside it, named after the results
+        stem = stem / Path(args.report).stem
     if not stem.parent.is_dir():
         raise GistSimError(f"--figures {stem}: the folder {stem.parent} does not exist")
+    paths = figure_paths(stem)
+    check_outputs({f"the {name} figure": (path, ".png") for name, path in paths.items()}, [args.report])
+    print(f"{args.report}: {len(rows)} of {meta.get('cells', '?')} cells")
+    print(success_table(rows))
     for path in write_figures(rows, stem):
         print(f"wrote {path}")
     return 0

@@ -206,6 +206,21 @@ def test_sweep_report_of_a_folder_says_folder(tmp_path: Path, capsys) -> None:
     fails_with("sweep", ["--report", tmp_path], f"{tmp_path}: is a folder; give a regular results", capsys)
 
 
+def test_sweep_report_refuses_to_write_its_figures_into_the_checkout(tmp_path: Path, capsys) -> None:
+    """Beside a committed results file they landed in tests/data/ and dirtied the checkout; a
+    folder given as --figures got files named after it beside it, not in it."""
+    pytest.importorskip("pyarrow", reason="the [sweep] extra (pyarrow) is not installed")
+    results = REPO_ROOT / "tests" / "data" / "sweep_gate_baseline.parquet"
+    before = sorted(results.parent.iterdir())
+    message = "sweep_gate_baseline_rotation.png is in the project's committed tests"
+    fails_with("sweep", ["--report", results], message, capsys)
+    assert sorted(results.parent.iterdir()) == before and capsys.readouterr().out == ""
+    assert script("sweep").main(["--report", str(results), "--figures", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        f"sweep_gate_baseline_{name}.png" for name in ("heatmap", "rates", "rotation")
+    ]
+
+
 def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys) -> None:
     """It was 'unexpected ValueError: Invalid address format', after a 'stopped: the finished rows' line."""
     pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")

@@ -77,19 +77,28 @@ def success_table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
+#: The figures of a report, by the suffix of their file names.
+FIGURES = ("rotation", "heatmap", "rates")
+
+
+def figure_paths(stem: str | Path) -> dict[str, Path]:
+    """Per figure of `FIGURES`, its file `<stem>_<figure>.png`."""
+    stem = Path(stem)
+    return {name: stem.with_name(f"{stem.name}_{name}.png") for name in FIGURES}
+
+
 def write_figures(rows: Sequence[Row], stem: str | Path) -> list[Path]:
-    """`<stem>_rotation.png`, `<stem>_heatmap.png` and `<stem>_rates.png`; returns the paths."""
+    """The figures of `figure_paths(stem)` (rotation over diameter, the success heatmap, the
+    rates); returns their paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    stem = Path(stem)
-    figures = {"rotation": _rotation_figure, "heatmap": _heatmap_figure, "rates": _rates_figure}
+    draw = {"rotation": _rotation_figure, "heatmap": _heatmap_figure, "rates": _rates_figure}
     written = []
-    for name, draw in figures.items():
-        fig = draw(plt, rows)
-        path = stem.with_name(f"{stem.name}_{name}.png")
+    for name, path in figure_paths(stem).items():
+        fig = draw[name](plt, rows)
         write_atomically(path, lambda temporary, fig=fig: fig.savefig(temporary, dpi=110, format="png"))
         plt.close(fig)
         written.append(path)
