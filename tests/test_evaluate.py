@@ -11,6 +11,7 @@ import pytest
 
 from gist_sim import cli, demo
 from gist_sim import evaluate as ev
+from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 
 # --- metrics on label sequences with known scores ------------------------------------------
@@ -326,3 +327,20 @@ def test_a_set_sensed_with_the_flicker_scores_the_robust_targets_on_its_own_tria
         (shipped / f"cap3_trial1{suffix}").write_bytes((demo.DEMOS_DIR / f"cap3_trial1{suffix}").read_bytes())
     plain = ev.evaluate(shipped, methods=[ev.robust_method()])
     assert plain.flicker_per_s == 0.0 and not any(k.startswith("robust_flicker") for k in plain.targets())
+
+
+def test_a_truth_without_the_demonstrators_cap_is_scored_and_refused_only_to_re_sense(tmp_path: Path) -> None:
+    """A truth file need not name the demonstrator's cap, trial or seed: `gist-sim evaluate` ended
+    in 'unexpected TypeError: int() argument ...' building the 62.5 Hz calibration row."""
+    source = demo.bundled_demo(3)
+    (tmp_path / source.name).write_bytes(source.read_bytes())
+    truth = json.loads(demo.truth_path(source).read_text())
+    del truth["cap"]
+    demo.truth_path(tmp_path / source.name).write_text(json.dumps(truth))
+    trials = ev.load_demos(tmp_path)
+    assert trials[0].truth.cap is None
+    calibration = ev.calibration_comparison(None, trials)
+    assert "synthetic_100hz" in calibration and "synthetic_62.5hz" not in calibration
+    with pytest.raises(GistSimError, match=r"cap3_trial1.csv: re-sensing needs the demonstrator's table cap"):
+        ev.resense(trials, demo.SensorModel())
+    assert ev.evaluate(tmp_path).methods["robust"].overall().summary()["accuracy"] > 50

@@ -14,7 +14,7 @@ from scipy.ndimage import uniform_filter1d
 
 from gist_sim import demo, gist, glove
 from gist_sim.demo import IDLE, Demonstration
-from gist_sim.evaluate.sweeps import resense
+from gist_sim.evaluate.sweeps import resensable, resense
 from gist_sim.glove.cyberglove3 import read_cyberglove3_table
 from gist_sim.glove.dbks import read_dbks_annotation, read_dbks_table
 from gist_sim.glove.recording import check_values
@@ -32,8 +32,9 @@ def calibration_comparison(shared: Path | None, demonstrations: Sequence[Demonst
 
     out: dict = {}
     out["synthetic_100hz"] = row(_pooled_statistics([d.recording.values for d in demonstrations]))
-    slow = resense(demonstrations, replace(demonstrations[0].truth.sensor_model, rate_hz=62.5))
-    out["synthetic_62.5hz"] = row(_pooled_statistics([d.recording.values for d in slow]))
+    if all(resensable(d) for d in demonstrations):  # else not the demonstrator's trials: no 62.5 Hz row
+        slow = resense(demonstrations, replace(demonstrations[0].truth.sensor_model, rate_hz=62.5))
+        out["synthetic_62.5hz"] = row(_pooled_statistics([d.recording.values for d in slow]))
     if shared is None:
         out["real"] = None
         return out

@@ -8,12 +8,28 @@ from dataclasses import replace
 
 from gist_sim import demo
 from gist_sim.demo import Demonstration, SensorModel
+from gist_sim.errors import GistSimError
 from gist_sim.evaluate.methods import Method, gmrf
 from gist_sim.evaluate.scoring import SetResult, evaluate_set, score_methods
 
 
+def resensable(d: Demonstration) -> bool:
+    """Whether the demonstrator can generate `d` again: its truth names a table cap, the trial
+    and the seed (a truth file written for another recording need not)."""
+    t = d.truth
+    return t.cap in demo.CAP_DIAMETERS_MM and t.trial is not None and t.seed is not None
+
+
 def resense(demonstrations: Sequence[Demonstration], sensor: SensorModel) -> list[Demonstration]:
-    """The same trials (same intended motion and seeds) through another sensor model."""
+    """The same trials (same intended motion and seeds) through another sensor model; an error
+    names the first that the demonstrator cannot generate again (`resensable`)."""
+    for d in demonstrations:
+        if not resensable(d):
+            where = d.recording.source or "a demonstration"
+            raise GistSimError(
+                f"{where}: re-sensing needs the demonstrator's table cap (1-4), trial and seed in its "
+                f"truth file, got cap {d.truth.cap}, trial {d.truth.trial}, seed {d.truth.seed}"
+            )
     return [
         demo.generate_trial(
             int(d.truth.cap),
