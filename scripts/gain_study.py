@@ -23,7 +23,14 @@ from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_see
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
 from gist_sim.glove import FINGERS
-from gist_sim.refine import COPY_SEED_OFFSET, PERTURBATIONS, gain_study, load_cap_record, recorded_trial
+from gist_sim.refine import (
+    COPY_SEED_OFFSET,
+    PERTURBATIONS,
+    check_refined_dir,
+    gain_study,
+    load_cap_record,
+    recorded_trial,
+)
 from gist_sim.replay import REFINED_DIR
 
 LOW_FRICTION = 0.85
@@ -60,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         cap = args.cap[0]
         gains = [validate.number(g, "--gains", 0.0, 4.0, lo_open=True) for g in args.gains]
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")
-        path = args.refined_dir / f"cap{cap}.json"
+        path = check_refined_dir(args.refined_dir) / f"cap{cap}.json"
         check_outputs({"--json": (args.json, ".json")}, [path])
         refined = load_cap_record(path, cap)
         gist = recorded_trial(refined.record, str(path)).executed

@@ -24,9 +24,8 @@ import numpy as np
 from gist_sim import validate
 from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
 from gist_sim.demo import DEMOS_DIR
-from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_json
-from gist_sim.refine import RobustnessReport, load_cap_record, recorded_trial, robustness
+from gist_sim.refine import RobustnessReport, check_refined_dir, load_cap_record, recorded_trial, robustness
 from gist_sim.replay import REFINED_DIR
 
 
@@ -97,10 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")  # beyond: every run
         validate.number(args.target, "--target", 0.0, 100.0, unit="%")
-        if not args.refined_dir.is_dir():
-            raise GistSimError(
-                f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"
-            )
+        check_refined_dir(args.refined_dir)
         paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         seeds = list(dict.fromkeys(args.seed))  # a repeated seed draws the same scenes

@@ -23,7 +23,14 @@ from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, folder_files, write_json
-from gist_sim.refine import law_files, load_law, off_diagonal_within, transfer_markdown, transfer_table
+from gist_sim.refine import (
+    check_refined_dir,
+    law_files,
+    load_law,
+    off_diagonal_within,
+    transfer_markdown,
+    transfer_table,
+)
 from gist_sim.replay import REFINED_DIR
 from gist_sim.scene import CAPS
 
@@ -46,10 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        if not args.refined_dir.is_dir():
-            raise GistSimError(
-                f"--refined-dir {args.refined_dir} is not a folder: give the folder of capN.json"
-            )
+        check_refined_dir(args.refined_dir)
         law_paths = args.law or law_files()
         if not law_paths:
             raise GistSimError(

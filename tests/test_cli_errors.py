@@ -18,6 +18,7 @@ from test_cli_safety import call, runner, script
 from gist_sim.cli import run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.paths import REPO_ROOT
+from gist_sim.replay import REFINED_DIR
 
 RECORDING = DEMOS_DIR / "cap3_trial1.csv"
 script("bench_extract")  # bench_robust.py imports it from its own folder, as `python scripts/...` does
@@ -266,7 +267,7 @@ def test_replay_options_that_need_another_are_refused_alone(argv: list[str], mes
     fails_with("replay_gist", [*argv, "--quiet"], f"replay_gist.py: error: {message}", capsys)
 
 
-@pytest.mark.parametrize("name", ["robustness", "transfer_table"])
+@pytest.mark.parametrize("name", ["robustness", "transfer_table", "gain_study"])
 def test_a_refined_dir_that_is_no_folder_says_so(tmp_path: Path, name: str, capsys) -> None:
     """It said '<dir>/cap1.json is missing: run scripts/refine_gist.py --cap 1 first' of a mistyped folder."""
     message = f"--refined-dir {tmp_path / 'nodir'} is not a folder: give the folder of capN.json"
@@ -376,6 +377,13 @@ def test_the_same_gist_twice_in_a_consensus_is_refused(tmp_path: Path, capsys) -
     argv = ["consensus", gist, twin, "-o", tmp_path / "c.json"]
     fails_with("gist-sim", argv, f"{twin} is {gist} again: give each trial's gist once", capsys)
     assert not (tmp_path / "c.json").exists()
+
+
+def test_another_caps_record_in_the_place_of_cap_3s_is_refused(tmp_path: Path, capsys) -> None:
+    """It ran cap 1's travels on cap 3's scene and reported the rotation (-16.6 deg)."""
+    (tmp_path / "cap3.json").write_bytes((REFINED_DIR / "cap1.json").read_bytes())
+    message = f"{tmp_path / 'cap3.json'} is cap 1's record, not cap 3's: give cap 3's"
+    fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)
 
 
 def test_a_record_that_is_a_folder_says_folder(tmp_path: Path, capsys) -> None:

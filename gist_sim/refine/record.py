@@ -92,14 +92,28 @@ def load_refined(path: str | Path) -> RefinedPolicy:
     return refined_policy(validate.read_json(path, "refined record"), str(path))
 
 
+def check_refined_dir(folder: Path) -> Path:
+    """`folder` if it is a folder (of capN.json records), else an error naming `--refined-dir`
+    (a mistyped folder would otherwise read as a missing cap record)."""
+    if not folder.is_dir():
+        raise GistSimError(f"--refined-dir {folder} is not a folder: give the folder of capN.json")
+    return folder
+
+
 def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> RefinedPolicy:
     """`load_refined(path)` for a command that needs table cap `cap`'s record: a missing one, or
-    a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`)."""
+    a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`),
+    and a record of another cap is refused."""
     path = Path(path)
+    make = command or f"scripts/refine_gist.py --cap {cap}"
     if not path.is_file():
         what = "is a folder, not a record" if path.is_dir() else "is missing"
-        raise GistSimError(f"{path} {what}: run {command or f'scripts/refine_gist.py --cap {cap}'} first")
-    return load_refined(path)
+        raise GistSimError(f"{path} {what}: run {make} first")
+    refined = load_refined(path)
+    if refined.record.get("cap", cap) != cap:
+        other = refined.record["cap"]
+        raise GistSimError(f"{path} is cap {other}'s record, not cap {cap}'s: give cap {cap}'s or run {make}")
+    return refined
 
 
 def refined_policy(record: object, where: str = "refined record") -> RefinedPolicy:
