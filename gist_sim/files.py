@@ -274,6 +274,10 @@ def _refuse_committed(option: str, path: Path) -> None:
     """Refuse an output in (or a folder of) the checkout's committed content: a documented command
     never changes the checkout, and a typo must not replace a committed record or demonstration."""
     real = Path(os.path.realpath(path))
+    if real == REPO_ROOT:  # a folder output there spreads untracked files over the checkout
+        raise GistSimError(
+            f"{_named(option)}{path} is the checkout itself: write into out/ (git-ignored) or elsewhere"
+        )
     for part in COMMITTED:
         if real == part or part in real.parents:
             raise GistSimError(

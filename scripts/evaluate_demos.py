@@ -33,10 +33,11 @@ def main(argv: list[str] | None = None) -> int:
     refuse_outputs_with_update_committed(parser, args, "--out", "--json", "--markdown")
 
     def run() -> int:
-        docs = regenerated_path(REPO_ROOT / "docs", args.update_committed)
-        args.out = args.out or str(docs)
-        args.json = args.json or str(docs / "eval_results.json")
-        args.markdown = args.markdown or str(docs / "eval_results.md")
+        if not (args.out and args.json and args.markdown):  # else out/docs is not made
+            docs = regenerated_path(REPO_ROOT / "docs", args.update_committed)
+            args.out = args.out or str(docs)
+            args.json = args.json or str(docs / "eval_results.json")
+            args.markdown = args.markdown or str(docs / "eval_results.md")
         variants_json, variants_markdown = (
             str(Path(args.out) / f"eval_variants.{s}") for s in ("json", "md")
         )

@@ -379,6 +379,14 @@ def test_the_same_gist_twice_in_a_consensus_is_refused(tmp_path: Path, capsys) -
     assert not (tmp_path / "c.json").exists()
 
 
+def test_an_output_folder_that_is_the_checkout_itself_is_refused(capsys) -> None:
+    """make_scenes.py wrote cap1.xml-cap4.xml into the checkout's root as untracked files."""
+    before = sorted(REPO_ROOT.iterdir())
+    message = f"--out-dir {REPO_ROOT} is the checkout itself: write into out/ (git-ignored) or elsewhere"
+    fails_with("make_scenes", ["--out-dir", REPO_ROOT], message, capsys)
+    assert sorted(REPO_ROOT.iterdir()) == before
+
+
 def test_another_caps_record_in_the_place_of_cap_3s_is_refused(tmp_path: Path, capsys) -> None:
     """It ran cap 1's travels on cap 3's scene and reported the rotation (-16.6 deg)."""
     (tmp_path / "cap3.json").write_bytes((REFINED_DIR / "cap1.json").read_bytes())
