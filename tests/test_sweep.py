@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -73,9 +74,14 @@ def test_config_grid_and_one_line_errors(tmp_path: Path) -> None:
         "[axes]\nhands = ['left.xml']": "is not 'project', 'menagerie' or an existing hand MJCF file",
         "[axes\n": "not valid TOML",
         "# nothing but a comment\n": "declares nothing",
+        # a typo in a seed range queued 10^8 cells, and a product of axes can as well
+        "[axes.demonstrator.seeds]\nstart = 0\nstop = 100000000":
+            "demonstrator.seeds.stop must be a whole number in [1, 100000], got 100000000",
+        "[axes]\ncap_diameters_mm = {start = 25, stop = 80, count = 1000}\nperturbation_seeds = "
+        + str(list(range(101))): "the axes span 101,000 cells, more than 100,000",
     }
     for text, message in bad.items():
-        with pytest.raises(GistSimError, match=message.replace("(", r"\(").replace("*", r"\*")):
+        with pytest.raises(GistSimError, match=re.escape(message)):
             load_config(write(tmp_path / "bad.toml", text))
     with pytest.raises(GistSimError, match=r"pip install -e '\.\[sweep\]'"):
         require("gist_sim_no_such_module")

@@ -31,6 +31,8 @@ MODES = ("replay", "refine")
 #: gives a replay cell its `certified` verdict (None or False: a replay runs no controls).
 RECORDS = ("ablation",)
 MAX_CONFIG_BYTES = 1 << 20
+#: The most cells one config may span (a typo in a seed range must not queue a sweep of years).
+MAX_CELLS = 100_000
 NOMINAL = -1  # the perturbation seed of the unperturbed scene
 PROJECT_HAND, MENAGERIE_HAND = "project", "menagerie"
 DEMONSTRATOR = "demonstrator"
@@ -115,6 +117,12 @@ def parse_config(doc: dict, where: str, folder: Path = REPO_ROOT) -> SweepConfig
     ]
     refine = _table(doc.get("refine", {}), f"{where}: refine", ("budget", "controls", "seed"))
     compare = _table(doc.get("compare", {}), f"{where}: compare", ("tolerance_deg",))
+    count = len(demos) * len(diameters) * len(hands) * len(seeds)
+    if count > MAX_CELLS:
+        raise GistSimError(
+            f"{where}: the axes span {count:,} cells, more than {MAX_CELLS:,}: "
+            "split the sweep into several configs"
+        )
     cells = tuple(
         Cell(d, dia, h, s, preset, mode) for d in demos for dia in diameters for h in hands for s in seeds
     )
@@ -183,7 +191,9 @@ def _demonstrator(value: object, where: str) -> list[str]:
     if isinstance(seeds, dict):
         span = _table(seeds, f"{where}.seeds", ("start", "stop"))
         start = validate.whole(span.get("start", 0), f"{where}.seeds.start", 0, 2**32 - 1)
-        seeds = list(range(start, validate.whole(span.get("stop"), f"{where}.seeds.stop", start + 1, 2**32)))
+        most = min(2**32, start + MAX_CELLS)
+        stop = validate.whole(span.get("stop"), f"{where}.seeds.stop", start + 1, most)
+        seeds = list(range(start, stop))
     seeds = [validate.whole(s, f"{where}.seeds", 0, 2**32 - 1) for s in _list(seeds, where)]
     cap = validate.whole(table.get("cap", 3), f"{where}.cap", 1, 4)
     trial = validate.whole(table.get("trial", 1), f"{where}.trial", 1, 1000)
