@@ -39,6 +39,8 @@ MAX_INT_DIGITS = 20
 #: Largest random seed: CMA-ES seeds numpy's legacy generator, which takes at most 2**32 - 1,
 #: with seed + 1.
 MAX_SEED = 2**32 - 2
+#: The most rollouts one search may spend (about a day on 2 cores; a typo must not start a search of years).
+MAX_BUDGET = 100_000
 
 T = TypeVar("T")
 

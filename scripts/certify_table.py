@@ -56,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         check_outputs({"--json": (args.json, ".json")})
         settings = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
-        rows = certify_table(args.caps, args.variants, args.seed, settings=settings, preset=args.preset,
+        caps, variants = list(dict.fromkeys(args.caps)), list(dict.fromkeys(args.variants))  # each once
+        rows = certify_table(caps, variants, args.seed, settings=settings, preset=args.preset,
                              progress=not args.quiet)  # fmt: skip
         print(table_markdown(rows))
         targeted = [r for r in rows if r.expected is not None]

@@ -32,7 +32,7 @@ from pathlib import Path
 
 from gist_sim import validate
 from gist_sim.certify import certify_cap, report_lines
-from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, rollout_budget, run_cli
 from gist_sim.demo import bundled_demo, truth_path
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path, write_json
@@ -79,7 +79,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--objective", choices=OBJECTIVES, default="robust",
                    help="score every candidate on the perturbed copies (robust, default) or on the "
                         "nominal scene, the copies verifying its hits (nominal; --law: nominal)")  # fmt: skip
-    p.add_argument("--budget", type=int,
+    p.add_argument("--budget", type=rollout_budget,
                    help=f"rollouts per cap, every scene copy counted (default {ROBUST_REFINEMENT.budget}; "
                         f"nominal: {RefineSettings.budget}; --law: {LAW_BUDGET} in all)")  # fmt: skip
     p.add_argument("--seed", type=random_seed, default=0, help="seed of the search (default 0)")

@@ -116,6 +116,13 @@ def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, 
     assert list(tmp_path.iterdir()) == []
 
 
+def test_render_refuses_a_cap_outside_the_table_even_with_a_diameter(tmp_path: Path, capsys) -> None:
+    """`--cap 7 --cap-diameter 40` rendered, the 7 silently unused."""
+    argv = ["render", "--cap", "7", "--cap-diameter", "40", "-o", tmp_path / "r.png"]
+    fails_with("gist-sim", argv, "argument --cap: invalid choice: 7 (choose from 1, 2, 3, 4)", capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
     argv = ["--cap", "3", "--samples", "99999999999", "--quiet"]
     err = fails_with("robustness", argv, "error: out of memory: Unable to allocate", capsys)
@@ -161,6 +168,8 @@ COUNT_ARGUMENTS = [
     ("bench_rollout", ["--batch", "0"], "argument --batch: expected a whole number >= 1, got '0'"),
     ("bench_rollout", ["--repeat", "0"], "argument --repeat: expected a whole number >= 1, got '0'"),
     ("bench_transfer", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
+    ("refine_gist", ["--budget", "100001"],
+     "argument --budget: expected a whole number in [1, 100000], got '100001'"),
     ("robustness", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
     ("bench_law", ["--seeds", "-1"], "argument --seeds: expected a whole number >= 0, got '-1'"),
     ("baseline_rl", ["--ppo-steps", "x"], "argument --ppo-steps: expected a whole number >= 1, got 'x'"),

@@ -20,6 +20,7 @@ from gist_sim.cli.arguments import (
     positive_int,
     random_seed,
     refuse_outputs_with_update_committed,
+    rollout_budget,
 )
 from gist_sim.cli.commands import COMMANDS, SUMMARY_MOTIONS, build_parser, command, main
 from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
@@ -27,5 +28,5 @@ from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
 __all__ = [
     "COMMANDS", "SUMMARY_MOTIONS", "TRACEBACK_VARIABLE", "ArgumentParser", "add_update_committed",
     "build_parser", "cap_selection", "command", "frame_count", "main", "positive_int", "random_seed",
-    "refuse_outputs_with_update_committed", "run_cli",
+    "rollout_budget", "refuse_outputs_with_update_committed", "run_cli",
 ]  # fmt: skip

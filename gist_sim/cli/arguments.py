@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import NoReturn
 
-from gist_sim.validate import MAX_SEED
+from gist_sim.validate import MAX_BUDGET, MAX_SEED
 
 
 def cap_selection(text: str) -> list[int]:
@@ -46,6 +46,14 @@ def random_seed(text: str) -> int:
     value = _whole_at_least(text, 0)
     if value > MAX_SEED:
         raise argparse.ArgumentTypeError(f"expected a whole number in [0, {MAX_SEED}], got {text!r}")
+    return value
+
+
+def rollout_budget(text: str) -> int:
+    """argparse type for a search's rollouts: a whole number in [1, MAX_BUDGET]."""
+    value = _whole_at_least(text, 1)
+    if value > MAX_BUDGET:
+        raise argparse.ArgumentTypeError(f"expected a whole number in [1, {MAX_BUDGET}], got {text!r}")
     return value
 
 

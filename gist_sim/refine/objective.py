@@ -17,6 +17,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
+from gist_sim.validate import MAX_BUDGET
 
 #: The start's gain sweep when the start is already a refined policy (a size law or a record):
 #: chosen on the law's check sizes 27.5, 35, 47.5 and 75 mm, where it reached 90 +- 5 in 2, 4, 1
@@ -65,8 +66,8 @@ class RefineSettings:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.budget < 1:
-            raise GistSimError(f"the refine budget must be at least 1 rollout, got {self.budget}")
+        if not 1 <= self.budget <= MAX_BUDGET:
+            raise GistSimError(f"the refine budget must be 1 to {MAX_BUDGET:,} rollouts, got {self.budget}")
         if self.tolerance_deg <= 0:
             raise GistSimError(f"the tolerance must be positive, got {self.tolerance_deg}")
         if self.objective not in OBJECTIVES:

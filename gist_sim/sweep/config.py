@@ -131,7 +131,9 @@ def parse_config(doc: dict, where: str, folder: Path = REPO_ROOT) -> SweepConfig
     return SweepConfig(
         cells=cells,
         record=record,
-        refine_budget=validate.whole(refine.get("budget", 60), f"{where}: refine.budget", 1, 100_000),
+        refine_budget=validate.whole(
+            refine.get("budget", 60), f"{where}: refine.budget", 1, validate.MAX_BUDGET
+        ),
         refine_controls=validate.flag(refine.get("controls", True), f"{where}: refine.controls"),
         refine_seed=validate.whole(refine.get("seed", 0), f"{where}: refine.seed", 0, validate.MAX_SEED),
         tolerance_deg=validate.number(
