@@ -16,7 +16,7 @@ from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_wi
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path
 from gist_sim.gist import extract
-from gist_sim.glove import load
+from gist_sim.glove import FORMATS, load
 from gist_sim.glove.dbks import annotation_path, read_dbks_annotation
 from gist_sim.paths import REPO_ROOT, shared_dir
 from gist_sim.plot import plot_gists
@@ -27,8 +27,9 @@ DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared")
-    parser.add_argument("--format", default="dbks", help="glove format (default: dbks)")
-    parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0])
+    parser.add_argument("--format", default="dbks", choices=FORMATS, help="glove format (default: dbks)")
+    parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0],
+                        help="one panel per sigma of the paper's extractor (default: 5 10)")  # fmt: skip
     parser.add_argument("-o", "--output", type=Path, help="PNG to write (default: out/docs/gist_dbks.png)")
     add_update_committed(parser, "docs/gist_dbks.png")
     args = parser.parse_args(argv)
@@ -50,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)
-        annotation = read_dbks_annotation(annotated, recording.n_frames) if annotated.exists() else []
+        has_annotation = annotated is not None and annotated.exists()
+        annotation = read_dbks_annotation(annotated, recording.n_frames) if has_annotation else []
         phases = [(name.lstrip("."), start) for name, start, _ in annotation]
         gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
         titles = [f"{source.name}, sigma {s:g}" for s in args.sigma]

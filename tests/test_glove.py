@@ -25,7 +25,7 @@ from gist_sim.glove import (
     GloveRecording,
     SignedChannel,
 )
-from gist_sim.glove.dbks import read_dbks_annotation
+from gist_sim.glove.dbks import annotation_path, read_dbks_annotation
 
 HEADER = "time_s," + ",".join(CYBERGLOVE_CHANNELS)
 
@@ -552,3 +552,13 @@ def test_documented_map_example_is_the_default_map(tmp_path: Path) -> None:
     assert example is not None
     path = write(tmp_path / "documented_map.json", example.group(1))
     assert glove.load_channel_map(path) == CYBERGLOVE_MAP
+
+
+def test_only_a_dbks_named_recording_has_an_annotation_path() -> None:
+    """Another file's "annotation" was the file itself: plot_real_gist.py read a CSV recording as
+    annotation lines ("line 1: expected 'FIRST LAST NAME'")."""
+    folder = Path("/data")
+    recording = folder / "r_01_11_ex03-rad-004-grasp-su04.txt"
+    assert annotation_path(recording) == folder / "01_11_ex03-rad-004-grasp-su04_annot-.txt"
+    assert annotation_path(folder / "rec.csv") is None and annotation_path(folder / "r_take.csv") is None
+    assert annotation_path(folder / "calib.txt") is None

@@ -72,9 +72,13 @@ def read_dbks(path: Path, request: Request) -> GloveRecording:
 MAX_ANNOTATION_BYTES = 2**20
 
 
-def annotation_path(recording: Path) -> Path:
-    """The DB-KS `<name>_annot-.txt` file beside the recording `r_<name>.txt`."""
-    return recording.with_name(recording.name.removeprefix("r_").replace(".txt", "_annot-.txt"))
+def annotation_path(recording: Path) -> Path | None:
+    """The DB-KS `<name>_annot-.txt` file beside the recording `r_<name>.txt` (None for a
+    recording not named so: it has no annotation, and the name itself would read as one)."""
+    name = recording.name
+    if not (name.startswith("r_") and name.endswith(".txt")):
+        return None
+    return recording.with_name(name.removeprefix("r_").removesuffix(".txt") + "_annot-.txt")
 
 
 def read_dbks_annotation(path: Path, n_frames: int) -> list[tuple[str, int, int]]:
