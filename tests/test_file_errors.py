@@ -101,6 +101,14 @@ CASES = [
      {"cap3_trial1.csv": DEMO.read_text(),  # scored silently at 50 Hz
       "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("rate_hz", 50.0))},
      "cap3_trial1.truth.json", "rate_hz is 50 Hz, the recording's timestamps give 100 Hz"),
+    ("truth of another format", "gist-sim", "evaluate {d} --json {d}/e.json",
+     {"cap3_trial1.csv": DEMO.read_text(),  # read as a truth file all the same
+      "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("format", "other"))},
+     "cap3_trial1.truth.json", "format must be 'gist-sim-demo-truth', got 'other'"),
+    ("truth of a later version", "gist-sim", "evaluate {d} --json {d}/e.json",
+     {"cap3_trial1.csv": DEMO.read_text(),  # read as version 1
+      "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("version", 9))},
+     "cap3_trial1.truth.json", "version must be a whole number in [1, 1], got 9"),
     ("truth misspelt key", "gist-sim", "evaluate {d} --json {d}/e.json",
      {"cap3_trial1.csv": DEMO.read_text(),  # n_strokes silently took its default
       "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("n_stroke", 2))},

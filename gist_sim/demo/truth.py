@@ -57,6 +57,8 @@ def truth_labels(intended: np.ndarray) -> np.ndarray:
 
 
 #: The keys of a `.truth.json` document (`GroundTruth.to_json`).
+#: What a truth file's `format` and `version` say (both optional on reading; another value is refused).
+TRUTH_FORMAT, TRUTH_VERSION = "gist-sim-demo-truth", 1
 TRUTH_KEYS = ("format", "version", "cap", "trial", "cap_diameter_mm", "rate_hz", "seed", "n_frames",
               "n_strokes", "little_drifts", "variant", "sensor_model", "phases", "fingers")  # fmt: skip
 
@@ -132,8 +134,8 @@ class GroundTruth:
         """The `.truth.json` document; `variant` only for a twist other than the paper's."""
         variant = {} if self.variant == PAPER else {"variant": self.variant}
         return {
-            "format": "gist-sim-demo-truth",
-            "version": 1,
+            "format": TRUTH_FORMAT,
+            "version": TRUTH_VERSION,
             "cap": self.cap,
             "trial": self.trial,
             "cap_diameter_mm": self.cap_diameter_mm,
@@ -153,6 +155,10 @@ class GroundTruth:
         """Inverse of `to_json`; every field is checked and a bad one named (InputError)."""
         data = validate.mapping(data, source, ("n_frames", "fingers", "phases", "rate_hz", "cap_diameter_mm"),
                                 only=TRUTH_KEYS)  # fmt: skip
+        if data.get("format", TRUTH_FORMAT) != TRUTH_FORMAT:
+            got = f"{data['format']!r:.60}"
+            raise validate.InputError(f"{source}: format must be {TRUTH_FORMAT!r}, got {got}")
+        validate.whole(data.get("version", TRUTH_VERSION), f"{source}: version", TRUTH_VERSION, TRUTH_VERSION)
         n = validate.whole(data["n_frames"], f"{source}: n_frames", 1, glove.MAX_FRAMES)
         fingers = validate.mapping(data["fingers"], f"{source}: fingers", FINGERS, only=FINGERS)
         try:
