@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.trials is not None:
             chosen = replace(chosen, trials=validate.whole(args.trials, "--trials", 1, MAX_TRIALS))
         if args.flicker is not None:
-            chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=args.flicker))
+            flicker = validate.number(args.flicker, "--flicker", 0.0, unit="1/s")
+            chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=flicker))
         if args.update_committed:
             chosen.folder.mkdir(exist_ok=True)
         args.out = args.out or str(regenerated_path(chosen.folder, args.update_committed))

@@ -12,6 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from gist_sim import validate
 from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path
@@ -36,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     refuse_outputs_with_update_committed(parser, args, "--output")
 
     def run() -> int:
+        sigmas = [validate.number(sigma, "--sigma", 0.0, lo_open=True) for sigma in args.sigma]
         committed = REPO_ROOT / "docs" / "gist_dbks.png"
         args.output = args.output or regenerated_path(committed, args.update_committed)
         shared = shared_dir()
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         has_annotation = annotated is not None and annotated.exists()
         annotation = read_dbks_annotation(annotated, recording.n_frames) if has_annotation else []
         phases = [(name.lstrip("."), start) for name, start, _ in annotation]
-        gists = [extract(recording, sigma=sigma) for sigma in args.sigma]
+        gists = [extract(recording, sigma=sigma) for sigma in sigmas]
         titles = [f"{source.name}, sigma {s:g}" for s in args.sigma]
         plot_gists(gists, args.output, titles=titles, phases=phases)
         print(f"wrote {args.output}")

@@ -64,6 +64,11 @@ NOT_WITH_LAW = (
 )
 
 
+#: The most perturbed copies --robust and --polish take (each is a pre-grasp solve and a rollout
+#: per candidate).
+MAX_COPIES = 4096
+
+
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -152,6 +157,11 @@ def main(argv: list[str] | None = None) -> int:
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         if args.law:
             return refine_size_law(args, out_dir)
+        for option, copies in (("--robust", args.robust), ("--polish", args.polish)):
+            if copies is not None:
+                validate.whole(copies, option, 0, MAX_COPIES)
+        if args.polish and args.polish & (args.polish - 1):
+            raise GistSimError(f"--polish must be 0 or a power of two (a Sobol design), got {args.polish}")
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
         played = [demo_path(cap, demo) for cap, demo in demos.items()]
         records = {c: out_dir / refined_name(c, args.hand_xml, args.cap_diameter) for c in args.cap}

@@ -183,6 +183,21 @@ def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], messag
     fails_with(name, argv, f"{name}.py: error: {message} (see {name}.py --help)", capsys)
 
 
+@pytest.mark.parametrize(
+    ("name", "argv", "message"),
+    [
+        ("refine_gist", ["--robust", "-1"], "error: --robust must be a whole number in [0, 4096], got -1"),
+        ("refine_gist", ["--polish", "3"], "--polish must be 0 or a power of two (a Sobol design), got 3"),
+        ("make_demos", ["--flicker", "-1"], "error: --flicker must be >= 0 1/s, got -1.0"),
+        ("plot_real_gist", ["--sigma", "0"], "error: --sigma must be > 0, got 0.0"),
+    ],
+)
+def test_a_bad_value_is_named_by_its_option(name: str, argv: list[str], message: str, capsys) -> None:
+    """They read 'the number of perturbed copies ...', 'the polish copies ...', 'flicker_per_s ...' and
+    'sigma must be > 0' (after loading the recording): a user could not tell which option."""
+    fails_with(name, [*argv, "--quiet"] if name == "refine_gist" else argv, message, capsys)
+
+
 def test_bench_robust_baseline_that_is_no_module_is_one_line(tmp_path: Path, capsys) -> None:
     """The bench scripts run `run_cli(main)`; it was 'unexpected ValueError ... (a bug: ...)'."""
     (tmp_path / "robust.json").write_text("{}")
