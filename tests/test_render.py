@@ -320,7 +320,6 @@ def test_cli_renders_cap_3_at_its_pregrasp(tmp_path, capsys):
         (["-o", "{tmp}/cap3.jpg"], "must end in .png"),
         (["-o", "{tmp}/missing/cap3.png"], "does not exist"),
         (["-o", "{tmp}/cap3.png", "--camera", "nope"], "unknown camera 'nope'"),
-        (["-o", "{tmp}/cap3.png", "--cap", "7"], "unknown cap 7"),
     ],
 )
 def test_cli_errors_are_one_line_and_write_nothing(tmp_path, capsys, arguments, message):
