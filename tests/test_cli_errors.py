@@ -282,6 +282,16 @@ def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, mess
 
 
 @pytest.mark.parametrize(
+    ("hand", "what"), [("/dev/zero", "is not a regular file"), ("{demo}", "is not an MJCF .xml file")]
+)
+def test_a_hand_model_that_is_no_mjcf_file_says_what_it_is(hand: str, what: str, capsys) -> None:
+    """A device read as 'not found', a recording as MuJoCo's 'could not find decoder for resource'."""
+    path = hand.format(demo=RECORDING)
+    message = f"hand model {path} {what}: pass an existing MJCF file to --hand-xml"
+    fails_with("replay_gist", ["--hand-xml", path, "--quiet"], message, capsys)
+
+
+@pytest.mark.parametrize(
     ("argv", "message"),
     [(["--no-controls"], "--no-controls goes with --refine: add --refine, or leave --no-controls out"),
      (["--slowmo", "0"], "--slowmo goes with --video: add --video, or leave --slowmo out")],

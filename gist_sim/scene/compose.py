@@ -6,6 +6,7 @@ project hand and the MuJoCo Menagerie hand both work."""
 from __future__ import annotations
 
 import contextlib
+import os
 import re
 import warnings
 from collections.abc import Iterator
@@ -45,10 +46,19 @@ TIP_LENGTH_M: dict[str, float] = {
 def resolve_hand_xml(hand_xml: str | Path | None) -> Path:
     """The hand MJCF to use: the given path, else the project hand."""
     path = HAND_XML if hand_xml is None else Path(hand_xml)
-    if not path.is_file():
-        what = "is a folder" if path.is_dir() else "not found"
-        raise GistSimError(f"hand model {path} {what}: pass an existing MJCF file to --hand-xml")
-    return path
+    if path.is_dir():
+        what = "is a folder"
+    elif not path.exists():
+        what = "not found"
+    elif not path.is_file():
+        what = "is not a regular file"
+    elif path.suffix.lower() != ".xml":  # MuJoCo picks its reader by the suffix
+        what = "is not an MJCF .xml file"
+    elif not os.access(path, os.R_OK):
+        what = "cannot be read (permission denied)"
+    else:
+        return path
+    raise GistSimError(f"hand model {path} {what}: pass an existing MJCF file to --hand-xml")
 
 
 def _add_missing_tip_sites(hand: mujoco.MjSpec) -> None:
