@@ -202,8 +202,8 @@ def replay(
     notify = notify or (lambda message: print(f"notice: {message}", file=sys.stderr))
     if baseline is not None and baseline not in BASELINES:
         raise GistSimError(f"unknown baseline {baseline!r}: choose {', '.join(BASELINES)}")
-    if baseline is not None and (refine or magnitudes is not None):
-        raise GistSimError("--baseline replays joint angles: it takes no --magnitudes or --refine")
+    if baseline is not None and (refine or magnitudes is not None or preset is not None):
+        raise GistSimError("--baseline replays joint angles: it takes no --magnitudes, --refine or --preset")
     if slowmo is not None:
         validate.number(slowmo, "--slowmo", *SLOWMO_RANGE)
     wall: dict[str, float] = {}

@@ -25,7 +25,8 @@ QUIET = {"progress": False, "notify": lambda message: None}
 #: {copy} a bundled recording copied there without its annotation.
 ERRORS = [
     ({"baseline": "tendon-replay"}, "unknown baseline 'tendon-replay': choose joint-replay", True),
-    ({"baseline": "joint-replay", "refine": True}, "it takes no --magnitudes or --refine", True),
+    ({"baseline": "joint-replay", "refine": True}, "it takes no --magnitudes, --refine or --preset", True),
+    ({"baseline": "joint-replay", "preset": "paper"}, "it takes no --magnitudes, --refine or --preset", True),
     ({"baseline": "joint-replay", "magnitudes": StepMagnitudes.default()}, "it takes no --magnitudes", True),
     ({"video": "{tmp}/replay.avi"}, "replay.avi: the output must end in .mp4", True),
     ({"video": "{tmp}/no/replay.mp4"}, "folder {tmp}/no does not exist", True),
