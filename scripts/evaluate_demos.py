@@ -19,11 +19,14 @@ from gist_sim.paths import REPO_ROOT, shared_dir
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__)
-    parser.add_argument("--demos", default=str(DEMOS_DIR), help="demonstrations (default: %(default)s)")
+    parser.add_argument("--demos", default=str(DEMOS_DIR),
+                        help=f"demonstrations (default: {DEMOS_DIR.relative_to(REPO_ROOT)})")  # fmt: skip
+    variants = DEMO_SETS["demos_variants"].folder
     parser.add_argument(
         "--variants",
-        default=str(DEMO_SETS["demos_variants"].folder),
-        help="twist variants (default: %(default)s), scored into eval_variants.* in --out",
+        default=str(variants),
+        help=f"twist variants (default: {variants.relative_to(REPO_ROOT)}), scored into "
+        "eval_variants.* in --out",
     )
     parser.add_argument("--out", help="folder for the PNGs and eval_variants.* (default: out/docs)")
     parser.add_argument("--json", help="JSON output (default: out/docs/eval_results.json)")

@@ -116,6 +116,13 @@ def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, 
     assert list(tmp_path.iterdir()) == []
 
 
+def test_an_empty_folder_of_demonstrations_points_to_writing_one_there(tmp_path: Path, capsys) -> None:
+    """It advised `make_demos.py --update-committed`, which rewrites the committed sets, not this folder."""
+    message = f"{tmp_path}: no demonstrations (capN_trialK.csv with .truth.json); write a set there with"
+    err = fails_with("gist-sim", ["evaluate", tmp_path, "--quiet"], message, capsys)
+    assert "make_demos.py --out DIR" in err and "--update-committed" not in err
+
+
 def test_render_refuses_a_cap_outside_the_table_even_with_a_diameter(tmp_path: Path, capsys) -> None:
     """`--cap 7 --cap-diameter 40` rendered, the 7 silently unused."""
     argv = ["render", "--cap", "7", "--cap-diameter", "40", "-o", tmp_path / "r.png"]

@@ -205,7 +205,7 @@ def _run_consensus(args: argparse.Namespace) -> int:
         popular = consensus(gists)
     except ValueError as error:
         raise GistSimError(f"cannot combine these gists: {error}") from None
-    print(f"consensus of {len(gists)} gists")
+    print(f"consensus of {len(gists)} gist{'s' * (len(gists) != 1)}")
     _print_summary(popular)
     _print_agreement(popular)
     popular.save(args.output)

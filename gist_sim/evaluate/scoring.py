@@ -67,7 +67,7 @@ def demo_paths(directory: str | Path) -> list[Path]:
     if not paths:
         raise GistSimError(
             f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
-            "write them with `python scripts/make_demos.py --update-committed`"
+            "write a set there with `python scripts/make_demos.py --out DIR`"
         )
     return paths
 
