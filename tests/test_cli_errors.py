@@ -116,6 +116,16 @@ def test_an_image_larger_than_the_renderer_takes_names_the_size(tmp_path: Path, 
     assert list(tmp_path.iterdir()) == []
 
 
+def test_extract_will_not_write_a_gist_over_the_recordings_truth_file(tmp_path: Path, capsys) -> None:
+    """`extract rec.csv -o rec.truth.json` replaced the demonstration's annotation with a gist."""
+    recording, truth = tmp_path / RECORDING.name, tmp_path / "cap3_trial1.truth.json"
+    recording.write_bytes(RECORDING.read_bytes())
+    truth.write_bytes((DEMOS_DIR / truth.name).read_bytes())
+    message = f"{truth} is the input {truth}: writing it would destroy the input; choose another output"
+    fails_with("gist-sim", ["extract", recording, "-o", truth], message, capsys)
+    assert truth.read_bytes() == (DEMOS_DIR / truth.name).read_bytes()
+
+
 def test_an_empty_folder_of_demonstrations_points_to_writing_one_there(tmp_path: Path, capsys) -> None:
     """It advised `make_demos.py --update-committed`, which rewrites the committed sets, not this folder."""
     message = f"{tmp_path}: no demonstrations (capN_trialK.csv with .truth.json); write a set there with"

@@ -157,9 +157,11 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
 @command("extract", "Extract the per-finger action gist of a glove recording.", _add_extract_arguments)
 def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
+    from gist_sim.demo import truth_path
     from gist_sim.gist import extract, preset_params
 
-    check_outputs({"output": (args.output, ".json")}, [args.file, args.map])
+    # the recording's truth sidecar too: a gist written over it would lose the annotation
+    check_outputs({"output": (args.output, ".json")}, [args.file, truth_path(Path(args.file)), args.map])
     names = ("sigma", "eps", "deadband", "threshold", "window", "noise_floor", "switch_penalty")
     overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
     try:
