@@ -72,6 +72,7 @@ def load_trial(
             raise GistSimError(f"demonstration {path} {what}: pass an existing recording to --demo")
         raise GistSimError(f"{named_by}.demo {path} {what}: give an existing recording there")
     has_truth = demos.truth_path(path).is_file()
+    notes: list[warnings.WarningMessage] = []
     if has_truth:
         demonstration = demos.load_demo(path)
         recording, annotated = demonstration.recording, demonstration.truth.phase_range("twist")
@@ -85,8 +86,6 @@ def load_trial(
                 f"{path} has no phase annotation ({demos.truth_path(path).name}): {todo} "
                 "for the part to execute (grasped -> cap turned)"
             )
-        for note in notes:  # the recording's own warnings, once the window is known
-            warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
     window = frames if frames is not None else annotated
     start, end = window
     if not 0 <= start < end <= recording.n_frames:
@@ -95,6 +94,8 @@ def load_trial(
             f"{given} is outside the recording's {recording.n_frames} frames: "
             f"choose 0 <= START < END <= {recording.n_frames}"
         )
+    for note in notes:  # the recording's own warnings, once the window is known to be good
+        warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
     return Trial(
         recording,
         gists.extract(recording, preset),

@@ -126,6 +126,14 @@ def test_extract_will_not_write_a_gist_over_the_recordings_truth_file(tmp_path: 
     assert truth.read_bytes() == (DEMOS_DIR / truth.name).read_bytes()
 
 
+def test_frames_outside_an_unannotated_recording_is_the_only_line(tmp_path: Path, capsys) -> None:
+    """The recording's data warning (repeated frames) came first, so the error was a second line."""
+    recording = tmp_path / "rec.csv"
+    recording.write_bytes(RECORDING.read_bytes())
+    message = "--frames 600:700 is outside the recording's 673 frames: choose 0 <= START < END <= 673"
+    fails_with("replay_gist", ["--quiet", "--demo", recording, "--frames", "600:700"], message, capsys)
+
+
 def test_an_empty_folder_of_demonstrations_points_to_writing_one_there(tmp_path: Path, capsys) -> None:
     """It advised `make_demos.py --update-committed`, which rewrites the committed sets, not this folder."""
     message = f"{tmp_path}: no demonstrations (capN_trialK.csv with .truth.json); write a set there with"
