@@ -11,6 +11,10 @@ printed too. Also prints how far the environment's final cap angle is from the r
 
 from __future__ import annotations
 
+# isort: off
+import gist_sim  # noqa: F401  (first: it checks MUJOCO_GL, which mujoco's import would refuse in a traceback)
+# isort: on
+
 import time
 
 import mujoco

@@ -7,6 +7,10 @@ Usage: python scripts/bench_hand.py [--steps N] [--seed S]
 
 from __future__ import annotations
 
+# isort: off
+import gist_sim  # noqa: F401  (first: it checks MUJOCO_GL, which mujoco's import would refuse in a traceback)
+# isort: on
+
 import time
 from pathlib import Path
 

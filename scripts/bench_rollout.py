@@ -16,6 +16,10 @@ Each figure is the best of --repeat runs (the machine is shared). Usage:
 
 from __future__ import annotations
 
+# isort: off
+import gist_sim  # noqa: F401  (first: it checks MUJOCO_GL, which mujoco's import would refuse in a traceback)
+# isort: on
+
 import os
 import time
 from collections.abc import Callable

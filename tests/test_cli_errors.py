@@ -34,11 +34,17 @@ def fails_with(command: str, argv: list[object], message: str, capsys: pytest.Ca
     return err
 
 
+SCRIPT_FILES = sorted((REPO_ROOT / "scripts").glob("*.py"))
+
+
 @pytest.mark.parametrize(
-    "argv", [["-m", "gist_sim", "--help"], [str(REPO_ROOT / "scripts" / "robustness.py"), "--help"]]
+    "argv",
+    [["-m", "gist_sim", "--help"], *([str(path), "--help"] for path in SCRIPT_FILES)],
+    ids=lambda argv: Path(argv[-2]).name,
 )
 def test_a_mujoco_gl_that_mujoco_refuses_is_one_line_not_a_traceback_even_for_help(argv: list[str]) -> None:
-    """`import mujoco` raised RuntimeError: every command, --help included, ended in a traceback."""
+    """`import mujoco` raised RuntimeError: every command, --help included, ended in a traceback
+    (scripts that import mujoco before gist_sim import gist_sim first, which checks the value)."""
     env = dict(os.environ, MUJOCO_GL="bogus")
     done = subprocess.run([sys.executable, *argv], capture_output=True, text=True, env=env, timeout=120)
     assert done.returncode == 2 and done.stdout == "", done.stderr
