@@ -39,7 +39,7 @@ MAX_INT_DIGITS = 20
 #: Largest random seed: CMA-ES seeds numpy's legacy generator, which takes at most 2**32 - 1,
 #: with seed + 1.
 MAX_SEED = 2**32 - 2
-#: The most rollouts one search may spend (about a day on 2 cores; a typo must not start a search of years).
+#: The most rollouts one search may spend (an hour or two on 2 cores; a typo must not start a search of days).
 MAX_BUDGET = 100_000
 
 T = TypeVar("T")

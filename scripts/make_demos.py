@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.trials is not None:
             chosen = replace(chosen, trials=validate.whole(args.trials, "--trials", 1, MAX_TRIALS))
         if args.flicker is not None:
-            flicker = validate.number(args.flicker, "--flicker", 0.0, unit="1/s")
+            flicker = validate.number(args.flicker, "--flicker", 0.0, chosen.sensor.update_hz, unit="1/s")
             chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=flicker))
         if args.update_committed:
             chosen.folder.mkdir(exist_ok=True)

@@ -12,11 +12,11 @@ import sys
 import warnings
 from pathlib import Path
 
-from gist_sim import validate
 from gist_sim.cli import ArgumentParser, add_update_committed, refuse_outputs_with_update_committed, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path
 from gist_sim.gist import extract
+from gist_sim.gist.paper import check_sigma
 from gist_sim.glove import FORMATS, load
 from gist_sim.glove.dbks import annotation_path, read_dbks_annotation
 from gist_sim.paths import REPO_ROOT, shared_dir
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     refuse_outputs_with_update_committed(parser, args, "--output")
 
     def run() -> int:
-        sigmas = [validate.number(sigma, "--sigma", 0.0, lo_open=True) for sigma in args.sigma]
+        sigmas = [check_sigma(sigma, "--sigma") for sigma in args.sigma]
         committed = REPO_ROOT / "docs" / "gist_dbks.png"
         args.output = args.output or regenerated_path(committed, args.update_committed)
         shared = shared_dir()

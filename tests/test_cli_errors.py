@@ -220,7 +220,10 @@ def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], messag
         ("refine_gist", ["--robust", "-1"], "error: --robust must be a whole number in [0, 4096], got -1"),
         ("refine_gist", ["--polish", "3"], "--polish must be 0 or a power of two (a Sobol design), got 3"),
         ("make_demos", ["--flicker", "-1"], "error: --flicker must be >= 0 1/s, got -1.0"),
+        ("make_demos", ["--flicker", "1e9"], "error: --flicker must be <= 60 1/s, got 1000000000.0"),
         ("plot_real_gist", ["--sigma", "0"], "error: --sigma must be > 0, got 0.0"),
+        ("plot_real_gist", ["--sigma", "500"], "error: --sigma must be <= 100, got 500.0"),
+        ("plot_real_gist", ["--sigma", "1e-9"], "error: --sigma must be >= 0.001 frames, got 1e-09"),
     ],
 )
 def test_a_bad_value_is_named_by_its_option(name: str, argv: list[str], message: str, capsys) -> None:
@@ -313,11 +316,15 @@ def test_a_folder_given_for_a_file_says_folder(tmp_path: Path, option: str, mess
 
 
 @pytest.mark.parametrize(
-    ("hand", "what"), [("/dev/zero", "is not a regular file"), ("{demo}", "is not an MJCF .xml file")]
-)
-def test_a_hand_model_that_is_no_mjcf_file_says_what_it_is(hand: str, what: str, capsys) -> None:
-    """A device read as 'not found', a recording as MuJoCo's 'could not find decoder for resource'."""
-    path = hand.format(demo=RECORDING)
+    ("hand", "what"),
+    [("/dev/zero", "is not a regular file"), ("{demo}", "is not an MJCF .xml file"),
+     ("{tmp}/RH.XML", "is not an MJCF .xml file")],
+)  # fmt: skip
+def test_a_hand_model_that_is_no_mjcf_file_says_so(hand: str, what: str, tmp_path: Path, capsys) -> None:
+    """A device read as 'not found', a recording (or an .XML: MuJoCo's reader goes by the suffix,
+    case and all) as MuJoCo's 'could not find decoder for resource'."""
+    (tmp_path / "RH.XML").write_bytes((REPO_ROOT / "assets" / "shadow_hand" / "right_hand.xml").read_bytes())
+    path = hand.format(demo=RECORDING, tmp=tmp_path)
     message = f"hand model {path} {what}: pass an existing MJCF file to --hand-xml"
     fails_with("replay_gist", ["--hand-xml", path, "--quiet"], message, capsys)
 

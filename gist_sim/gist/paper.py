@@ -223,11 +223,12 @@ def _finger_labels(
     return np.concatenate((nodes[:1], nodes))
 
 
-def check_sigma(sigma: object) -> float:
-    """The Gaussian width as a float in [MIN_SIGMA, MAX_SIGMA], or an InputError (both presets use it)."""
-    sigma = validate.number(sigma, "sigma", 0.0, MAX_SIGMA, lo_open=True)
+def check_sigma(sigma: object, name: str = "sigma") -> float:
+    """The Gaussian width as a float in [MIN_SIGMA, MAX_SIGMA], or an InputError naming it `name`
+    (both presets use it; a command passes its option)."""
+    sigma = validate.number(sigma, name, 0.0, MAX_SIGMA, lo_open=True)
     if sigma < MIN_SIGMA:
-        raise InputError(f"sigma must be >= {MIN_SIGMA:g} frames, got {sigma!r}")
+        raise InputError(f"{name} must be >= {MIN_SIGMA:g} frames, got {sigma!r}")
     return sigma
 
 

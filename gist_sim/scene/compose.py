@@ -52,7 +52,7 @@ def resolve_hand_xml(hand_xml: str | Path | None) -> Path:
         what = "not found"
     elif not path.is_file():
         what = "is not a regular file"
-    elif path.suffix.lower() != ".xml":  # MuJoCo picks its reader by the suffix
+    elif path.suffix != ".xml":  # MuJoCo picks its reader by the suffix, case and all
         what = "is not an MJCF .xml file"
     elif not os.access(path, os.R_OK):
         what = "cannot be read (permission denied)"
