@@ -100,9 +100,10 @@ def main(argv: list[str] | None = None) -> int:
         paths = {cap: args.refined_dir / f"cap{cap}.json" for cap in args.cap}
         check_outputs({"--json": (args.json, ".json")}, [*paths.values(), *folder_files(DEMOS_DIR)])
         seeds = list(dict.fromkeys(args.seed))  # a repeated seed draws the same scenes
+        policies = {cap: load_cap_record(path, cap) for cap, path in paths.items()}  # all before the work
         reports, within = [], {}
         for cap, path in paths.items():
-            refined = load_cap_record(path, cap)
+            refined = policies[cap]
             executed = recorded_trial(refined.record, str(path)).executed
             for seed in seeds:
                 report = robustness(cap, refined, executed, samples=args.samples, seed=seed,

@@ -6,6 +6,7 @@ simulation, or after a few rollouts at most.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -460,9 +461,14 @@ def test_an_output_folder_that_is_the_checkout_itself_is_refused(capsys) -> None
 
 
 def test_another_caps_record_in_the_place_of_cap_3s_is_refused(tmp_path: Path, capsys) -> None:
-    """It ran cap 1's travels on cap 3's scene and reported the rotation (-16.6 deg)."""
+    """It ran cap 1's travels on cap 3's scene and reported the rotation (-16.6 deg); a record
+    refined at another diameter ran on the table cap's."""
     (tmp_path / "cap3.json").write_bytes((REFINED_DIR / "cap1.json").read_bytes())
     message = f"{tmp_path / 'cap3.json'} is cap 1's record, not cap 3's: give cap 3's"
+    fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)
+    record = json.loads((REFINED_DIR / "cap3.json").read_text())
+    (tmp_path / "cap3.json").write_text(json.dumps({**record, "cap_diameter_mm": 40.0}))
+    message = f"{tmp_path / 'cap3.json'} was refined at 40.0 mm for assets/shadow_hand/right_hand.xml, not"
     fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)
 
 

@@ -20,6 +20,7 @@ from gist_sim.glove import MAX_FRAMES
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes
+from gist_sim.scene.caps import CAPS
 from gist_sim.trial import Trial, load_trial
 
 #: Where the committed refined records live (`capN.json` per table cap).
@@ -110,9 +111,16 @@ def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> R
         what = "is a folder, not a record" if path.is_dir() else "is missing"
         raise GistSimError(f"{path} {what}: run {make} first")
     refined = load_refined(path)
-    if refined.record.get("cap", cap) != cap:
-        other = refined.record["cap"]
+    record = refined.record
+    if record.get("cap", cap) != cap:
+        other = record["cap"]
         raise GistSimError(f"{path} is cap {other}'s record, not cap {cap}'s: give cap {cap}'s or run {make}")
+    table_mm, hand = CAPS[cap].diameter_mm, str(HAND_XML.relative_to(REPO_ROOT))
+    if record.get("cap_diameter_mm", table_mm) != table_mm or record.get("hand", hand) != hand:
+        raise GistSimError(
+            f"{path} was refined at {record.get('cap_diameter_mm')} mm for {record.get('hand')}, not for "
+            f"table cap {cap} ({table_mm:g} mm) on the project hand: give that record or run {make}"
+        )
     return refined
 
 
