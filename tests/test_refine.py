@@ -344,6 +344,16 @@ def test_the_transfer_benchmark_names_each_setting_a_record_was_refined_with_oth
     ]  # fmt: skip
 
 
+def test_the_seed_table_names_every_tied_worst_seed_in_the_order_given() -> None:
+    table = _script_module("robustness").seed_table
+    within = {(1, 61): 28, (1, 5): 31, (1, 23): 28, (2, 61): 32, (2, 5): 30, (2, 23): 32}
+    lines = table(within, [1, 2], [61, 5, 23], 32, 90.0).splitlines()
+    assert lines[:5] == ["| seed | cap 1 | cap 2 |", "|---|---|---|", "| 61 | 28/32 | 32/32 |",
+                         "| 5 | 31/32 | 30/32 |", "| 23 | 28/32 | 32/32 |"]  # fmt: skip
+    assert lines[-2] == "cap 1: 87/96 (90.6%); 1 of 3 seeds at >= 90% (worst: seeds 61, 23, 28/32)"
+    assert lines[-1] == "cap 2: 94/96 (97.9%); 3 of 3 seeds at >= 90% (worst: seed 5, 30/32)"
+
+
 def test_a_robustness_report_with_unstable_runs_writes_strict_json_and_says_none_within() -> None:
     """An unstable run (NaN) is null in the JSON, which then parses strictly; with every run
     unstable the statistics are null and the miss line says there is no run within."""
