@@ -122,7 +122,7 @@ def report(args: argparse.Namespace) -> int:
     if not stem.parent.is_dir():
         raise GistSimError(f"--figures {stem}: the folder {stem.parent} does not exist")
     paths = figure_paths(stem)
-    check_outputs({f"the {name} figure": (path, ".png") for name, path in paths.items()}, [args.report])
+    check_outputs({f"--figures ({name})": (path, ".png") for name, path in paths.items()}, [args.report])
     print(f"{args.report}: {len(rows)} of {meta.get('cells', '?')} cells")
     print(success_table(rows))
     for path in write_figures(rows, stem):
