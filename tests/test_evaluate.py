@@ -329,7 +329,9 @@ def test_a_set_sensed_with_the_flicker_scores_the_robust_targets_on_its_own_tria
     assert plain.flicker_per_s == 0.0 and not any(k.startswith("robust_flicker") for k in plain.targets())
 
 
-def test_a_truth_without_the_demonstrators_cap_is_scored_and_refused_only_to_re_sense(tmp_path: Path) -> None:
+def test_a_truth_without_the_demonstrators_cap_is_scored_and_refused_only_to_re_sense(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """A truth file need not name the demonstrator's cap, trial or seed: `gist-sim evaluate` ended
     in 'unexpected TypeError: int() argument ...' building the 62.5 Hz calibration row."""
     source = demo.bundled_demo(3)
@@ -344,3 +346,12 @@ def test_a_truth_without_the_demonstrators_cap_is_scored_and_refused_only_to_re_
     with pytest.raises(GistSimError, match=r"cap3_trial1.csv: re-sensing needs the demonstrator's table cap"):
         ev.resense(trials, demo.SensorModel())
     assert ev.evaluate(tmp_path).methods["robust"].overall().summary()["accuracy"] > 50
+    # `gist-sim evaluate --plots` re-senses: refused up front, in one line naming the option
+    plots = tmp_path / "plots"
+    plots.mkdir()
+    assert cli.main(["evaluate", str(tmp_path), "--plots", str(plots), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--plots re-senses the demonstrations, and " in err
+    assert "cap3_trial1.csv's truth names no demonstrator cap, trial and seed" in err
+    assert err.endswith("leave out --plots\n")
+    assert list(plots.iterdir()) == []

@@ -266,6 +266,13 @@ def _run_evaluate(args: argparse.Namespace) -> int:
 
     read = folder_files(args.directory) or [args.directory]
     check_outputs({"--json": (args.json, ".json"), "--plots": (args.plots, "/")}, read)
+    if args.plots is not None:  # the sweeps re-sense every trial: refuse before the minutes of scoring
+        other = next((d for d in evaluate.load_demos(args.directory) if not evaluate.resensable(d)), None)
+        if other is not None:
+            raise GistSimError(
+                f"--plots re-senses the demonstrations, and {other.recording.source}'s truth names no "
+                "demonstrator cap, trial and seed to do it with: leave out --plots"
+            )
     result = evaluate.evaluate(
         args.directory,
         shared=shared_dir(),
