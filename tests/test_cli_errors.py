@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from test_cli_safety import call, runner, script
 
+from gist_sim import files
 from gist_sim.cli import run_cli
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.paths import REPO_ROOT
@@ -266,17 +267,23 @@ def test_sweep_report_of_a_folder_says_folder(tmp_path: Path, capsys) -> None:
     fails_with("sweep", ["--report", tmp_path], f"{tmp_path}: is a folder; give a regular results", capsys)
 
 
-def test_sweep_report_refuses_to_write_its_figures_into_the_checkout(tmp_path: Path, capsys) -> None:
+def test_sweep_report_keeps_its_figures_out_of_the_checkout(tmp_path: Path, monkeypatch, capsys) -> None:
     """Beside a committed results file they landed in tests/data/ and dirtied the checkout; a
     folder given as --figures got files named after it beside it, not in it."""
     pytest.importorskip("pyarrow", reason="the [sweep] extra (pyarrow) is not installed")
-    results = REPO_ROOT / "tests" / "data" / "sweep_gate_baseline.parquet"
-    before = sorted(results.parent.iterdir())
+    committed = tmp_path / "tests"  # a stand-in checkout: a regression writes there, not into the real one
+    committed.mkdir()
+    results = committed / "sweep_gate_baseline.parquet"
+    results.write_bytes((REPO_ROOT / "tests" / "data" / results.name).read_bytes())
+    monkeypatch.setattr(files, "REPO_ROOT", tmp_path)
+    monkeypatch.setattr(files, "COMMITTED", (committed,))
     message = "sweep_gate_baseline_rotation.png is in the project's committed tests"
     fails_with("sweep", ["--report", results], message, capsys)
-    assert sorted(results.parent.iterdir()) == before and capsys.readouterr().out == ""
-    assert script("sweep").main(["--report", str(results), "--figures", str(tmp_path)]) == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
+    assert list(committed.iterdir()) == [results] and capsys.readouterr().out == ""
+    figures = tmp_path / "figures"
+    figures.mkdir()
+    assert script("sweep").main(["--report", str(results), "--figures", str(figures)]) == 0
+    assert sorted(p.name for p in figures.iterdir()) == [
         f"sweep_gate_baseline_{name}.png" for name in ("heatmap", "rates", "rotation")
     ]
 
@@ -452,12 +459,13 @@ def test_the_same_gist_twice_in_a_consensus_is_refused(tmp_path: Path, capsys) -
     assert not (tmp_path / "c.json").exists()
 
 
-def test_an_output_folder_that_is_the_checkout_itself_is_refused(capsys) -> None:
-    """make_scenes.py wrote cap1.xml-cap4.xml into the checkout's root as untracked files."""
-    before = sorted(REPO_ROOT.iterdir())
-    message = f"--out-dir {REPO_ROOT} is the checkout itself: write into out/ (git-ignored) or elsewhere"
-    fails_with("make_scenes", ["--out-dir", REPO_ROOT], message, capsys)
-    assert sorted(REPO_ROOT.iterdir()) == before
+def test_an_output_folder_that_is_the_checkout_itself_is_refused(tmp_path: Path, monkeypatch, capsys) -> None:
+    """make_scenes.py wrote cap1.xml-cap4.xml into the checkout's root as untracked files. The
+    checkout is a stand-in here, so that a regression writes there and not into the real one."""
+    monkeypatch.setattr(files, "REPO_ROOT", tmp_path)
+    message = f"--out-dir {tmp_path} is the checkout itself: write into out/ (git-ignored) or elsewhere"
+    fails_with("make_scenes", ["--out-dir", tmp_path], message, capsys)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_another_caps_record_in_the_place_of_cap_3s_is_refused(tmp_path: Path, capsys) -> None:
