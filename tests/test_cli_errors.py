@@ -183,6 +183,8 @@ def test_robustness_refuses_a_target_rate_no_seed_can_reach(capsys) -> None:
         (["--gains", "0"], "--gains must be > 0, got 0.0"),
         (["--gains", "nan"], "--gains must be a finite number, got nan"),
         (["--copies", "4", "--seeds", "1"], "argument --seeds: not allowed with argument --copies"),
+        (["--design", "sobol", "--copies", "3"], "--design sobol draws --copies scenes, a power of two"),
+        (["--squeeze", "30"], "--squeeze must be <= 25 mm, got 30.0"),
     ],
 )
 def test_a_gain_study_refuses_what_it_cannot_run(argv: list[str], message: str, capsys) -> None:

@@ -369,6 +369,25 @@ def test_a_robustness_report_with_unstable_runs_writes_strict_json_and_says_none
     assert script.miss_line(lost).startswith("contact friction x1.00 (none within), thread friction")
 
 
+def test_the_gain_study_script_swaps_the_squeeze_and_draws_the_polish_design(tmp_path, capsys) -> None:
+    """`--squeeze` at the record's own 3 mm is the record's run; 2 mm is a different pre-grasp and
+    turn (the lighter-squeeze study in docs/transfer.md); `--design sobol` draws the polish's copies."""
+    main = _script_module("gain_study").main
+    runs = {}
+    for name, extra in {"record": [], "3 mm": ["--squeeze", "3"], "2 mm": ["--squeeze", "2"]}.items():
+        out = tmp_path / f"{name}.json".replace(" ", "")
+        args = ["--cap", "3", "--gains", "1", "--copies", "2", "--design", "sobol", "--quiet"]
+        assert main([*args, "--json", str(out), *extra]) == 0
+        runs[name] = json.loads(out.read_text())
+    assert "(sobol, seed 1000)" in runs["record"]["perturbed"]
+    assert runs["3 mm"]["gains"] == runs["record"]["gains"] and runs["3 mm"]["squeeze_mm"] == 3.0
+    assert runs["2 mm"]["squeeze_mm"] == 2.0
+    assert abs(runs["2 mm"]["gains"][0]["nominal_deg"] - runs["record"]["gains"][0]["nominal_deg"]) > 0.5
+    sobol = PERTURBATIONS.quasi_random(2, 1000)
+    assert sobol != PERTURBATIONS.sample(2, 1000, antithetic=True)  # the two designs differ
+    capsys.readouterr()
+
+
 def test_a_gain_study_at_gain_one_is_the_robustness_study_and_scales_only_its_digits() -> None:
     """Cap 3's committed record: gain 1 reproduces `robustness` on the same perturbed scenes and
     the replay's nominal turn; a gain scales the named digit's travels alone (to whole quanta)."""
