@@ -217,7 +217,7 @@ def _diameters(value: object, where: str) -> list[float]:
     lo, hi = DIAMETER_RANGE_MM
     if isinstance(value, dict):
         span = _table(value, where, ("start", "stop", "count"))
-        count = validate.whole(span.get("count"), f"{where}.count", 1, 100_000)
+        count = validate.whole(span.get("count"), f"{where}.count", 1, MAX_CELLS)
         start = validate.number(span.get("start"), f"{where}.start", lo, hi)
         stop = validate.number(span.get("stop"), f"{where}.stop", lo, hi)
         value = [round(float(d), 6) for d in np.linspace(start, stop, count)]

@@ -77,14 +77,10 @@ def success_table(rows: Sequence[Row]) -> str:
     return "\n".join(lines)
 
 
-#: The figures of a report, by the suffix of their file names.
-FIGURES = ("rotation", "heatmap", "rates")
-
-
 def figure_paths(stem: str | Path) -> dict[str, Path]:
-    """Per figure of `FIGURES`, its file `<stem>_<figure>.png`."""
+    """Per figure of a report (`_FIGURES`), its file `<stem>_<figure>.png`."""
     stem = Path(stem)
-    return {name: stem.with_name(f"{stem.name}_{name}.png") for name in FIGURES}
+    return {name: stem.with_name(f"{stem.name}_{name}.png") for name in _FIGURES}
 
 
 def write_figures(rows: Sequence[Row], stem: str | Path) -> list[Path]:
@@ -95,10 +91,9 @@ def write_figures(rows: Sequence[Row], stem: str | Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    draw = {"rotation": _rotation_figure, "heatmap": _heatmap_figure, "rates": _rates_figure}
     written = []
     for name, path in figure_paths(stem).items():
-        fig = draw[name](plt, rows)
+        fig = _FIGURES[name](plt, rows)
         write_atomically(path, lambda temporary, fig=fig: fig.savefig(temporary, dpi=110, format="png"))
         plt.close(fig)
         written.append(path)
@@ -160,3 +155,7 @@ def _rates_figure(plt: Any, rows: Sequence[Row]) -> Any:
         ax.set_title(label, fontsize=9)
     axes[0].legend(fontsize=8)
     return fig
+
+
+#: The figures of a report, by the suffix of their file names, and what draws each.
+_FIGURES = {"rotation": _rotation_figure, "heatmap": _heatmap_figure, "rates": _rates_figure}
