@@ -191,6 +191,11 @@ def whole(value: object, where: str, lo: int, hi: int, *, error: type[GistSimErr
     return int(value)  # type: ignore[call-overload]
 
 
+def is_power_of_two(n: int) -> bool:
+    """Whether n is 1, 2, 4, ... (the sizes of a Sobol design)."""
+    return n > 0 and not n & (n - 1)
+
+
 def choice(
     value: object, where: str, allowed: Sequence[str], *, error: type[GistSimError] = InputError
 ) -> str:

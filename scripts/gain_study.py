@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         cap = args.cap[0]
         gains = [validate.number(g, "--gains", 0.0, 4.0, lo_open=True) for g in args.gains]
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")
-        if args.design == "sobol" and (args.seeds or args.copies & (args.copies - 1)):
+        if args.design == "sobol" and (args.seeds or not validate.is_power_of_two(args.copies)):
             raise GistSimError("--design sobol draws --copies scenes, a power of two: give no --seeds")
         low, high = GRASP_RANGES["squeeze_mm"]
         squeeze = args.squeeze

@@ -160,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
         for option, copies in (("--robust", args.robust), ("--polish", args.polish)):
             if copies is not None:
                 validate.whole(copies, option, 0, MAX_COPIES)
-        if args.polish and args.polish & (args.polish - 1):
+        if args.polish and not validate.is_power_of_two(args.polish):
             raise GistSimError(f"--polish must be 0 or a power of two (a Sobol design), got {args.polish}")
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}
         played = [demo_path(cap, demo) for cap, demo in demos.items()]

@@ -17,7 +17,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
-from gist_sim.validate import MAX_BUDGET
+from gist_sim.validate import MAX_BUDGET, is_power_of_two
 
 #: The start's gain sweep when the start is already a refined policy (a size law or a record):
 #: chosen on the law's check sizes 27.5, 35, 47.5 and 75 mm, where it reached 90 +- 5 in 2, 4, 1
@@ -76,7 +76,7 @@ class RefineSettings:
             raise GistSimError(f"the robust share must be in (0, 1], got {self.robust_share}")
         if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
             raise GistSimError("the batch size must be positive and the line candidates within it")
-        if self.polish_copies < 0 or self.polish_copies & (self.polish_copies - 1):
+        if self.polish_copies and not is_power_of_two(self.polish_copies):
             raise GistSimError(f"the polish copies must be 0 or a power of two, got {self.polish_copies}")
         if not self.polish_gains or min(self.polish_gains) <= 0:
             raise GistSimError(f"the polish gains must be positive, got {list(self.polish_gains)}")

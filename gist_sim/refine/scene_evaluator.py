@@ -19,6 +19,7 @@ from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_
 from gist_sim.refine.objective import Candidate, Evaluator, Outcome
 from gist_sim.scene import Scene, SceneVariation
 from gist_sim.sim import RolloutResult, Simulator
+from gist_sim.validate import is_power_of_two
 
 
 class SceneEvaluator(Evaluator):
@@ -98,7 +99,7 @@ class PerturbationRanges:
         large random set may leave a corner empty: the misses sit in one (low contact friction
         with the wrist moved), and 64 random copies held 3-8 such scenes by the seed.
         """
-        if count < 1 or count & (count - 1):
+        if not is_power_of_two(count):
             raise GistSimError(f"a Sobol design takes a power of two scenes, got {count}")
         sobol = qmc.Sobol(d=6, scramble=True, seed=seed)
         return self._variations(2.0 * sobol.random_base2(count.bit_length() - 1) - 1.0)
