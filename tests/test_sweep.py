@@ -161,6 +161,13 @@ def test_gate_passes_on_its_baseline_and_lists_every_regression(tmp_path: Path, 
         assert (tmp_path / f"fig_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_a_heatmap_cell_reads_whole_degrees_without_a_negative_zero() -> None:
+    from gist_sim.sweep.report import cell_label
+
+    values = (-0.2, 0.4, -0.6, 89.5, 90.49, float("nan"))
+    assert [cell_label(v) for v in values] == ["0", "0", "-1", "90", "90", ""]
+
+
 def test_local_and_ray_give_the_same_rows(tmp_path: Path) -> None:
     ray = pytest.importorskip("ray", reason="the [sweep] extra (ray) is not installed")
     config = parse_config(  # a perturbed and a nominal scene; the ablation for the certified verdicts

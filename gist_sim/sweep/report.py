@@ -120,6 +120,11 @@ def _rotation_figure(plt: Any, rows: Sequence[Row]) -> Any:
     return fig
 
 
+def cell_label(value: float) -> str:
+    """A heatmap cell's mean rotation in whole degrees ("" for no rows; -0.2 reads "0", not "-0")."""
+    return "" if np.isnan(value) else str(round(value))
+
+
 def _heatmap_figure(plt: Any, rows: Sequence[Row]) -> Any:
     """Mean rotation per (demonstration, diameter), over hands and perturbation seeds."""
     demos, sizes = list(_by(rows, "demo")), list(_by(rows, "cap_diameter_mm"))
@@ -130,7 +135,7 @@ def _heatmap_figure(plt: Any, rows: Sequence[Row]) -> Any:
     fig, ax = plt.subplots(figsize=(1.6 + 0.9 * len(sizes), 1.4 + 0.45 * len(demos)), constrained_layout=True)
     image = ax.imshow(grid, cmap="coolwarm", vmin=0.0, vmax=2 * TARGET_DEG, aspect="auto")
     for (i, j), value in np.ndenumerate(grid):
-        ax.text(j, i, "" if np.isnan(value) else f"{value:.0f}", ha="center", va="center", fontsize=7)
+        ax.text(j, i, cell_label(value), ha="center", va="center", fontsize=7)
     ax.set_xticks(range(len(sizes)), [f"{s:g}" for s in sizes])
     ax.set_yticks(range(len(demos)), [demo_label(d) for d in demos], fontsize=7)
     ax.set_xlabel(AXES["cap_diameter_mm"])
