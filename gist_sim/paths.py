@@ -27,6 +27,13 @@ COMMITTED: tuple[Path, ...] = tuple(
 )  # fmt: skip
 
 
+def repo_relative(path: str | Path) -> str:
+    """`path` relative to the checkout when it lies inside it (so a written file names no
+    machine's folders), else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
+
+
 def shared_dir() -> Path | None:
     """The read-only `shared/` folder beside the checkout (or `$GIST_SIM_SHARED`), if present.
 

@@ -21,7 +21,7 @@ from gist_sim.files import (
     temporary_name,
     write_atomically,
 )
-from gist_sim.paths import REPO_ROOT
+from gist_sim.paths import REPO_ROOT, repo_relative
 
 
 @pytest.fixture
@@ -254,3 +254,14 @@ def test_a_symlinked_output_is_refused_unless_it_points_to_an_input(tmp_path: Pa
     with pytest.raises(GistSimError, match="would destroy the input"):
         check_outputs({"-o": (tmp_path / "link.json", ".json")}, [target])
     assert target.read_text() == "keep\n"
+
+
+def test_checkout_paths_are_written_relative_and_no_committed_json_is_absolute(tmp_path: Path) -> None:
+    assert repo_relative(REPO_ROOT / "data" / "demos") == "data/demos"
+    assert repo_relative(tmp_path / "x.csv") == str((tmp_path / "x.csv").resolve())
+    tracked = subprocess.run(["git", "ls-files", "*.json"], cwd=REPO_ROOT, capture_output=True, text=True)
+    if tracked.returncode != 0:
+        pytest.skip("not a git checkout")
+    # a JSON string that starts with "/" is an absolute path (docs/eval_*.json once named /work/...)
+    absolute = [name for name in tracked.stdout.split() if '"/' in (REPO_ROOT / name).read_text()]
+    assert absolute == []

@@ -30,6 +30,7 @@ from gist_sim.evaluate.sweeps import (
 )
 from gist_sim.files import write_text
 from gist_sim.gist import PRESETS
+from gist_sim.paths import repo_relative
 
 #: The open/close runs the Manus fist-opening recording should give (10 fists: 20 strokes), and
 #: by how many the robust preset may miss them (the gist-fidelity issue's target).
@@ -353,7 +354,7 @@ def evaluate(
     methods = default_methods(sigmas, preset) if methods is None else tuple(methods)
     own = evaluate_set(demonstrations, methods, progress)
     result = Evaluation(
-        directory=str(directory),
+        directory=repo_relative(directory),
         n_trials=len(demonstrations),
         methods=own.methods,
         consensus=consensus_summary(demonstrations, sigmas),

@@ -22,7 +22,7 @@ from gist_sim import validate
 from gist_sim.demo import VARIANTS, truth_path
 from gist_sim.errors import GistSimError
 from gist_sim.gist import PRESETS
-from gist_sim.paths import REPO_ROOT
+from gist_sim.paths import REPO_ROOT, repo_relative
 from gist_sim.scene import DIAMETER_RANGE_MM
 from gist_sim.sweep.extra import require
 
@@ -173,17 +173,12 @@ def _demos(axes: dict, where: str, folder: Path) -> list[str]:
                     f"{where}: axes.demos: {path} has no {truth_path(path).name} beside it; a cell "
                     "replays the annotated twist of a demonstration with its truth"
                 )
-            demos.append(_canonical(path))
+            demos.append(repo_relative(path))
     if "demonstrator" in axes:
         demos += _demonstrator(axes["demonstrator"], f"{where}: axes.demonstrator")
     if not demos:  # the demonstration the size law was refined on
         demos = ["data/demos/cap3_trial1.csv"]
     return list(dict.fromkeys(demos))
-
-
-def _canonical(path: Path) -> str:
-    path = path.resolve()
-    return str(path.relative_to(REPO_ROOT)) if path.is_relative_to(REPO_ROOT) else str(path)
 
 
 def _demonstrator(value: object, where: str) -> list[str]:
@@ -231,7 +226,7 @@ def _hand(value: object, where: str, folder: Path) -> str:
     path = next((b / hand for b in (folder, REPO_ROOT) if (b / hand).is_file()), None)
     if path is None:
         raise GistSimError(f"{where}: {hand!r} is not 'project', 'menagerie' or an existing hand MJCF file")
-    return _canonical(path)
+    return repo_relative(path)
 
 
 EXAMPLE = """\
