@@ -111,10 +111,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                         f"within 90 +- 10, the same share of any K; cap 1's record: 32, with "
                         f"--budget 7920); nominal: per hit, all within 90 +- 10 (default "
                         f"{DEFAULT_ROBUST_COPIES}, 0: none)")  # fmt: skip
+    lighter = " and ".join(format(-o, "g") for o in ROBUST_REFINEMENT.polish_squeeze_offsets_mm)
     p.add_argument("--polish", type=int, metavar="K",
                    help=f"after an accepted hit, its travels at common gains "
-                        f"{', '.join(map(str, POLISH_GAINS))} on K further perturbed scenes (a "
-                        f"Sobol design, a power of two), keeping the gain with most within 90 +- 10 "
+                        f"{', '.join(map(str, POLISH_GAINS))} (robust objective: at its pre-grasp "
+                        f"squeeze and {lighter} mm lighter) on K further perturbed scenes (a "
+                        f"Sobol design, a power of two), keeping the pair with most within 90 +- 10 "
                         f"(default {ROBUST_REFINEMENT.polish_copies}; nominal objective: none)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(

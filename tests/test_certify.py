@@ -247,10 +247,10 @@ def test_cap3_ablation_idle_and_mirrored_rotations_are_real(cap3: Cap3) -> None:
     assert abs(own - refined.record["rotation_deg"]) <= 0.5
     held = ablation(scene, gist, refined.magnitudes, refined.timing)
     assert held["little"] == own  # the little finger is idle in cap 3's gist: holding it changes nothing
-    assert held["first"] < (1 - CARRY_FRACTION) * own  # measured +28.3 deg: the first finger turns the cap
-    # Measured +83.8, +90.3: neither the thumb nor the ring finger carries the turn.
-    assert held["thumb"] > (1 - CARRY_FRACTION) * own and held["ring"] > (1 - CARRY_FRACTION) * own
-    assert held["middle"] > 120.0  # measured +195.3: the middle finger brakes the turn
+    assert held["first"] < (1 - CARRY_FRACTION) * own  # measured +29.1 deg: the first finger turns the cap
+    # Measured +83.1, +80.3, +92.0: neither the thumb, the middle nor the ring finger carries the
+    # turn (on the 3 mm record the middle finger braked it: held, +194.7).
+    assert all(held[f] > (1 - CARRY_FRACTION) * own for f in ("thumb", "middle", "ring"))
     gists = (idle_gist(gist), mirrored_gist(gist))
     controls = [scene_controls(scene, g, refined.magnitudes, refined.timing) for g in gists]
     idle, mirrored = (r.rotation_deg for r in rollout(scene, controls))
@@ -271,6 +271,29 @@ def test_specificity_spends_the_given_budget_on_the_mirrored_gist(cap3: Cap3) ->
     assert controls.mirrored_held_deg == (max(held) if held else None)
     assert abs(controls.idle_deg) < 1.0
     assert controls.margin_deg == pytest.approx(90.3 - controls.mirrored_deg)
+
+
+def test_the_polish_squeezes_are_options_of_the_record_not_of_the_controls(cap3: Cap3, monkeypatch) -> None:
+    """A polished refinement holds its squeezes as pre-grasp options, but its search had one
+    option: the mirrored gist's refinement is given the search's inputs, not the declared
+    pre-grasp variants (which the polish's extra options once switched on)."""
+    scene, gist, refined = cap3
+    settings = RefineSettings(budget=1, sweep_gains=(1.0,), polish_copies=4, polish_gains=(1.0,),
+                              polish_squeeze_offsets_mm=(-0.5,))  # fmt: skip
+    result = refine(scene, gist, refined.magnitudes, refined.timing, settings, refined.grasp, robust_copies=0)
+    assert result.polish is not None and not result.tune_grasp
+    assert [g.squeeze_mm for g in result.grasps] == [refined.grasp.squeeze_mm, refined.grasp.squeeze_mm - 0.5]
+    assert result.rollouts == 1 + 2 * (1 + 4)  # the search's one, then two squeezes on 1 + 4 scenes
+    given = {}
+
+    def spy(*args, **kwargs) -> Specificity:
+        given.update(kwargs)
+        return Specificity(args[2], 0.0, 0.0, None)
+
+    monkeypatch.setattr("gist_sim.certify.refinement.specificity", spy)
+    certify_refinement(scene, gist, result, initial=refined.magnitudes, timing=refined.timing,
+                       robust_copies=0)  # fmt: skip
+    assert given["tune_grasp"] is False and given["grasp"] == refined.grasp
 
 
 def test_without_controls_certified_is_unknown_unless_another_condition_fails() -> None:

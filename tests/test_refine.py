@@ -46,7 +46,7 @@ from gist_sim.refine import (
     transfer_markdown,
 )
 from gist_sim.refine.directions import Line
-from gist_sim.refine.polish import polish
+from gist_sim.refine.polish import polish, polish_squeezes
 from gist_sim.signature import GistName
 
 #: Per (digit, group), the degrees of cap rotation `PER` quanta add: some groups work against
@@ -370,19 +370,20 @@ def test_a_robustness_report_with_unstable_runs_writes_strict_json_and_says_none
 
 
 def test_the_gain_study_script_swaps_the_squeeze_and_draws_the_polish_design(tmp_path, capsys) -> None:
-    """`--squeeze` at the record's own 3 mm is the record's run; 2 mm is a different pre-grasp and
-    turn (the lighter-squeeze study in docs/transfer.md); `--design sobol` draws the polish's copies."""
+    """`--squeeze` at the record's own 2 mm is the record's run; 3 mm (the squeeze cap 3's polish
+    started from) is a different pre-grasp and turn (the lighter-squeeze study in
+    docs/transfer.md); `--design sobol` draws the polish's copies."""
     main = _script_module("gain_study").main
     runs = {}
-    for name, extra in {"record": [], "3 mm": ["--squeeze", "3"], "2 mm": ["--squeeze", "2"]}.items():
+    for name, extra in {"record": [], "2 mm": ["--squeeze", "2"], "3 mm": ["--squeeze", "3"]}.items():
         out = tmp_path / f"{name}.json".replace(" ", "")
         args = ["--cap", "3", "--gains", "1", "--copies", "2", "--design", "sobol", "--quiet"]
         assert main([*args, "--json", str(out), *extra]) == 0
         runs[name] = json.loads(out.read_text())
-    assert "(sobol, seed 1000)" in runs["record"]["perturbed"]
-    assert runs["3 mm"]["gains"] == runs["record"]["gains"] and runs["3 mm"]["squeeze_mm"] == 3.0
-    assert runs["2 mm"]["squeeze_mm"] == 2.0
-    assert abs(runs["2 mm"]["gains"][0]["nominal_deg"] - runs["record"]["gains"][0]["nominal_deg"]) > 0.5
+    assert "(sobol, seed 1000)" in runs["record"]["perturbed"] and runs["record"]["squeeze_mm"] == 2.0
+    assert runs["2 mm"]["gains"] == runs["record"]["gains"] and runs["3 mm"]["squeeze_mm"] == 3.0
+    # measured +89.2 at 2 mm, +87.8 at 3 mm
+    assert abs(runs["3 mm"]["gains"][0]["nominal_deg"] - runs["record"]["gains"][0]["nominal_deg"]) > 0.5
     sobol = PERTURBATIONS.quasi_random(2, 1000)
     assert sobol != PERTURBATIONS.sample(2, 1000, antithetic=True)  # the two designs differ
     capsys.readouterr()
@@ -543,20 +544,27 @@ def test_a_turn_an_undetermined_axis_carries_is_searched_again_with_that_travel_
 
 def _polish_run(start: StepMagnitudes, nominal: dict[float, float], extra: dict[float, list[float]],
                 search_copies: int = 2, search: dict[float, list[float]] | None = None,
-                dropped: frozenset[float] = frozenset()):  # fmt: skip
+                dropped: frozenset[float] = frozenset(),
+                lighter: dict[tuple[int, float], float] | None = None):  # fmt: skip
     """A `polish` run function on a made-up cap: per gain (of the travels against `start`'s),
     the nominal rotation, the search copies (`search[gain]`, else at +-1 deg of the nominal), and
     `extra` as the polish copies' rotations; at the gains in `dropped` only the thumb is left on
-    the cap (not held)."""
+    the cap (not held). On squeeze option k > 0 the rotations are those of gain
+    `lighter[(k, gain)]` (absent: the option's turn falls 30 deg short everywhere)."""
 
-    def run(magnitudes: list[StepMagnitudes]) -> list[Outcome]:
+    def run(candidates: list[Candidate]) -> list[Outcome]:
         out = []
-        for m in magnitudes:
-            gain = round(float(m.quanta[1, 0] / start.quanta[1, 0]), 2)
-            r = nominal[gain]
-            copies = (search or {}).get(gain, [r + (-1) ** k for k in range(search_copies)])
-            digits = ("thumb",) if gain in dropped else ("thumb", "first")
-            out.append(Outcome(r, digits, 0.3, (r, *copies, *extra[gain])))
+        for c in candidates:
+            gain = round(float(c.magnitudes.quanta[1, 0] / start.quanta[1, 0]), 2)
+            like = gain if c.grasp == 0 else (lighter or {}).get((c.grasp, gain))
+            if like is None:
+                short = (60.0,) * (1 + search_copies + len(extra[gain]))
+                out.append(Outcome(60.0, ("thumb", "first"), 0.3, short))
+                continue
+            r = nominal[like]
+            copies = (search or {}).get(like, [r + (-1) ** k for k in range(search_copies)])
+            digits = ("thumb",) if like in dropped else ("thumb", "first")
+            out.append(Outcome(r, digits, 0.3, (r, *copies, *extra[like])))
         return out
 
     return run
@@ -575,7 +583,8 @@ def test_the_polish_keeps_the_eligible_gain_with_most_copies_within_then_within_
         1.0: [90.0, 70.0, 70.0, 70.0],  # the accepted hit: 1 within
         1.05: [92.0, 94.0, 99.0, 50.0],  # 3 within +-10, 2 within +-5: kept over 0.95
     }
-    done, entries = polish(_polish_run(start, nominal, extra), accepted, settings, 2, seed=7, first_index=5)
+    run = _polish_run(start, nominal, extra)
+    done, entries = polish(run, accepted, settings, [3.0], 2, seed=7, first_index=5)
     assert done.gain == 1.05 and done.seed == 7 and done.copies == 4
     assert [(c.gain, c.within_window, c.within_tolerance, c.eligible) for c in done.counts] == [
         (0.9, 4, 4, False), (0.95, 3, 1, True), (1.0, 1, 1, True), (1.05, 3, 2, True)
@@ -587,7 +596,7 @@ def test_the_polish_keeps_the_eligible_gain_with_most_copies_within_then_within_
     assert not entries[0].within_tolerance and not entries[0].converged
     # nothing better than the accepted hit: it stays (gain 1)
     worse = {g: [70.0] * 4 for g in nominal} | {1.0: [90.0, 70.0, 70.0, 70.0]}
-    assert polish(_polish_run(start, nominal, worse), accepted, settings, 2, 7, 0)[0].gain == 1.0
+    assert polish(_polish_run(start, nominal, worse), accepted, settings, [3.0], 2, 7, 0)[0].gain == 1.0
 
 
 def test_a_gain_the_search_would_refuse_is_not_kept_however_many_polish_copies_it_brings() -> None:
@@ -601,7 +610,7 @@ def test_a_gain_the_search_would_refuse_is_not_kept_however_many_polish_copies_i
     # 0.95: every copy within, but the cap is left with one digit on it
     search = {0.9: [89.0, 60.0, 60.0, 60.0]}
     run = _polish_run(start, nominal, extra, 4, search, dropped=frozenset({0.95}))
-    done, entries = polish(run, accepted, settings, 4, seed=7, first_index=0)
+    done, entries = polish(run, accepted, settings, [3.0], 4, seed=7, first_index=0)
     assert [(c.gain, c.within_window, c.eligible) for c in done.counts] == [
         (0.9, 4, False), (0.95, 4, False), (1.0, 1, True), (1.05, 3, True)
     ]  # fmt: skip
@@ -609,11 +618,42 @@ def test_a_gain_the_search_would_refuse_is_not_kept_however_many_polish_copies_i
     assert entries[0].within_tolerance and entries[0].robust is False and not entries[0].converged
     assert not entries[1].held and entries[1].robust is True and not entries[1].converged
     # without search copies the search accepts on the nominal scene alone, and so does the polish
-    alone = polish(_polish_run(start, nominal, extra, 0), accepted, settings, 0, seed=7, first_index=0)
+    alone = polish(_polish_run(start, nominal, extra, 0), accepted, settings, [3.0], 0, seed=7, first_index=0)
     # (0.9 and 0.95 tie on both counts; 0.95 is nearer 1)
     assert alone[0].gain == 0.95 and [c.eligible for c in alone[0].counts] == [True] * 4
     assert all(e.robust is None and e.converged for e in alone[1])
     assert alone[0].rollouts == 4 * (1 + 0 + 4)
+
+
+def test_the_polish_keeps_a_lighter_squeeze_where_more_copies_end_within_ties_to_the_accepted() -> None:
+    settings = RefineSettings(polish_copies=4, polish_gains=(0.95, 1.05),
+                              polish_squeeze_offsets_mm=(-1.0, -0.5))  # fmt: skip
+    assert polish_squeezes(settings, 3.0) == (3.0, 2.0, 2.5)
+    start = StepMagnitudes.from_degrees(np.full((5, 3), 40.0))
+    accepted = optimise(lambda cs: [Outcome(90.0, ("thumb", "first"), 0.3)] * len(cs), start,
+                        RefineSettings(budget=1, sweep_gains=(1.0,))).best  # fmt: skip
+    nominal = {0.95: 88.0, 1.0: 90.0, 1.05: 92.0, 0.9: 80.0}
+    extra = {0.95: [90.0, 90.0, 70.0, 70.0], 1.0: [90.0, 90.0, 90.0, 70.0], 1.05: [90.0, 90.0, 90.0, 90.0],
+             0.9: [90.0] * 4}  # fmt: skip
+    # 2.0 mm (option 1) at gain 1 turns as gain 1.05 does at 3 mm: every copy within; at gain
+    # 0.95 as gain 0.9 does (every copy within, but the nominal misses the tolerance)
+    lighter = {(1, 1.0): 1.05, (1, 0.95): 0.9, (2, 1.0): 1.0}
+    done, entries = polish(_polish_run(start, nominal, extra, lighter=lighter), accepted, settings,
+                           [3.0, 2.0, 2.5], 2, seed=7, first_index=0)  # fmt: skip
+    assert [(c.squeeze_mm, c.gain, c.within_window, c.eligible) for c in done.counts] == [
+        (3.0, 0.95, 2, True), (3.0, 1.0, 3, True), (3.0, 1.05, 4, True),
+        (2.0, 0.95, 4, False), (2.0, 1.0, 4, True), (2.0, 1.05, 0, False),
+        (2.5, 0.95, 0, False), (2.5, 1.0, 3, True), (2.5, 1.05, 0, False),
+    ]  # fmt: skip
+    # 3.0 mm at 1.05 and 2.0 mm at 1.0 tie on both counts: the gain nearest 1 wins
+    assert (done.gain, done.squeeze_mm) == (1.0, 2.0) and entries[4].candidate.grasp == 1
+    assert done.rollouts == 9 * (1 + 2 + 4) and done.to_json()["squeeze_mm"] == 2.0
+    # the same counts at the same gain: the accepted squeeze stays
+    even = {(1, 0.95): 0.95, (1, 1.0): 1.0, (1, 1.05): 1.05}
+    tie = polish(_polish_run(start, nominal, extra, lighter=even), accepted, settings, [3.0, 2.0], 2, 7, 0)[0]
+    assert (tie.gain, tie.squeeze_mm) == (1.05, 3.0)
+    with pytest.raises(GistSimError, match=r"polish squeezes \[-9.5, -10.5, -10.0\] mm leave"):
+        polish_squeezes(settings, -9.5)
 
 
 def test_the_polish_copies_are_a_seeded_sobol_design_one_scene_in_each_stratum() -> None:

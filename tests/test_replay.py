@@ -110,9 +110,9 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     the grasp) is not certified on them, while one that executes the same controls is."""
     doc = replay.replay(cap=3, **QUIET).to_json()
     assert list(doc["ablation"]) == list(FINGERS) and doc["preset"] == "robust"  # the record's preset
-    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +28.3 of +88.1: first carries
+    assert doc["ablation"]["first"] < 0.5 * doc["rotation_deg"]  # measured +29.1 of +89.2: first carries
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
-    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 61.3
+    assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 62.4
     record = json.loads(replay.refined_path(3).read_text())
     del record["specificity"]
     path = tmp_path / "cap3.json"

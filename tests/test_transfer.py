@@ -78,14 +78,15 @@ def test_committed_policy_reproduces_its_record_and_its_verification(cap: int) -
 
 @pytest.mark.parametrize("cap", [2, 3])
 def test_a_polished_policy_keeps_its_count_on_the_polish_copies(cap: int) -> None:
-    """The polish's claim on the caps whose travels it scaled: the committed travels on the
-    record's 64 Sobol copies end within 90 +- 10 about as often as recorded (2 fewer at most),
-    more often than the search's own travels did there, and in at least 90% of them."""
+    """The polish's claim on the caps whose travels or squeeze it changed: the committed policy
+    on the record's 64 Sobol copies ends within 90 +- 10 about as often as recorded (2 fewer at
+    most), more often than the search's own hit did there, and in at least 90% of them."""
     refined = load_refined(replay.refined_path(cap))
     record = refined.record
     polished = record["polish"]
-    counts = {g["gain"]: g["within_window"] for g in polished["gains"]}
-    assert polished["gain"] != 1.0 and counts[polished["gain"]] > counts[1.0]
+    counts = {(g["gain"], g["squeeze_mm"]): g["within_window"] for g in polished["gains"]}
+    kept, accepted = (polished["gain"], polished["squeeze_mm"]), (1.0, polished["gains"][0]["squeeze_mm"])
+    assert refined.grasp.squeeze_mm == kept[1] and kept != accepted and counts[kept] > counts[accepted]
     trial, timing = recorded_trial(record), PolicyTiming(**record["timing"])
     copies = PERTURBATIONS.quasi_random(polished["copies"], polished["seed"])
     scenes_ = [scenes.build(scenes.cap_spec(cap), None, v, refined.grasp) for v in copies]
@@ -93,7 +94,7 @@ def test_a_polished_policy_keeps_its_count_on_the_polish_copies(cap: int) -> Non
     with Simulator(scenes_[0]) as simulator:
         turned = [r.rotation_deg for r in simulator.run(controls, scenes_)]
     within = sum(abs(r - replay.TARGET_DEG) <= COPY_WINDOW_DEG + COPY_SLACK_DEG for r in turned)
-    assert within >= max(counts[polished["gain"]] - 2, 0.9 * len(copies)), turned
+    assert within >= max(counts[kept] - 2, 0.9 * len(copies)), turned
 
 
 def test_the_same_inputs_give_the_same_angle() -> None:

@@ -55,7 +55,7 @@ def certify_refinement(
     if controls:
         measured = specificity(
             scene, gist, rotation, settings, initial=initial, timing=timing,
-            grasp=result.grasps[0] if result.grasps else None, tune_grasp=len(result.grasps) > 1,
+            grasp=result.grasps[0] if result.grasps else None, tune_grasp=result.tune_grasp,
             robust_copies=robust_copies, nthread=nthread,
         )  # fmt: skip
     return certify(

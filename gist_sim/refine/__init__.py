@@ -7,8 +7,8 @@ score, the history and result), `directions` (informed directions and the line s
 them), `optimiser` (`optimise`), `carrying` (what carries a turn; the undetermined-axis check),
 `scene_evaluator` (rollouts on a cap's scenes and their
 perturbed copies), `record` (the refined files `data/refined/capN.json`), `size_law` (the size
-law and its record), `polish` (the last stage: one gain on an accepted hit's travels, chosen on Sobol copies),
-`refinement` (`refine`, `refine_cap`, `CapRefinement`), `law_refinement`
+law and its record), `polish` (the last stage: one gain on an accepted hit's travels and one
+squeeze, chosen on Sobol copies), `refinement` (`refine`, `refine_cap`, `CapRefinement`), `law_refinement`
 (`refine_law`), `robustness_study` (`robustness`, `gain_study`), `transfer` (the cross-size transfer table)
 and `history_plot` (`plot_history`). Every public name is importable from here.
 """
@@ -27,6 +27,7 @@ from gist_sim.refine.law_refinement import LAW_BUDGET, TRAINING_MM, LawRefinemen
 from gist_sim.refine.objective import (
     OBJECTIVES,
     POLISH_GAINS,
+    POLISH_SQUEEZE_OFFSETS_MM,
     TUNED_FINGERS,
     WARM_SWEEP_GAINS,
     Candidate,
@@ -43,7 +44,7 @@ from gist_sim.refine.objective import (
     score,
 )
 from gist_sim.refine.optimiser import SeededCMA, optimise, to_lattice, tuned_mask
-from gist_sim.refine.polish import polish
+from gist_sim.refine.polish import polish, polish_squeezes
 from gist_sim.refine.record import (
     REFINED_DIR,
     REFINED_FORMAT,
@@ -90,5 +91,6 @@ __all__ = [
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
     "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes", "carrying_digits",
     "undetermined_axes", "first_reached_rollout", "GainOutcome", "gain_study",
-    "POLISH_GAINS", "GainCount", "Polish", "polish", "is_robust",
+    "POLISH_GAINS", "POLISH_SQUEEZE_OFFSETS_MM", "GainCount", "Polish", "polish", "polish_squeezes",
+    "is_robust",
 ]  # fmt: skip

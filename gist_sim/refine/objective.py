@@ -27,6 +27,12 @@ WARM_SWEEP_GAINS: tuple[float, ...] = (1.0, 1.05, 1.1, 0.95)
 #: The common gains the polish tries on an accepted hit's travels (1.0: the hit itself).
 POLISH_GAINS: tuple[float, ...] = (0.90, 0.92, 0.94, 0.96, 0.98, 1.0, 1.02, 1.04)
 
+#: The lighter pre-grasp squeezes the robust refinement's polish also tries, relative to the
+#: accepted hit's (mm; 0, the hit's own, is always tried). Chosen on the committed travels' 64
+#: Sobol copies: 2.0 / 2.5 / 3.0 mm brought cap 1 51 / 55 / 59, cap 2 63 / 62 / 62, cap 3
+#: 64 / 63 / 62 and cap 4 63 / 63 / 63 within 90 +- 10; 1.5 mm cost cap 1 most (44).
+POLISH_SQUEEZE_OFFSETS_MM: tuple[float, ...] = (-1.0, -0.5)
+
 #: What a candidate is scored on: "nominal", the nominal scene (perturbed copies only verify its
 #: hits), or "robust", the nominal scene and every perturbed copy (the mean error over them).
 OBJECTIVES: tuple[str, ...] = ("nominal", "robust")
@@ -63,6 +69,8 @@ class RefineSettings:
     #: power of two: a Sobol design; 0: no polish); see `gist_sim.refine.polish`.
     polish_copies: int = 0
     polish_gains: tuple[float, ...] = POLISH_GAINS
+    #: ... at the accepted hit's pre-grasp squeeze plus each of these (mm; empty: its own only)
+    polish_squeeze_offsets_mm: tuple[float, ...] = ()
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -80,6 +88,9 @@ class RefineSettings:
             raise GistSimError(f"the polish copies must be 0 or a power of two, got {self.polish_copies}")
         if not self.polish_gains or min(self.polish_gains) <= 0:
             raise GistSimError(f"the polish gains must be positive, got {list(self.polish_gains)}")
+        offsets = list(self.polish_squeeze_offsets_mm)
+        if not np.all(np.isfinite(offsets)):
+            raise GistSimError(f"the polish squeeze offsets must be finite, got {offsets}")
         unknown = sorted(set(self.tuned_fingers) - set(FINGERS))
         if unknown or not self.tuned_fingers:
             raise GistSimError(f"tuned fingers must be a non-empty subset of {list(FINGERS)}, got {unknown}")
@@ -159,41 +170,49 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class GainCount:
-    """One gain of the polish: its nominal rotation and its count on the polish copies."""
+    """One gain of the polish at one pre-grasp squeeze: its nominal rotation and its count on
+    the polish copies."""
 
     gain: float
+    squeeze_mm: float  # the pre-grasp's squeeze it ran on
     rotation_deg: float  # nominal scene
     within_window: int  # polish copies within target +- robust window
     within_tolerance: int  # ... within target +- tolerance
-    #: gain 1 (the accepted hit), or the search would accept it (held, within tolerance, its copies agreeing)
+    #: the accepted hit itself (gain 1, its squeeze), or the search would accept it (held, within
+    #: tolerance, its copies agreeing)
     eligible: bool
 
-    def rank(self) -> tuple[int, int, float]:
-        """Higher is better: the count within the window, then within the tolerance, then near 1."""
-        return (self.within_window, self.within_tolerance, -abs(self.gain - 1.0))
+    def rank(self, squeeze_mm: float) -> tuple[int, int, float, float]:
+        """Higher is better: the count within the window, then within the tolerance, then the
+        gain nearest 1, then the squeeze nearest `squeeze_mm` (the accepted hit's)."""
+        return (self.within_window, self.within_tolerance, -abs(self.gain - 1.0),
+                -abs(self.squeeze_mm - squeeze_mm))  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Polish:
     """What the polish tried and kept (the record's `polish` key)."""
 
-    gain: float  # the kept gain (1.0: the accepted hit unchanged)
+    gain: float  # the kept gain (1.0: the accepted hit's travels unchanged)
+    squeeze_mm: float  # the kept pre-grasp squeeze
     counts: tuple[GainCount, ...]
     copies: int  # polish copies (Sobol design)
     seed: int  # the design's scramble seed
     rollouts: int
-    rotations_deg: tuple[tuple[float, ...], ...]  # per gain, every polish copy's rotation
+    rotations_deg: tuple[tuple[float, ...], ...]  # per count, every polish copy's rotation
 
     def to_json(self) -> dict:
         return {
             "gain": self.gain,
+            "squeeze_mm": self.squeeze_mm,
             "copies": self.copies,
             "design": "scrambled Sobol",
             "seed": self.seed,
             "rollouts": self.rollouts,
             "gains": [
-                {"gain": c.gain, "rotation_deg": c.rotation_deg, "within_window": c.within_window,
-                 "within_tolerance": c.within_tolerance, "eligible": c.eligible,
+                {"gain": c.gain, "squeeze_mm": c.squeeze_mm, "rotation_deg": c.rotation_deg,
+                 "within_window": c.within_window, "within_tolerance": c.within_tolerance,
+                 "eligible": c.eligible,
                  "rotations_deg": [None if np.isnan(r) else r for r in rotations]}
                 for c, rotations in zip(self.counts, self.rotations_deg, strict=True)
             ],
@@ -210,7 +229,9 @@ class RefineResult:
     rollouts: int
     settings: RefineSettings
     notes: list[str] = field(default_factory=list)
-    grasps: list[GraspParams] = field(default_factory=list)  # the pre-grasp options, by index
+    #: the pre-grasp options, by index: the search's, then any the polish added (its squeezes)
+    grasps: list[GraspParams] = field(default_factory=list)
+    tune_grasp: bool = False  # the declared pre-grasp options competed in the search
     wall_time_s: float = 0.0
     #: the best also ended within the robust window on `robust_share` of the copies (None: no copies)
     robust: bool | None = None

@@ -17,16 +17,23 @@ from typing import Any
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.grasp import GraspParams
-from gist_sim.paths import REPO_ROOT
+from gist_sim.paths import repo_relative
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.provenance import software_versions
 from gist_sim.refine.carrying import axis_ablation, axis_pairs, axis_pass_note, carrying_axes
-from gist_sim.refine.objective import Candidate, Evaluation, RefineResult, RefineSettings, best_first
+from gist_sim.refine.objective import (
+    POLISH_SQUEEZE_OFFSETS_MM,
+    Candidate,
+    Evaluation,
+    RefineResult,
+    RefineSettings,
+    best_first,
+)
 from gist_sim.refine.optimiser import optimise, tuned_mask
-from gist_sim.refine.polish import polish, polish_rollouts
+from gist_sim.refine.polish import polish, polish_rollouts, polish_squeezes
 from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
-from gist_sim.scene import Scene, build
+from gist_sim.scene import Scene, SceneVariation, build
 from gist_sim.scene import load as load_scene
 from gist_sim.signature import GistName
 from gist_sim.sim import RolloutResult, Simulator, rollout
@@ -43,7 +50,11 @@ DEFAULT_ROBUST_COPIES = 4
 #: the copies' seed): see docs/transfer.md, "Robust optimisation".
 ROBUST_OBJECTIVE_COPIES = 16
 ROBUST_REFINEMENT = RefineSettings(
-    objective="robust", robust_share=15 / 16, budget=120 * 17, polish_copies=64
+    objective="robust",
+    robust_share=15 / 16,
+    budget=120 * 17,
+    polish_copies=64,
+    polish_squeeze_offsets_mm=POLISH_SQUEEZE_OFFSETS_MM,
 )
 
 
@@ -151,10 +162,7 @@ def refine(
             if settings.polish_copies and result.best.converged:
                 if bar is not None:
                     bar.total += polish_rollouts(settings, robust_copies)
-                on = result.best.candidate.grasp
-                seed = COPY_SEED_OFFSET + settings.seed
-                scenes = options[on] + _copies(scene, grasps[on], settings.polish_copies, seed)
-                _polish(result, SceneEvaluator(simulator, [scenes], gist, timing), robust_copies, seed)
+                _polish(result, simulator, scene, options, grasps, variations, gist, timing)
                 if bar is not None:
                     bar.update(earlier[0] + result.rollouts - bar.n)
     finally:
@@ -163,33 +171,54 @@ def refine(
     result.notes[:0] = [axis_pass_note(done) for done in passes]
     result.rollouts += earlier[0]
     result.held_axes, result.axis_passes = held, passes
-    result.grasps = grasps
+    result.grasps, result.tune_grasp = grasps, tune_grasp
     result.wall_time_s = time.perf_counter() - clock
     return result
 
 
-def _copies(scene: Scene, grasp: GraspParams, n: int, seed: int) -> list[Scene]:
-    """n polish copies of `scene` on pre-grasp `grasp`: a Sobol design over `PERTURBATIONS`
-    drawn with `seed` (the search's copies use the same one)."""
-    variations = PERTURBATIONS.quasi_random(n, seed)
-    return [build(scene.cap, scene.hand_xml, v, grasp) for v in variations]
-
-
-def _polish(result: RefineResult, evaluator: SceneEvaluator, search_copies: int, seed: int) -> None:
-    """Polish `result`'s accepted best in place (`gist_sim.refine.polish`) on `evaluator`, whose
-    one option is the best's pre-grasp scenes: nominal, the search's copies, the polish copies
-    (drawn with `seed`)."""
+def _polish(
+    result: RefineResult,
+    simulator: Simulator,
+    scene: Scene,
+    options: list[list[Scene]],
+    grasps: list[GraspParams],
+    variations: list[SceneVariation],
+    gist: ActionGist,
+    timing: PolicyTiming,
+) -> None:
+    """Polish `result`'s accepted best in place (`gist_sim.refine.polish`). Each squeeze the
+    polish tries is a pre-grasp option: the best's own (its scenes in `options`) and each lighter
+    one, appended to `grasps` and built on the nominal scene, the search's `variations` and the
+    polish copies (a Sobol design over `PERTURBATIONS`, drawn with the search copies' seed)."""
+    settings = result.settings
+    on = result.best.candidate.grasp
+    squeezes = polish_squeezes(settings, grasps[on].squeeze_mm)
+    seed = COPY_SEED_OFFSET + settings.seed
+    polish_variations = PERTURBATIONS.quasi_random(settings.polish_copies, seed)
+    indices, polish_options = [on], [options[on] + [build(scene.cap, scene.hand_xml, v, grasps[on])
+                                                    for v in polish_variations]]  # fmt: skip
+    for squeeze in squeezes[1:]:
+        params = dataclasses.replace(grasps[on], squeeze_mm=squeeze)
+        indices.append(len(grasps))
+        grasps.append(params)
+        polish_options.append([build(scene.cap, scene.hand_xml, v, params)
+                               for v in [scene.variation, *variations, *polish_variations]])  # fmt: skip
+    evaluator = SceneEvaluator(simulator, polish_options, gist, timing)
     done, entries = polish(
-        lambda ms: evaluator([Candidate(m) for m in ms], with_copies=True),
-        result.best, result.settings, search_copies, seed, len(result.history),
+        lambda candidates: evaluator(candidates, with_copies=True),
+        result.best, settings, squeezes, len(variations), seed, len(result.history),
     )  # fmt: skip
-    kept = next(k for k, c in enumerate(done.counts) if c.gain == done.gain)
+    entries = [dataclasses.replace(e, candidate=Candidate(e.candidate.magnitudes, indices[e.candidate.grasp]))
+               for e in entries]  # fmt: skip
+    pair = (done.gain, done.squeeze_mm)
+    kept = next(k for k, c in enumerate(done.counts) if (c.gain, c.squeeze_mm) == pair)
     result.history.extend(entries)
     result.best, result.polish = entries[kept], done
     result.rollouts += done.rollouts
     result.notes.append(
-        f"polish: gain {done.gain:g} on the travels ({done.counts[kept].within_window} of {done.copies} "
-        f"Sobol copies within +-{result.settings.robust_window_deg:g} deg)"
+        f"polish: gain {done.gain:g} on the travels, squeeze {done.squeeze_mm:g} mm "
+        f"({done.counts[kept].within_window} of {done.copies} Sobol copies within "
+        f"+-{settings.robust_window_deg:g} deg)"
     )
 
 
@@ -260,9 +289,9 @@ class CapRefinement:
             "version": REFINED_VERSION,
             "cap": self.cap,
             "cap_diameter_mm": self.scene.cap.diameter_mm,
-            "hand": _repo_relative(self.scene.hand_xml),
+            "hand": repo_relative(self.scene.hand_xml),
             "gist_source": {
-                "demo": _repo_relative(self.trial.path),
+                "demo": repo_relative(self.trial.path),
                 "frames": list(self.trial.frames),
                 "window": self.trial.window,
                 "preset": self.trial.gist.preset,
@@ -294,14 +323,6 @@ class CapRefinement:
             "notes": list(result.notes),
             "history": [e.to_dict() for e in result.history],
         }
-
-
-def _repo_relative(path: Path) -> str:
-    path = Path(path).resolve()
-    try:
-        return str(path.relative_to(REPO_ROOT))
-    except ValueError:
-        return str(path)
 
 
 def refine_cap(
