@@ -188,8 +188,9 @@ def test_menagerie_hand_runs_the_same_policy_end_to_end(shared: Path) -> None:
         pytest.skip("the Menagerie Shadow hand is not in ../shared")
     result = replay.replay(cap=3, hand_xml=hand, **QUIET)
     # Not refined for this hand, the committed cap-3 travels still turn the cap forward by most of a
-    # quarter turn or more, without over-turning it by half: 102.8 deg measured (101.2 before the
-    # polish, 69.5 with the records for the 0.2 s hold, 58.9 with the per-tick policy). The angle
+    # quarter turn or more, without over-turning it by half: 101.4 deg measured (102.8 with the 3 mm
+    # record, 101.2 before the polish, 69.5 with the records for the 0.2 s hold, 58.9 with the
+    # per-tick policy). The angle
     # itself follows every change of a record and is contact-sensitive (with the per-tick policy
     # 0.1 % more gain or friction, or the mount 10 um higher, moved it by -4.0 to +1.0 deg), so the
     # test asserts the transfer, not the degree.
