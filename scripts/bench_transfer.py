@@ -11,7 +11,8 @@
    that search. Rollouts and wall are printed either way.
 2. Each freshly refined policy on --samples seeded perturbations (contact friction +-25%,
    thread friction +-50%, kp +-20%, mount +-2 mm). Target: >= 80% within 90 +- 10 deg.
-3. Whether the fresh magnitudes equal the committed data/refined/capN.json, and where the
+3. Whether the fresh magnitudes and pre-grasp equal the committed data/refined/capN.json (a
+   pre-grasp that differs is named field by field, e.g. the polish's squeeze), and where the
    record was refined with other settings (`settings_differences`: objective, copies, budget,
    seed, share, polish copies, timing, pre-grasp, demonstration and preset), which ones.
 
@@ -22,6 +23,7 @@ Rollout cost against raw mj_step and the thread scaling are in scripts/bench_rol
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -30,6 +32,7 @@ from gist_sim.cli import ArgumentParser, positive_int, random_seed, run_cli
 from gist_sim.refine import (
     OBJECTIVES,
     ROBUST_REFINEMENT,
+    RefinedPolicy,
     RefineSettings,
     default_copies,
     load_refined,
@@ -61,6 +64,19 @@ def _setting(record: dict, path: tuple[str, ...]) -> object:
     for key in path:
         value = value.get(key) if isinstance(value, dict) else None
     return value
+
+
+def policy_difference(committed: RefinedPolicy, fresh: RefinedPolicy) -> str:
+    """Whether a fresh refinement executes the committed policy: the same magnitudes and the same
+    pre-grasp, or which differ (the pre-grasp's fields as "name committed -> fresh")."""
+    same = np.array_equal(committed.magnitudes.quanta, fresh.magnitudes.quanta)
+    grasp = [
+        f"{name} {value:g} -> {getattr(fresh.grasp, name):g}"
+        for name, value in dataclasses.asdict(committed.grasp).items()
+        if value != getattr(fresh.grasp, name)
+    ]
+    travels = "same magnitudes" if same else "DIFFERENT magnitudes"
+    return f"{travels}, {'DIFFERENT pre-grasp (' + ', '.join(grasp) + ')' if grasp else 'same pre-grasp'}"
 
 
 def settings_differences(committed: dict, fresh: dict) -> list[str]:
@@ -135,9 +151,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"   cap {cap}: no committed record")
             continue
         committed = load_refined(path)
-        same = np.array_equal(committed.magnitudes.quanta, r.result.magnitudes.quanta)
-        other = settings_differences(committed.record, r.record())
-        state = "same magnitudes" if same else "DIFFERENT magnitudes"
+        fresh = r.policy()
+        other = settings_differences(committed.record, fresh.record)
+        state = policy_difference(committed, fresh)
         settings_note = f" (the record was refined with {', '.join(other)})" if other else ""
         print(f"   cap {cap}: {state}{settings_note}")
     return 0 if all(passed) else 1

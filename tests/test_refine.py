@@ -344,6 +344,18 @@ def test_the_transfer_benchmark_names_each_setting_a_record_was_refined_with_oth
     ]  # fmt: skip
 
 
+def test_the_transfer_benchmark_compares_the_pre_grasp_as_well_as_the_magnitudes() -> None:
+    """A fresh refinement whose polish kept another squeeze is not the committed policy, though
+    its travels are the same (cap 3's record: 2 mm; its 3 mm predecessor had the same travels)."""
+    difference = _script_module("bench_transfer").policy_difference
+    committed = load_refined(replay.refined_path(3))
+    assert difference(committed, committed) == "same magnitudes, same pre-grasp"
+    firmer = dataclasses.replace(committed, grasp=dataclasses.replace(committed.grasp, squeeze_mm=3.0))
+    assert difference(committed, firmer) == "same magnitudes, DIFFERENT pre-grasp (squeeze_mm 2 -> 3)"
+    other = dataclasses.replace(firmer, magnitudes=StepMagnitudes.default())
+    assert difference(committed, other).startswith("DIFFERENT magnitudes, DIFFERENT pre-grasp")
+
+
 def test_the_seed_table_names_every_tied_worst_seed_in_the_order_given() -> None:
     table = _script_module("robustness").seed_table
     within = {(1, 61): 28, (1, 5): 31, (1, 23): 28, (2, 61): 32, (2, 5): 30, (2, 23): 32}
