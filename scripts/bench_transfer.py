@@ -76,7 +76,8 @@ def policy_difference(committed: RefinedPolicy, fresh: RefinedPolicy) -> str:
         if value != getattr(fresh.grasp, name)
     ]
     travels = "same magnitudes" if same else "DIFFERENT magnitudes"
-    return f"{travels}, {'DIFFERENT pre-grasp (' + ', '.join(grasp) + ')' if grasp else 'same pre-grasp'}"
+    pregrasp = f"DIFFERENT pre-grasp ({', '.join(grasp)})" if grasp else "same pre-grasp"
+    return f"{travels}, {pregrasp}"
 
 
 def settings_differences(committed: dict, fresh: dict) -> list[str]:

@@ -94,11 +94,15 @@ def polish_gains(settings: RefineSettings) -> tuple[float, ...]:
     return tuple(sorted({float(g) for g in settings.polish_gains} | {1.0}))
 
 
+def _squeeze_offsets(settings: RefineSettings) -> tuple[float, ...]:
+    """The polish's offsets from the accepted squeeze besides 0 (the hit's own), once each, in order."""
+    return tuple(dict.fromkeys(float(o) for o in settings.polish_squeeze_offsets_mm if o != 0))
+
+
 def polish_squeezes(settings: RefineSettings, squeeze_mm: float) -> tuple[float, ...]:
     """The pre-grasp squeezes the polish runs on a hit accepted at `squeeze_mm`: that one first,
     then `squeeze_mm` plus each other offset, in the order given (each within `GRASP_RANGES`)."""
-    offsets = dict.fromkeys(float(o) for o in settings.polish_squeeze_offsets_mm if o != 0)
-    squeezes = (float(squeeze_mm), *(float(squeeze_mm) + o for o in offsets))
+    squeezes = (float(squeeze_mm), *(float(squeeze_mm) + o for o in _squeeze_offsets(settings)))
     low, high = GRASP_RANGES["squeeze_mm"]
     if not all(low <= s <= high for s in squeezes):
         raise GistSimError(
@@ -111,5 +115,5 @@ def polish_squeezes(settings: RefineSettings, squeeze_mm: float) -> tuple[float,
 def polish_rollouts(settings: RefineSettings, search_copies: int) -> int:
     """What the polish costs: every pair of gain and squeeze on the nominal scene, the search's
     and the polish copies."""
-    pairs = len(polish_gains(settings)) * len(polish_squeezes(settings, 0.0))
+    pairs = len(polish_gains(settings)) * (1 + len(_squeeze_offsets(settings)))
     return (1 + search_copies + settings.polish_copies) * pairs

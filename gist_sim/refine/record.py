@@ -18,7 +18,7 @@ from gist_sim.files import write_atomically
 from gist_sim.gist import PRESETS
 from gist_sim.glove import MAX_FRAMES
 from gist_sim.grasp import GraspParams
-from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT
+from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT, repo_relative
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes
 from gist_sim.scene.caps import CAPS
 from gist_sim.trial import Trial, load_trial
@@ -115,7 +115,7 @@ def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> R
     if record.get("cap", cap) != cap:
         other = record["cap"]
         raise GistSimError(f"{path} is cap {other}'s record, not cap {cap}'s: give cap {cap}'s or run {make}")
-    table_mm, hand = CAPS[cap].diameter_mm, str(HAND_XML.relative_to(REPO_ROOT))
+    table_mm, hand = CAPS[cap].diameter_mm, repo_relative(HAND_XML)
     if record.get("cap_diameter_mm", table_mm) != table_mm or record.get("hand", hand) != hand:
         raise GistSimError(
             f"{path} was refined at {record.get('cap_diameter_mm')} mm for {record.get('hand')}, not for "
