@@ -122,6 +122,15 @@ def test_optimiser_is_deterministic_under_a_seed() -> None:
 
     assert run(5) == run(5)
     assert run(5) != run(6)
+    assert run(0) == run(0)
+
+
+@pytest.mark.parametrize("seed", [-1, -2, 2**32 - 1, 1.5, True])
+def test_a_seed_the_search_cannot_reproduce_is_refused(seed: object) -> None:
+    """cma takes seed + 1 and reads 0 as "seed from the clock" (seed -1 ran differently each
+    time); numpy refuses a negative seed with its own error."""
+    with pytest.raises(GistSimError, match=r"the refine seed must be 0 to 4294967294, got"):
+        RefineSettings(seed=seed)  # type: ignore[arg-type]
 
 
 class NoisyNeighbour(SyntheticCap):
@@ -682,3 +691,29 @@ def test_the_polish_copies_are_a_seeded_sobol_design_one_scene_in_each_stratum()
         PERTURBATIONS.quasi_random(48, seed=0)
     with pytest.raises(GistSimError, match="polish copies must be 0 or a power of two, got 12"):
         RefineSettings(polish_copies=12)
+
+
+def test_a_refinement_from_a_records_pre_grasp_builds_its_copies_and_report_on_it(monkeypatch) -> None:
+    """`replay --refine` from cap 2's record (squeeze 2 mm, not the default 3) refines on the
+    record's pre-grasp: every perturbed copy is built with it and the report names it; a
+    pre-grasp other than the scene's is refused."""
+    from gist_sim.choice import read_magnitudes, refined_path
+    from gist_sim.refine import refinement
+
+    start = read_magnitudes(refined_path(2))
+    assert start.grasp is not None and start.grasp.squeeze_mm == 2.0
+    scene = scenes.load(cap=2, grasp_params=start.grasp)
+    built: list[float] = []
+
+    def spy(cap, hand_xml, variation, grasp_params):
+        built.append(grasp_params.squeeze_mm)
+        return scenes.build(cap, hand_xml, variation, grasp_params)
+
+    monkeypatch.setattr(refinement, "build", spy)
+    trial = replay.load_trial(2, start.demo, start.frames, start.preset)
+    settings = RefineSettings(budget=6)
+    _, choice, report = replay.refine_on_scene(scene, trial, start.timing, start, False, False, settings, 1)
+    assert built == [2.0] * refinement.DEFAULT_ROBUST_COPIES
+    assert report["grasp"]["squeeze_mm"] == 2.0 and choice.grasp.squeeze_mm == 2.0
+    with pytest.raises(GistSimError, match="the scene was built with the pre-grasp"):
+        refine(scene, trial.executed, settings=settings, grasp=GraspParams(), robust_copies=0)

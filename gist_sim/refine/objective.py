@@ -17,7 +17,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import StepMagnitudes
-from gist_sim.validate import MAX_BUDGET, is_power_of_two
+from gist_sim.validate import MAX_BUDGET, MAX_SEED, is_power_of_two
 
 #: The start's gain sweep when the start is already a refined policy (a size law or a record):
 #: chosen on the law's check sizes 27.5, 35, 47.5 and 75 mm, where it reached 90 +- 5 in 2, 4, 1
@@ -76,6 +76,9 @@ class RefineSettings:
     def __post_init__(self) -> None:
         if not 1 <= self.budget <= MAX_BUDGET:
             raise GistSimError(f"the refine budget must be 1 to {MAX_BUDGET:,} rollouts, got {self.budget}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            # cma takes seed + 1 and reads 0 as "seed from the clock": a negative seed is not reproducible
+            raise GistSimError(f"the refine seed must be 0 to {MAX_SEED}, got {self.seed!r:.20}")
         if self.tolerance_deg <= 0:
             raise GistSimError(f"the tolerance must be positive, got {self.tolerance_deg}")
         if self.objective not in OBJECTIVES:

@@ -98,7 +98,10 @@ def refine(
     progress: bool = False,
     nthread: int | None = None,
 ) -> RefineResult:
-    """Refine the step magnitudes that execute `gist` in `scene` (built with pre-grasp `grasp`).
+    """Refine the step magnitudes that execute `gist` in `scene` from its pre-grasp.
+
+    `grasp`, if given, must be the pre-grasp the scene was built with (`Scene.grasp_params`):
+    the perturbed copies and the report use it, so a scene of another pre-grasp is refused.
 
     `settings` default to `ROBUST_REFINEMENT`; `initial` to `StepMagnitudes.default()`. When
     undetermined axes (travel in a direction the gist did not give, `gist_sim.refine.carrying`)
@@ -120,7 +123,12 @@ def refine(
             f"more than the budget of {settings.budget}: lower --robust or raise --budget"
         )
     clock = time.perf_counter()
-    grasp = grasp or GraspParams()
+    if grasp is not None and grasp != scene.grasp_params:
+        raise GistSimError(
+            f"the scene was built with the pre-grasp {scene.grasp_params}, not {grasp}: "
+            "build it with the pre-grasp to refine from"
+        )
+    grasp = scene.grasp_params
     grasps = [grasp, *grasp_variants(grasp)] if tune_grasp else [grasp]
     # The copies' seed is offset so they are not the robustness study's samples.
     variations = PERTURBATIONS.sample(robust_copies, COPY_SEED_OFFSET + settings.seed, antithetic=True)
@@ -349,7 +357,7 @@ def refine_cap(
     best_scene = (
         scene
         if result.best.candidate.grasp == 0
-        else build(scene.cap, scene.hand_xml, grasp_params=result.grasp)
+        else build(scene.cap, scene.hand_xml, scene.variation, result.grasp)
     )
     replayed = rollout(best_scene, scene_controls(best_scene, trial.executed, result.magnitudes, timing))
     wall = time.perf_counter() - clock

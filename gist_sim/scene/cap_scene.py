@@ -59,6 +59,7 @@ class Scene:
     hand_xml: Path
     variation: SceneVariation = field(default_factory=SceneVariation)
     grasp_report: PregraspResult | None = None  # how the pre-grasp solve went
+    grasp_params: GraspParams = field(default_factory=GraspParams)  # what the pre-grasp was solved for
 
     @functools.cached_property
     def cap_qpos_index(self) -> int:
@@ -167,6 +168,7 @@ def build(
         joint=model.joint(CAP_JOINT).id,
     )
     digit_joints = {f: g.joints for f, g in groups.items()}
+    grasp_params = grasp_params or GraspParams()
     result = solve_pregrasp(model, geometry, digit_joints, tips, params=grasp_params)
     scene = Scene(
         model=model,
@@ -179,6 +181,7 @@ def build(
         hand_xml=hand_path,
         variation=variation,
         grasp_report=result,
+        grasp_params=grasp_params,
     )
     scene.reset()
     return scene
