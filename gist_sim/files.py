@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import json
+import math
 import os
 import re
 import signal
@@ -25,6 +26,8 @@ import tempfile
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import FrameType
+
+import numpy as np
 
 from gist_sim.errors import GistSimError
 from gist_sim.paths import COMMITTED, OUT_DIR, REPO_ROOT
@@ -171,9 +174,28 @@ def write_text(path: str | Path, text: str) -> Path:
     return write_atomically(path, lambda temporary: temporary.write_text(text, encoding="utf-8"))
 
 
-def write_json(path: str | Path, document: object) -> Path:
-    """Write `document` as indented JSON (one space, a final newline) to `path` atomically."""
-    return write_text(path, json.dumps(document, indent=1) + "\n")
+def finite_json(value: object) -> object:
+    """`value` with every NaN or infinite float (an unstable rollout's angle, a still finger's
+    confidence) as None and numpy scalars as Python ones, so that it is strict JSON."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, Mapping):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    return value
+
+
+def json_text(document: object, indent: int = 1) -> str:
+    """`document` as strict JSON (`finite_json`: no NaN or Infinity), indented, with a final newline."""
+    return json.dumps(finite_json(document), indent=indent, allow_nan=False) + "\n"
+
+
+def write_json(path: str | Path, document: object, indent: int = 1) -> Path:
+    """Write `document` as strict indented JSON (`json_text`) to `path` atomically."""
+    return write_text(path, json_text(document, indent))
 
 
 def folder_files(folder: str | Path) -> list[Path]:

@@ -18,7 +18,6 @@ None (False when another condition fails) and the reasons say why.
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 import time
 from collections.abc import Callable
@@ -47,7 +46,7 @@ from gist_sim.choice import MagnitudeChoice, choose_magnitudes, refined_path
 from gist_sim.choice import law_magnitudes as law_magnitudes
 from gist_sim.choice import read_magnitudes as read_magnitudes
 from gist_sim.errors import GistSimError
-from gist_sim.files import check_outputs, write_text
+from gist_sim.files import check_outputs, write_json
 from gist_sim.policy import (
     DEFAULT_TIMING,
     ControlSequence,
@@ -284,7 +283,7 @@ def replay(
         wall["video"] = info.wall_s
         replayed.video, replayed.video_info = video_path, info
     if json_out is not None:
-        write_text(json_out, json.dumps(replayed.to_json(), indent=2) + "\n")
+        write_json(json_out, replayed.to_json(), indent=2)
     return replayed
 
 

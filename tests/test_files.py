@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import json
 import os
 import signal
 import subprocess
@@ -11,6 +12,7 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gist_sim.errors import GistSimError
@@ -20,8 +22,10 @@ from gist_sim.files import (
     remove_stale_temporaries,
     temporary_name,
     write_atomically,
+    write_json,
 )
 from gist_sim.paths import REPO_ROOT, repo_relative
+from gist_sim.refine import save_refined
 
 
 @pytest.fixture
@@ -256,7 +260,7 @@ def test_a_symlinked_output_is_refused_unless_it_points_to_an_input(tmp_path: Pa
     assert target.read_text() == "keep\n"
 
 
-def test_checkout_paths_are_written_relative_and_no_committed_json_is_absolute(tmp_path: Path) -> None:
+def test_checkout_paths_are_written_relative_and_committed_json_is_strict(tmp_path: Path) -> None:
     assert repo_relative(REPO_ROOT / "data" / "demos") == "data/demos"
     assert repo_relative(tmp_path / "x.csv") == str((tmp_path / "x.csv").resolve())
     tracked = subprocess.run(["git", "ls-files", "*.json"], cwd=REPO_ROOT, capture_output=True, text=True)
@@ -265,3 +269,19 @@ def test_checkout_paths_are_written_relative_and_no_committed_json_is_absolute(t
     # a JSON string that starts with "/" is an absolute path (docs/eval_*.json once named /work/...)
     absolute = [name for name in tracked.stdout.split() if '"/' in (REPO_ROOT / name).read_text()]
     assert absolute == []
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"{constant} is not JSON")
+
+    for name in tracked.stdout.split():  # NaN and Infinity are Python's extension, not JSON
+        json.loads((REPO_ROOT / name).read_text(), parse_constant=refuse)
+
+
+def test_json_is_written_strict_with_null_for_what_is_not_a_finite_number(tmp_path: Path) -> None:
+    """An unstable rollout's NaN angle or an infinite score in a record is written as null."""
+    document = {"rotation_deg": float("nan"), "score": float("inf"), "quanta": np.int64(3),
+                "rotations_deg": (np.float64(-np.inf), 88.5), "held": True, "name": "x"}  # fmt: skip
+    expected = {"rotation_deg": None, "score": None, "rotations_deg": [None, 88.5], "quanta": 3, "held": True,
+                "name": "x"}  # fmt: skip
+    assert json.loads(write_json(tmp_path / "a.json", document).read_text()) == expected
+    assert json.loads(save_refined(document, tmp_path / "b.json").read_text()) == expected

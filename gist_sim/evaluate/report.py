@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +27,7 @@ from gist_sim.evaluate.sweeps import (
     sensor_sweep,
     sigma_sweep,
 )
-from gist_sim.files import write_text
+from gist_sim.files import write_json
 from gist_sim.gist import PRESETS
 from gist_sim.paths import repo_relative
 
@@ -377,10 +376,4 @@ def evaluate(
 
 def save_json(evaluation: Evaluation, path: str | Path) -> Path:
     """Write the evaluation JSON atomically."""
-    return write_text(path, json.dumps(evaluation.to_json(), indent=1, default=_json_default) + "\n")
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+    return write_json(path, evaluation.to_json())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,9 +126,6 @@ class StepMagnitudes:
                     travels[group], f"{at}.{group}", 0.0, MAX_TRAVEL_DEG, unit="deg"
                 )
         return cls.from_degrees(degrees, quantum)
-
-    def save(self, path: str | Path) -> None:
-        Path(path).write_text(json.dumps(self.to_dict(), indent=2) + "\n")
 
     @classmethod
     def load(cls, path: str | Path) -> StepMagnitudes:

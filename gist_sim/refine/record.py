@@ -7,14 +7,13 @@ it uses.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from gist_sim import validate
 from gist_sim.errors import GistSimError
-from gist_sim.files import write_atomically
+from gist_sim.files import json_text, write_atomically
 from gist_sim.gist import PRESETS
 from gist_sim.glove import MAX_FRAMES
 from gist_sim.grasp import GraspParams
@@ -54,7 +53,7 @@ def first_reached_rollout(record: Mapping) -> int | None:
 def save_refined(record: dict, path: str | Path) -> Path:
     """Write a refined record atomically (nothing is left behind on failure)."""
     path = Path(path)
-    text = json.dumps(record, indent=1) + "\n"
+    text = json_text(record)
     write_atomically(path, lambda p: p.write_text(text))
     return path
 
