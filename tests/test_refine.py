@@ -288,6 +288,23 @@ def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
     assert loaded.record["converged"] and loaded.record["seed"] == 0
     # The replay reads the same magnitudes.
     assert StepMagnitudes.load(path).quanta.tolist() == loaded.magnitudes.quanta.tolist()
+    options = loaded.record["grasp_options"]
+    assert options == [dataclasses.asdict(g) for g in refined_cap.result.grasps]
+    assert loaded.record["grasp"] in options
+    assert {e["grasp"] for e in loaded.record["history"]} <= set(range(len(options)))
+
+
+@pytest.mark.parametrize("cap", [1, 2, 3, 4])
+def test_a_committed_records_grasp_options_name_what_each_history_entry_ran_on(cap: int) -> None:
+    """Each polish entry of the history ran on the squeeze its `grasp` index names, as the
+    polish's own table says; the kept pre-grasp is one of the options."""
+    record = json.loads((REPO_ROOT / "data" / "refined" / f"cap{cap}.json").read_text())
+    options = record["grasp_options"]
+    table = {(g["squeeze_mm"], g["rotation_deg"]) for g in record["polish"]["gains"]}
+    polished = [e for e in record["history"] if e["stage"] == "polish"]
+    assert len(polished) == len(table) == 24
+    assert all((options[e["grasp"]]["squeeze_mm"], e["rotation_deg"]) in table for e in polished)
+    assert record["grasp"] in options and record["grasp"]["squeeze_mm"] == record["polish"]["squeeze_mm"]
 
 
 def test_robustness_study_runs_the_policy_on_seeded_perturbed_scenes(refined_cap) -> None:

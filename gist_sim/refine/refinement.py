@@ -309,6 +309,8 @@ class CapRefinement:
             "magnitudes": result.magnitudes.to_dict(),
             "grasp": dataclasses.asdict(result.grasp or GraspParams()),
             "grasp_is_default": (result.grasp or GraspParams()) == GraspParams(),
+            # what each history entry's "grasp" index ran on: the search's options, then the polish's squeezes
+            "grasp_options": [dataclasses.asdict(g) for g in result.grasps],
             "rotation_deg": r.rotation_deg,
             "within_tolerance": self.within_tolerance,
             "converged": result.converged,
