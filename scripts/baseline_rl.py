@@ -2,24 +2,32 @@
 """What is the gist worth? The gist refiner beside CMA-ES and PPO without the gist, per cap.
 
     python scripts/baseline_rl.py --cap 3 --methods gist,cma
-    python scripts/baseline_rl.py --cap all --ppo-steps 20000 --out docs/baselines.md
+    python scripts/baseline_rl.py --cap all --ppo-steps 20000 --update-committed
 
 Per cap: rollouts (CMA-ES, the refiner) or environment steps (PPO) until the first rollout
 ends within 90 +- 5 deg held by two digits, the rotation of the answer, and how many of the
 robustness study's 32 perturbed scenes it turns within 90 +- 10 deg (gist_sim.env.baselines).
 PPO needs the [rl] extra (pip install -e '.[rl]'). Writes a Markdown table (default
-out/docs/baselines.md) and, with --json, every figure.
+out/docs/baselines.md; the committed docs/baselines.md with --update-committed) and, with
+--json, every figure.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from tqdm import tqdm
 
-from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
+from gist_sim.cli import (
+    ArgumentParser,
+    add_update_committed,
+    cap_selection,
+    positive_int,
+    random_seed,
+    refuse_outputs_with_update_committed,
+    run_cli,
+)
 from gist_sim.env.baselines import (
     BaselineResult,
     cma_baseline,
@@ -27,7 +35,7 @@ from gist_sim.env.baselines import (
     gist_refiner_figures,
     markdown,
 )
-from gist_sim.files import check_outputs, regenerated_path, write_text
+from gist_sim.files import check_outputs, regenerated_path, write_json, write_text
 from gist_sim.paths import REPO_ROOT
 
 METHODS = ("gist", "cma", "ppo")
@@ -65,9 +73,12 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--out", help="Markdown table (default out/docs/baselines.md; docs/baselines.md is committed)"
     )
+    add_update_committed(p, "docs/baselines.md")
     p.add_argument("--json", metavar="OUT.json", help="also write every figure as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    refuse_outputs_with_update_committed(p, args, "--out")
+    return args
 
 
 def _report(cap: int, result: BaselineResult) -> BaselineResult:
@@ -83,8 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
-        out = args.out or regenerated_path(REPO_ROOT / "docs" / "baselines.md", update_committed=False)
-        outputs = check_outputs({"--out": (out, ".md"), "--json": (args.json, ".json")})
+        out = args.out or regenerated_path(REPO_ROOT / "docs" / "baselines.md", args.update_committed)
+        outputs = check_outputs({"--out": (out, ".md"), "--json": (args.json, ".json")},
+                                committed=["--out"] if args.update_committed else ())  # fmt: skip
         if "ppo" in args.methods:
             from gist_sim.env.ppo_baseline import ppo_baseline, require_sb3
 
@@ -107,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         write_text(outputs["--out"], table + "\n")
         print(f"wrote {outputs['--out']}")
         if outputs["--json"] is not None:
-            write_text(outputs["--json"], json.dumps([r.to_json() for r in results], indent=1) + "\n")
+            write_json(outputs["--json"], [r.to_json() for r in results])
             print(f"wrote {outputs['--json']}")
         return 0
 

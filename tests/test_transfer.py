@@ -218,7 +218,7 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
 
 #: The joint-replay baseline's rotation per cap after the 1.2 s hold (measured; the baseline table of
 #: docs/transfer.md; cap 4 replays trial 1 since the travel policy, 42.9 deg on trial 4).
-JOINT_REPLAY_DEG = {1: 48.2, 2: 33.7, 3: 26.1, 4: 35.3}
+JOINT_REPLAY_DEG = {1: 48.2, 2: 32.4, 3: 25.4, 4: 35.3}  # from the records' pre-grasps (2 mm on caps 2, 3)
 
 
 @pytest.mark.parametrize("cap", sorted(JOINT_REPLAY_DEG))
