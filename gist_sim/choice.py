@@ -20,7 +20,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR
 from gist_sim.policy import PolicyTiming, StepMagnitudes
-from gist_sim.refine import LAW_PATH, REFINED_DIR, law_files, law_for, law_path, load_law
+from gist_sim.refine import LAW_PATH, REFINED_DIR, REFINED_FORMAT, law_files, law_for, law_path, load_law
 from gist_sim.refine.size_law import LAW_FORMAT
 from gist_sim.signature import GistName, name_of
 
@@ -64,7 +64,7 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
             f"{path} is a size law, not step magnitudes: give a refined record or a magnitudes file (the "
             "committed size laws are used with --cap-diameter)"
         )
-    if not isinstance(record, dict) or "grasp" not in record:
+    if not isinstance(record, dict) or ("grasp" not in record and record.get("format") != REFINED_FORMAT):
         return MagnitudeChoice(StepMagnitudes.from_document(record, str(path)), source)
     refined = refiner.refined_policy(record, str(path))
     trial = refined.gist_source

@@ -124,11 +124,7 @@ class ReplayResult:
             "frames": list(self.trial.frames),
             "window": self.trial.window,
             "preset": self.trial.gist.preset,
-            "timing": {
-                "tick_s": self.timing.tick_s,
-                "time_scale": self.timing.time_scale,
-                "hold_s": self.timing.hold_s,
-            },
+            "timing": dataclasses.asdict(self.timing),  # as a record writes it, the stroke included
             "video": None if self.video is None else str(self.video),
             "video_info": None if self.video_info is None else dataclasses.asdict(self.video_info),
         }
@@ -353,8 +349,9 @@ def refine_on_scene(
 ) -> tuple[scenes.Scene, MagnitudeChoice, dict[str, Any]]:
     """Run the refiner (`gist_sim.refine`) from `start` on this scene (a refined start, e.g. the
     size law, with gains near 1), and certify it (`controls`: with the controls; its report has
-    the keys of `gist_sim.certify`). `settings` default to the refiner's, with the warm gain
-    sweep for a refined start; `nthread` rollout threads (default: the cores)."""
+    the keys of `gist_sim.certify`). `settings` default to the quick nominal search
+    (`RefineSettings()`), with the warm gain sweep for a refined start; `nthread` rollout
+    threads (default: the cores)."""
     if settings is None:  # the quick nominal search; scripts/refine_gist.py runs the robust objective
         settings = refiner.RefineSettings()
     if start.gist:

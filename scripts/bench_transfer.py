@@ -125,10 +125,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"   all converged: {verdict(converged)}; all accepted on their copies: {verdict(accepted)}; "
               f"wall {total:.1f} s")  # fmt: skip
     else:
-        most = max(r.result.rollouts for r in refined.values())
+        # a search run again with undetermined axes held has a budget of its own: count each search
+        most = max(r.result.rollouts - sum(p["rollouts"] for p in r.result.axis_passes)
+                   for r in refined.values())  # fmt: skip
         passed = [converged, most <= settings.budget, total <= NOMINAL_WALL_S]
         print(
-            f"   all converged: {verdict(converged)}; most rollouts {most} <= {settings.budget}: "
+            f"   all converged: {verdict(converged)}; most rollouts of a search {most} <= {settings.budget}: "
             f"{verdict(most <= settings.budget)}; wall {total:.1f} s <= {NOMINAL_WALL_S:g} s: "
             f"{verdict(total <= NOMINAL_WALL_S)}"
         )

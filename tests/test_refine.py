@@ -291,6 +291,8 @@ def test_refined_record_round_trips(refined_cap, tmp_path) -> None:
     options = loaded.record["grasp_options"]
     assert options == [dataclasses.asdict(g) for g in refined_cap.result.grasps]
     assert loaded.record["grasp"] in options
+    assert refined_cap.policy().gist_source == loaded.gist_source  # the robust gist it was refined on
+    assert loaded.gist_source.preset == "robust"
     assert {e["grasp"] for e in loaded.record["history"]} <= set(range(len(options)))
 
 

@@ -114,6 +114,7 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     assert doc["ablation"]["little"] == doc["rotation_deg"]  # idle in the gist: holding changes nothing
     assert doc["specificity"]["margin_deg"] >= 30 and doc["certified"] is True  # measured 62.4
     record = json.loads(replay.refined_path(3).read_text())
+    assert doc["timing"] == record["timing"] and "stroke_s" in doc["timing"]  # what ran, the stroke too
     del record["specificity"]
     path = tmp_path / "cap3.json"
     path.write_text(json.dumps(record))

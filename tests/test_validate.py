@@ -104,8 +104,9 @@ def gist_file(tmp: Path, dotted: str, value: object) -> Callable[[], object]:
     return lambda: ActionGist.load(path)
 
 
-def refined_file(tmp: Path, dotted: str, value: object) -> Callable[[], object]:
-    path = write_json(tmp / "refined.json", mutated(refined_doc(), dotted, value))
+def refined_file(tmp: Path, dotted: str, value: object, without: str | None = None) -> Callable[[], object]:
+    doc = mutated(refined_doc(), dotted, value)
+    path = write_json(tmp / "refined.json", doc if without is None else mutated(doc, without, ...))
     return lambda: replay.read_magnitudes(path)
 
 
@@ -251,6 +252,11 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
      "grasp.max_iterations must be a whole number"),
     ("refined-max-iterations-2.5", lambda tmp: refined_file(tmp, "grasp.max_iterations", 2.5),
      "grasp.max_iterations must be a whole number"),
+    ("refined-newer-version", lambda tmp: refined_file(tmp, "version", 2),
+     "version must be a whole number in [1, 1]"),
+    # a record without its optional grasp is still a record: its timing is checked, not dropped
+    ("refined-no-grasp-bad-timing", lambda tmp: refined_file(tmp, "timing.hold_s", 1e9, without="grasp"),
+     "timing.hold_s must be <= 60 s"),
     ("truth-n-frames-1e12", lambda tmp: truth_file(tmp, "n_frames", 10**12),
      "n_frames must be a whole number"),
     ("truth-rate-nan", lambda tmp: truth_file(tmp, "rate_hz", float("nan")),

@@ -19,8 +19,9 @@ from gist_sim.refine import RefineSettings
 from gist_sim.refine.carrying import CARRY_FRACTION, carrying_axes, carrying_digits
 
 #: The least margin (deg) of the own rotation over the best control (the issue's number): a third
-#: of the 90 deg target, six times the +-5 deg tolerance. Measured on the committed caps 1-4 at
-#: the default budget (60 rollouts), the mirrored gist's furthest rotation is +23.7 / +54.1 /
+#: of the 90 deg target, six times the +-5 deg tolerance. Measured when it was chosen, on the
+#: records of that time (nominal objective, 60 rollouts; today's margins are in docs/transfer.md,
+#: Certification), the mirrored gist's furthest rotation is +23.7 / +54.1 /
 #: +32.5 / +62.5 deg, margins 62.9 / 31.9 / 57.8 / 26.9 deg; held only: +23.7 / +37.0 / none
 #: / none (on caps 2-4 the furthest mirrored candidates ended with at most the thumb on the cap).
 MIN_MARGIN_DEG = 30.0

@@ -24,8 +24,9 @@ from gist_sim.scene import Scene
 from gist_sim.sim import rollout
 
 #: A digit (or an axis) carries the rotation when holding it loses at least this fraction of it
-#: (90 -> 45 deg or less). Measured on the committed caps 1-4 the losses fall in two groups with
-#: a gap between: holding the first finger leaves 36% (cap 3, +32.4 of +90.3 deg) or turns the
+#: (90 -> 45 deg or less). Measured when it was chosen, on the records of that time (nominal
+#: objective; today's ablations are in each record), the losses fall in two groups with a gap
+#: between: holding the first finger leaves 36% (cap 3, +32.4 of +90.3 deg) or turns the
 #: cap backwards (caps 1, 2, 4: -2.8, -4.8, -9.6 deg); holding any other digit loses at most 11%
 #: (cap 2's thumb: +77.2 of +86.0) or turns the cap further (cap 3's middle finger: +198.5).
 CARRY_FRACTION = 0.5

@@ -131,6 +131,7 @@ def refined_policy(record: object, where: str = "refined record") -> RefinedPoli
     record = validate.mapping(record, where, ("format", "magnitudes"))
     if record["format"] != REFINED_FORMAT:
         raise GistSimError(f"{where} is not a refined record (format {record['format']!r:.60})")
+    validate.whole(record.get("version", REFINED_VERSION), f"{where}: version", 1, REFINED_VERSION)
     if "cap" in record:
         validate.whole(record["cap"], f"{where}: cap", 1, 1000)
     magnitudes = StepMagnitudes.from_dict(record["magnitudes"], f"{where}: magnitudes")

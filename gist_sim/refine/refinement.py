@@ -31,7 +31,7 @@ from gist_sim.refine.objective import (
 )
 from gist_sim.refine.optimiser import optimise, tuned_mask
 from gist_sim.refine.polish import polish, polish_rollouts, polish_squeezes
-from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy
+from gist_sim.refine.record import REFINED_FORMAT, REFINED_VERSION, RefinedPolicy, refined_policy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, SceneEvaluator
 from gist_sim.scene import Scene, SceneVariation, build
 from gist_sim.scene import load as load_scene
@@ -284,10 +284,8 @@ class CapRefinement:
         }
 
     def policy(self) -> RefinedPolicy:
-        """The refined policy as a committed file would give it."""
-        return RefinedPolicy(
-            self.result.magnitudes, self.result.grasp or GraspParams(), self.record(), self.timing
-        )
+        """The refined policy as a committed file would give it (its gist source included)."""
+        return refined_policy(self.record(), f"cap {self.cap}'s refinement")
 
     def record(self) -> dict:
         """The refined file: magnitudes, the pre-grasp they need, how they were found."""

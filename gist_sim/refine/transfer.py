@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from gist_sim.policy import PolicyTiming, scene_controls
+from gist_sim.policy import scene_controls
 from gist_sim.refine.record import REFINED_DIR, load_cap_record, recorded_trial
 from gist_sim.refine.size_law import SizeLaw, law_for
 from gist_sim.scene import load as load_scene
@@ -45,10 +45,10 @@ def transfer_table(
     cells = []
     for m in caps:
         scene = load_scene(m, grasp_params=refined[m].grasp)
-        timing = PolicyTiming(**refined[m].record.get("timing", {}))
         with Simulator(scene) as simulator:
-            jobs = [(k, mags) for k in caps for mags in (refined[k].magnitudes, refined[m].magnitudes)]
-            controls = [scene_controls(scene, gists[k], mags, timing) for k, mags in jobs]
+            # each record's travels with the timing they were refined with: cap k's own, then cap m's
+            jobs = [(k, refined[c].magnitudes, refined[c].timing) for k in caps for c in (k, m)]
+            controls = [scene_controls(scene, gists[k], mags, timing) for k, mags, timing in jobs]
             rotations = [r.rotation_deg for r in simulator.run(controls)]
             by_grasp = {refined[m].grasp: scene}  # each law's pre-grasp built once per scene cap
             for law in law_of.values():
