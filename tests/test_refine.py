@@ -27,6 +27,7 @@ from gist_sim.refine import (
     ROBUST_REFINEMENT,
     TRAINING_MM,
     Candidate,
+    Evaluation,
     Outcome,
     RefineSettings,
     RobustnessReport,
@@ -45,7 +46,7 @@ from gist_sim.refine import (
     save_refined,
     transfer_markdown,
 )
-from gist_sim.refine.directions import Line
+from gist_sim.refine.directions import Line, line_proposals
 from gist_sim.refine.polish import polish, polish_squeezes
 from gist_sim.signature import GistName
 
@@ -220,14 +221,37 @@ def test_robust_objective_scores_every_candidate_on_the_copies() -> None:
 
 
 def test_line_search_brackets_and_stays_below_a_lost_grip() -> None:
-    line = Line.through(np.array([50.0, 50.0]), 60.0)
+    line = Line.through(np.array([50.0, 50.0]), 60.0, held=True)
     line.points.append((200.0, 120.0, True))
     assert line.next_gain(90.0, 100.0) == pytest.approx(150.0)  # regula falsi in [100, 200]
     line.points.append((140.0, 0.0, False))  # the cap slipped out at gain 140
     assert line.next_gain(90.0, 100.0) == pytest.approx(120.0)
-    peaked = Line.through(np.array([50.0, 50.0]), 60.0)
+    peaked = Line.through(np.array([50.0, 50.0]), 60.0, held=True)
     peaked.points.append((200.0, 40.0, True))  # a larger gain turned less: the peak lies below
     assert peaked.next_gain(90.0, 100.0) == pytest.approx(150.0)
+
+
+def test_a_line_from_a_candidate_that_lost_the_cap_never_proposes_more_gain() -> None:
+    """The start's loss enters no secant and caps the proposal: held only at the origin, the
+    line has nothing to offer; with a held point at half its gain, the secant's 150 (past the
+    lost 100) is pulled back to 100, where the line already is."""
+    lost = Line.through(np.array([50.0, 50.0]), 60.0, held=False)
+    assert lost.points[-1] == (100.0, 60.0, False) and lost.next_gain(90.0, 100.0) is None
+    lost.points.append((50.0, 30.0, True))
+    assert lost.next_gain(90.0, 100.0) is None
+    lost.points.append((20.0, 5.0, True))  # more held points below: their secant still lies past the loss
+    assert lost.next_gain(90.0, 100.0) is None
+
+
+def test_the_line_search_records_the_starting_candidates_grip() -> None:
+    """`line_proposals` starts a line from an unheld candidate with that point unheld."""
+    settings = RefineSettings()
+    start = StepMagnitudes.default()
+    unheld = Evaluation(0, 0, "screen", Candidate(start), Outcome(60.0, ("thumb",), 0.0), False, False,
+                        30.0, 1, None, False)  # fmt: skip
+    lines: dict[int, Line] = {}
+    line_proposals([unheld], lines, lambda e: e.candidate.magnitudes.quanta.ravel().astype(float), settings)
+    assert [h for _, _, h in lines[0].points] == [True, False]
 
 
 def test_perturbations_are_seeded_and_within_their_ranges() -> None:

@@ -56,9 +56,11 @@ class Line:
     points: list[tuple[float, float, bool]]
 
     @classmethod
-    def through(cls, x: np.ndarray, rotation: float) -> Line:
+    def through(cls, x: np.ndarray, rotation: float, held: bool) -> Line:
+        """The line from the origin through lattice point `x`, which turned the cap `rotation`
+        deg and kept it `held` or not."""
         gain = float(np.sum(x))
-        return cls(x / gain, [(0.0, 0.0, True), (gain, rotation, True)])
+        return cls(x / gain, [(0.0, 0.0, True), (gain, rotation, held)])
 
     def holds(self, x: np.ndarray) -> bool:
         """Whether lattice point `x` is this direction at some gain (to within rounding)."""
@@ -72,10 +74,13 @@ class Line:
         through the two held points nearest the target, unless a larger gain already turned
         the cap less (the rotation peaks below it: then half-way there). Only points where the
         cap stayed held enter the secant; the smallest gain at which it was lost caps the
-        proposal (half-way to it); no step goes beyond x2 or below x0.5 of the best gain.
+        proposal (half-way to it); no step goes beyond x2 or below x0.5 of the best gain. A line
+        whose only held point is the origin has nothing to offer.
         """
         held = sorted((g, r) for g, r, h in self.points if h)
-        lost = [g for g, _, h in self.points if not h and g > best_gain]
+        if len(held) < 2:
+            return None
+        lost = [g for g, _, h in self.points if not h and g >= best_gain]
         below = [p for p in held if p[1] < target]
         above = [p for p in held if p[1] >= target]
         peak_g, peak_r = max(held, key=lambda p: p[1])
@@ -127,7 +132,7 @@ def line_proposals(
             continue
         line = next((line for line in lines.values() if line.holds(x)), None)
         if line is None:
-            line = lines.setdefault(e.index, Line.through(x, rotation))
+            line = lines.setdefault(e.index, Line.through(x, rotation, e.held))
             line.points += [
                 (float(np.sum(quanta_of(o))), aimed_rotation_deg(o.outcome, settings), o.held)
                 for o in ranked

@@ -120,6 +120,7 @@ class Outcome:
     def all_rotations(self) -> tuple[float, ...]:
         return self.rotations_deg or (self.rotation_deg,)
 
+
 class Evaluator:
     """Runs a batch of candidates on the nominal scene, and with `with_copies` also on `copies`
     perturbed copies of it (a candidate then costs 1 + copies rollouts)."""
