@@ -188,7 +188,8 @@ class GainCount:
 
     def rank(self, squeeze_mm: float) -> tuple[int, int, float, float]:
         """Higher is better: the count within the window, then within the tolerance, then the
-        gain nearest 1, then the squeeze nearest `squeeze_mm` (the accepted hit's)."""
+        gain nearest 1, then the squeeze nearest `squeeze_mm` (the accepted hit's). A tie left
+        (gains 0.98 and 1.02) goes to the pair the polish ran first: the lower gain."""
         return (self.within_window, self.within_tolerance, -abs(self.gain - 1.0),
                 -abs(self.squeeze_mm - squeeze_mm))  # fmt: skip
 

@@ -226,7 +226,8 @@ def optimise(
         return e.candidate.magnitudes.quanta[mask].astype(float)
 
     # 1. Screen on option 0: the start at a few gains; then, at the gain that turned the cap
-    # furthest (held preferred), the start with each tuned group switched off in turn.
+    # furthest either way (held preferred; a backward turn shows each group's effect as well),
+    # the start with each tuned group switched off in turn.
     gains = settings.sweep_gains
     sweep = run([x0 * g for g in gains], [0] * len(gains), ["sweep"] * len(gains))
     verify()
