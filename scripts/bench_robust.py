@@ -44,12 +44,18 @@ STAGES = (
 
 
 def load_module(path: Path) -> ModuleType:
-    """Import the module at `path` under a name of its own."""
+    """Import the module at `path` under a name of its own; it must define `robust_extract`."""
     spec = importlib.util.spec_from_file_location("robust_baseline", path)
     if spec is None or spec.loader is None:
         raise GistSimError(f"{path}: not a Python module; give a copy of gist_sim/gist/robust.py")
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as error:  # noqa: BLE001 - whatever the copy raises, it is the copy's
+        raise GistSimError(f"{path}: cannot import it ({type(error).__name__}: {error}); "
+                           "give a working copy of gist_sim/gist/robust.py") from error  # fmt: skip
+    if not callable(getattr(module, "robust_extract", None)):
+        raise GistSimError(f"{path} has no robust_extract: give a copy of gist_sim/gist/robust.py")
     return module
 
 

@@ -236,13 +236,24 @@ def test_a_bad_value_is_named_by_its_option(name: str, argv: list[str], message:
     fails_with(name, [*argv, "--quiet"] if name == "refine_gist" else argv, message, capsys)
 
 
-def test_bench_robust_baseline_that_is_no_module_is_one_line(tmp_path: Path, capsys) -> None:
-    """The bench scripts run `run_cli(main)`; it was 'unexpected ValueError ... (a bug: ...)'."""
-    (tmp_path / "robust.json").write_text("{}")
-    argv = ["--frames", "100", "--repeats", "1", "--baseline", str(tmp_path / "robust.json")]
+@pytest.mark.parametrize(
+    ("name", "text", "message"),
+    [
+        ("robust.json", "{}", "robust.json: not a Python module; give a copy of"),  # 'unexpected ValueError'
+        ("syntax.py", "def (", "syntax.py: cannot import it (SyntaxError: invalid syntax"),  # 'unexpected'
+        ("raises.py", "raise RuntimeError('boom')", "raises.py: cannot import it (RuntimeError: boom)"),
+        ("other.py", "x = 1", "other.py has no robust_extract"),  # 'unexpected AttributeError'
+    ],
+)
+def test_bench_robust_baseline_that_is_no_working_copy_is_one_line(
+    name: str, text: str, message: str, tmp_path: Path, capsys
+) -> None:
+    """The bench scripts run `run_cli(main)`; each of these was 'unexpected ... (a bug: ...)'."""
+    (tmp_path / name).write_text(text)
+    argv = ["--frames", "100", "--repeats", "1", "--baseline", str(tmp_path / name)]
     assert run_cli(lambda: script("bench_robust").main(argv)) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "robust.json: not a Python module; give a copy of" in err, err
+    assert err.count("\n") == 1 and message in err, err
 
 
 GATE = Path(__file__).parent / "data" / "sweep_gate.toml"

@@ -153,6 +153,9 @@ CASES = [
      "h.xml", "dof_damping holds nan; every number must be finite"),
     ("hand cut", "gist-sim", "render --hand-xml {d}/h.xml -o {d}/r.png",
      {"h.xml": HAND[: len(HAND) // 2]}, "h.xml", "cannot read hand model"),
+    ("hand without a distal link", "replay_gist", "--hand-xml {d}/h.xml --quiet --json {d}/o.json",
+     {"h.xml": HAND.replace('"rh_ffdistal"', '"rh_ffdistal2"')}, "h.xml",
+     "has no body named rh_ffdistal: is it a Shadow hand?"),  # 'unexpected KeyError' from the pre-grasp
 ]  # fmt: skip
 
 SWEEP_CASES = [

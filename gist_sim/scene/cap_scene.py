@@ -157,8 +157,11 @@ def build(
     with quiet_hand_attach():
         model = spec.compile()
     data = mujoco.MjData(model)
-    groups = finger_groups(model, f"hand model {hand_path}")
-    tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f)) for f in FINGERS}
+    named = f"hand model {hand_path}"
+    groups = finger_groups(model, named)
+    tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f), named) for f in FINGERS}
+    for f in FINGERS:  # the pre-grasp keeps each distal link off the cap: a missing one is the model's fault
+        _id(model, mujoco.mjtObj.mjOBJ_BODY, distal_body_name(f), named)
     data_top = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data_top)
     geometry = CapGeometry(
