@@ -9,6 +9,7 @@ for bit; tests/test_demo.py regenerates and compares.
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 from gist_sim import validate
 from gist_sim.cli import (
@@ -20,6 +21,7 @@ from gist_sim.cli import (
     run_cli,
 )
 from gist_sim.demo import DEMO_SEED, DEMO_SETS, MAX_TRIALS
+from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path
 
 
@@ -51,8 +53,14 @@ def main(argv: list[str] | None = None) -> int:
             chosen = replace(chosen, sensor=replace(chosen.sensor, flicker_per_s=flicker))
         if args.update_committed:
             chosen.folder.mkdir(exist_ok=True)
+        given = args.out is not None
         args.out = args.out or str(regenerated_path(chosen.folder, args.update_committed))
         check_outputs({"--out": (args.out, "/")}, committed=("--out",) if args.update_committed else ())
+        taken = [name for name in chosen.files() if given and (Path(args.out) / name).exists()]
+        if taken:  # a folder of the user's: its recordings may carry these names (the default out/ is ours)
+            more = f" and {len(taken) - 1} more file(s)" if len(taken) > 1 else ""
+            raise GistSimError(f"--out {args.out} already holds {taken[0]}{more} that this run would "
+                               "replace: give an empty folder or move them first")  # fmt: skip
         written = chosen.write(args.out, seed=args.seed)
         print(f"wrote {len(written)} files to {args.out}")
         return 0

@@ -312,3 +312,18 @@ def test_make_demos_writes_a_named_set_or_overrides_its_flicker(tmp_path: Path):
         assert make_demos.main([*options, "--caps", "2", "--trials", "1", "--out", str(out)]) == 0
         for name in ("cap2_trial1.csv", "cap2_trial1.truth.json"):
             assert (out / name).read_bytes() == (folder / name).read_bytes()
+
+
+def test_make_demos_replaces_no_file_of_a_folder_it_was_given(tmp_path: Path, capsys):
+    """A folder of the user's recordings may use the names the demonstrator writes: they were
+    replaced without a word. The run now stops before writing anything."""
+    make_demos = script("make_demos")
+    (tmp_path / "cap1_trial2.truth.json").write_text('{"mine": 1}\n')
+    assert make_demos.main(["--caps", "1", "--trials", "2", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "already holds cap1_trial2.truth.json that this run would replace" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cap1_trial2.truth.json"]
+    assert (tmp_path / "cap1_trial2.truth.json").read_text() == '{"mine": 1}\n'
+    assert demo.demo_files((1,), 2, ("paper",)) == [
+        "cap1_trial1.csv", "cap1_trial1.truth.json", "cap1_trial2.csv", "cap1_trial2.truth.json"
+    ]  # fmt: skip

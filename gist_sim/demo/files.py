@@ -55,16 +55,25 @@ def write_demos(
 ) -> list[Path]:
     """Generate and write `[variant_]capN_trialK.csv` + `.truth.json` for every variant, cap and trial
     (at most `MAX_TRIALS` per cap: a typo of 100000 wrote 300 MB before anyone noticed)."""
-    validate.whole(trials, "trials", 1, MAX_TRIALS)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
-    for variant in variants:
-        for cap in caps:
-            for trial in range(1, trials + 1):
-                demo = generate_trial(cap, trial, sensor=sensor, seed=seed, variant=variant)
-                written += save_demo(demo, out_dir / f"{demo_name(cap, trial, variant)}.csv")
+    for variant, cap, trial in demo_keys(caps, trials, variants):
+        demo = generate_trial(cap, trial, sensor=sensor, seed=seed, variant=variant)
+        written += save_demo(demo, out_dir / f"{demo_name(cap, trial, variant)}.csv")
     return written
+
+
+def demo_keys(caps: Iterable[int], trials: int, variants: Iterable[str]) -> list[tuple[str, int, int]]:
+    """(variant, cap, trial) of every demonstration `write_demos` writes, in its order."""
+    validate.whole(trials, "trials", 1, MAX_TRIALS)
+    return [(v, cap, trial) for v in variants for cap in caps for trial in range(1, trials + 1)]
+
+
+def demo_files(caps: Iterable[int], trials: int, variants: Iterable[str]) -> list[str]:
+    """The file names `write_demos` writes: each demonstration's csv and its truth file."""
+    names = [f"{demo_name(cap, trial, v)}.csv" for v, cap, trial in demo_keys(caps, trials, variants)]
+    return [n for name in names for n in (name, truth_path(Path(name)).name)]
 
 
 def load_demo(path: str | Path) -> Demonstration:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gist_sim.demo.demonstration import DEMO_SEED
-from gist_sim.demo.files import DEMOS_DIR, write_demos
+from gist_sim.demo.files import DEMOS_DIR, demo_files, write_demos
 from gist_sim.demo.sensor import DEFAULT_SENSOR, FLICKER_PER_S, SensorModel
 from gist_sim.demo.variants import PAPER
 from gist_sim.paths import DATA_DIR
@@ -21,6 +21,10 @@ class DemoSet:
     trials: int
     sensor: SensorModel
     variants: tuple[str, ...] = (PAPER,)
+
+    def files(self) -> list[str]:
+        """The names of the files `write` writes."""
+        return demo_files(self.caps, self.trials, self.variants)
 
     def write(self, out_dir: str | Path | None = None, seed: int = DEMO_SEED) -> list[Path]:
         """Write the set into `out_dir` (default: its committed folder)."""
