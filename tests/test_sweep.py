@@ -131,6 +131,19 @@ def test_corrupt_foreign_and_other_sweeps_results_are_refused(tmp_path: Path) ->
         run_sweep(config, out)
 
 
+def test_results_of_a_demonstration_edited_since_are_not_resumed(tmp_path: Path) -> None:
+    """The same config over a recording that changed in between resumed the old rows (+86.7 deg
+    reported for a file that now turns the cap +26.5): the files it names are in the fingerprint."""
+    for name in ("cap3_trial1.csv", "cap3_trial1.truth.json"):
+        (tmp_path / name).write_bytes((REPO_ROOT / "data" / "demos" / name).read_bytes())
+    doc = {"axes": {"demos": ["cap3_trial1.csv"], "cap_diameters_mm": [55]}}
+    before = parse_config(doc, "s.toml", tmp_path)
+    assert parse_config(doc, "s.toml", tmp_path).fingerprint == before.fingerprint  # deterministic
+    truth = tmp_path / "cap3_trial1.truth.json"
+    truth.write_text(truth.read_text() + "\n")  # the same truth, another file
+    assert parse_config(doc, "s.toml", tmp_path).fingerprint != before.fingerprint
+
+
 def test_gate_passes_on_its_baseline_and_lists_every_regression(tmp_path: Path, capsys) -> None:
     sys.path.insert(0, str(SCRIPT.parent))
     try:

@@ -10,6 +10,7 @@ resumed sweep and the regression gate match rows by.
 
 from __future__ import annotations
 
+import functools
 import glob
 import hashlib
 import json
@@ -71,12 +72,30 @@ class SweepConfig:
     tolerance_deg: float  # the regression gate's rotation tolerance
     source: str  # the file it came from
 
-    @property
+    @functools.cached_property
     def fingerprint(self) -> str:
-        """What a results file must have been written by: the cells and everything they run with."""
+        """What a results file must have been written by: the cells, everything they run with and
+        the contents of the files they name (a demonstration edited since would resume on stale
+        rows)."""
         doc = [[c.cell_id for c in self.cells], self.record, self.refine_budget, self.refine_controls,
-               self.refine_seed]  # fmt: skip
+               self.refine_seed, input_digest(self.cells)]  # fmt: skip
         return hashlib.sha1(json.dumps(doc).encode()).hexdigest()[:16]
+
+
+def input_files(cell: Cell) -> list[str]:
+    """The files a cell reads that its config names: its recording and truth, a hand MJCF path."""
+    names = [] if parse_demonstrator(cell.demo) is not None else [cell.demo, str(truth_path(Path(cell.demo)))]
+    return names + ([] if cell.hand in (PROJECT_HAND, MENAGERIE_HAND) else [cell.hand])
+
+
+def input_digest(cells: tuple[Cell, ...]) -> str:
+    """A digest of the contents of every file the cells name (relative paths from the repository;
+    a missing file counts as missing, and the run then says so)."""
+    digest = hashlib.sha1()
+    for name in sorted({name for cell in cells for name in input_files(cell)}):
+        path = REPO_ROOT / name
+        digest.update(name.encode() + b"\0" + (path.read_bytes() if path.is_file() else b"missing") + b"\0")
+    return digest.hexdigest()
 
 
 def load_config(path: str | Path) -> SweepConfig:
