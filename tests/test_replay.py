@@ -35,6 +35,7 @@ ERRORS = [
     ({"demo": "{tmp}/absent.csv"}, "absent.csv not found: pass an existing recording to --demo", False),
     ({"demo": "{copy}"}, "has no phase annotation (cap3_copy.truth.json): pass --frames START:END", False),
     ({"frames": (100, 9000)}, "--frames 100:9000 is outside the recording's 673 frames", False),
+    ({"frames": (300, 300)}, "--frames 300:300 is empty or reversed: choose 0 <= START < END <= 673", False),
 ]
 
 

@@ -254,6 +254,9 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
      "grasp.max_iterations must be a whole number"),
     ("refined-newer-version", lambda tmp: refined_file(tmp, "version", 2),
      "version must be a whole number in [1, 1]"),
+    ("refined-cap-9", lambda tmp: refined_file(tmp, "cap", 9), "cap must be a whole number in [1, 4]"),
+    ("refined-100-mm", lambda tmp: refined_file(tmp, "cap_diameter_mm", 100),
+     "cap_diameter_mm must be <= 80 mm"),
     # a record without its optional grasp is still a record: its timing is checked, not dropped
     ("refined-no-grasp-bad-timing", lambda tmp: refined_file(tmp, "timing.hold_s", 1e9, without="grasp"),
      "timing.hold_s must be <= 60 s"),

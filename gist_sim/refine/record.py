@@ -19,7 +19,7 @@ from gist_sim.glove import MAX_FRAMES
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import DATA_DIR, HAND_XML, REPO_ROOT, repo_relative
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes
-from gist_sim.scene.caps import CAPS
+from gist_sim.scene.caps import CAPS, DIAMETER_RANGE_MM
 from gist_sim.trial import Trial, load_trial
 
 #: Where the committed refined records live (`capN.json` per table cap).
@@ -133,7 +133,9 @@ def refined_policy(record: object, where: str = "refined record") -> RefinedPoli
         raise GistSimError(f"{where} is not a refined record (format {record['format']!r:.60})")
     validate.whole(record.get("version", REFINED_VERSION), f"{where}: version", 1, REFINED_VERSION)
     if "cap" in record:
-        validate.whole(record["cap"], f"{where}: cap", 1, 1000)
+        validate.whole(record["cap"], f"{where}: cap", min(CAPS), max(CAPS))
+    if record.get("cap_diameter_mm") is not None:
+        validate.number(record["cap_diameter_mm"], f"{where}: cap_diameter_mm", *DIAMETER_RANGE_MM, unit="mm")
     magnitudes = StepMagnitudes.from_dict(record["magnitudes"], f"{where}: magnitudes")
     grasp = validate.from_fields(GraspParams, record.get("grasp", {}), f"{where}: grasp", ignore_unknown=True)
     timing = validate.from_fields(PolicyTiming, record.get("timing", {}), f"{where}: timing")
