@@ -41,6 +41,11 @@ MAX_INT_DIGITS = 20
 MAX_SEED = 2**32 - 2
 #: The most rollouts one search may spend (an hour or two on 2 cores; a typo must not start a search of days).
 MAX_BUDGET = 100_000
+#: The most perturbed scenes or copies one command builds (each is a pre-grasp solve and a rollout
+#: per policy run on it): an evening's work, where a typo of 10^8 ran on for good.
+MAX_SCENES = 4096
+#: The largest count any other option takes (steps, repeats, cells, ...): a typo of 10^12 is refused.
+MAX_COUNT = 10_000_000
 
 T = TypeVar("T")
 

@@ -27,6 +27,7 @@ from gist_sim.cli import (
     random_seed,
     refuse_outputs_with_update_committed,
     run_cli,
+    scene_count,
 )
 from gist_sim.env.baselines import (
     BaselineResult,
@@ -65,7 +66,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--ppo-steps", type=positive_int, default=20_000, help="PPO environment steps per cap (default 20000)"
     )
-    p.add_argument("--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument("--samples", type=scene_count, default=32, help="perturbed scenes per cap (default 32)")
     p.add_argument(
         "--seed", type=random_seed, default=0,
         help="seed of the searches: the gist refiner's nominal run, CMA-ES and PPO (default 0)",

@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from gist_sim.cli import ArgumentParser, positive_int, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, random_seed, run_cli, scene_count
 from gist_sim.refine import (
     OBJECTIVES,
     ROBUST_REFINEMENT,
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         help="the refiner's objective, as scripts/refine_gist.py's (default robust)",
     )  # fmt: skip
     parser.add_argument(
-        "--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)"
+        "--samples", type=scene_count, default=32, help="perturbed scenes per cap (default 32)"
     )
     parser.add_argument("--seed", type=random_seed, default=0, help="seed of the perturbations (default 0)")
     args = parser.parse_args(argv)

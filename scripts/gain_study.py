@@ -23,7 +23,7 @@ import dataclasses
 from pathlib import Path
 
 from gist_sim import validate
-from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli, scene_count
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
 from gist_sim.glove import FINGERS
@@ -54,7 +54,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         help="travel gains (default 0.86-1.02 in steps of 0.02)",
     )  # fmt: skip
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--copies", type=positive_int, default=64, help="refiner copies (default 64)")
+    where.add_argument("--copies", type=scene_count, default=64, help="refiner copies (default 64)")
     where.add_argument("--seeds", type=random_seed, nargs="+", help="robustness-study seeds, 32 scenes each")
     p.add_argument("--design", choices=("antithetic", "sobol"), default="antithetic",
                    help="--copies as the search draws them (antithetic, default) or as the polish (sobol)")

@@ -64,9 +64,6 @@ NOT_WITH_LAW = (
 )
 
 
-#: The most perturbed copies --robust and --polish take (each is a pre-grasp solve and a rollout
-#: per candidate).
-MAX_COPIES = 4096
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -161,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             return refine_size_law(args, out_dir)
         for option, copies in (("--robust", args.robust), ("--polish", args.polish)):
             if copies is not None:
-                validate.whole(copies, option, 0, MAX_COPIES)
+                validate.whole(copies, option, 0, validate.MAX_SCENES)
         if args.polish and not validate.is_power_of_two(args.polish):
             raise GistSimError(f"--polish must be 0 or a power of two (a Sobol design), got {args.polish}")
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}

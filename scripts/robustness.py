@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from gist_sim import validate
-from gist_sim.cli import ArgumentParser, cap_selection, positive_int, random_seed, run_cli
+from gist_sim.cli import ArgumentParser, cap_selection, random_seed, run_cli, scene_count
 from gist_sim.demo import DEMOS_DIR
 from gist_sim.files import check_outputs, folder_files, write_json
 from gist_sim.refine import RobustnessReport, check_refined_dir, load_cap_record, recorded_trial, robustness
@@ -35,7 +35,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--cap", type=cap_selection, default=[1, 2, 3, 4], metavar="N|all", help="caps (default all)"
     )
-    p.add_argument("--samples", type=positive_int, default=32, help="perturbed scenes per cap (default 32)")
+    p.add_argument("--samples", type=scene_count, default=32, help="perturbed scenes per cap (default 32)")
     p.add_argument("--seed", type=random_seed, nargs="+", default=[0], metavar="SEED",
                    help="seed(s) of the perturbations, each its own --samples scenes (default 0)")
     p.add_argument("--target", type=float, default=90.0, metavar="PCT",

@@ -156,10 +156,12 @@ def test_render_refuses_a_cap_outside_the_table_even_with_a_diameter(tmp_path: P
     assert list(tmp_path.iterdir()) == []
 
 
-def test_more_samples_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
-    argv = ["--cap", "3", "--samples", "99999999999", "--quiet"]
-    err = fails_with("robustness", argv, "error: out of memory: Unable to allocate", capsys)
-    assert "a bug" not in err
+def test_more_frames_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
+    """(robustness.py --samples 99999999999 was the case until the scene counts got a ceiling.)"""
+    argv = ["--frames", "99999999999", "--repeats", "1"]
+    assert run_cli(lambda: script("bench_extract").main(argv)) == 2  # the bench scripts run run_cli(main)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error: out of memory: Unable to allocate" in err and "a bug" not in err
 
 
 @pytest.mark.parametrize(
@@ -208,6 +210,11 @@ COUNT_ARGUMENTS = [
     ("robustness", ["--samples", "0"], "argument --samples: expected a whole number >= 1, got '0'"),
     ("bench_law", ["--seeds", "-1"], "argument --seeds: expected a whole number >= 0, got '-1'"),
     ("baseline_rl", ["--ppo-steps", "x"], "argument --ppo-steps: expected a whole number >= 1, got 'x'"),
+    # counts without a ceiling ran on for good: 10^8 scenes, 10^12 steps
+    *[(name, [option, value], f"argument {option}: expected a whole number in [1, {most}], got '{value}'")
+      for name, option, value, most in [
+          ("robustness", "--samples", "100000000", 4096), ("gain_study", "--copies", "8192", 4096),
+          ("baseline_rl", "--samples", "5000", 4096), ("bench_hand", "--steps", "10000001", 10_000_000)]],
 ]
 
 

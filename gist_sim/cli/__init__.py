@@ -21,6 +21,7 @@ from gist_sim.cli.arguments import (
     random_seed,
     refuse_outputs_with_update_committed,
     rollout_budget,
+    scene_count,
 )
 from gist_sim.cli.commands import COMMANDS, SUMMARY_MOTIONS, build_parser, command, main
 from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
@@ -28,5 +29,5 @@ from gist_sim.cli.running import TRACEBACK_VARIABLE, run_cli
 __all__ = [
     "COMMANDS", "SUMMARY_MOTIONS", "TRACEBACK_VARIABLE", "ArgumentParser", "add_update_committed",
     "build_parser", "cap_selection", "command", "frame_count", "main", "positive_int", "random_seed",
-    "rollout_budget", "refuse_outputs_with_update_committed", "run_cli",
+    "rollout_budget", "refuse_outputs_with_update_committed", "run_cli", "scene_count",
 ]  # fmt: skip

@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import NoReturn
 
-from gist_sim.validate import MAX_BUDGET, MAX_SEED
+from gist_sim.validate import MAX_BUDGET, MAX_COUNT, MAX_SCENES, MAX_SEED
 
 
 def cap_selection(text: str) -> list[int]:
@@ -29,9 +29,21 @@ def _whole_at_least(text: str, lowest: int) -> int:
     return value
 
 
+def _whole_in(text: str, lowest: int, highest: int) -> int:
+    value = _whole_at_least(text, lowest)
+    if value > highest:
+        raise argparse.ArgumentTypeError(f"expected a whole number in [{lowest}, {highest}], got {text!r}")
+    return value
+
+
 def positive_int(text: str) -> int:
-    """argparse type for a count: a whole number >= 1."""
-    return _whole_at_least(text, 1)
+    """argparse type for a count: a whole number in [1, MAX_COUNT]."""
+    return _whole_in(text, 1, MAX_COUNT)
+
+
+def scene_count(text: str) -> int:
+    """argparse type for a number of perturbed scenes or copies: a whole number in [1, MAX_SCENES]."""
+    return _whole_in(text, 1, MAX_SCENES)
 
 
 def frame_count(text: str) -> int:
@@ -43,18 +55,12 @@ def frame_count(text: str) -> int:
 def random_seed(text: str) -> int:
     """argparse type for a random seed: a whole number in [0, MAX_SEED] (numpy's generators take no
     negative one, CMA-ES none beyond MAX_SEED)."""
-    value = _whole_at_least(text, 0)
-    if value > MAX_SEED:
-        raise argparse.ArgumentTypeError(f"expected a whole number in [0, {MAX_SEED}], got {text!r}")
-    return value
+    return _whole_in(text, 0, MAX_SEED)
 
 
 def rollout_budget(text: str) -> int:
     """argparse type for a search's rollouts: a whole number in [1, MAX_BUDGET]."""
-    value = _whole_at_least(text, 1)
-    if value > MAX_BUDGET:
-        raise argparse.ArgumentTypeError(f"expected a whole number in [1, {MAX_BUDGET}], got {text!r}")
-    return value
+    return _whole_in(text, 1, MAX_BUDGET)
 
 
 class ArgumentParser(argparse.ArgumentParser):
