@@ -79,7 +79,14 @@ def load_trial(
     else:
         with warnings.catch_warnings(record=True) as notes:  # a file that is no recording says so first
             warnings.simplefilter("always")
-            recording, annotated = glove.load(path), None
+            try:
+                recording, annotated = glove.load(path), None
+            except glove.UnknownFormatError:  # the replay and refiner take no --format
+                given = "--demo" if named_by is None else f"{named_by}.demo"
+                raise GistSimError(
+                    f"{given} {path}: cannot tell its glove format from the content: give a recording of one "
+                    f"of {', '.join(glove.FORMATS)} (docs/glove.md)"
+                ) from None
         if frames is None:
             todo = "pass --frames START:END" if named_by is None else f"give {named_by}.frames [START, END]"
             raise GistSimError(

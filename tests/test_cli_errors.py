@@ -156,6 +156,14 @@ def test_render_refuses_a_cap_outside_the_table_even_with_a_diameter(tmp_path: P
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_demo_of_no_known_format_names_no_option_the_replay_lacks(tmp_path: Path, capsys) -> None:
+    """It said 'pass --format', which replay_gist.py does not take."""
+    (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
+    argv = ["--demo", str(tmp_path / "junk.csv"), "--frames", "0:1", "--quiet"]
+    err = fails_with("replay_gist", argv, "junk.csv: cannot tell its glove format from the content", capsys)
+    assert "--format" not in err
+
+
 def test_more_frames_than_memory_holds_is_out_of_memory_not_a_bug(capsys) -> None:
     """(robustness.py --samples 99999999999 was the case until the scene counts got a ceiling.)"""
     argv = ["--frames", "99999999999", "--repeats", "1"]

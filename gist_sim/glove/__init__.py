@@ -41,7 +41,7 @@ from gist_sim.glove.channels import (
 )
 from gist_sim.glove.cyberglove3 import CYBERGLOVE3_ABSENT, CYBERGLOVE3_JOINTS
 from gist_sim.glove.cyberglove_csv import save_csv
-from gist_sim.glove.errors import GloveDataError, GloveDataWarning
+from gist_sim.glove.errors import GloveDataError, GloveDataWarning, UnknownFormatError
 from gist_sim.glove.formats import FORMATS, detect_format, load
 from gist_sim.glove.manus import MANUS_TIME
 from gist_sim.glove.ninapro import MAT_NUMERIC_CLASSES, MAT_READ_TIMEOUT_S, NINAPRO_RATE_HZ
@@ -66,7 +66,7 @@ __all__ = [
     "MANUS_TIME", "MAT_NUMERIC_CLASSES", "MAT_READ_TIMEOUT_S", "MAX_ABS_VALUE", "MAX_FRAMES",
     "MAX_LINE_CHARS", "MAX_VALUES", "NINAPRO_RATE_HZ", "NPZ_ARRAYS", "RATE_RANGE_HZ", "RECORDING",
     "REPEAT_RUN_S", "UNITS", "VMG30_ABSENT", "VMG30_CHANNELS", "VMG30_COLUMNS", "VMG30_LIMITS",
-    "VMG30_MAP", "VMG30_MAP_NAMES", "VMG30_SENSORS", "ChannelMap", "GloveDataError",
+    "VMG30_MAP", "VMG30_MAP_NAMES", "VMG30_SENSORS", "ChannelMap", "GloveDataError", "UnknownFormatError",
     "GloveDataWarning", "GloveRecording", "SignedChannel", "detect_format", "load",
     "load_channel_map", "map_by_name", "save_csv", "save_npz", "short_repeats", "validate_channel_map",
 ]  # fmt: skip

@@ -10,7 +10,7 @@ from gist_sim.glove.channels import ChannelMap
 from gist_sim.glove.cyberglove3 import read_cyberglove3_csv
 from gist_sim.glove.cyberglove_csv import read_cyberglove_csv
 from gist_sim.glove.dbks import read_dbks
-from gist_sim.glove.errors import GloveDataError
+from gist_sim.glove.errors import GloveDataError, UnknownFormatError
 from gist_sim.glove.manus import read_manus_csv
 from gist_sim.glove.ninapro import read_ninapro_mat
 from gist_sim.glove.npz import read_npz
@@ -59,7 +59,7 @@ def detect_format(path: str | Path) -> str:
         lead = first.split(",")[0].strip()
         if n_comma > 2 and is_number(lead) and float(lead) == 0 and 1 + sum(1 for _ in lines) in (16, 25):
             return "cyberglove3-csv"
-    raise GloveDataError(
+    raise UnknownFormatError(
         f"{path}: cannot tell the format from the content; pass --format (one of {', '.join(FORMATS)})"
     )
 
