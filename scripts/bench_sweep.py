@@ -72,23 +72,30 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--demos", default="data/demos/*.csv", help="demonstrations (default: %(default)s)")
     parser.add_argument("--diameters", type=positive_int, default=10, help="sizes 25-80 mm (default 10)")
     parser.add_argument("--seeds", type=positive_int, default=5, help="scenes per size: nominal + copies (5)")
-    parser.add_argument("--ray-cells", type=positive_int, default=200,
+    parser.add_argument("--ray-cells", type=positive_int,
                         help="Ray comparison: about this many cells, whole diameters (200)")  # fmt: skip
     parser.add_argument("--nodes", type=positive_int, nargs="+", default=[1, 2, 4, 8, 16, 64],
                         help="node counts for the projection (default 1 2 4 8 16 64)")  # fmt: skip
     parser.add_argument("--cores-per-node", type=positive_int, default=2, help="for the projection (2)")
-    parser.add_argument(
-        "--repeat", type=positive_int, default=3, help="Ray comparison: runs each, best counts (default 3)"
-    )
+    parser.add_argument("--repeat", type=positive_int, help="Ray comparison: runs each, best counts (3)")
     parser.add_argument("--no-ray", action="store_true", help="only the local sweep")
     parser.add_argument("--warp", choices=DEVICES, metavar="DEVICE",
                         help="instead: the warp backend on DEVICE (cuda or cpu) against local")  # fmt: skip
-    parser.add_argument("--warp-cells", type=positive_int, default=1024,
-                        help="--warp: cells on one scene, one world each (default %(default)s)")  # fmt: skip
+    parser.add_argument("--warp-cells", type=positive_int,
+                        help="--warp: cells on one scene, one world each (default 1024)")  # fmt: skip
     parser.add_argument("--nconmax", type=positive_int, help="--warp: contacts per world (default: MJWarp)")
     parser.add_argument("--njmax", type=positive_int,
                         help="--warp: constraint rows per world (default: MJWarp)")  # fmt: skip
     args = parser.parse_args(argv)
+    warp_only = [o for o in ("warp_cells", "nconmax", "njmax") if getattr(args, o) is not None]
+    if warp_only and args.warp is None:
+        parser.error(f"--{warp_only[0].replace('_', '-')} goes with --warp DEVICE")
+    ray_only = [o for o in ("ray_cells", "repeat") if getattr(args, o) is not None]
+    if ray_only and (args.no_ray or args.warp is not None):
+        parser.error(f"--{ray_only[0].replace('_', '-')} is the Ray comparison's: leave out "
+                     f"{'--no-ray' if args.no_ray else '--warp'}")  # fmt: skip
+    args.warp_cells, args.ray_cells = args.warp_cells or 1024, args.ray_cells or 200
+    args.repeat = args.repeat or 3
 
     def warp() -> int:
         settings = WarpSettings(args.warp, args.nconmax, args.njmax, worlds=args.warp_cells)

@@ -74,6 +74,33 @@ def test_a_missing_mujoco_warp_is_one_line(monkeypatch: pytest.MonkeyPatch) -> N
     assert WARP_INSTALL in str(error.value)
 
 
+def test_the_backend_comparison_checks_warp_before_the_local_run(monkeypatch, tmp_path) -> None:
+    """`bench_sweep.py --warp cpu` without warp ran the 33 s local sweep before saying so."""
+    from gist_sim.sweep import warp_check
+
+    for module in ("warp", "mujoco_warp"):
+        monkeypatch.setitem(sys.modules, module, None)
+    ran: list[str] = []
+    monkeypatch.setattr(warp_check, "run_sweep", lambda *args, **kwargs: ran.append("run"))
+    with pytest.raises(GistSimError, match="needs mujoco_warp"):
+        warp_check.compare_backends(parse_config(TWO_CELLS, "two"), CPU, tmp_path)
+    assert ran == []
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [(["--nconmax", "5"], "--nconmax goes with --warp DEVICE"),
+     (["--warp-cells", "8"], "--warp-cells goes with"),
+     (["--no-ray", "--repeat", "2"], "--repeat is the Ray comparison's: leave out --no-ray"),
+     (["--warp", "cpu", "--ray-cells", "5"], "--ray-cells is the Ray comparison's: leave out --warp")],
+)
+def test_bench_sweep_refuses_options_of_a_comparison_it_does_not_run(argv: list[str], message: str) -> None:
+    """They were ignored without a word (sweep.py refuses the same)."""
+    done = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "bench_sweep.py"), *argv],
+                          capture_output=True, text=True, cwd=REPO_ROOT)  # fmt: skip
+    assert done.returncode == 2 and message in done.stderr and done.stderr.count("\n") == 1, done.stderr
+
+
 def test_warp_options_need_the_warp_backend() -> None:
     args = [sys.executable, str(REPO_ROOT / "scripts" / "sweep.py"), "--example", "--device", "cpu"]
     done = subprocess.run(args, capture_output=True, text=True, cwd=REPO_ROOT)

@@ -21,7 +21,7 @@ from gist_sim.sweep.cells import CellRunner, build_scene
 from gist_sim.sweep.config import SweepConfig, parse_config
 from gist_sim.sweep.runner import run_sweep, scene_groups
 from gist_sim.sweep.store import read_results
-from gist_sim.sweep.warp import WarpSettings
+from gist_sim.sweep.warp import WarpSettings, warp_modules
 
 
 def many_cells(count: int, diameter_mm: float = 55.0) -> SweepConfig:
@@ -91,7 +91,9 @@ def prepare_time(config: SweepConfig) -> float:
 
 
 def compare_backends(config: SweepConfig, settings: WarpSettings, folder: Path) -> WarpComparison:
-    """Run `config` afresh on local and on warp (results in `folder`), timed; compare the rows."""
+    """Run `config` afresh on local and on warp (results in `folder`), timed; compare the rows.
+    Whether warp can run at all is checked first, before the minute of the local run."""
+    warp_modules(settings.device)
     runs = []
     for backend in ("local", "warp"):
         out = folder / f"{backend}.parquet"
