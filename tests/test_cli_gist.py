@@ -207,3 +207,16 @@ def test_extract_a_real_recording(shared: Path, tmp_path: Path, capsys: pytest.C
     assert "dbks, 282 frames at 62.5 Hz" in out
     assert sum(line.startswith("warning: ") for line in err.splitlines()) == 2
     assert gist.ActionGist.load(output).n_frames == 282
+
+
+def test_plot_real_gist_tells_the_format_from_the_content(shared: Path, tmp_path: Path) -> None:
+    """It read every recording as DB-KS: a CyberGlove III file gave 'expected 30 columns'."""
+    recording = "glove-real/cyberglove3_yifeidu/Joint_Angle_Data_radian.csv"
+    if not (shared / recording).is_file():
+        pytest.skip(f"{recording} is not in ../shared")
+    out = tmp_path / "c3.png"
+    script = Path(__file__).parents[1] / "scripts" / "plot_real_gist.py"
+    done = subprocess.run([sys.executable, str(script), "--recording", recording, "-o", str(out)],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert out.read_bytes().startswith(b"\x89PNG")
