@@ -214,3 +214,20 @@ def test_a_cell_takes_the_size_law_of_its_demonstrations_gist() -> None:
     runner = CellRunner(config)
     sources = [runner.law(cell).source for cell in config.cells]
     assert sources == ["data/refined/size_law_cap1.json at 45 mm", "data/refined/size_law.json at 45 mm"]
+
+
+def test_an_address_where_nothing_listens_is_refused_at_once() -> None:
+    """`--backend ray --address 127.0.0.1:1` retried for minutes with Ray's log lines and no error."""
+    import socket
+
+    from gist_sim.sweep.backends import check_reachable
+
+    with socket.socket() as listening:
+        listening.bind(("127.0.0.1", 0))
+        listening.listen()
+        port = listening.getsockname()[1]
+        check_reachable(f"127.0.0.1:{port}")  # a head answers: nothing to say
+        check_reachable(f"ray://127.0.0.1:{port}")
+    with pytest.raises(GistSimError, match=rf"--address 127.0.0.1:{port}: nothing answers there"):
+        check_reachable(f"127.0.0.1:{port}", timeout_s=2.0)
+    check_reachable("auto")  # Ray's own forms are Ray's to check

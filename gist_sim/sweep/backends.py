@@ -16,6 +16,7 @@ not MuJoCo C's, so its final angles differ slightly (docs/sweeps.md gives the me
 from __future__ import annotations
 
 import itertools
+import socket
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -94,11 +95,32 @@ def _cells_task(config: SweepConfig, scene: Scene, cells: Sequence[Cell]) -> lis
     return _RUNNERS[config.fingerprint].run(scene, cells, nthread=1)
 
 
+#: Seconds to wait for a cluster's head to answer at `--address` (Ray itself retries for minutes).
+CONNECT_TIMEOUT_S = 5.0
+
+
+def check_reachable(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """Fail in one line when nothing listens at a HOST:PORT (or ray://HOST:PORT) address: Ray
+    would retry for minutes with log lines and no error. "auto" and other forms go to Ray."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as error:
+        raise GistSimError(
+            f"--address {address}: nothing answers there ({error.strerror or error}); start the cluster's "
+            "head (ray start --head) or give its HOST:PORT"
+        ) from None
+
+
 def run_ray(config: SweepConfig, groups: Groups, on_rows: OnRows, address: str | None = None) -> None:
     """One task per scene build and per batch; rows handed on as each batch task finishes."""
     ray = require("ray")
     started = not ray.is_initialized()
     if started:
+        if address:
+            check_reachable(address)
         options = {"address": address} if address else {"num_cpus": default_threads()}
         try:
             ray.init(**options, include_dashboard=False, log_to_driver=False, configure_logging=False)
