@@ -41,7 +41,7 @@ def grid(demos: str, diameters: int, seeds: int) -> SweepConfig:
     """The benchmark's replay sweep: every demo x `diameters` sizes x nominal + (`seeds` - 1) copies."""
     axes = {"demos": [demos], "cap_diameters_mm": {"start": 25, "stop": 80, "count": diameters},
             "perturbation_seeds": [-1, *range(seeds - 1)]}  # fmt: skip
-    return parse_config({"axes": axes}, "bench")
+    return parse_config({"axes": axes}, "--demos", Path.cwd())  # a path given here is the shell's
 
 
 def first_sizes(config: SweepConfig, cells: int) -> SweepConfig:

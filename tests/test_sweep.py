@@ -231,3 +231,14 @@ def test_an_address_where_nothing_listens_is_refused_at_once() -> None:
     with pytest.raises(GistSimError, match=rf"--address 127.0.0.1:{port}: nothing answers there"):
         check_reachable(f"127.0.0.1:{port}", timeout_s=2.0)
     check_reachable("auto")  # Ray's own forms are Ray's to check
+
+
+def test_a_demos_pattern_that_names_a_folder_or_nothing_says_which(tmp_path: Path) -> None:
+    """A folder matched itself and was refused for want of a truth file; a miss named the
+    repository twice when the config's folder was the repository."""
+    (tmp_path / "recordings").mkdir()
+    with pytest.raises(GistSimError, match=r"recordings is a folder: give a pattern of its recordings, e.g. "
+                                           r"recordings/\*\.csv"):  # fmt: skip
+        parse_config({"axes": {"demos": ["recordings"]}}, "s.toml", tmp_path)
+    with pytest.raises(GistSimError, match=rf"no file matches 'none/\*.csv' \(relative to {REPO_ROOT}\)$"):
+        parse_config({"axes": {"demos": ["none/*.csv"]}}, "s.toml", REPO_ROOT)

@@ -184,9 +184,12 @@ def _demos(axes: dict, where: str, folder: Path) -> list[str]:
         pattern = validate.text(pattern, f"{where}: axes.demos")
         base = next((b for b in (folder, REPO_ROOT) if glob.glob(str(b / pattern))), None)
         if base is None:
-            raise GistSimError(f"{where}: axes.demos: no file matches {pattern!r} (relative to {folder} "
-                               f"or {REPO_ROOT})")  # fmt: skip
+            tried = " or ".join(dict.fromkeys(str(b) for b in (folder, REPO_ROOT)))
+            raise GistSimError(f"{where}: axes.demos: no file matches {pattern!r} (relative to {tried})")
         for path in map(Path, sorted(glob.glob(str(base / pattern)))):
+            if path.is_dir():
+                raise GistSimError(f"{where}: axes.demos: {path} is a folder: give a pattern of its "
+                                   f"recordings, e.g. {pattern.rstrip('/')}/*.csv")  # fmt: skip
             if not truth_path(path).is_file():  # else the cell fails mid-sweep, suggesting --frames
                 raise GistSimError(
                     f"{where}: axes.demos: {path} has no {truth_path(path).name} beside it; a cell "
