@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -19,16 +19,21 @@ import numpy as np
 from gist_sim.errors import GistSimError
 from gist_sim.scene import Scene
 
-#: what to do without a display
-VIDEO_INSTEAD = "write a video instead: python scripts/replay_gist.py --cap {cap} --video cap{cap}.mp4"
+
+def video_instead(cap: int, options: Sequence[str] = ()) -> str:
+    """What to do without a display: the replay's command that writes the same replay as a video
+    (`options`: the view's own, e.g. ["--cap-diameter", "40"])."""
+    command = ["python scripts/replay_gist.py", f"--cap {cap}", *options, f"--video cap{cap}.mp4"]
+    return "write a video instead: " + " ".join(command)
 
 
-def require_display(cap: int, environ: Mapping[str, str] = os.environ) -> None:
-    """A one-line `GistSimError` unless a display is named and GLFW can open it.
+def require_display(cap: int, environ: Mapping[str, str] = os.environ, options: Sequence[str] = ()) -> None:
+    """A one-line `GistSimError` unless a display is named and GLFW can open it (the message
+    carries `video_instead(cap, options)`).
 
     MuJoCo's viewer exits the process when GLFW cannot start, so GLFW is tried here first.
     """
-    instead = VIDEO_INSTEAD.format(cap=cap)
+    instead = video_instead(cap, options)
     if not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
         raise GistSimError(
             f"gist-sim view needs a display (DISPLAY and WAYLAND_DISPLAY are unset); {instead}"

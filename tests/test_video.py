@@ -180,6 +180,20 @@ def test_view_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch, cap
     assert "scripts/replay_gist.py --cap 3 --video cap3.mp4" in err
 
 
+def test_view_checks_its_arguments_first_and_its_hint_carries_them(monkeypatch, capsys) -> None:
+    """A bad --slowmo or --cap-diameter was never reported without a display, and the suggested
+    command dropped --cap-diameter and --baseline."""
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["view", "--cap-diameter", "90"]) == 2
+    assert "cap diameter 90 mm is outside 25-80 mm" in capsys.readouterr().err
+    assert main(["view", "--slowmo", "-1"]) == 2
+    assert "--slowmo must be >= 0.1" in capsys.readouterr().err
+    assert main(["view", "--cap-diameter", "40", "--baseline", "joint-replay"]) == 2
+    err = capsys.readouterr().err
+    assert "replay_gist.py --cap 3 --cap-diameter 40 --baseline joint-replay --video cap3.mp4" in err, err
+
+
 def test_view_with_a_display_that_cannot_open_is_one_line(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
     monkeypatch.setenv("DISPLAY", ":4321")  # no X server there
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

@@ -92,11 +92,17 @@ def _add_view_arguments(p: argparse.ArgumentParser) -> None:
     _add_view_arguments,
 )
 def _run_view(args: argparse.Namespace) -> int:
-    from gist_sim import viewer
-
-    viewer.require_display(args.cap)  # before any work: one line where there is no display
+    from gist_sim import validate, viewer
     from gist_sim.replay import replay
-    from gist_sim.replay_video import default_slowmo
+    from gist_sim.replay_video import SLOWMO_RANGE, default_slowmo
+    from gist_sim.scene import cap_spec
+
+    cap_spec(args.cap, args.cap_diameter)  # the arguments first, then the display, then the work
+    if args.slowmo is not None:
+        validate.number(args.slowmo, "--slowmo", *SLOWMO_RANGE)
+    given = {"--cap-diameter": args.cap_diameter, "--baseline": args.baseline, "--slowmo": args.slowmo}
+    viewer.require_display(args.cap, options=[f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                                              for k, v in given.items() if v is not None])  # fmt: skip
 
     result = replay(
         cap=args.cap,
