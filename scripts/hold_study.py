@@ -18,6 +18,7 @@ import sys
 from gist_sim.cli import ArgumentParser, cap_selection, run_cli
 from gist_sim.files import check_outputs, write_json
 from gist_sim.hold import HOLD_MARKS_S, checked_marks, hold_study
+from gist_sim.scene import cap_spec
 
 
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
@@ -42,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
     def run() -> int:
         check_outputs({"--json": (args.json, ".json")})
         marks = checked_marks(args.marks)
+        if args.cap_diameter is not None:
+            cap_spec(3, args.cap_diameter)  # a size out of range is the only line, not after the header
         reports = []
         print(f"{'cap':>4} {'mm':>5} {'after s':>8} {'cap deg':>8} {'deg/s':>7}  digits on the cap")
         for cap in args.cap:

@@ -159,6 +159,9 @@ def main(argv: list[str] | None = None) -> int:
         for option, copies in (("--robust", args.robust), ("--polish", args.polish)):
             if copies is not None:
                 validate.whole(copies, option, 0, validate.MAX_SCENES)
+        if args.robust == 0 and args.objective == "robust":
+            raise GistSimError("--robust 0 leaves the robust objective no perturbed copies to score on: "
+                               "give --robust 1 or more, or --objective nominal")  # fmt: skip
         if args.polish and not validate.is_power_of_two(args.polish):
             raise GistSimError(f"--polish must be 0 or a power of two (a Sobol design), got {args.polish}")
         demos = {cap: None if args.trial is None else bundled_demo(cap, args.trial) for cap in args.cap}

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from test_cli_safety import call, runner, script
 
+import gist_sim
 from gist_sim import files
 from gist_sim.cli import run_cli
 from gist_sim.demo import DEMOS_DIR
@@ -156,6 +157,15 @@ def test_render_refuses_a_cap_outside_the_table_even_with_a_diameter(tmp_path: P
     assert list(tmp_path.iterdir()) == []
 
 
+def test_gist_sim_has_a_version_and_a_commands_stray_argument_points_at_its_own_help(capsys) -> None:
+    """`gist-sim extract a b` said 'see gist-sim --help'."""
+    fails_with("gist-sim", ["extract", "a", "b"], "gist-sim extract: error: unrecognized arguments: b "
+               "(see gist-sim extract --help)", capsys)  # fmt: skip
+    with pytest.raises(SystemExit) as done:
+        runner("gist-sim")(["--version"])
+    assert done.value.code == 0 and capsys.readouterr().out == f"gist-sim {gist_sim.__version__}\n"
+
+
 def test_a_demo_of_no_known_format_names_no_option_the_replay_lacks(tmp_path: Path, capsys) -> None:
     """It said 'pass --format', which replay_gist.py does not take."""
     (tmp_path / "junk.csv").write_text("a,b\n1,2\n")
@@ -243,6 +253,9 @@ def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], messag
         ("plot_real_gist", ["--sigma", "0"], "error: --sigma must be > 0, got 0.0"),
         ("plot_real_gist", ["--sigma", "500"], "error: --sigma must be <= 100, got 500.0"),
         ("plot_real_gist", ["--sigma", "1e-9"], "error: --sigma must be >= 0.001 frames, got 1e-09"),
+        # these printed a progress bar or a table header first
+        ("refine_gist", ["--robust", "0"], "--robust 0 leaves the robust objective no perturbed copies"),
+        ("hold_study", ["--cap-diameter", "20"], "error: cap diameter 20 mm is outside 25-80 mm"),
     ],
 )
 def test_a_bad_value_is_named_by_its_option(name: str, argv: list[str], message: str, capsys) -> None:

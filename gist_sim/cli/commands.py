@@ -328,15 +328,21 @@ def build_parser() -> ArgumentParser:
         prog="gist-sim",
         description="Data-glove action gists transferred to a simulated Shadow hand.",
     )
+    from gist_sim import __version__
+
+    parser.add_argument("--version", action="version", version=f"gist-sim {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, (help_text, arguments, run) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         arguments(p)
-        p.set_defaults(run=run)
+        p.set_defaults(run=run, parser=p)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """`gist-sim COMMAND ...`: parse, then run the command under `run_cli`."""
-    args = build_parser().parse_args(argv)
+    """`gist-sim COMMAND ...`: parse, then run the command under `run_cli`. Arguments left over
+    are the command's to refuse, so that the message points at its own --help."""
+    args, extra = build_parser().parse_known_args(argv)
+    if extra:
+        args.parser.error(f"unrecognized arguments: {' '.join(extra)}")
     return run_cli(lambda: args.run(args))

@@ -117,6 +117,8 @@ def refine(
     robust_copies = default_copies(settings) if robust_copies is None else robust_copies
     if robust_copies < 0:
         raise GistSimError(f"the number of perturbed copies must be >= 0, got {robust_copies}")
+    if robust_copies == 0 and settings.objective == "robust":  # before the scenes and the progress bar
+        raise GistSimError("the robust objective needs perturbed copies of the scene (at least one)")
     if robust_copies + 1 > settings.budget:
         raise GistSimError(
             f"verifying a hit on {robust_copies} perturbed copies costs {robust_copies + 1} rollouts, "
