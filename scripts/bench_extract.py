@@ -65,12 +65,13 @@ def peak_bytes(recording: GloveRecording, sigma: float) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=frame_count, default=540_000, help="frames for the speed test")
+    parser.add_argument("--frames", type=frame_count, default=540_000,
+                        help="frames for the speed test (default 540000)")
     parser.add_argument("--reference-frames", type=frame_count, default=10_000,
                         help="frames for the reference implementation's timing (default 10000)")
     parser.add_argument("--seed", type=random_seed, default=0,
                         help="seed of the synthetic recording (default 0)")
-    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs (default 3)")
     args = parser.parse_args(argv)
 
     big = synthetic_recording(args.frames, args.seed)

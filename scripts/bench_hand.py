@@ -39,8 +39,9 @@ def steps_per_second(model: mujoco.MjModel, steps: int, seed: int | None) -> tup
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=positive_int, default=20000, help="mj_step calls per workload")
-    parser.add_argument("--seed", type=random_seed, default=0, help="seed of the random controls")
+    parser.add_argument("--steps", type=positive_int, default=20000,
+                        help="mj_step calls per workload (default 20000)")
+    parser.add_argument("--seed", type=random_seed, default=0, help="seed of the random controls (default 0)")
     args = parser.parse_args(argv)
     hands = {"gist-sim": HAND_XML}
     shared = shared_dir()

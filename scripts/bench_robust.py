@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="frames of the synthetic recording (default 540000)")
     parser.add_argument("--seed", type=random_seed, default=0,
                         help="seed of the synthetic recording (default 0)")
-    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs")
+    parser.add_argument("--repeats", type=positive_int, default=3, help="best of this many runs (default 3)")
     parser.add_argument("--baseline", type=Path, help="another copy of gist/robust.py to time alongside")
     args = parser.parse_args(argv)
 
