@@ -48,9 +48,20 @@ class GistName:
         return cls(tuple(motions))
 
     def __str__(self) -> str:
-        return ", ".join(
-            f"{f} {'-'.join(map(str, m)) or 'idle'}" for f, m in zip(FINGERS, self.motions, strict=True)
-        )
+        """E.g. "thumb 7, first 5, middle 2, ring 1, little idle"; a digit with more than
+        `SHOWN_MOTIONS` motions shows the first of them and its count (a message stays a line)."""
+        return ", ".join(f"{f} {_motions_text(m)}" for f, m in zip(FINGERS, self.motions, strict=True))
+
+
+#: The most motions of one digit that a gist name's text spells out.
+SHOWN_MOTIONS = 12
+
+
+def _motions_text(motions: tuple[int, ...]) -> str:
+    if not motions:
+        return "idle"
+    text = "-".join(map(str, motions[:SHOWN_MOTIONS]))
+    return text if len(motions) <= SHOWN_MOTIONS else f"{text}-... ({len(motions)} motions)"
 
 
 def check_match(policy: GistName, gist: ActionGist, source: str) -> str | None:

@@ -137,3 +137,10 @@ def test_a_gist_name_ignores_timing_and_strokes_but_not_motions() -> None:
     moved = dict(name.to_dict(), thumb=[1])
     assert not GistName.from_dict(moved).matches(name)
     assert GistName.from_dict(dict(name.to_dict(), little=[5])).matches(name)  # curled away: not compared
+
+
+def test_a_gist_names_text_stays_a_line_however_many_motions_it_holds() -> None:
+    """A record naming 5,000 thumb motions printed a notice of 10 kB."""
+    name = GistName(((7,) * 5000, (5,), (2, 3), (1,), ()))
+    thumb = "-".join(["7"] * 12) + "-... (5000 motions)"
+    assert str(name) == f"thumb {thumb}, first 5, middle 2-3, ring 1, little idle"

@@ -250,7 +250,7 @@ class CapRefinement:
     timing: PolicyTiming
     seed: int
     wall_time_s: float  # scene load, extraction, refinement and the confirming replay
-    robust_copies: int = DEFAULT_ROBUST_COPIES  # the perturbed copies candidates ran on
+    robust_copies: int  # the perturbed copies candidates ran on (the record's robust_copies)
     #: The keys gist_sim.certify adds (specificity, ablation, certified, certification; see
     #: `certify_cap`) to the replay JSON and the record; None: not certified (keys absent).
     certification: dict[str, Any] | None = None
