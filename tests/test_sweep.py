@@ -133,7 +133,12 @@ def test_corrupt_foreign_and_other_sweeps_results_are_refused(tmp_path: Path) ->
 
 def test_results_of_a_demonstration_edited_since_are_not_resumed(tmp_path: Path) -> None:
     """The same config over a recording that changed in between resumed the old rows (+86.7 deg
-    reported for a file that now turns the cap +26.5): the files it names are in the fingerprint."""
+    reported for a file that now turns the cap +26.5): the files it reads are in the fingerprint,
+    the committed size laws its travels come from included."""
+    from gist_sim.paths import repo_relative
+    from gist_sim.refine import law_files
+    from gist_sim.sweep.config import input_files
+
     for name in ("cap3_trial1.csv", "cap3_trial1.truth.json"):
         (tmp_path / name).write_bytes((REPO_ROOT / "data" / "demos" / name).read_bytes())
     doc = {"axes": {"demos": ["cap3_trial1.csv"], "cap_diameters_mm": [55]}}
@@ -142,6 +147,7 @@ def test_results_of_a_demonstration_edited_since_are_not_resumed(tmp_path: Path)
     truth = tmp_path / "cap3_trial1.truth.json"
     truth.write_text(truth.read_text() + "\n")  # the same truth, another file
     assert parse_config(doc, "s.toml", tmp_path).fingerprint != before.fingerprint
+    assert set(input_files(before.cells[0])) >= {repo_relative(p) for p in law_files()}  # the travels' source
 
 
 def test_gate_passes_on_its_baseline_and_lists_every_regression(tmp_path: Path, capsys) -> None:
@@ -242,3 +248,21 @@ def test_a_demos_pattern_that_names_a_folder_or_nothing_says_which(tmp_path: Pat
         parse_config({"axes": {"demos": ["recordings"]}}, "s.toml", tmp_path)
     with pytest.raises(GistSimError, match=rf"no file matches 'none/\*.csv' \(relative to {REPO_ROOT}\)$"):
         parse_config({"axes": {"demos": ["none/*.csv"]}}, "s.toml", REPO_ROOT)
+
+
+def test_a_later_run_of_the_same_pid_keeps_the_parts_of_a_killed_one(tmp_path: Path) -> None:
+    """Parts were named by pid and a counter from 0: a restart that got the killed run's pid (a
+    container's pid 1) replaced its first part, and a second kill lost those rows."""
+    config = load_config(GATE)
+    rows, _ = read_results(BASELINE)
+    out = tmp_path / "r.parquet"
+    first = ResultStore(out, config.fingerprint, len(config.cells))
+    with first.locked():
+        first.append(rows[:1])  # killed after one batch
+    second = ResultStore(out, config.fingerprint, len(config.cells))  # the same pid, as in a container
+    with second.locked():
+        assert list(second.finished()) == [rows[0]["cell_id"]]
+        second.append(rows[1:2])  # killed again
+    third = ResultStore(out, config.fingerprint, len(config.cells))
+    with third.locked():
+        assert sorted(third.finished()) == sorted(r["cell_id"] for r in rows[:2])

@@ -34,7 +34,15 @@ from gist_sim.replay import (
 from gist_sim.scene import Scene, SceneVariation, build, cap_spec
 from gist_sim.signature import GistName
 from gist_sim.sim import RolloutResult, Simulator
-from gist_sim.sweep.config import MENAGERIE_HAND, NOMINAL, PROJECT_HAND, Cell, SweepConfig, parse_demonstrator
+from gist_sim.sweep.config import (
+    MENAGERIE_HAND,
+    MENAGERIE_XML,
+    NOMINAL,
+    PROJECT_HAND,
+    Cell,
+    SweepConfig,
+    parse_demonstrator,
+)
 from gist_sim.trial import Trial, load_trial
 
 SceneKey = tuple[float, str, int]  # (cap diameter mm, hand, perturbation seed)
@@ -61,7 +69,7 @@ def hand_path(hand: str) -> Path | None:
         return None
     if hand == MENAGERIE_HAND:
         shared = shared_dir()
-        path = None if shared is None else shared / "menagerie_shadow_hand" / "right_hand.xml"
+        path = None if shared is None else shared / MENAGERIE_XML
         if path is None or not path.is_file():
             raise GistSimError("hand 'menagerie' needs ../shared/menagerie_shadow_hand/right_hand.xml "
                                "(or $GIST_SIM_SHARED): absent here")  # fmt: skip

@@ -23,7 +23,8 @@ from gist_sim import validate
 from gist_sim.demo import VARIANTS, truth_path
 from gist_sim.errors import GistSimError
 from gist_sim.gist import PRESETS
-from gist_sim.paths import REPO_ROOT, repo_relative
+from gist_sim.paths import REPO_ROOT, repo_relative, shared_dir
+from gist_sim.refine import law_files
 from gist_sim.scene import DIAMETER_RANGE_MM
 from gist_sim.sweep.extra import require
 
@@ -36,6 +37,8 @@ MAX_CONFIG_BYTES = 1 << 20
 MAX_CELLS = 100_000
 NOMINAL = -1  # the perturbation seed of the unperturbed scene
 PROJECT_HAND, MENAGERIE_HAND = "project", "menagerie"
+#: Where the hand "menagerie" lies in the shared folder.
+MENAGERIE_XML = Path("menagerie_shadow_hand") / "right_hand.xml"
 DEMONSTRATOR = "demonstrator"
 _TOP_KEYS = ("mode", "preset", "record", "axes", "refine", "compare")
 _AXES = ("demos", "demonstrator", "cap_diameters_mm", "hands", "perturbation_seeds")
@@ -83,13 +86,19 @@ class SweepConfig:
 
 
 def input_files(cell: Cell) -> list[str]:
-    """The files a cell reads that its config names: its recording and truth, a hand MJCF path."""
+    """The files a cell reads besides the code: its recording and truth, a hand MJCF (the
+    Menagerie's in the shared folder) and the committed size laws its travels come from."""
     names = [] if parse_demonstrator(cell.demo) is not None else [cell.demo, str(truth_path(Path(cell.demo)))]
-    return names + ([] if cell.hand in (PROJECT_HAND, MENAGERIE_HAND) else [cell.hand])
+    if cell.hand == MENAGERIE_HAND:
+        shared = shared_dir()
+        names.append(str(MENAGERIE_XML if shared is None else shared / MENAGERIE_XML))
+    elif cell.hand != PROJECT_HAND:
+        names.append(cell.hand)
+    return names + [repo_relative(path) for path in law_files()]
 
 
 def input_digest(cells: tuple[Cell, ...]) -> str:
-    """A digest of the contents of every file the cells name (relative paths from the repository;
+    """A digest of the contents of every file the cells read (relative paths from the repository;
     a missing file counts as missing, and the run then says so)."""
     digest = hashlib.sha1()
     for name in sorted({name for cell in cells for name in input_files(cell)}):

@@ -17,6 +17,7 @@ import contextlib
 import fcntl
 import json
 import os
+import time
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -95,6 +96,9 @@ class ResultStore:
         self.parts = self.out.with_name(self.out.name + ".parts")
         self.meta = {"format": FORMAT, "version": VERSION, "fingerprint": fingerprint, "cells": cells}
         self._written = 0
+        # This run's parts: the start time and pid, so that a later run never replaces them (a
+        # container gives each start the same pid) and the parts sort by when they were written.
+        self._run = f"{time.time_ns():020d}-{os.getpid()}"
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
@@ -130,7 +134,7 @@ class ResultStore:
         pq = require("pyarrow.parquet")
         pa = require("pyarrow")
         self._written += 1
-        name = f"part-{os.getpid()}-{self._written:06d}{PART_SUFFIX}"
+        name = f"part-{self._run}-{self._written:06d}{PART_SUFFIX}"
         temporary, final = self.parts / (TEMP_PREFIX + name), self.parts / name
         pq.write_table(pa.Table.from_pylist(list(rows), schema=schema(self.meta)), temporary)
         _fsync(temporary)
