@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from gist_sim import grasp, scene
+from gist_sim.errors import GistSimError
 
 
 def tip_positions(s: scene.Scene, qpos: np.ndarray) -> dict[str, np.ndarray]:
@@ -143,3 +144,15 @@ def test_joint_equality_task_rows() -> None:
     jac = task.compute_jacobian(config)
     assert jac[0, model.jnt_dofadr[j1]] == 1.0 and jac[0, model.jnt_dofadr[j2]] == -1.0
     assert np.count_nonzero(jac) == 2
+
+
+def test_a_settle_that_blows_up_is_an_error_not_an_open_hand() -> None:
+    """MuJoCo resets a bad state and steps on, so the settled qpos was finite and the check never
+    fired: a diverged settle came back as the model's default pose (an open hand)."""
+    from gist_sim.grasp.pregrasp import _settle
+
+    s = scene.load(cap=3)
+    pose = s.grasp_report.ik_qpos.copy()
+    pose[0] = np.nan
+    with pytest.raises(GistSimError, match="the pre-grasp went unstable while settling"):
+        _settle(s.model, pose, s.pregrasp_ctrl, 0.05, s.model.joint(scene.CAP_JOINT).id)

@@ -226,6 +226,12 @@ def _clip_ctrl(model: mujoco.MjModel, ctrl: np.ndarray) -> np.ndarray:
     return ctrl
 
 
+#: The warnings on which MuJoCo resets the simulation (a pose out of the numbers' range).
+BAD_STATE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
 def _settle(
     model: mujoco.MjModel, qpos: np.ndarray, ctrl: np.ndarray, duration: float, cap_joint: int
 ) -> np.ndarray:
@@ -235,7 +241,9 @@ def _settle(
     data.ctrl[:] = ctrl
     for _ in range(int(round(duration / model.opt.timestep))):
         mujoco.mj_step(model, data)
-    if not np.all(np.isfinite(data.qpos)):
+    # MuJoCo resets the data on a bad state and steps on, so qpos ends finite: its warnings tell
+    reset = any(data.warning[w].number for w in BAD_STATE_WARNINGS)
+    if reset or not np.all(np.isfinite(data.qpos)):
         raise GistSimError("the pre-grasp went unstable while settling: try a smaller squeeze_mm")
     settled = data.qpos.copy()
     settled[model.jnt_qposadr[cap_joint]] = 0.0
