@@ -157,7 +157,30 @@ def test_gymnasium_env_passes_the_checker_and_is_seeded() -> None:
         runs.append((obs["cap_angle_deg"][0], obs["joint_pos"].copy(), reward))
     assert runs[0][0] == runs[1][0] and runs[0][2] == runs[1][2]
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
-    assert truncated is False or info["outcome"] == "time limit"
+    assert truncated is False  # 3 of the 0.1 s episode's 5 ticks
+    for _ in range(2):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert (terminated, truncated, info["outcome"]) == (False, True, "time limit")
+    # the scene is deterministic: the same actions give the same numbers whatever the seed
+    ends = []
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        for _ in range(3):
+            obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=env.action_space.dtype))
+        ends.append(obs["joint_pos"].copy())
+    np.testing.assert_array_equal(ends[0], ends[1])
+
+
+def test_an_episode_lasts_its_time_limit_in_whole_ticks() -> None:
+    """dm_control's step limit is a float quotient: 0.14 s of 0.02 s ticks ran 8 ticks, and the
+    documented time_limit_s=agent.duration_s ran one more than the agent at time_scale 1.05."""
+    for limit, ticks in ((0.14, 7), (0.1, 5), (2.26, 113)):
+        env = cap_environment(3, end_at_target=False, time_limit_s=limit)
+        step = env.reset()
+        stepped = 0
+        while not step.last():
+            step, stepped = env.step(np.zeros(env.action_spec().shape)), stepped + 1
+        assert stepped == env.ticks == ticks, (limit, stepped)
 
 
 def test_import_gist_sim_does_not_import_gymnasium_and_env_works_without_it() -> None:

@@ -217,7 +217,12 @@ class CapEnvironment(control.Environment):
     def __init__(self, task: CapTask, time_limit_s: float, timing: PolicyTiming = DEFAULT_TIMING) -> None:
         physics = CapPhysics(task.scene)
         substeps = max(1, int(round(timing.tick_s / check_timestep(physics.timestep()))))
-        super().__init__(physics, task, time_limit=time_limit_s, n_sub_steps=substeps)
+        tick = physics.timestep() * substeps
+        #: Ticks an episode lasts: the time limit in whole ticks (a hair of float error ignored).
+        self.ticks = math.ceil(time_limit_s / tick - 1e-9)
+        # dm_control ends at step_count >= time_limit / tick, a float quotient: 0.14 s of 0.02 s
+        # ticks came out 7.000000000000001 and ran 8. Half a tick below the last one is exact.
+        super().__init__(physics, task, time_limit=(self.ticks - 0.5) * tick, n_sub_steps=substeps)
         self.timing = timing
 
     @property
