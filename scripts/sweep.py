@@ -95,6 +95,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--address joins a Ray cluster: use it with --backend ray")
     if args.threads is not None and not 1 <= args.threads <= MAX_THREADS:
         p.error(f"--threads must be 1 to {MAX_THREADS}, got {args.threads}")
+    if args.threads is not None and args.backend != "local":
+        p.error("--threads sets the local backend's rollout threads: use it with --backend local")
     if args.tolerance is not None and not 0 <= args.tolerance < math.inf:  # nan passed every cell
         p.error(f"--tolerance must be a finite number of degrees >= 0, got {args.tolerance}")
     for option, needs in (("figures", "report"), ("tolerance", "compare")):
@@ -150,19 +152,19 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
         done(resumed)
 
     clock = time.perf_counter()
+    temporary = args.compare is not None and args.out is None  # main's folder, removed after the gate
     try:
         run = run_sweep(config, out, args.backend, args.address, args.threads, done, started,
                         warp_settings(args))  # fmt: skip
-    except BaseException:  # interrupted or failed: what finished is kept
+    except BaseException:  # interrupted or failed: what finished is kept, unless it is the gate's own
         bar.close()
-        if finished[0] and out.exists():  # else the error is the only line
+        if finished[0] and out.exists() and not temporary:  # else the error is the only line
             print(
                 f"stopped: the finished rows are in {out}; rerun the same command to resume", file=sys.stderr
             )
         raise
     bar.close()
     wall = time.perf_counter() - clock
-    temporary = args.compare is not None and args.out is None  # main's folder, removed after the gate
     kept = "the rows go to the gate, not kept (--out keeps them)" if temporary else f"wrote {run.out}"
     print(f"{run.cells} cells ({run.resumed} resumed, {run.ran} run) in {wall:.1f} s on {args.backend}; "
           f"{kept}")  # fmt: skip

@@ -266,3 +266,15 @@ def test_a_later_run_of_the_same_pid_keeps_the_parts_of_a_killed_one(tmp_path: P
     third = ResultStore(out, config.fingerprint, len(config.cells))
     with third.locked():
         assert sorted(third.finished()) == sorted(r["cell_id"] for r in rows[:2])
+
+
+def test_the_gate_flags_a_cell_that_leaves_the_targets_tolerance_by_less_than_its_own() -> None:
+    """A replay cell has certified None: 94.6 -> 95.4 deg (out of 90 +- 5, moved 0.8 < 1) passed."""
+    from gist_sim.sweep.compare import compare_rows
+
+    rows, _ = read_results(BASELINE)
+    old = dict(rows[0], rotation_deg=94.6, within_tolerance=True, certified=None)
+    new = dict(old, rotation_deg=95.4, within_tolerance=False)
+    verdict = compare_rows([new], [old], tolerance_deg=1.0)
+    assert not verdict.passed and "within the target's tolerance True -> False" in verdict.report()
+    assert compare_rows([old], [old], tolerance_deg=1.0).passed

@@ -52,6 +52,9 @@ def compare_rows(rows: Sequence[Row], baseline: Sequence[Row], tolerance_deg: fl
         problems = []
         if new["certified"] != old["certified"]:
             problems.append(f"certified {old['certified']} -> {new['certified']}")
+        was, now = old.get("within_tolerance"), new.get("within_tolerance")
+        if was is not None and now is not None and was != now:  # a replay cell's only verdict
+            problems.append(f"within the target's tolerance {was} -> {now}")
         a, b = old["rotation_deg"], new["rotation_deg"]
         if math.isnan(a) != math.isnan(b) or (not math.isnan(a) and abs(b - a) > tolerance_deg):
             problems.append(f"rotation {a:+.2f} -> {b:+.2f} deg (moved {b - a:+.2f})")
