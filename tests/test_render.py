@@ -329,3 +329,23 @@ def test_cli_errors_are_one_line_and_write_nothing(tmp_path, capsys, arguments, 
     last = err.splitlines()[-1]  # (the scene may print MuJoCo warnings before it)
     assert message in last and last.startswith("error: ") and "Traceback" not in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_renderers_opened_and_closed_in_a_loop_leave_one_exit_handler() -> None:
+    """Each open after the last close registered another atexit handler (a sweep that renders
+    in a loop grew the list without bound)."""
+    code = (
+        "import atexit\n"
+        "from gist_sim import scene, render\n"
+        "from gist_sim.render import frames\n"
+        "calls = []\n"
+        "original = frames._close_open_renderers\n"
+        "frames._close_open_renderers = lambda: calls.append(1) or original()\n"
+        "atexit.register(lambda: print('handlers run', len(calls)))\n"  # runs last: registered first
+        "s = scene.load(cap=3)\n"
+        "for _ in range(5):\n"
+        "    render.OffscreenRenderer(s.model, 32, 24, scene.CAMERA).close()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("handlers run 1"), done.stdout

@@ -91,8 +91,9 @@ class OffscreenRenderer:
         self.camera = _camera(mj, model, camera)
         self._mjr: mujoco.MjrContext | None = None
         self._gl = create_gl_context(width, height)
-        if not _open_renderers:
-            atexit.register(_close_open_renderers)  # runs before EGL's own exit handler
+        if not _open_renderers:  # one registration, the latest: it runs before EGL's own exit handler
+            atexit.unregister(_close_open_renderers)
+            atexit.register(_close_open_renderers)
         _open_renderers.add(self)
         try:
             self._mjr = _mjr_context(mj, model, width, height, max_shadow_size, samples)

@@ -118,6 +118,9 @@ def run_ray(config: SweepConfig, groups: Groups, on_rows: OnRows, address: str |
     """One task per scene build and per batch; rows handed on as each batch task finishes."""
     ray = require("ray")
     started = not ray.is_initialized()
+    if not started and address:  # the sweep would run on whatever cluster this process joined
+        raise GistSimError(f"--address {address}: Ray is already initialised in this process; call "
+                           "ray.shutdown() first, or leave out the address to use that cluster")  # fmt: skip
     if started:
         if address:
             check_reachable(address)
