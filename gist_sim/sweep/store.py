@@ -88,12 +88,17 @@ def read_results(
     return table.to_pylist(), info
 
 
+def parts_folder(out: Path) -> Path:
+    """Where the journal of a sweep writing `out` keeps its parts."""
+    return out.with_name(out.name + ".parts")
+
+
 class ResultStore:
     """The results file of one sweep and its journal of parts (use inside `with store.locked():`)."""
 
     def __init__(self, out: str | Path, fingerprint: str, cells: int) -> None:
         self.out = Path(out)
-        self.parts = self.out.with_name(self.out.name + ".parts")
+        self.parts = parts_folder(self.out)
         self.meta = {"format": FORMAT, "version": VERSION, "fingerprint": fingerprint, "cells": cells}
         self._written = 0
         # This run's parts: the start time and pid, so that a later run never replaces them (a

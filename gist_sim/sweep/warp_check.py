@@ -9,6 +9,7 @@ final cap angle. `many_cells` gives many cells on one scene, so that one MJWarp 
 
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +21,7 @@ from gist_sim.sim import default_threads
 from gist_sim.sweep.cells import CellRunner, build_scene
 from gist_sim.sweep.config import SweepConfig, parse_config
 from gist_sim.sweep.runner import run_sweep, scene_groups
-from gist_sim.sweep.store import read_results
+from gist_sim.sweep.store import parts_folder, read_results
 from gist_sim.sweep.warp import WarpSettings, warp_modules
 
 
@@ -98,6 +99,7 @@ def compare_backends(config: SweepConfig, settings: WarpSettings, folder: Path) 
     for backend in ("local", "warp"):
         out = folder / f"{backend}.parquet"
         out.unlink(missing_ok=True)
+        shutil.rmtree(parts_folder(out), ignore_errors=True)  # a killed check's journal, not resumed
         clock = time.perf_counter()
         run_sweep(config, out, backend, warp=settings if backend == "warp" else None)
         wall = time.perf_counter() - clock
