@@ -234,6 +234,20 @@ def test_bad_parameters_are_refused() -> None:
     assert rg.robust_finger_labels(np.zeros((1, 4))).labels.tolist() == [IDLE]
 
 
+def test_what_would_make_the_costs_nan_is_refused_and_a_nan_cost_never_hangs_the_map() -> None:
+    """idle_weight 1e39 overflowed the float32 evidence to inf, the costs became NaN, and the
+    Viterbi's repair loop (NaN != NaN) never returned; so did potts_viterbi on one NaN."""
+    walk = np.cumsum(np.random.default_rng(0).integers(-1, 2, (2000, 4)), axis=0).astype(float)
+    with pytest.raises(ValueError, match="idle_weight must be <= 1e"):
+        rg.robust_finger_labels(walk, rg.RobustParams(idle_weight=1e39))
+    with pytest.raises(ValueError, match="magnitudes above 1e"):
+        rg.robust_finger_labels(walk * 1e300, rg.RobustParams())  # their differences overflow
+    costs = np.random.default_rng(1).random((1, 50, 9))
+    costs[0, 10, 3] = np.nan
+    with pytest.raises(ValueError, match="the MAP costs hold NaN"):
+        potts_viterbi(costs, 2.0)
+
+
 def test_dbks_final_rest_is_idle(shared: Path) -> None:
     path = shared / "glove-real" / "dbks_hbrs_grasp2014" / "r_01_11_ex03-rad-004-grasp-su04.txt"
     if not path.is_file():

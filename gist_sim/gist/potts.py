@@ -73,7 +73,7 @@ def map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
     entry = np.zeros((k, lanes), dtype=blocks.dtype)
     exit_state = _forward(blocks, entry, penalty, states)
     later = np.flatnonzero(np.arange(lanes) % nb != 0)
-    while True:
+    for _ in range(nb + 2):  # each round settles at least one more block of every sequence
         wanted = np.zeros_like(entry)
         wanted[:, later] = exit_state[:, later - 1]
         todo = np.flatnonzero(np.any(wanted != entry, axis=0))
@@ -91,6 +91,10 @@ def map_labels(blocks: np.ndarray, s: int, penalty: float) -> np.ndarray:
         else:
             exit_state[:, active] = state
         entry[:, todo] = wanted[:, todo]
+    else:  # a NaN never equals itself: the entry states could not settle
+        raise ValueError("the MAP costs hold NaN: every cost must be a number")
+    if np.isnan(exit_state).any():
+        raise ValueError("the MAP costs hold NaN: every cost must be a number")
     last = _best(exit_state.reshape(k, s, nb)[:, :, -1])
     return _backtrack(*_back_pointers(states, penalty), last, k)
 

@@ -94,7 +94,7 @@ from gist_sim.gist.paper import MAX_EPS, TRUNCATE_SIGMAS, check_sigma
 from gist_sim.gist.potts import map_labels
 from gist_sim.gist.robust_segments import RobustFingerResult, RobustSegment, finger_result
 from gist_sim.gist.tracking import block_length, clamp, noise_floor, play
-from gist_sim.glove import FINGERS, MAX_FRAMES, ChannelMap, GloveRecording
+from gist_sim.glove import FINGERS, MAX_ABS_VALUE, MAX_FRAMES, ChannelMap, GloveRecording
 from gist_sim.validate import InputError
 
 __all__ = [
@@ -134,6 +134,9 @@ class RobustParams(NamedTuple):
 
 
 DEFAULT_PARAMS = RobustParams()
+#: Largest idle weight (typical steps per frame; the default 0.1): beyond any glove's motion, and
+#: far below where the float32 evidence overflows (3.4e38 made the costs NaN and the MAP hang).
+MAX_IDLE_WEIGHT = 1e6
 
 
 def estimate_noise_floor(values: np.ndarray, params: RobustParams = DEFAULT_PARAMS) -> np.ndarray:
@@ -158,7 +161,7 @@ def check_params(params: RobustParams) -> RobustParams:
         eps=validate.number(params.eps, "eps", 0.0, MAX_EPS, lo_open=True),
         noise_floor=floor if floor == "auto" else validate.number(floor, "noise_floor", 0.0),
         floor_scale=validate.number(params.floor_scale, "floor_scale", 0.0, lo_open=True),
-        idle_weight=validate.number(params.idle_weight, "idle_weight", 0.0, lo_open=True),
+        idle_weight=validate.number(params.idle_weight, "idle_weight", 0.0, MAX_IDLE_WEIGHT, lo_open=True),
         switch_penalty=validate.number(params.switch_penalty, "switch_penalty", 0.0, MAX_FRAMES),
         truncate=validate.number(params.truncate, "truncate", 0.0, TRUNCATE_SIGMAS, lo_open=True),
         floor_window=validate.whole(params.floor_window, "floor_window", 1, MAX_FRAMES),
@@ -180,8 +183,8 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     All fingers go through each stage together (tracking, evidence, Viterbi), which is what
     makes the whole glove fast.
     """
-    if not np.all(np.isfinite(columns)):
-        raise ValueError("values contain NaN or inf")
+    if not np.all(np.abs(columns) <= MAX_ABS_VALUE):  # as the paper preset: differences stay finite
+        raise InputError(f"values contain NaN, inf or magnitudes above {MAX_ABS_VALUE:g}")
     n, f = columns.shape[0], columns.shape[1] // 4
     if params.noise_floor == "auto":
         floors = estimate_noise_floor(columns, params)
