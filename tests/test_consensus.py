@@ -130,3 +130,13 @@ def test_sequence_alignment_helpers() -> None:
     assert edit_distance((), (1, 2)) == 2
     assert edit_distance((1, 2, 3), (2, 3, 4)) == 2
     assert lcs_pairs((9, 7, 2, 9), (9, 7, 9)) == [(0, 0), (1, 1), (3, 2)]
+
+
+def test_trials_shorter_than_their_consensus_give_every_finger_one_length() -> None:
+    """The thumb's consensus of 2- and 3-frame trials needs 3 frames, the other fingers kept the
+    median 2: 'ValueError: fingers have different lengths', a bug message at the command line."""
+    result = consensus([trial("a", [(1, 0, 1), (5, 1, 2)]), trial("b", [(5, 0, 1), (9, 1, 2)]),
+                        trial("c", [(1, 0, 1), (5, 1, 2), (9, 2, 3)])])  # fmt: skip
+    assert result.n_frames == 3
+    assert [s.motion for s in result.fingers["thumb"].segments] == [1, 5, 9]
+    assert all(result.fingers[f].segments[-1].end == 3 for f in FINGERS)

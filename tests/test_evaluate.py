@@ -355,3 +355,13 @@ def test_a_truth_without_the_demonstrators_cap_is_scored_and_refused_only_to_re_
     assert "cap3_trial1.csv's truth names no demonstrator cap, trial and seed" in err
     assert err.endswith("leave out --plots\n")
     assert list(plots.iterdir()) == []
+
+
+def test_a_trial_of_an_untabled_size_is_re_sensed_at_its_own_size():
+    """resense generated the table cap's trial instead (62 mm came back as 55 mm, 673 frames)."""
+    from gist_sim.evaluate.sweeps import resense
+
+    sized = demo.generate_trial(3, 1, cap_diameter_mm=62.0)
+    again = resense([sized], demo.DEFAULT_SENSOR)[0]
+    assert again.truth.cap_diameter_mm == 62.0 and again.recording.n_frames == sized.recording.n_frames
+    np.testing.assert_array_equal(again.recording.values, sized.recording.values)

@@ -212,6 +212,9 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
     ("gist-rate-zero", lambda tmp: gist_file(tmp, "rate_hz", 0), "rate_hz must be >= 0.1 Hz, got 0.0"),
     ("gist-rate-negative", lambda tmp: gist_file(tmp, "rate_hz", -100), "rate_hz must be >= 0.1"),
     ("gist-sigma-negative", lambda tmp: gist_file(tmp, "params.sigma", -5), "params.sigma must be > 0"),
+    # a version-2 document records every parameter: one missing loaded as today's default
+    ("gist-param-missing", lambda tmp: gist_file(tmp, "params.deadband", ...),
+     "params: missing key 'deadband'"),
     ("gist-float-bound", lambda tmp: gist_file(tmp, "fingers.thumb.segments.0.2", 2.5), "got 2.5"),
     ("gist-true-motion", lambda tmp: gist_file(tmp, "fingers.thumb.segments.0.0", True), "got True"),
     ("gist-deep-nesting", nested_gist, "nested deeper"),

@@ -36,10 +36,17 @@ def resense(demonstrations: Sequence[Demonstration], sensor: SensorModel) -> lis
             int(d.truth.trial),
             sensor=sensor,
             seed=int(d.truth.seed),
+            cap_diameter_mm=_sized(d),
             variant=d.truth.variant,
         )
         for d in demonstrations
     ]
+
+
+def _sized(d: Demonstration) -> float | None:
+    """The trial's own cap diameter when it is not its table cap's (it was re-sensed as that one)."""
+    diameter = float(d.truth.cap_diameter_mm)
+    return None if diameter == demo.CAP_DIAMETERS_MM[int(d.truth.cap)] else diameter
 
 
 #: Rest-flicker rates (changes/s of a still channel) of `flicker_evaluation`: the DB-KS

@@ -100,7 +100,6 @@ def _finger_consensus(
         else:
             merged.append((span, len(matches[i])))
     motions = tuple(span.motion for span, _ in merged)
-    n_frames = max(n_frames, len(merged))
     cuts = [0.0] + [(a.end + b.start) / 2 for (a, _), (b, _) in pairwise(merged)] + [1.0]
     frames = np.round(np.maximum.accumulate(cuts) * n_frames).astype(int)
     for k in range(1, len(frames) - 1):  # every segment keeps at least one frame
@@ -161,11 +160,15 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
             raise GistSimError(f"{name} and {names[0]} have different fingers")
         if g.n_frames == 0:
             raise GistSimError(f"{name} has no frames")
-    n_frames = int(np.round(np.median([g.n_frames for g in gists])))
+    simplified = {
+        f: [simplify(g.fingers[f].segments, g.n_frames, min_fraction) for g in gists] for f in first.fingers
+    }
+    # one length for every finger, long enough for a frame per consensus segment (very short trials)
+    most = max(len(spans) for trials in simplified.values() for spans in trials)
+    n_frames = max(int(np.round(np.median([g.n_frames for g in gists]))), most)
     fingers: dict[str, FingerGist] = {}
     infos: dict[str, FingerConsensus] = {}
-    for finger in first.fingers:
-        trials = [simplify(g.fingers[finger].segments, g.n_frames, min_fraction) for g in gists]
+    for finger, trials in simplified.items():
         fingers[finger], infos[finger] = _finger_consensus(trials, names, n_frames)
     info = ConsensusInfo(trials=names, fingers=infos, min_fraction=min_fraction)
     return ActionGist(fingers, first.params, first.rate_hz, None, info, first.preset)

@@ -309,6 +309,8 @@ class ActionGist:
         n_frames = validate.whole(doc["n_frames"], "n_frames", 1, MAX_FRAMES)  # a gist of nothing is no gist
         rate_hz = validate.number(doc["rate_hz"], "rate_hz", *RATE_RANGE_HZ, unit="Hz")
         kind, check = PRESETS[preset]
+        if version > 1:  # a version-2 document records every parameter: a missing one is not today's default
+            validate.mapping(doc["params"], "params", kind._fields)
         params = validate.from_fields(kind, doc["params"], "params", check=check)
         named = validate.mapping(doc["fingers"], "fingers", FINGERS)
         unknown = sorted(set(named) - set(FINGERS))
