@@ -279,31 +279,33 @@ def pinned_recording(n: int, seed: int, continuous: bool) -> GloveRecording:
 #: evidence is ill-conditioned), and each finger's mean noise floor. The parameters are that
 #: commit's defaults (the still band on every channel, 16-frame windows, quantile 0.25). The
 #: confidences and margins were re-pinned when the margin's rivals became idle and the opposite
-#: direction only and the confidence that of the longest kinetic segment (labels unchanged).
+#: direction only and the confidence that of the longest kinetic segment, and again (2026-12-17)
+#: when the margin's own evidence became its direction's best quadrant instead of the quadrant
+#: chosen afterwards (21 / 46 / 14 margins had been below -1; none since). Labels unchanged.
 PINNED_FLOOR = {"floor_window": 16, "band_quantile": 0.25, "continuous_share": 0.0}
 PINNED = {
     "counts": (
         False,
         rg.RobustParams(**PINNED_FLOOR),
         "ff15640a3bf7b931f2af9b6c2a2a822c8d60deaf55fd5ec2a71e284c64d2d7ab",
-        [0.427579, 0.511392, 0.455782, 0.639565, 0.589684],
-        (1406.082106, 21),
+        [0.538481, 0.511392, 0.558112, 0.639565, 0.589684],
+        (1612.796124, 0),
         [0.6] * 5,
     ),
     "continuous": (
         True,
         rg.RobustParams(**PINNED_FLOOR),
         "395788ece42a8c8edd0cc5150e656869575cae7998340666a02eea400b7d025c",
-        [0.49063, 0.608189, 0.616086, 0.33389, 0.634163],
-        (1512.8156, 46),
+        [0.585164, 0.608189, 0.616086, 0.33389, 0.634163],
+        (1764.204259, 0),
         [0.005152043, 0.005136558, 0.005132582, 0.005201937, 0.005180662],
     ),
     "explicit-floor": (
         False,
         rg.RobustParams(noise_floor=1.0, sigma=3.0, **PINNED_FLOOR),
         "f43368c3ec1bff79856625800cc17a396cc8aba0fb389bcbf21425acb1fb3882",
-        [0.532614, 0.889078, 0.628727, 0.522294, 0.598883],
-        (2379.293306, 14),
+        [0.532614, 0.889078, 0.628727, 0.714297, 0.598883],
+        (2519.568322, 0),
         [1.0] * 5,
     ),
 }

@@ -47,12 +47,16 @@ convention and evidence (Eq. 1-2) and replaces the rest:
    sees v3 only on nodes where v1 or v2 also changes; a glove that updates its channels at
    different frames seldom puts an abduction step on such a node, and the paper's quadrant
    then falls to the tie rule even where the axis clearly moved.) Equal neighbours merge.
-6. **Confidence**: a segment's margin is (E_label - E_rival) / E_label, E the evidence summed
-   over the segment and the rival the best label that differs in idle or direction (open /
+6. **Confidence**: a segment's margin is (E_own - E_rival) / E_own, E the evidence summed
+   over the segment, the own the best label of the segment's direction (idle, or any quadrant
+   of its open / close) and the rival the best label that differs in idle or direction (open /
    close); a finger's confidence is the margin of its longest kinetic segment
    (`finger_confidence`; of the part kept when a gist is cut to a window, e.g. the twist),
-   NaN if it never moves. The quadrant is left out of the rivals: its doubt is what
-   `axes_determined` reports, and with it in, correct twist segments had a median margin of
+   NaN if it never moves. The quadrant is left out of the margin: its doubt is what
+   `axes_determined` reports (until 2026-12-17 the own was the label's quadrant, chosen after
+   the MAP from the net displacement, which gave a synthetic stream 21 margins below -1 where
+   the direction was clear, and no shipped demonstration a different twist confidence); with it
+   among the rivals, correct twist segments had a median margin of
    0 (a quadrant neighbour as strong as the label), wrong ones 0.32. Without it, the twist
    segments of fingers that move in truth have margins of 0.29 / 0.46 / 0.56 (10 / 50 / 75%
    quantiles, 184 finger-trials of the flicker and variant sets, seeds 2024 and 7); of 62

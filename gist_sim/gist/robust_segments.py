@@ -82,6 +82,10 @@ _SEGMENT_MOTION = np.array(
 )
 #: [motion] -> the mask of its rivals (row 0 unused).
 _RIVALS = np.array([[False] * N_LABELS] + [_rivals(m) for m in range(1, 10)])
+#: [motion] -> the mask of the labels of its direction: itself when idle, else the four quadrants
+#: of its open / close (row 0 unused); the margin's own evidence is the best of them.
+_DIRECTION = ~_RIVALS
+_DIRECTION[0] = False
 
 
 def _node_segments(labels: np.ndarray, axes: np.ndarray, floor: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -119,8 +123,9 @@ def finger_result(
     totals = np.empty((N_LABELS, starts.size))
     for row, total in zip(evidence, totals, strict=True):  # row by row: faster, the same sums
         np.add.reduceat(row, starts, dtype=np.float64, out=total)
-    columns = np.arange(motions.size)
-    own = totals[motions - 1, columns]
+    # the quadrant is no part of the margin (its doubt is axes_determined's): the segment's own
+    # evidence is its direction's best quadrant, not the one the net displacement chose after
+    own = np.where(_DIRECTION[motions].T, totals, -np.inf).max(axis=0)
     rival = np.where(_RIVALS[motions].T, totals, -np.inf).max(axis=0)
     margins = np.where(own > 0, (own - rival) / np.where(own > 0, own, 1.0), 0.0)
     first_frames = np.where(starts == 0, 0, starts + 1)
