@@ -99,7 +99,7 @@ def load_trial(
         given = f"--frames {start}:{end}" if named_by is None else f"{named_by}.frames [{start}, {end}]"
         n = recording.n_frames
         what = "is empty or reversed" if start >= end else f"is outside the recording's {n} frames"
-        raise GistSimError(f"{given} {what}: choose 0 <= START < END <= {recording.n_frames}")
+        raise GistSimError(f"{given} {what}: choose 0 <= START < END <= {n}")
     for note in notes:  # the recording's own warnings, once the window is known to be good
         warnings.warn_explicit(note.message, note.category, note.filename, note.lineno)
     return Trial(

@@ -69,6 +69,13 @@ class GistParams(NamedTuple):
 # The math: small pure functions shared by the production path and the reference.
 
 
+def check_magnitudes(values: np.ndarray) -> None:
+    """InputError unless every value is a number within MAX_ABS_VALUE (so that differences, and
+    the evidence built on them, stay finite); both presets check their input with it."""
+    if not np.all(np.abs(values) <= MAX_ABS_VALUE):
+        raise InputError(f"values contain NaN, inf or magnitudes above {MAX_ABS_VALUE:g}")
+
+
 def node_differences(values: np.ndarray) -> np.ndarray:
     """(N, 4) source values -> (4, N-1) differences v1..v4; column k is node k+1.
 
@@ -77,8 +84,7 @@ def node_differences(values: np.ndarray) -> np.ndarray:
     values = np.asarray(values, dtype=np.float64)
     if values.ndim != 2 or values.shape[1] != 4 or values.shape[0] < 1:
         raise ValueError(f"values must have shape (N >= 1, 4), got {values.shape}")
-    if not np.all(np.abs(values) <= MAX_ABS_VALUE):
-        raise InputError(f"values contain NaN, inf or magnitudes above {MAX_ABS_VALUE:g}")
+    check_magnitudes(values)
     return np.diff(values.T, axis=1)
 
 

@@ -94,11 +94,11 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.gist.evidence import N_LABELS, _cost_blocks, _evidence, _spread, _spread_buffer, motion_scale
-from gist_sim.gist.paper import MAX_EPS, TRUNCATE_SIGMAS, check_sigma
+from gist_sim.gist.paper import MAX_EPS, TRUNCATE_SIGMAS, check_magnitudes, check_sigma
 from gist_sim.gist.potts import map_labels
 from gist_sim.gist.robust_segments import RobustFingerResult, RobustSegment, finger_result
 from gist_sim.gist.tracking import block_length, clamp, noise_floor, play
-from gist_sim.glove import FINGERS, MAX_ABS_VALUE, MAX_FRAMES, ChannelMap, GloveRecording
+from gist_sim.glove import FINGERS, MAX_FRAMES, ChannelMap, GloveRecording
 from gist_sim.validate import InputError
 
 __all__ = [
@@ -187,8 +187,7 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     All fingers go through each stage together (tracking, evidence, Viterbi), which is what
     makes the whole glove fast.
     """
-    if not np.all(np.abs(columns) <= MAX_ABS_VALUE):  # as the paper preset: differences stay finite
-        raise InputError(f"values contain NaN, inf or magnitudes above {MAX_ABS_VALUE:g}")
+    check_magnitudes(columns)
     n, f = columns.shape[0], columns.shape[1] // 4
     if params.noise_floor == "auto":
         floors = estimate_noise_floor(columns, params)
