@@ -225,3 +225,19 @@ def test_ppo_baseline_runs_within_its_budget_and_is_judged_on_the_perturbed_scen
     assert result.unit == "steps" and result.budget == 128 and result.robust_samples == 2
     assert result.to_reach is None or 1 <= result.to_reach <= 128
     assert np.isfinite(result.rotation_deg) and 0 <= result.robust_within <= 2
+
+
+def test_baseline_velocity_controls_stretch_the_stroke_with_the_time_scale() -> None:
+    """The CMA-ES baseline's open loop runs as long as the gist policy's episode at any time scale."""
+    from gist_sim.env.baselines import velocity_controls
+
+    env = cap_environment(3)
+    velocity = np.full((len(FINGERS), 3), 0.5)
+    for scale in (1.0, 1.5):
+        timing = dataclasses.replace(env.timing, time_scale=scale)
+        controls = velocity_controls(env.scene, velocity, timing)
+        ticks = len(controls.ctrl) // controls.steps_per_tick
+        stroke = round(timing.stroke_s * scale / timing.tick_s)
+        assert ticks == stroke + round(timing.hold_s / timing.tick_s)
+        moving = np.any(np.diff(controls.ctrl[:: controls.steps_per_tick], axis=0) != 0, axis=1)
+        assert np.count_nonzero(moving) == stroke - 1

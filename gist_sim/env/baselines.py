@@ -73,8 +73,9 @@ def perturbed_scenes(cap: int, samples: int = 32, seed: int = 0) -> list[Scene]:
 
 
 def velocity_controls(scene: Scene, velocity_deg: np.ndarray, timing: PolicyTiming) -> ControlSequence:
-    """Open-loop controls: the (5, 3) group velocities in deg per tick over the stroke, then the hold."""
-    stroke = max(1, round(timing.stroke_s / timing.tick_s))
+    """Open-loop controls: the (5, 3) group velocities in deg per tick over the stroke (stretched by
+    `time_scale`, as the gist policy's and the environment's episode are), then the hold."""
+    stroke = max(1, round(timing.stroke_s * timing.time_scale / timing.tick_s))
     hold = round(timing.hold_s / timing.tick_s)
     steps = np.zeros((stroke + hold, len(FINGERS), len(GROUPS)))
     steps[:stroke] = np.deg2rad(np.reshape(velocity_deg, (len(FINGERS), len(GROUPS))))
