@@ -281,31 +281,34 @@ def pinned_recording(n: int, seed: int, continuous: bool) -> GloveRecording:
 #: confidences and margins were re-pinned when the margin's rivals became idle and the opposite
 #: direction only and the confidence that of the longest kinetic segment, and again (2026-12-17)
 #: when the margin's own evidence became its direction's best quadrant instead of the quadrant
-#: chosen afterwards (21 / 46 / 14 margins had been below -1; none since). Labels unchanged.
+#: chosen afterwards (21 / 46 / 14 margins had been below -1; none since), labels unchanged; and
+#: again (2026-12-17) when the spreading's Gaussian was cut at `truncate` sigma at every node (it
+#: had reached up to 31 nodes further at the edges of its 32-node blocks): 81 / 1 / 308 of the
+#: 100,000 labels changed.
 PINNED_FLOOR = {"floor_window": 16, "band_quantile": 0.25, "continuous_share": 0.0}
 PINNED = {
     "counts": (
         False,
         rg.RobustParams(**PINNED_FLOOR),
-        "ff15640a3bf7b931f2af9b6c2a2a822c8d60deaf55fd5ec2a71e284c64d2d7ab",
-        [0.538481, 0.511392, 0.558112, 0.639565, 0.589684],
-        (1612.796124, 0),
+        "8e00190ebcb93673be604564bf40f4dd7a563f20b7eee47bf2bc4480fa8035f5",
+        [0.538483, 0.511395, 0.550827, 0.639564, 0.589686],
+        (1612.323435, 0),
         [0.6] * 5,
     ),
     "continuous": (
         True,
         rg.RobustParams(**PINNED_FLOOR),
-        "395788ece42a8c8edd0cc5150e656869575cae7998340666a02eea400b7d025c",
-        [0.585164, 0.608189, 0.616086, 0.33389, 0.634163],
-        (1764.204259, 0),
+        "25c0738c1aab4f3fe81d944115e697744459de9623663671d503f2a06634d822",
+        [0.585167, 0.608187, 0.616089, 0.333891, 0.634162],
+        (1764.225159, 0),
         [0.005152043, 0.005136558, 0.005132582, 0.005201937, 0.005180662],
     ),
     "explicit-floor": (
         False,
         rg.RobustParams(noise_floor=1.0, sigma=3.0, **PINNED_FLOOR),
-        "f43368c3ec1bff79856625800cc17a396cc8aba0fb389bcbf21425acb1fb3882",
-        [0.532614, 0.889078, 0.628727, 0.714297, 0.598883],
-        (2519.568322, 0),
+        "79e744b1fefea343f627c3b8e138c570cc995fd333356595f08302aabc770289",
+        [0.532619, 0.88908, 0.62873, 0.715955, 0.598888],
+        (2519.488703, 0),
         [1.0] * 5,
     ),
 }
@@ -344,3 +347,17 @@ def test_public_stages_compose_to_the_pipeline() -> None:
         staged = robust_segments.finger_result(nodes, diffs, spread, floor)
         assert np.array_equal(staged.labels, result.labels)
         assert staged.segments == result.segments
+
+
+@pytest.mark.parametrize(
+    ("m", "sigma", "truncate"), [(100, 5.0, 4.0), (257, 2.5, 1.0), (31, 5.0, 1.5), (1000, 8.0, 2.0)]
+)
+def test_spread_is_the_gaussian_cut_at_truncate_sigma(m: int, sigma: float, truncate: float) -> None:
+    """Eq. 2 spreading equals a direct convolution with the Gaussian cut at ceil(truncate sigma)
+    nodes, at every node of the blocked product (it once reached 31 nodes further at a block's edges)."""
+    intensities = np.random.default_rng(m).random((3, m)).astype(np.float32)
+    radius = int(np.ceil(truncate * sigma))
+    offsets = np.arange(-radius, radius + 1)
+    kernel = np.exp(-0.5 * (offsets / sigma) ** 2) / (sigma * np.sqrt(2 * np.pi))
+    expected = np.stack([np.convolve(row.astype(np.float64), kernel, mode="same") for row in intensities])
+    assert np.allclose(evidence.spread(intensities, sigma, truncate), expected, rtol=1e-5, atol=1e-7)

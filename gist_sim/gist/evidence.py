@@ -47,6 +47,7 @@ def _spread(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarr
     nb = (width - 2 * radius) // b
     offsets = np.arange(b + 2 * radius)[:, None] - radius - np.arange(b)[None, :]
     kernel = gaussian(offsets.astype(np.float64), sigma).astype(np.float32)
+    kernel[np.abs(offsets) > radius] = 0  # the window reaches past R for a block's outer nodes
     out = np.empty((channels, nb, b), dtype=np.float32)
     p = -(-(b + 2 * radius) // b)
     if nb < 2 * p:  # no single-row products: numpy sends those to BLAS's gemv, which rounds otherwise
