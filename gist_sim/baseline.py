@@ -24,7 +24,14 @@ from gist_sim import demo as demos
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.glove import CYBERGLOVE_CHANNELS, FINGERS, GloveRecording
-from gist_sim.policy import DEFAULT_TIMING, GROUPS, ControlSequence, PolicyTiming, tick_motions
+from gist_sim.policy import (
+    DEFAULT_TIMING,
+    GROUPS,
+    ControlSequence,
+    PolicyTiming,
+    steps_per_tick,
+    tick_motions,
+)
 from gist_sim.scene import Scene
 
 #: Columns of Shadow's mapping matrix, in the order of `mappings/GloveToHandMappings_generic`.
@@ -115,5 +122,5 @@ def joint_replay_controls(
         for j, group in enumerate(GROUPS):
             ids = list(getattr(scene.finger_groups[finger], group))
             clipped[i, j] = int(np.count_nonzero(clipped_targets[:, ids].any(axis=1)))
-    steps_per_tick = max(1, int(round(timing.tick_s / model.opt.timestep)))
-    return ControlSequence(np.repeat(per_tick, steps_per_tick, axis=0), motions, clipped, steps_per_tick)
+    substeps = steps_per_tick(timing.tick_s, model.opt.timestep)
+    return ControlSequence(np.repeat(per_tick, substeps, axis=0), motions, clipped, substeps)

@@ -236,6 +236,17 @@ def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:
         PolicyTiming(hold_s=-1.0)
 
 
+
+@pytest.mark.parametrize("rate_hz", [100.0, 99.99999999999991, 100.00000000000102])
+def test_a_tick_that_starts_on_a_frame_reads_that_frame_whatever_the_rate_rounding(rate_hz: float) -> None:
+    """A rate estimated from timestamps is off by an ulp or so (99.99999999999991 Hz on caps 1 and 4,
+    trial 1); the ticks must still split a 50 + 50 frame stroke 25 + 25, not 26 + 24."""
+    labels = {f: np.r_[np.full(50, 5), np.full(50, 1)] for f in FINGERS}
+    motions = tick_motions(labels, rate_hz, PolicyTiming(tick_s=0.02, hold_s=0.0))
+    assert np.count_nonzero(motions[:, 1] == 5) == 25 and np.count_nonzero(motions[:, 1] == 1) == 25
+    frames = np.flatnonzero(np.diff(motions[:, 1])) + 1
+    assert frames.tolist() == [25]
+
 def test_joints_to_glove_reads_each_joint_with_its_measured_sign() -> None:
     """v1..v4 are J1, J2, J4, J3 (thumb THJ1, THJ2, THJ5, THJ4) times the kinematic signs."""
     model = mujoco.MjModel.from_xml_path(str(HAND_XML))
@@ -265,3 +276,13 @@ def test_unoriented_axes_are_those_no_kinetic_segment_of_a_moving_digit_determin
     np.testing.assert_array_equal(travel, expected)
     paper = ActionGist({f: FingerGist(labels) for f in FINGERS}, GistParams(), 100.0)
     assert unoriented_axes(paper) == ()
+
+
+def test_a_tick_that_is_no_whole_number_of_model_steps_is_refused() -> None:
+    """A 3 ms tick on the 2 ms scenes was rounded to 4 ms: 2.93 s simulated for a 2.2 s execution."""
+    from gist_sim.policy import steps_per_tick
+
+    assert steps_per_tick(0.02, 0.002) == 10 and steps_per_tick(0.006, 0.002) == 3
+    for tick in (0.003, 0.001, 0.0201):
+        with pytest.raises(GistSimError, match=f"a tick of {tick:g} s is not a whole number of the model's"):
+            steps_per_tick(tick, 0.002)

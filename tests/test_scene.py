@@ -212,3 +212,19 @@ def test_viewer_scene_files_compile_and_are_up_to_date(number: int) -> None:
     stale = "out of date: run python scripts/make_scenes.py --update-committed"
     assert np.allclose(model.key_qpos[key], fresh.pregrasp_qpos, atol=1e-3), stale
     assert np.allclose(model.key_ctrl[key], fresh.pregrasp_ctrl, atol=1e-3), stale
+
+
+@pytest.mark.parametrize(
+    ("variation", "message"),
+    [
+        ({"friction_scale": -1.0}, "friction_scale must be > 0"),  # compiled into a negative friction
+        ({"kp_scale": 0.0}, "kp_scale must be > 0"),
+        ({"thread_friction_scale": float("nan")}, "thread_friction_scale must be a finite number"),
+        ({"mount_offset": (0.0, 0.0)}, "mount_offset (x, y, z in m) must have 3 items"),  # a numpy error
+        ({"mount_offset": 5}, "mount_offset (x, y, z in m) must be a list"),  # a TypeError
+        ({"mount_offset": (0.0, "1", 0.0)}, "mount_offset (m)[1] must be a finite number"),
+    ],
+)
+def test_a_scene_variation_out_of_range_is_a_one_line_error(variation: dict, message: str) -> None:
+    with pytest.raises(GistSimError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
+        scene.SceneVariation(**variation)

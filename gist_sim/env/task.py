@@ -31,7 +31,7 @@ from gist_sim import validate
 from gist_sim.env.spaces import Observer, action_spec
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
-from gist_sim.policy import DEFAULT_TIMING, GROUPS, GroupMap, PolicyTiming, check_timestep
+from gist_sim.policy import DEFAULT_TIMING, GROUPS, GroupMap, PolicyTiming, steps_per_tick
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG, choose_magnitudes
 from gist_sim.scene import Scene
 from gist_sim.scene import load as load_scene
@@ -216,7 +216,7 @@ class CapEnvironment(control.Environment):
 
     def __init__(self, task: CapTask, time_limit_s: float, timing: PolicyTiming = DEFAULT_TIMING) -> None:
         physics = CapPhysics(task.scene)
-        substeps = max(1, int(round(timing.tick_s / check_timestep(physics.timestep()))))
+        substeps = steps_per_tick(timing.tick_s, physics.timestep())
         tick = physics.timestep() * substeps
         #: Ticks an episode lasts: the time limit in whole ticks (a hair of float error ignored).
         self.ticks = math.ceil(time_limit_s / tick - 1e-9)

@@ -61,6 +61,7 @@ from gist_sim.policy.timing import (
     TIMESTEP_RANGE_S,
     PolicyTiming,
     check_timestep,
+    steps_per_tick,
 )
 
 __all__ = [
@@ -70,6 +71,6 @@ __all__ = [
     "STROKE_RANGE_S", "TICK_RANGE_S", "TIMESTEP_RANGE_S", "TIME_SCALE_RANGE", "ControlSequence",
     "GroupMap", "PolicyTiming", "StepMagnitudes", "build_controls", "check_timestep", "executed_motions",
     "group_steps", "group_steps_deg", "integrate_steps", "joints_to_glove", "kinetic_ticks",
-    "scene_controls", "stroke_gist", "tick_motions",
+    "scene_controls", "steps_per_tick", "stroke_gist", "tick_motions",
     "unoriented_axes",
 ]  # fmt: skip

@@ -13,7 +13,7 @@ from gist_sim.gist import ActionGist
 from gist_sim.glove import FINGERS
 from gist_sim.policy.magnitudes import StepMagnitudes
 from gist_sim.policy.motions import GROUPS, JOINT_SIGNS, MOTION_DIRECTIONS, executed_motions, kinetic_ticks
-from gist_sim.policy.timing import DEFAULT_TIMING, MAX_SIM_STEPS, PolicyTiming, check_timestep
+from gist_sim.policy.timing import DEFAULT_TIMING, MAX_SIM_STEPS, PolicyTiming, steps_per_tick
 
 if TYPE_CHECKING:
     from gist_sim.scene import Scene
@@ -120,10 +120,10 @@ def integrate_steps(
     Targets move at the start of each tick (`GroupMap.step`) and are held for `tick_s / timestep`
     simulation steps; `motions` (ntick, 5) is recorded as the sequence's `tick_motions`.
     """
-    steps_per_tick = max(1, int(round(timing.tick_s / check_timestep(timestep))))
-    if len(steps) * steps_per_tick > MAX_SIM_STEPS:
+    substeps = steps_per_tick(timing.tick_s, timestep)
+    if len(steps) * substeps > MAX_SIM_STEPS:
         raise GistSimError(
-            f"{len(steps)} ticks of {steps_per_tick} simulation steps exceed {MAX_SIM_STEPS} steps; "
+            f"{len(steps)} ticks of {substeps} simulation steps exceed {MAX_SIM_STEPS} steps; "
             "cut the gist or use shorter ticks"
         )
     target = np.array(initial_ctrl, dtype=float)
@@ -133,8 +133,8 @@ def integrate_steps(
     for t in range(len(steps)):
         groups.step(target, steps[t], clipped)
         per_tick[t] = target
-    ctrl = np.repeat(per_tick, steps_per_tick, axis=0)
-    return ControlSequence(ctrl, np.asarray(motions), clipped, steps_per_tick)
+    ctrl = np.repeat(per_tick, substeps, axis=0)
+    return ControlSequence(ctrl, np.asarray(motions), clipped, substeps)
 
 
 def build_controls(

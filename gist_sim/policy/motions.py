@@ -55,6 +55,8 @@ JOINT_SIGNS: dict[str, tuple[int, int, int]] = {
 }
 
 IDLE_MOTION = 9
+#: Frames by which a tick's start may fall short of a frame and still read it (float rounding).
+FRAME_TOLERANCE = 1e-6
 
 
 def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: PolicyTiming) -> np.ndarray:
@@ -72,7 +74,9 @@ def tick_motions(labels: Mapping[str, np.ndarray], rate_hz: float, timing: Polic
             f"{MAX_TICKS} are supported (cut the gist or use longer ticks)"
         )
     starts = np.arange(n_ticks) * timing.tick_s
-    frames = np.minimum((starts / timing.time_scale * rate_hz).astype(np.int64), n_frames - 1)
+    # a start on a frame reads that frame, whatever the rounding of the rate (99.99999999999991 Hz)
+    frames = np.floor(starts / timing.time_scale * rate_hz + FRAME_TOLERANCE).astype(np.int64)
+    frames = np.minimum(frames, n_frames - 1)
     motions = np.stack([np.asarray(labels[f])[frames] for f in FINGERS], axis=1)
     hold = np.full((int(round(timing.hold_s / timing.tick_s)), len(FINGERS)), IDLE_MOTION)
     return np.concatenate([motions, hold]).astype(np.int64)

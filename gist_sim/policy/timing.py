@@ -22,7 +22,7 @@ TIME_SCALE_RANGE: tuple[float, float] = (1e-2, 100.0)
 MAX_HOLD_S = 60.0
 STROKE_RANGE_S: tuple[float, float] = (0.05, 60.0)
 #: Most control ticks, and simulation steps, one execution may take (about 5.5 h at 20 ms ticks and
-#: 2 ms steps): the control array (steps x actuators, float64) stays under 200 MB.
+#: 2 ms steps): the control array (steps x actuators, float64) stays under 1.6 GB for 20 actuators.
 MAX_TICKS = 1_000_000
 MAX_SIM_STEPS = 10_000_000
 
@@ -62,3 +62,16 @@ TIMESTEP_RANGE_S = (1e-5, 0.01)
 def check_timestep(timestep: float, where: str = "the model's opt.timestep") -> float:
     """`timestep` if it is finite and in `TIMESTEP_RANGE_S`, else a one-line `GistSimError`."""
     return validate.number(timestep, where, *TIMESTEP_RANGE_S, unit="s", error=GistSimError)
+
+
+def steps_per_tick(tick_s: float, timestep: float) -> int:
+    """Simulation steps of one tick: `tick_s` must be a whole number (>= 1) of the model's
+    timestep, else a one-line `GistSimError`. Rounding it instead made a 3 ms tick on the 2 ms
+    scenes last 4 ms: the stroke, the hold and every time read from the ticks came out wrong."""
+    steps = round(tick_s / check_timestep(timestep))
+    if steps < 1 or abs(steps * timestep - tick_s) > 1e-6 * tick_s:
+        raise GistSimError(
+            f"a tick of {tick_s:g} s is not a whole number of the model's {timestep:g} s steps; "
+            f"use a multiple of {timestep:g} s for tick_s"
+        )
+    return steps

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 
 CAP_JOINT = "cap_hinge"
@@ -111,6 +112,14 @@ class SceneVariation:
     thread_friction_scale: float = 1.0  # scales the thread's frictionloss
     kp_scale: float = 1.0  # scales every hand actuator's position gain
     mount_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)  # wrist mount shift in the world, m
+
+    def __post_init__(self) -> None:
+        """Scales finite and > 0 (a negative one compiled into negative friction or gain), and a
+        mount offset of three finite numbers; else a one-line InputError."""
+        for name in ("friction_scale", "thread_friction_scale", "kp_scale"):
+            validate.number(getattr(self, name), name, 0.0, lo_open=True)
+        validate.sequence(self.mount_offset, "mount_offset (x, y, z in m)", 3)
+        validate.each(validate.number, self.mount_offset, "mount_offset (m)")
 
 
 @dataclass(frozen=True)

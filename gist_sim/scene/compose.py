@@ -157,6 +157,12 @@ def _compiled_hand(hand: mujoco.MjSpec, hand_path: Path) -> mujoco.MjModel:
         if isinstance(values, np.ndarray) and values.dtype.kind == "f" and not np.isfinite(values).all():
             raise GistSimError(f"hand model {hand_path}: {name} holds {values[~np.isfinite(values)][0]}; "
                                "every number must be finite")  # fmt: skip
+    unlimited = np.flatnonzero(model.actuator_ctrllimited == 0)
+    if unlimited.size:  # MuJoCo stores (0, 0) there, and the policy clips its targets to the range
+        raise GistSimError(
+            f"hand model {hand_path}: actuator {model.actuator(int(unlimited[0])).name!r} has no ctrlrange; "
+            "give every actuator a ctrlrange (the policy keeps its targets within it)"
+        )
     return model
 
 
@@ -175,11 +181,13 @@ _NAMED = {"bodies": "body", "geoms": "geom", "sites": "site", "cameras": "camera
 
 
 def _shared_names(scene: mujoco.MjSpec, hand: mujoco.MjSpec) -> str:
-    """The first element the hand names as the scene already does ("geom 'floor'"), or ''. A hand
-    file that is a whole scene (its own floor, lights) would otherwise fail to compile. The world
-    body is everyone's: attaching merges it."""
+    """The first element the hand names as the scene does ("geom 'floor'"), or ''. A hand file
+    that is a whole scene (its own floor, lights) would otherwise fail to compile. The world body
+    is everyone's: attaching merges it. The scene's cameras, added after the hand, count too."""
+    later = {"cameras": {CAMERA, SIDE_CAMERA}}
     for kind, one in _NAMED.items():
         taken = {e.name for e in getattr(scene, kind) if e.name and e.name != "world"}
+        taken |= later.get(kind, set())
         for element in getattr(hand, kind):
             if element.name in taken:
                 return f"{one} '{element.name}'"
