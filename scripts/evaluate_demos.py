@@ -44,8 +44,8 @@ def main(argv: list[str] | None = None) -> int:
         variants_json, variants_markdown = (
             str(Path(args.out) / f"eval_variants.{s}") for s in ("json", "md")
         )
-        for folder in (args.demos, args.variants):  # both, before the minutes of work on the first
-            evaluate.demo_paths(folder)
+        for folder in (args.demos, args.variants):  # both read, before the minutes of work on the first
+            evaluate.load_demos(folder)
         outputs = {
             "--out": (args.out, "/"),
             "--json": (args.json, ".json"),

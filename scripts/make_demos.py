@@ -20,7 +20,7 @@ from gist_sim.cli import (
     refuse_outputs_with_update_committed,
     run_cli,
 )
-from gist_sim.demo import DEMO_SEED, DEMO_SETS, MAX_TRIALS
+from gist_sim.demo import DEMO_SEED, DEMO_SETS, MAX_TRIALS, demo_files_in
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, regenerated_path
 
@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", help="an existing output folder (default: out/data/<set>)")
     parser.add_argument("--caps", type=int, nargs="+", choices=(1, 2, 3, 4), help="default: the set's")
     parser.add_argument("--trials", type=positive_int, help="trials per cap (default: the set's)")
-    parser.add_argument("--seed", type=random_seed, default=DEMO_SEED, help="seed (default: %(default)s)")
+    parser.add_argument("--seed", type=random_seed, help=f"seed (default: {DEMO_SEED})")
     parser.add_argument(
         "--flicker",
         type=float,
@@ -40,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     add_update_committed(parser, "data/<set>/")
     args = parser.parse_args(argv)
-    refuse_outputs_with_update_committed(parser, args, "--out")
+    # a committed set is written as DEMO_SETS describes it, or tests/test_demo.py fails on it
+    refuse_outputs_with_update_committed(parser, args, "--out", "--caps", "--trials", "--seed", "--flicker")
 
     def run() -> int:
         chosen = DEMO_SETS[args.set]
@@ -56,12 +57,18 @@ def main(argv: list[str] | None = None) -> int:
         given = args.out is not None
         args.out = args.out or str(regenerated_path(chosen.folder, args.update_committed))
         check_outputs({"--out": (args.out, "/")}, committed=("--out",) if args.update_committed else ())
-        taken = [name for name in chosen.files() if given and (Path(args.out) / name).exists()]
-        if taken:  # a folder of the user's: its recordings may carry these names (the default out/ is ours)
+        names = chosen.files()
+        if given:  # a folder of the user's: its recordings may carry these names
+            taken = [name for name in names if (Path(args.out) / name).exists()]
+            what = "that this run would replace"
+        else:  # ours (out/): earlier runs' other trials would be mixed with this run's
+            taken = sorted(set(demo_files_in(args.out)) - set(names))
+            what = "from an earlier run that this run does not write"
+        if taken:
             more = f" and {len(taken) - 1} more file(s)" if len(taken) > 1 else ""
-            raise GistSimError(f"--out {args.out} already holds {taken[0]}{more} that this run would "
-                               "replace: give an empty folder or move them first")  # fmt: skip
-        written = chosen.write(args.out, seed=args.seed)
+            raise GistSimError(f"{args.out} already holds {taken[0]}{more} {what}: give an empty "
+                               "--out folder or remove them first")  # fmt: skip
+        written = chosen.write(args.out, seed=DEMO_SEED if args.seed is None else args.seed)
         print(f"wrote {len(written)} files to {args.out}")
         return 0
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.demo.kinematics import counts_of_joints
 from gist_sim.demo.plan import PHASES, plan_trial
 from gist_sim.demo.sensor import DEFAULT_SENSOR, SensorModel, sense
@@ -18,6 +19,7 @@ from gist_sim.demo.truth import GroundTruth, truth_labels
 from gist_sim.demo.variants import PAPER, VARIANTS
 from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
+from gist_sim.validate import MAX_SEED
 
 #: Cap diameters in mm (issue 3's CapSpec table: caps 1-4).
 CAP_DIAMETERS_MM: dict[int, float] = {1: 30.0, 2: 40.0, 3: 55.0, 4: 70.0}
@@ -83,6 +85,12 @@ def generate_trial(
         if cap not in CAP_DIAMETERS_MM:
             raise GistSimError(f"cap must be one of {sorted(CAP_DIAMETERS_MM)} (or give a diameter)")
         cap_diameter_mm = CAP_DIAMETERS_MM[cap]
+    # the truth file's range; 0 mm made the twist start at infinity, -5 mm a tightening twist
+    cap_diameter_mm = validate.number(
+        cap_diameter_mm, "cap_diameter_mm", 1.0, 1000.0, unit="mm", error=GistSimError
+    )
+    seed = validate.whole(seed, "seed", 0, MAX_SEED, error=GistSimError)  # numpy takes none below 0
+    trial = validate.whole(trial, "trial", 0, MAX_SEED, error=GistSimError)
     motion_rng, sensor_rng = trial_rngs(seed, cap, trial)
     plan = plan_trial(cap_diameter_mm, motion_rng, variant)
     raw = sense(plan, sensor, sensor_rng)

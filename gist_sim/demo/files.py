@@ -11,11 +11,12 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from gist_sim import glove, validate
-from gist_sim.demo.demonstration import DEMO_SEED, Demonstration, demo_name, generate_trial
+from gist_sim.demo.demonstration import CAP_DIAMETERS_MM, DEMO_SEED, Demonstration, demo_name, generate_trial
 from gist_sim.demo.sensor import DEFAULT_SENSOR, SensorModel
 from gist_sim.demo.truth import GroundTruth
-from gist_sim.demo.variants import PAPER
+from gist_sim.demo.variants import PAPER, VARIANTS
 from gist_sim.errors import GistSimError
+from gist_sim.files import write_text
 from gist_sim.paths import DATA_DIR
 
 DEMOS_DIR = DATA_DIR / "demos"
@@ -31,7 +32,7 @@ def save_demo(demo: Demonstration, csv_path: str | Path) -> tuple[Path, Path]:
     csv_path = Path(csv_path)
     glove.save_csv(demo.recording, csv_path)
     truth_file = truth_path(csv_path)
-    truth_file.write_text(_compact_json(demo.truth.to_json()), encoding="utf-8")
+    write_text(truth_file, _compact_json(demo.truth.to_json()))  # atomic; a link is replaced, not followed
     return csv_path, truth_file
 
 
@@ -65,8 +66,16 @@ def write_demos(
 
 
 def demo_keys(caps: Iterable[int], trials: int, variants: Iterable[str]) -> list[tuple[str, int, int]]:
-    """(variant, cap, trial) of every demonstration `write_demos` writes, in its order."""
-    validate.whole(trials, "trials", 1, MAX_TRIALS)
+    """(variant, cap, trial) of every demonstration `write_demos` writes, in its order, each cap
+    and variant once; an unknown one is refused before anything is written."""
+    trials = validate.whole(trials, "trials", 1, MAX_TRIALS)
+    caps, variants = tuple(dict.fromkeys(caps)), tuple(dict.fromkeys(variants))  # iterators: once
+    for cap in caps:
+        if cap not in CAP_DIAMETERS_MM:
+            raise GistSimError(f"cap must be one of {sorted(CAP_DIAMETERS_MM)}, got {cap!r}")
+    for variant in variants:
+        if variant not in VARIANTS:
+            raise GistSimError(f"unknown twist variant {variant!r}; the variants are {', '.join(VARIANTS)}")
     return [(v, cap, trial) for v in variants for cap in caps for trial in range(1, trials + 1)]
 
 
@@ -75,6 +84,17 @@ def demo_files(caps: Iterable[int], trials: int, variants: Iterable[str]) -> lis
     names = [f"{demo_name(cap, trial, v)}.csv" for v, cap, trial in demo_keys(caps, trials, variants)]
     return [n for name in names for n in (name, truth_path(Path(name)).name)]
 
+
+
+#: The name of a demonstration file as `write_demos` writes it (`demo_name`, then .csv or .truth.json).
+_DEMO_FILE = re.compile(r"(?:[a-z_]+_)?cap\d+_trial\d+(?:\.csv|\.truth\.json)")
+
+
+def demo_files_in(folder: str | Path) -> list[str]:
+    """The names of the demonstration files (as `write_demos` names them) in `folder`, sorted."""
+    folder = Path(folder)
+    names = (p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else ()
+    return sorted(name for name in names if _DEMO_FILE.fullmatch(name))
 
 def load_demo(path: str | Path) -> Demonstration:
     """Read a demonstration: the `.csv` (or its `.truth.json`) and the truth beside it."""

@@ -19,6 +19,10 @@ from gist_sim.errors import GistSimError
 from gist_sim.gist import IDLE, Segment, kinetic_motions, runs
 from gist_sim.glove import FINGERS
 
+#: A node whose intended steps (counts per frame) are all below this holds rounding residue, not
+#: motion: a few units in the last place of values up to 255 counts (2.8e-14 each).
+STILL_COUNTS = 1e-13
+
 
 def classify_velocities(v: np.ndarray) -> np.ndarray:
     """Meta motion 1-9 of every node from its (N, 4) v1..v4 differences, by signs alone.
@@ -40,7 +44,13 @@ def truth_labels(intended: np.ndarray) -> np.ndarray:
     that move without opening or closing take the label of the nearest frame of the same
     movement that does; a movement with none is idle.
     """
-    node = classify_velocities(np.diff(intended, axis=0))
+    steps = np.diff(intended, axis=0)
+    # the last node of a primitive can hold 1e-6 of a frame of it: steps of 1e-17 counts, which
+    # the subtraction leaves as 0 or +-1e-14 by rounding alone, and whose signs must not pick a
+    # label. Such a node is still; one with a larger step keeps all four signs (a primitive's
+    # first node moves a channel by as little as 4e-13 counts, with the primitive's signs).
+    steps[np.abs(steps).max(axis=1) < STILL_COUNTS] = 0.0
+    node = classify_velocities(steps)
     labels = np.concatenate([node[:1], node])
     moving = labels != IDLE
     starts = np.flatnonzero(np.diff(np.concatenate([[0], moving.astype(int)])) == 1)
