@@ -260,6 +260,8 @@ def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: 
         raise GistSimError(f"{name}{path}: the output must end in {' or '.join(allowed)}")
     if path.is_dir():
         raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
+    if not path.parent.exists() and _in_out(Path(os.path.realpath(path.parent)), Path.cwd() / OUT_DIR):
+        path.parent.mkdir(parents=True)  # out/ is ours: `--video out/cap3.mp4` works on a fresh clone
     if not path.parent.is_dir():
         if path.parent.exists():
             raise GistSimError(f"{name}{path}: {path.parent} is a file, not a folder; choose another output")
@@ -306,6 +308,18 @@ def _refuse_committed(option: str, path: Path) -> None:
                 f"{_named(option)}{path} is in the project's committed {part.relative_to(REPO_ROOT)}: write "
                 f"elsewhere (out/ is git-ignored); the scripts that regenerate it take --update-committed"
             )
+    if REPO_ROOT in real.parents and not _in_out(real):  # `-o x.json` from the checkout left it dirty
+        raise GistSimError(
+            f"{_named(option)}{path} is in the checkout: write into out/ (git-ignored) or elsewhere"
+        )
+
+
+def _in_out(path: Path, *also: Path) -> bool:
+    """Whether `path` (real) is the checkout's out/ folder (or one of `also`) or inside it."""
+    for out in (REPO_ROOT / OUT_DIR, *(Path(os.path.realpath(a)) for a in also)):
+        if path == out or out in path.parents:
+            return True
+    return False
 
 
 def _refuse_input(label: str, path: Path, inputs: Sequence[Path]) -> None:

@@ -40,5 +40,6 @@ def shared_dir() -> Path | None:
     Real glove recordings and the Menagerie hand live there; they are never part of the
     project, so every user of this function must cope with `None`.
     """
-    candidate = Path(os.environ.get("GIST_SIM_SHARED", REPO_ROOT.parent / "shared"))
+    # an empty variable counts as unset (it made "." the shared folder)
+    candidate = Path(os.environ.get("GIST_SIM_SHARED") or REPO_ROOT.parent / "shared")
     return candidate if candidate.is_dir() else None

@@ -39,12 +39,20 @@ class GistName:
 
     @classmethod
     def from_dict(cls, data: object, where: str = "gist name") -> GistName:
-        """Inverse of `to_dict`; every motion a whole number 1-8."""
-        data = validate.mapping(data, where, FINGERS)
+        """Inverse of `to_dict`; every motion a whole number 1-8, runs merged (a name written with
+        [7, 7] could never match a gist), no key but the five digits."""
+        data = validate.mapping(data, where, FINGERS, only=FINGERS)
         motions = []
         for finger in FINGERS:
             at = f"{where}.{finger}"
-            motions.append(validate.each(validate.whole, data[finger], at, 1, IDLE - 1, max_length=10_000))
+            digit = validate.each(validate.whole, data[finger], at, 1, IDLE - 1, max_length=10_000)
+            repeated = [k for k in range(1, len(digit)) if digit[k] == digit[k - 1]]
+            if repeated:
+                raise validate.InputError(
+                    f"{at}: motion {digit[repeated[0]]} repeats at [{repeated[0]}]; a name merges runs, "
+                    "write it once"
+                )
+            motions.append(digit)
         return cls(tuple(motions))
 
     def __str__(self) -> str:

@@ -23,7 +23,7 @@ from gist_sim.scene import Scene
 def video_instead(cap: int, options: Sequence[str] = ()) -> str:
     """What to do without a display: the replay's command that writes the same replay as a video
     (`options`: the view's own, each with its value, e.g. ["--cap-diameter 40"])."""
-    command = ["python scripts/replay_gist.py", f"--cap {cap}", *options, f"--video cap{cap}.mp4"]
+    command = ["python scripts/replay_gist.py", f"--cap {cap}", *options, f"--video out/cap{cap}.mp4"]
     return "write a video instead: " + " ".join(command)
 
 

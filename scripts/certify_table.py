@@ -2,7 +2,7 @@
 """Certify the table caps' own gists and generated gists that are not the paper's twist.
 
     python scripts/certify_table.py
-    python scripts/certify_table.py --caps 3 --variants tighten --json certify.json
+    python scripts/certify_table.py --caps 3 --variants tighten --json out/certify.json
 
 For each cap (default 1-4) the bundled trial the replay executes, and for each twist variant
 (default: still_middle_ring, still_first, tighten, thumb_only) trial 1 generated on that cap

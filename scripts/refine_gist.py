@@ -2,8 +2,8 @@
 """Refine the step magnitudes that make a cap's action gist turn its cap by 90 degrees.
 
     python scripts/refine_gist.py --cap 3
-    python scripts/refine_gist.py --cap all --json refined.json
-    python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot refine.png
+    python scripts/refine_gist.py --cap all --json out/refined.json
+    python scripts/refine_gist.py --cap 2 --budget 120 --tune-grasp --robust 2 --plot out/refine.png
     python scripts/refine_gist.py --cap 3 --hand-xml ../shared/menagerie_shadow_hand/right_hand.xml
     python scripts/refine_gist.py --law
 

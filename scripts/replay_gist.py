@@ -2,8 +2,8 @@
 """Replay a demonstration's action gist on the simulated Shadow hand and report the cap rotation.
 
     python scripts/replay_gist.py --cap 3
-    python scripts/replay_gist.py --cap 3 --video cap3.mp4 --json cap3.json
-    python scripts/replay_gist.py --cap 1 --video cap1.mp4 --slowmo 10
+    python scripts/replay_gist.py --cap 3 --video out/cap3.mp4 --json out/cap3.json
+    python scripts/replay_gist.py --cap 1 --video out/cap1.mp4 --slowmo 10
     python scripts/replay_gist.py --cap 2 --baseline joint-replay
 
 Extracts the gist of the bundled demonstration of cap N (the trial data/refined/capN.json

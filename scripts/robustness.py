@@ -2,7 +2,7 @@
 """How robust are the refined policies? Each cap's refined gist on perturbed physics.
 
     python scripts/robustness.py --cap all
-    python scripts/robustness.py --cap 3 --samples 64 --json robustness.json
+    python scripts/robustness.py --cap 3 --samples 64 --json out/robustness.json
     python scripts/robustness.py --cap all --seed 0 5 11 23 37 41 53 61 67
 
 For every cap, the committed data/refined/capN.json (or --refined-dir) runs on --samples

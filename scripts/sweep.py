@@ -1,13 +1,13 @@
 #!/usr/bin/env python
 """Run a sweep of replays or refinements declared in TOML; one row per cell in a Parquet file.
 
-    python scripts/sweep.py --example > example.toml
-    python scripts/sweep.py example.toml --out example.parquet                 # local: every core
-    python scripts/sweep.py example.toml --backend ray --out example.parquet   # a local Ray cluster
-    python scripts/sweep.py example.toml --backend ray --address HOST:6379 --out example.parquet
-    python scripts/sweep.py example.toml --backend warp --out example.parquet  # MuJoCo Warp on the GPU
-    python scripts/sweep.py --report example.parquet                           # table + figures
-    python scripts/sweep.py example.toml --compare baseline.parquet            # the regression gate
+    mkdir -p out && python scripts/sweep.py --example > out/example.toml
+    python scripts/sweep.py out/example.toml --out out/example.parquet                # local: every core
+    python scripts/sweep.py out/example.toml --backend ray --out out/example.parquet  # a local Ray cluster
+    python scripts/sweep.py out/example.toml --backend ray --address HOST:6379 --out out/example.parquet
+    python scripts/sweep.py out/example.toml --backend warp --out out/example.parquet # MuJoCo Warp, GPU
+    python scripts/sweep.py --report out/example.parquet                              # table + figures
+    python scripts/sweep.py out/example.toml --compare baseline.parquet               # the regression gate
 
 Interrupted (Ctrl-C, SIGTERM, even SIGKILL), the same command resumes: finished cells are kept
 (journal RESULTS.parquet.parts/) and none is run twice. --compare exits 1 and lists every cell

@@ -3,8 +3,8 @@
 tip, and whether holding, reversing, squeezing or moving it keeps it on.
 
     python scripts/thumb_study.py --cap all
-    python scripts/thumb_study.py --cap 3 --json thumb.json
-    python scripts/thumb_study.py --cap all --plot thumb.png
+    python scripts/thumb_study.py --cap 3 --json out/thumb.json
+    python scripts/thumb_study.py --cap all --plot out/thumb.png
 
 Per cap, with the committed refined policy (exactly what `replay_gist.py --cap N` executes):
 when the thumb's distal link leaves the cap for good and the cap angle then; where the thumb's

@@ -2,7 +2,7 @@
 """Cross-size transfer: the gist of cap k's demonstration executed on cap m (a 4 x 4 table).
 
     python scripts/transfer_table.py
-    python scripts/transfer_table.py --refined-dir data/refined --json transfer.json
+    python scripts/transfer_table.py --refined-dir data/refined --json out/transfer.json
 
 Each cell is the final cap rotation in degrees as "A / B / C": A with the step magnitudes refined
 on cap k (the gist's own cap), B with those refined on cap m (the cap it runs on), C with the

@@ -321,8 +321,8 @@ def test_sweep_report_keeps_its_figures_out_of_the_checkout(tmp_path: Path, monk
     message = "sweep_gate_baseline_rotation.png is in the project's committed tests"
     fails_with("sweep", ["--report", results], message, capsys)
     assert list(committed.iterdir()) == [results] and capsys.readouterr().out == ""
-    figures = tmp_path / "figures"
-    figures.mkdir()
+    figures = tmp_path / "out" / "figures"  # the stand-in checkout's out/, where outputs may go
+    figures.mkdir(parents=True)
     assert script("sweep").main(["--report", str(results), "--figures", str(figures)]) == 0
     assert sorted(p.name for p in figures.iterdir()) == [
         f"sweep_gate_baseline_{name}.png" for name in ("heatmap", "rates", "rotation")

@@ -160,7 +160,7 @@ CASES = [
      {"h.xml": HAND.replace(' ctrlrange="-0.2094 0.2094"', "", 1)},  # clamped to (0, 0), every tick clipped
      "h.xml", "actuator 'rh_A_THJ3' has no ctrlrange; give every actuator a ctrlrange"),
     ("hand camera named as the scene's", "replay_gist", "--hand-xml {d}/h.xml --quiet --json {d}/o.json",
-     {"h.xml": HAND.replace("<worldbody>", '<worldbody><camera name="closeup"/>', 1)},  # 'unexpected ValueError'
+     {"h.xml": HAND.replace("<worldbody>", '<worldbody><camera name="closeup"/>', 1)},  # 'unexpected ...'
      "h.xml", "names camera 'closeup' as the scene does"),
 ]  # fmt: skip
 

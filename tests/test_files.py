@@ -285,3 +285,29 @@ def test_json_is_written_strict_with_null_for_what_is_not_a_finite_number(tmp_pa
                 "name": "x"}  # fmt: skip
     assert json.loads(write_json(tmp_path / "a.json", document).read_text()) == expected
     assert json.loads(save_refined(document, tmp_path / "b.json").read_text()) == expected
+
+
+def test_an_empty_shared_variable_counts_as_unset(monkeypatch) -> None:
+    """`GIST_SIM_SHARED=` made the working folder the shared one."""
+    from gist_sim import paths
+
+    monkeypatch.setenv("GIST_SIM_SHARED", "")
+    expected = paths.REPO_ROOT.parent / "shared"
+    assert paths.shared_dir() == (expected if expected.is_dir() else None)
+
+
+def test_outputs_in_the_checkout_go_into_out_only(tmp_path: Path, monkeypatch) -> None:
+    """`gist-sim extract ... -o x.json` from the checkout left `?? x.json` (and .git/ took files too);
+    out/ is the checkout's own output folder, made on first use."""
+    from gist_sim import files
+
+    monkeypatch.setattr(files, "REPO_ROOT", tmp_path)  # a stand-in checkout
+    (tmp_path / ".git").mkdir()
+    for path in (tmp_path / "x.json", tmp_path / ".git" / "x.json"):
+        with pytest.raises(GistSimError) as refused:
+            files.check_output(path, ".json")
+        assert "is in the checkout: write into out/ (git-ignored) or elsewhere" in str(refused.value)
+    inside = tmp_path / "out" / "runs" / "x.json"
+    assert files.check_output(inside, ".json") == inside and inside.parent.is_dir()
+    with pytest.raises(GistSimError, match="folder .* does not exist; create it first"):
+        files.check_output(tmp_path.parent / "elsewhere" / "x.json", ".json")  # only out/ is made

@@ -139,6 +139,19 @@ def test_a_gist_name_ignores_timing_and_strokes_but_not_motions() -> None:
     assert GistName.from_dict(dict(name.to_dict(), little=[5])).matches(name)  # curled away: not compared
 
 
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ({"thum": [7]}, "unknown key 'thum'"),  # was ignored
+        ({"thumb": [7, 7]}, r"gist name.thumb: motion 7 repeats at \[1\]; a name merges runs"),  # no match
+    ],
+)
+def test_a_gist_name_with_a_stray_key_or_an_unmerged_run_is_refused(edit: dict, message: str) -> None:
+    name = dict(GistName.from_dict(load_refined(replay.refined_path(3)).record["gist"]).to_dict(), **edit)
+    with pytest.raises(GistSimError, match=message):
+        GistName.from_dict(name)
+
 def test_a_gist_names_text_stays_a_line_however_many_motions_it_holds() -> None:
     """A record naming 5,000 thumb motions printed a notice of 10 kB."""
     name = GistName(((7,) * 5000, (5,), (2, 3), (1,), ()))

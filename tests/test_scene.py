@@ -226,5 +226,6 @@ def test_viewer_scene_files_compile_and_are_up_to_date(number: int) -> None:
     ],
 )
 def test_a_scene_variation_out_of_range_is_a_one_line_error(variation: dict, message: str) -> None:
-    with pytest.raises(GistSimError, match=message.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[")):
+    with pytest.raises(GistSimError) as refused:
         scene.SceneVariation(**variation)
+    assert message in str(refused.value)

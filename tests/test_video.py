@@ -177,7 +177,7 @@ def test_view_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch, cap
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("error: gist-sim view needs a display (DISPLAY and WAYLAND_DISPLAY are unset)")
-    assert "scripts/replay_gist.py --cap 3 --video cap3.mp4" in err
+    assert "scripts/replay_gist.py --cap 3 --video out/cap3.mp4" in err
 
 
 def test_view_checks_its_arguments_first_and_its_hint_carries_them(monkeypatch, capsys) -> None:
@@ -191,7 +191,7 @@ def test_view_checks_its_arguments_first_and_its_hint_carries_them(monkeypatch, 
     assert "--slowmo must be >= 0.1" in capsys.readouterr().err
     assert main(["view", "--cap-diameter", "40", "--baseline", "joint-replay"]) == 2
     err = capsys.readouterr().err
-    assert "replay_gist.py --cap 3 --cap-diameter 40 --baseline joint-replay --video cap3.mp4" in err, err
+    assert "replay_gist.py --cap 3 --cap-diameter 40 --baseline joint-replay --video out/cap3.mp4" in err, err
 
 
 def test_view_with_a_display_that_cannot_open_is_one_line(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
@@ -200,9 +200,8 @@ def test_view_with_a_display_that_cannot_open_is_one_line(monkeypatch: pytest.Mo
     assert main(["view", "--cap", "2"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and "Traceback" not in err
-    assert (
-        err.startswith("error: gist-sim view cannot open the display (") and "--cap 2 --video cap2.mp4" in err
-    )
+    assert err.startswith("error: gist-sim view cannot open the display (")
+    assert "--cap 2 --video out/cap2.mp4" in err
 
 
 def test_a_slow_motion_out_of_range_is_refused_before_any_work(tmp_path: Path) -> None:
@@ -254,3 +253,26 @@ def test_play_shows_the_states_in_time_order_at_the_slow_motion(replays) -> None
         result.rotation_deg
     )
     assert np.all(np.diff(angles) >= -1.0)  # a twist: the cap angle only grows (up to slip)
+
+
+def test_an_incomplete_mp4_is_an_error_and_leaves_the_old_video(tmp_path: Path, monkeypatch) -> None:
+    """ffmpeg failing at the trailer (a full disk) left a file without its index, which was reported
+    written and replaced the video there; imageio-ffmpeg does not raise."""
+    from gist_sim.render import video
+
+    frames = [np.full((32, 32, 3), k, dtype=np.uint8) for k in range(0, 250, 25)]
+    path = tmp_path / "v.mp4"
+    assert video.write_video(frames, path) == len(frames)
+    good = path.read_bytes()
+    video._check_mp4(path)  # a whole file passes
+    real = video._encode
+
+    def truncated(frames, temporary, fps, preset):  # what the full disk leaves: the file cut short
+        real(frames, temporary, fps, preset)
+        temporary.write_bytes(temporary.read_bytes()[: len(good) // 2])
+        video._check_mp4(temporary)
+
+    monkeypatch.setattr(video, "_encode", truncated)
+    with pytest.raises(GistSimError, match=r"cannot write .*v\.mp4: ffmpeg left an incomplete MP4"):
+        video.write_video(frames, path)
+    assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]

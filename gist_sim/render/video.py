@@ -11,6 +11,7 @@ partial file is removed by the next write of that output.
 from __future__ import annotations
 
 import contextlib
+import errno
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
@@ -107,7 +108,31 @@ def _encode(frames: Iterable[np.ndarray], path: Path, fps: float, preset: str) -
             count += 1
     if count == 0:
         raise GistSimError(f"no frames to write to {path.name}")
+    _check_mp4(path)
     return count
+
+
+def _check_mp4(path: Path) -> None:
+    """An OSError (which `write_atomically` names with the output) unless `path` is a whole MP4:
+    top-level boxes that end at the end of the file, a `moov` (the index) among them. ffmpeg that
+    fails at the end (a full disk) leaves a file without it, and imageio-ffmpeg closes without an
+    error, so a truncated video was reported written and replaced a good one."""
+    size, offset, boxes = path.stat().st_size, 0, set()
+    with path.open("rb") as file:
+        while offset < size:
+            file.seek(offset)
+            header = file.read(16)
+            length = int.from_bytes(header[:4], "big")
+            if length == 1 and len(header) == 16:  # a 64-bit size follows the type
+                length = int.from_bytes(header[8:16], "big")
+            elif length == 0:  # the last box runs to the end of the file
+                length = size - offset
+            if len(header) < 8 or length < 8 or offset + length > size:
+                break
+            boxes.add(header[4:8])
+            offset += length
+    if offset != size or b"moov" not in boxes:
+        raise OSError(errno.EIO, f"ffmpeg left an incomplete MP4 ({size} bytes; is the disk full?)")
 
 
 def render_video(
