@@ -165,9 +165,11 @@ def main(argv: list[str] | None = None) -> int:
         default=list(range(1, 13)),
         help="demonstrator seeds (default 1-12)",
     )
+    held_out = " ".join(f"{d:g}" for d in HELD_OUT_MM)
     parser.add_argument(
-        "--diameters", type=float, nargs="+", default=list(HELD_OUT_MM), help="untabled sizes, mm"
-    )
+        "--diameters", type=float, nargs="+", default=list(HELD_OUT_MM),
+        help=f"untabled sizes, mm (default: {held_out})",
+    )  # fmt: skip
     parser.add_argument("--refine-law", action="store_true", help="also time the joint refinement of the law")
     args = parser.parse_args(argv)
     if not LAW_PATH.is_file():

@@ -70,7 +70,8 @@ def load() -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--demos", default="data/demos/*.csv", help="demonstrations (default: %(default)s)")
-    parser.add_argument("--diameters", type=positive_int, default=10, help="sizes 25-80 mm (default 10)")
+    parser.add_argument("--diameters", type=positive_int, default=10,
+                        help="how many sizes, spread over 25-80 mm (default: %(default)s)")  # fmt: skip
     parser.add_argument("--seeds", type=positive_int, default=5, help="scenes per size: nominal + copies (5)")
     parser.add_argument("--ray-cells", type=positive_int,
                         help="Ray comparison: about this many cells, whole diameters (200)")  # fmt: skip

@@ -37,8 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap (default 3)")
     parser.add_argument("--frames", type=positive_int, default=30, help="frames per timing (default 30)")
     parser.add_argument(
-        "--rounds", type=positive_int, default=3, help="timings per configuration; the best counts"
-    )
+        "--rounds", type=positive_int, default=3,
+        help="timings per configuration; the best counts (default: %(default)s)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     render.gl_backend()  # before mujoco is imported
     with tempfile.TemporaryDirectory(prefix="bench-video-") as folder:

@@ -61,7 +61,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--squeeze", type=float, metavar="MM",
                    help="the pre-grasp's squeeze instead of the record's (mm)")  # fmt: skip
     p.add_argument("--window", type=float, default=10.0, help="counted within 90 +- this (default 10)")
-    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR,
+                   help="where capN.json live (default: data/refined)")  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write every gain's rotations as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)
@@ -76,8 +77,10 @@ def main(argv: list[str] | None = None) -> int:
         cap = args.cap[0]
         gains = [validate.number(g, "--gains", 0.0, 4.0, lo_open=True) for g in args.gains]
         validate.number(args.window, "--window", 0.0, 180.0, lo_open=True, unit="deg")
-        if args.design == "sobol" and (args.seeds or not validate.is_power_of_two(args.copies)):
-            raise GistSimError("--design sobol draws --copies scenes, a power of two: give no --seeds")
+        if args.design == "sobol" and args.seeds:
+            raise GistSimError("--design sobol draws its --copies scenes from one design: leave out --seeds")
+        if args.design == "sobol" and not validate.is_power_of_two(args.copies):
+            raise GistSimError(f"--design sobol needs --copies to be a power of two, got {args.copies}")
         low, high = GRASP_RANGES["squeeze_mm"]
         squeeze = args.squeeze
         if squeeze is not None:

@@ -27,7 +27,7 @@ DEFAULT = "glove-real/dbks_hbrs_grasp2014/r_01_11_ex03-rad-004-grasp-su04.txt"
 
 def main(argv: list[str] | None = None) -> int:
     parser = ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared")
+    parser.add_argument("--recording", default=DEFAULT, help="path inside ../shared (default: %(default)s)")
     parser.add_argument("--format", choices=FORMATS, help="glove format (default: told from the content)")
     parser.add_argument("--sigma", type=float, nargs="+", default=[5.0, 10.0],
                         help="one panel per sigma of the paper's extractor (default: 5 10)")  # fmt: skip

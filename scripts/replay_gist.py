@@ -43,8 +43,9 @@ def frame_range(text: str) -> tuple[int, int]:
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2])
     p.add_argument(
-        "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap: 1-4 = 30, 40, 55, 70 mm"
-    )
+        "--cap", type=int, default=3, choices=(1, 2, 3, 4),
+        help="table cap: 1-4 = 30, 40, 55, 70 mm (default: %(default)s)",
+    )  # fmt: skip
     p.add_argument(
         "--demo",
         metavar="PATH",

@@ -43,7 +43,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--window", type=float, default=10.0, help="counted within 90 +- this many deg (default 10)"
     )
-    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR,
+                   help="where capN.json live (default: data/refined)")  # fmt: skip
     p.add_argument("--json", metavar="OUT.json", help="also write every run as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p.parse_args(argv)

@@ -105,6 +105,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     warp_options = [f"--{k}" for k in WARP_OPTIONS if getattr(args, k) is not None]
     if warp_options and args.backend != "warp":
         p.error(f"{', '.join(warp_options)}: MJWarp settings go with --backend warp")
+    try:  # their ranges, before the config is read and a progress bar drawn
+        warp_settings(args)
+    except GistSimError as error:
+        p.error(str(error))
     return args
 
 
@@ -121,6 +125,8 @@ def report(args: argparse.Namespace) -> int:
     stem = Path(args.figures) if args.figures else Path(args.report).with_suffix("")
     if stem.is_dir():  # a folder: the figures go inside it, named after the results
         stem = stem / Path(args.report).stem
+    elif stem.suffix.lower() == ".png":  # figs.png made figs.png_rotation.png
+        stem = stem.with_suffix("")
     if not stem.parent.is_dir():
         raise GistSimError(f"--figures {stem}: the folder {stem.parent} does not exist")
     paths = figure_paths(stem)

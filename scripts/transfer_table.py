@@ -41,7 +41,8 @@ WINDOW_DEG = 10.0
 def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p = ArgumentParser(description=__doc__.split("\n\n")[0], epilog=__doc__.split("\n\n", 2)[2],
                        formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR, help="where capN.json live")
+    p.add_argument("--refined-dir", type=Path, default=REFINED_DIR,
+                   help="where capN.json live (default: data/refined)")  # fmt: skip
     p.add_argument("--law", type=Path, action="append", metavar="PATH",
                    help="a size law (repeat for several: each gist takes the law of its name, else "
                         "the first; default: the committed laws)")  # fmt: skip

@@ -203,7 +203,8 @@ def test_robustness_refuses_a_target_rate_no_seed_can_reach(capsys) -> None:
         (["--gains", "0"], "--gains must be > 0, got 0.0"),
         (["--gains", "nan"], "--gains must be a finite number, got nan"),
         (["--copies", "4", "--seeds", "1"], "argument --seeds: not allowed with argument --copies"),
-        (["--design", "sobol", "--copies", "3"], "--design sobol draws --copies scenes, a power of two"),
+        (["--design", "sobol", "--copies", "3"], "--design sobol needs --copies to be a power of two, got 3"),
+        (["--design", "sobol", "--seeds", "1"], "--design sobol draws its --copies scenes from one"),
         (["--squeeze", "30"], "--squeeze must be <= 25 mm, got 30.0"),
     ],
 )
@@ -256,6 +257,7 @@ def test_bench_counts_are_checked_when_parsed(name: str, argv: list[str], messag
         # these printed a progress bar or a table header first
         ("refine_gist", ["--robust", "0"], "--robust 0 leaves the robust objective no perturbed copies"),
         ("hold_study", ["--cap-diameter", "20"], "error: cap diameter 20 mm is outside 25-80 mm"),
+        ("sweep", ["x.toml", "--backend", "warp", "--worlds", "0"], "error: --worlds must be >= 1, got 0"),
     ],
 )
 def test_a_bad_value_is_named_by_its_option(name: str, argv: list[str], message: str, capsys) -> None:
@@ -327,6 +329,9 @@ def test_sweep_report_keeps_its_figures_out_of_the_checkout(tmp_path: Path, monk
     assert sorted(p.name for p in figures.iterdir()) == [
         f"sweep_gate_baseline_{name}.png" for name in ("heatmap", "rates", "rotation")
     ]
+    assert script("sweep").main(["--report", str(results), "--figures", str(figures / "f.png")]) == 0
+    written = sorted(p.name for p in figures.glob("f*"))  # not f.png_rotation.png
+    assert written == [f"f_{n}.png" for n in ("heatmap", "rates", "rotation")]
 
 
 def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys) -> None:
@@ -523,7 +528,10 @@ def test_another_caps_record_in_the_place_of_cap_3s_is_refused(tmp_path: Path, c
 
 def test_a_record_that_is_a_folder_says_folder(tmp_path: Path, capsys) -> None:
     (tmp_path / "cap3.json").mkdir()
-    message = f"{tmp_path / 'cap3.json'} is a folder, not a record: run scripts/refine_gist.py --cap 3 first"
+    message = (
+        f"{tmp_path / 'cap3.json'} is a folder, not a record: run scripts/refine_gist.py --cap 3 "
+        f"--out-dir {tmp_path} first"  # it named a command that writes into out/data/refined
+    )
     fails_with("robustness", ["--cap", "3", "--refined-dir", tmp_path, "--quiet"], message, capsys)
 
 

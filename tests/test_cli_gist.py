@@ -159,6 +159,10 @@ def test_consensus_of_trials(tmp_path: Path, capsys: pytest.CaptureFixture[str])
         assert rows[finger] == [str(m) for m in popular.fingers[finger].motions]
         info = popular.consensus.fingers[finger]
         assert agreement[finger] == [f"{info.agreement:.0%}", *map(str, info.distances)]
+    # a consensus among its own trials counted them twice
+    code, out, err = run(capsys, "consensus", output, trials[0], "-o", tmp_path / "again.json")
+    assert code == 2 and f"{output} is itself a consensus of 3 trials: give the trials' own gists" in err
+    assert not (tmp_path / "again.json").exists()
 
 
 def test_consensus_and_plot_reject_a_bad_gist_file(

@@ -180,6 +180,7 @@ def test_argument_errors_are_one_line_with_a_help_hint(name: str, capsys: pytest
     [
         ([], "the following arguments are required: COMMAND"),
         (["bogus"], "invalid choice: 'bogus'"),
+        (["--bogus"], "unrecognized arguments: --bogus"),  # it said "arguments are required: COMMAND"
         (["extract"], "the following arguments are required: FILE"),
         (["render", "--cap", "x", "-o", "x.png"], "argument --cap: invalid int value: 'x'"),
     ],

@@ -217,11 +217,13 @@ def test_baseline_seed_also_seeds_the_gist_refiners_search(monkeypatch, tmp_path
     assert seeds == [7]
 
 
-def test_ppo_baseline_runs_within_its_budget_and_is_judged_on_the_perturbed_scenes() -> None:
+def test_ppo_baseline_reports_the_steps_it_trained_and_is_judged_on_the_perturbed_scenes() -> None:
+    """SB3 trains whole rollouts (64 steps here): a budget of 100 trains 128, and says so (20,000
+    trained 20,480 and reported 20,000)."""
     pytest.importorskip("stable_baselines3")
     from gist_sim.env.ppo_baseline import ppo_baseline
 
-    result = ppo_baseline(3, budget=128, samples=2)
+    result = ppo_baseline(3, budget=100, samples=2)
     assert result.unit == "steps" and result.budget == 128 and result.robust_samples == 2
     assert result.to_reach is None or 1 <= result.to_reach <= 128
     assert np.isfinite(result.rotation_deg) and 0 <= result.robust_within <= 2

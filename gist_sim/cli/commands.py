@@ -5,6 +5,7 @@ the parser of them all, `main` runs one."""
 from __future__ import annotations
 
 import argparse
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -192,7 +193,7 @@ def _run_extract(args: argparse.Namespace) -> int:
 
 def _add_consensus_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("gists", type=Path, nargs="+", metavar="GIST", help="gist JSON files")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="JSON", help="to write")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="JSON", help="the consensus to write")
 
 
 @command(
@@ -209,6 +210,10 @@ def _run_consensus(args: argparse.Namespace) -> int:
         if twin is not None:
             raise GistSimError(f"{path} is {twin} again: give each trial's gist once")
     gists = [ActionGist.load(path) for path in args.gists]
+    for path, gist in zip(args.gists, gists, strict=True):  # its trials would vote again through it
+        if gist.consensus is not None:
+            trials = len(gist.consensus.trials)
+            raise GistSimError(f"{path} is itself a consensus of {trials} trials: give the trials' own gists")
     try:
         popular = consensus(gists)
     except ValueError as error:
@@ -223,7 +228,7 @@ def _run_consensus(args: argparse.Namespace) -> int:
 
 def _add_plot_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("gists", type=Path, nargs="+", metavar="GIST", help="gist JSON files")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="PNG", help="image")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="PNG", help="the picture to write")
     p.add_argument("--title", action="append", help="a title per gist, repeated (default: the recordings)")
 
 
@@ -342,7 +347,12 @@ def build_parser() -> ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """`gist-sim COMMAND ...`: parse, then run the command under `run_cli`. Arguments left over
     are the command's to refuse, so that the message points at its own --help."""
-    args, extra = build_parser().parse_known_args(argv)
+    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    first = str(words[0]) if words else ""
+    if first.startswith("-") and first.split("=")[0] not in parser._option_string_actions:
+        parser.error(f"unrecognized arguments: {first}")  # it said "COMMAND required"
+    args, extra = parser.parse_known_args(words)
     if extra:
         args.parser.error(f"unrecognized arguments: {' '.join(extra)}")
     return run_cli(lambda: args.run(args))

@@ -45,7 +45,8 @@ def episode_angle(env, model, normaliser) -> tuple[float, int]:  # noqa: ANN001 
 
 def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 32,
                  progress: bool = False) -> BaselineResult:  # fmt: skip
-    """Train PPO for `budget` environment steps on cap `cap`; see the module for what is counted."""
+    """Train PPO for `budget` environment steps on cap `cap`, rounded up to whole rollouts of
+    `n_steps` as SB3 trains (20,000 -> 20 x 1,024 = 20,480); the result's budget is the steps trained."""
     require_sb3()
     import torch
     from gymnasium.wrappers import FlattenObservation
@@ -82,7 +83,8 @@ def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 3
     first = FirstReached()
     rollout = max(64, min(1024, budget // 64 * 64))  # steps per update: SB3 never runs less than one
     model = PPO("MlpPolicy", train, seed=seed, n_steps=rollout, batch_size=64, device="cpu", verbose=0)
-    with tqdm(total=budget, desc=f"PPO cap{cap}", unit="step", disable=not progress) as bar:
+    trained = -(-budget // rollout) * rollout  # SB3 runs whole rollouts
+    with tqdm(total=trained, desc=f"PPO cap{cap}", unit="step", disable=not progress) as bar:
         model.learn(total_timesteps=budget, callback=first)
     train.training = False
     angle, _ = episode_angle(CapUnscrewEnv(cap=cap, **PPO_ENV), model, train)
@@ -91,7 +93,7 @@ def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 3
         turned, _ = episode_angle(CapUnscrewEnv(cap=cap, scene=scene, **PPO_ENV), model, train)
         within += abs(turned - TARGET_DEG) <= ROBUST_WINDOW_DEG
     return BaselineResult(
-        cap=cap, method="PPO, no gist", budget=budget, to_reach=first.steps, rotation_deg=angle,
+        cap=cap, method="PPO, no gist", budget=model.num_timesteps, to_reach=first.steps, rotation_deg=angle,
         robust_within=within, robust_samples=samples, wall_s=time.perf_counter() - clock, unit="steps",
     )  # fmt: skip
 

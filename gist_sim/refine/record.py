@@ -102,10 +102,12 @@ def check_refined_dir(folder: Path) -> Path:
 
 def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> RefinedPolicy:
     """`load_refined(path)` for a command that needs table cap `cap`'s record: a missing one, or
-    a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`),
-    and a record of another cap is refused."""
+    a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`
+    writing into that folder), and a record of another cap is refused."""
     path = Path(path)
-    make = command or f"scripts/refine_gist.py --cap {cap}"
+    committed = path.parent.resolve() == REFINED_DIR.resolve()
+    into = "--update-committed" if committed else f"--out-dir {path.parent}"
+    make = command or f"scripts/refine_gist.py --cap {cap} {into}"
     if not path.is_file():
         what = "is a folder, not a record" if path.is_dir() else "is missing"
         raise GistSimError(f"{path} {what}: run {make} first")

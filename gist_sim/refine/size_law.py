@@ -123,7 +123,10 @@ def load_law(path: str | Path = LAW_PATH) -> SizeLaw:
     before and unchanged since (same size and modification time) is not parsed again."""
     path = Path(path)
     if not path.is_file():
-        raise GistSimError(f"no size law at {path}: run scripts/refine_gist.py --law --update-committed")
+        what = "a folder, not a size-law file" if path.is_dir() else "no such size-law file; check the path"
+        committed = path.resolve() == LAW_PATH.resolve()
+        hint = ": run scripts/refine_gist.py --law --update-committed" if committed else ""
+        raise GistSimError(f"{path}: {what}{hint}")
     stat = path.stat()
     return _parsed_law(str(path.resolve()), stat.st_mtime_ns, stat.st_size, str(path))
 

@@ -37,7 +37,7 @@ def transfer_table(
     refined = {}
     for cap in caps:
         path = Path(refined_dir) / f"cap{cap}.json"
-        refined[cap] = load_cap_record(path, cap, f"scripts/refine_gist.py --cap {cap} --update-committed")
+        refined[cap] = load_cap_record(path, cap)
     gists = {cap: recorded_trial(r.record, str(Path(refined_dir) / f"cap{cap}.json")).executed
              for cap, r in refined.items()}  # fmt: skip
     chosen = {k: law_for(GistName.of(gists[k]), laws) or laws[0] for k in caps} if laws else {}
