@@ -135,6 +135,9 @@ CASES = [
     ("magnitudes nan", "replay_gist", "--magnitudes {d}/m.json --quiet --json {d}/o.json",
      {"m.json": edited(RECORD, lambda r: r["magnitudes"]["travel_deg"]["first"].__setitem__("v3", "nan"))},
      "m.json", "travel_deg.first.v3 must be a finite number"),
+    ("magnitudes off the lattice", "replay_gist", "--magnitudes {d}/m.json --quiet --json {d}/o.json",
+     {"m.json": edited(RECORD["magnitudes"], lambda m: m["travel_deg"]["first"].__setitem__("v3", 0.2))},
+     "m.json", "travel_deg.first.v3 is 0.2 deg, not a whole number of quantum_deg 0.5 deg"),  # 0: group off
     ("record names a missing demo", "replay_gist", "--magnitudes {d}/m.json --quiet --json {d}/o.json",
      {"m.json": edited(RECORD, lambda r: r["gist_source"].__setitem__("demo", "data/demos/gone.csv"))},
      "m.json", "gist_source.demo"),  # 'pass an existing recording to --demo', which was not given

@@ -99,7 +99,8 @@ class StepMagnitudes:
 
     @classmethod
     def from_dict(cls, data: Mapping, where: str = "step magnitudes") -> StepMagnitudes:
-        """Inverse of `to_dict`; every travel must be a finite number in [0, MAX_TRAVEL_DEG] deg.
+        """Inverse of `to_dict`; every travel must be a finite number in [0, MAX_TRAVEL_DEG] deg and
+        a whole number of quanta.
 
         Files of the per-tick policy (`degrees_per_tick`) are refused: a step per tick has no
         travel until a gist's timing is fixed, which is what the travel removes.
@@ -125,6 +126,12 @@ class StepMagnitudes:
                 degrees[i, j] = validate.number(
                     travels[group], f"{at}.{group}", 0.0, MAX_TRAVEL_DEG, unit="deg"
                 )
+                steps = degrees[i, j] / quantum  # 0.2 deg at 0.5 was rounded to 0: the group switched off
+                if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+                    raise validate.InputError(
+                        f"{at}.{group} is {degrees[i, j]:g} deg, not a whole number of quantum_deg "
+                        f"{quantum:g} deg: give a multiple of it"
+                    )
         return cls.from_degrees(degrees, quantum)
 
     @classmethod
