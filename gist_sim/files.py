@@ -306,7 +306,8 @@ def _refuse_committed(option: str, path: Path) -> None:
         if real == part or part in real.parents:
             raise GistSimError(
                 f"{_named(option)}{path} is in the project's committed {part.relative_to(REPO_ROOT)}: write "
-                f"elsewhere (out/ is git-ignored); the scripts that regenerate it take --update-committed"
+                "elsewhere (out/ is git-ignored; the scripts that regenerate committed files offer "
+                "--update-committed)"
             )
     if REPO_ROOT in real.parents and not _in_out(real):  # `-o x.json` from the checkout left it dirty
         raise GistSimError(

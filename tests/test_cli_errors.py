@@ -462,7 +462,8 @@ def test_a_scene_given_as_the_hand_names_the_clash(tmp_path: Path, capsys) -> No
 
 @pytest.mark.parametrize(
     ("name", "argv", "message"),
-    [("gist-sim", ["extract", RECORDING, "-o", ""], "an empty argument after -o: give a value"),
+    [("gist-sim", ["extract", RECORDING, "-o", ""],  # the subcommand's help, not gist-sim's
+      "gist-sim extract: error: an empty argument after -o: give a value (see gist-sim extract --help)"),
      ("refine_gist", ["--out-dir", "", "--quiet"], "an empty argument after --out-dir: give a value"),
      ("refine_gist", ["--out-dir=", "--quiet"], "an empty argument in --out-dir=: give a value")],
 )  # fmt: skip

@@ -157,8 +157,11 @@ def test_extract_cli_takes_the_preset_and_the_robust_overrides(tmp_path: Path, c
     gist = ActionGist.load(out)
     assert gist.preset == "robust" and gist.params == RobustParams(noise_floor=3.0, switch_penalty=4.0)
     assert cli.main(["extract", path, "--noise-floor", "3"]) == 2
-    last = capsys.readouterr().err.splitlines()[-1]  # after the recording's repeated-frames warning
-    assert last.startswith("error: unknown parameter 'noise_floor' for preset 'paper'")
+    err = capsys.readouterr().err  # by its flag, before the file is read (it said 'noise_floor')
+    assert err == (
+        "error: --noise-floor is a robust-preset option: add --preset robust, or leave it out "
+        "(the paper preset takes --sigma, --eps, --deadband, --threshold, --window)\n"
+    )
 
 
 def test_evaluate_cli_scores_the_preset(tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch) -> None:

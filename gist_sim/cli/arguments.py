@@ -77,7 +77,11 @@ class ArgumentParser(argparse.ArgumentParser):
         """argparse's, refusing an empty argument first: no option or file here takes one, and
         `Path("")` is the current folder, so `--out-dir ""` wrote into it."""
         argv = sys.argv[1:] if args is None else [str(a) for a in args]
+        commands = {name for action in self._actions if isinstance(action, argparse._SubParsersAction)
+                    for name in action.choices}  # fmt: skip
         for i, arg in enumerate(argv):
+            if arg in commands:  # the rest is the subcommand's to check, and its --help to name
+                break
             if arg.strip() and not (arg.startswith("--") and arg.endswith("=")):
                 continue
             where = f"in {arg}" if arg.strip() else f"after {argv[i - 1]}" if i else "first"

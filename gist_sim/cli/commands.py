@@ -165,12 +165,21 @@ def _add_extract_arguments(p: argparse.ArgumentParser) -> None:
 def _run_extract(args: argparse.Namespace) -> int:
     from gist_sim import glove
     from gist_sim.demo import truth_path
-    from gist_sim.gist import extract, preset_params
+    from gist_sim.gist import PRESETS, extract, preset_params
 
     # the recording's truth sidecar too: a gist written over it would lose the annotation
     check_outputs({"output": (args.output, ".json")}, [args.file, truth_path(Path(args.file)), args.map])
     names = ("sigma", "eps", "deadband", "threshold", "window", "noise_floor", "switch_penalty")
     overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    fields = PRESETS[args.preset][0]._fields
+    for name in overrides:  # by its flag, not its Python field (and not the fields with no flag)
+        if name not in fields:
+            owner = next(preset for preset, (kind, _) in PRESETS.items() if name in kind._fields)
+            takes = ", ".join(f"--{n.replace('_', '-')}" for n in names if n in fields)
+            raise GistSimError(
+                f"--{name.replace('_', '-')} is a {owner}-preset option: add --preset {owner}, or leave it "
+                f"out (the {args.preset} preset takes {takes})"
+            )
     try:
         preset_params(args.preset, **overrides)  # before the file: a bad parameter is the only line
     except ValueError as error:
