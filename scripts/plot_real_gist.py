@@ -41,15 +41,15 @@ def main(argv: list[str] | None = None) -> int:
         committed = REPO_ROOT / "docs" / "gist_dbks.png"
         args.output = args.output or regenerated_path(committed, args.update_committed)
         shared = shared_dir()
-        if shared is None:
-            raise GistSimError("../shared is absent; this script draws a recording from it")
-        source = shared / args.recording
-        annotated = annotation_path(source)
-        check_outputs(
+        source = None if shared is None else shared / args.recording
+        annotated = None if source is None else annotation_path(source)
+        check_outputs(  # first, with or without ../shared
             {"output": (args.output, ".png")},
             [source, annotated],
             committed=("output",) if args.update_committed else (),
         )
+        if source is None:
+            raise GistSimError("../shared is absent; this script draws a recording from it")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)

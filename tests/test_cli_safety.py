@@ -109,7 +109,7 @@ OVER_INPUT = [
     ("evaluate_demos", "--demos {w}/demos --out {w}/afile --json {w}/e.json --markdown {w}/e.md", "--out"),
     ("make_demos", "--out {w}/afile --caps 1 --trials 1", "is a file"),
     ("make_scenes", "--out-dir {w}/afile", "is a file"),
-    ("plot_real_gist", "-o {w}/missing/g.png", ""),  # without ../shared: the line says so
+    ("plot_real_gist", "-o {w}/missing/g.png", "folder {w}/missing does not exist"),  # ../shared or not
 ]
 
 

@@ -218,17 +218,18 @@ def test_truth_labels_fill_unsigned_frames_from_their_movement():
     assert demo.truth_labels(x).tolist() == [9, 9, 1, 1, 1, 9, 9, 9]
 
 
-def test_over_polling_repeats_frames():
-    """Without noise and hysteresis, a 60 Hz glove polled at 100 Hz repeats 40% of frames."""
+@pytest.mark.parametrize(("update_hz", "updates_at_60_hz"), [(60.0, True), (30.0, False), (100.0, False)])
+def test_over_polling_repeats_frames(update_hz: float, updates_at_60_hz: bool):
+    """Without noise and hysteresis, a 60 Hz glove polled at 100 Hz repeats at least 40% of frames,
+    and its fresh values come 1 or 2 frames apart: read from the recording itself (a 30 Hz glove,
+    70% repeats, passed an earlier version that checked the test's own arithmetic)."""
     plan = demo.plan_trial(55.0, np.random.default_rng(0))
-    ideal = demo.SensorModel(hysteresis_counts=1, noise_counts=0.0, wander_counts=0.0)
+    ideal = demo.SensorModel(hysteresis_counts=1, noise_counts=0.0, wander_counts=0.0, update_hz=update_hz)
     raw = demo.sense(plan, ideal, np.random.default_rng(1))
-    fresh = np.zeros(len(raw), dtype=bool)
-    t = np.arange(len(raw)) / ideal.rate_hz
-    fresh[1:] = np.floor(t[1:] * 60.0) != np.floor(t[:-1] * 60.0)
-    assert abs((1.0 - fresh[1:].mean()) - 0.4) < 0.02
-    moving = np.any(np.diff(raw, axis=0) != 0, axis=1)
-    assert moving.mean() < fresh[1:].mean()
+    changed = np.flatnonzero(np.any(np.diff(raw, axis=0) != 0, axis=1))
+    at_most_60_hz = changed.size / (len(raw) - 1) <= 0.6  # 100 Hz polls of a 60 Hz glove: 60% fresh
+    above_50_hz = np.min(np.diff(changed)) == 1  # fresh on consecutive polls: faster than every 2nd
+    assert (at_most_60_hz and above_50_hz) == updates_at_60_hz
 
 
 def test_hysteresis_steps_are_at_least_the_threshold():

@@ -6,6 +6,7 @@ import dataclasses
 import subprocess
 import sys
 import unittest
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,7 @@ from test_cli_safety import script
 from gist_sim.env import GistAgent, cap_environment, run_episode
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
-from gist_sim.paths import REPO_ROOT
+from gist_sim.paths import HAND_XML, REPO_ROOT
 from gist_sim.refine import load_refined, recorded_trial
 from gist_sim.replay import refined_path, replay
 
@@ -74,7 +75,8 @@ def test_gist_agent_equals_the_replay_at_any_size_and_on_either_hand(where: str,
     agent = GistAgent.for_cap(3, cap_diameter=options.get("cap_diameter"))
     env = cap_environment(3, end_at_target=False, time_limit_s=agent.duration_s, **options)
     angle = run_episode(env, agent)[-1].observation["cap_angle_deg"][0]
-    assert env.scene.cap.diameter_mm == options.get("cap_diameter", env.scene.cap.diameter_mm)
+    assert env.scene.cap.diameter_mm == options.get("cap_diameter", 55.0)  # cap 3's, or the one asked for
+    assert env.scene.hand_xml.resolve() == Path(options.get("hand_xml", HAND_XML)).resolve()
     assert angle == pytest.approx(replay(cap=3, **options, **QUIET).rotation_deg, abs=1e-9)
 
 

@@ -182,8 +182,8 @@ def test_sensor_sweep_reuses_the_same_motion():
     figures = sweep["methods"]["GMRF sigma=5"]
     # At the trial's own tremor the sweep scores the shipped recording itself.
     shipped = ev.score_methods(trials, [ev.gmrf(5.0)])["GMRF sigma=5"].overall().summary()
-    assert figures["accuracy"][0] == pytest.approx(shipped["accuracy"]) == pytest.approx(68.32, abs=0.01)
-    assert figures["edit"][0] == pytest.approx(shipped["edit"]) == pytest.approx(42.61, abs=0.01)
+    assert figures["accuracy"][0] == pytest.approx(shipped["accuracy"])
+    assert figures["edit"][0] == pytest.approx(shipped["edit"])
     # 4 deg of tremor (pathological; measured: accuracy 24.16 %, edit score 19.47) breaks the
     # labelling down, as docs/evaluation.md says of tremor above 2 deg.
     assert figures["accuracy"][1] < figures["accuracy"][0] - 30

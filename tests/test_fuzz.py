@@ -29,6 +29,7 @@ from gist_sim.gist import ActionGist, extract
 from gist_sim.glove import (
     CYBERGLOVE3_JOINTS,
     CYBERGLOVE_CHANNELS,
+    FINGERS,
     MANUS_CHANNELS,
     MANUS_TIME,
     VMG30_COLUMNS,
@@ -143,15 +144,34 @@ def _json(path: Path, doc: object) -> Path:
 
 
 def _outcome(read: Callable[[], object], folder: Path) -> None:
-    """The property: a result or a GistSimError, and no new file in `folder`."""
+    """The property: a valid result (`_check_valid`) or a one-line GistSimError, and no new file
+    in `folder`."""
     before = sorted(folder.iterdir())
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            read()
+            result = read()
     except GistSimError as error:
         assert "\n" not in str(error)
+    else:
+        _check_valid(result)
     assert sorted(folder.iterdir()) == before
+
+
+def _check_valid(result: object) -> None:
+    """What a reader may return: a recording of >= 2 finite frames at a positive rate, a channel
+    map of four signed channels per finger, a gist whose labels are motions 1-9 on every frame
+    (others, e.g. magnitudes, are checked by their own constructors)."""
+    if isinstance(result, GloveRecording):
+        assert result.n_frames >= 2 and np.isfinite(result.values).all() and result.rate_hz > 0
+    elif isinstance(result, ActionGist):
+        for finger in result.fingers.values():
+            assert len(finger.labels) == result.n_frames
+            assert set(np.unique(finger.labels)) <= set(range(1, 10))
+    elif isinstance(result, dict):  # a channel map
+        assert set(result) == set(FINGERS)
+        for channels in result.values():
+            assert len(channels) == 4 and all(c.index >= 0 and c.sign in (1.0, -1.0) for c in channels)
 
 
 def _fresh(folder: Path) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -26,7 +27,7 @@ from gist_sim.gist import (
     kinetic_labels,
     node_differences,
 )
-from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
+from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording, SignedChannel
 
 
 def values_from_steps(*pieces: tuple[int, tuple[float, float, float, float]]) -> np.ndarray:
@@ -278,14 +279,18 @@ def random_recording(n_frames: int = 600, seed: int = 0) -> GloveRecording:
 
 
 def test_extract_runs_every_finger_with_the_recordings_map() -> None:
-    recording = random_recording()
+    """The recording's own map, not CYBERGLOVE_MAP: here each finger reads four channels of its own
+    choosing, one of them negated, and the expected labels take those columns by hand."""
+    own = {f: (SignedChannel(4 * k + 1), SignedChannel(4 * k, -1.0), SignedChannel(21 - k),
+               SignedChannel(2 + k)) for k, f in enumerate(FINGERS)}  # fmt: skip
+    recording = dataclasses.replace(random_recording(), channel_map=own)
     gist = extract(recording, sigma=10.0)
     assert list(gist.fingers) == list(FINGERS)
     assert gist.n_frames == 600 and gist.rate_hz == 150.0 and gist.source == "rec.csv"
     assert gist.params == GistParams(sigma=10.0)
-    for finger in FINGERS:
-        expected = extract_finger(recording.finger_values(finger), sigma=10.0)
-        np.testing.assert_array_equal(gist.fingers[finger].labels, expected)
+    for k, finger in enumerate(FINGERS):
+        columns = recording.values[:, [4 * k + 1, 4 * k, 21 - k, 2 + k]] * [1.0, -1.0, 1.0, 1.0]
+        np.testing.assert_array_equal(gist.fingers[finger].labels, extract_finger(columns, sigma=10.0))
         assert 9 in gist.fingers[finger].motions  # frames 200-320 are a rest
 
 

@@ -11,6 +11,7 @@ import pytest
 
 from gist_sim import demo, replay
 from gist_sim.errors import GistSimError
+from gist_sim.glove import FINGERS
 from gist_sim.refine import (
     LAW_PATH,
     SizeLaw,
@@ -109,8 +110,18 @@ def test_a_table_caps_gist_at_another_size_takes_its_own_law() -> None:
 
 
 def test_the_law_grows_with_the_diameter_and_round_trips(tmp_path: Path) -> None:
+    """travel(D) = travel at 55 mm x (D / 55) ** exponent, checked against the file's own numbers."""
     law = load_law()
-    assert np.all(law.magnitudes(30.0).quanta <= law.magnitudes(70.0).quanta)
+    raw = json.loads(LAW_PATH.read_text())
+    quantum = raw["travel_at_reference"]["quantum_deg"]
+    for diameter in (30.0, 70.0):
+        degrees = law.magnitudes(diameter).degrees
+        for i, finger in enumerate(FINGERS):
+            scale = (diameter / raw["reference_mm"]) ** raw["exponents"][finger]
+            for j, group in enumerate(("flexion", "v3", "v4")):
+                expected = raw["travel_at_reference"]["travel_deg"][finger][group] * scale
+                assert abs(degrees[i, j] - expected) <= quantum / 2 + 1e-9, (diameter, finger, group)
+    assert law.magnitudes(70.0).degrees.sum() > 1.2 * law.magnitudes(30.0).degrees.sum()  # it grows
     again = SizeLaw.from_dict(json.loads(LAW_PATH.read_text()))
     np.testing.assert_array_equal(again.travel.quanta, law.travel.quanta)
     assert (again.exponents, again.gist, again.preset, again.demo) == (

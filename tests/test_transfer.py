@@ -213,7 +213,15 @@ def test_joint_replay_offsets_follow_shadows_mapping(scene3: scenes.Scene) -> No
         - joints[start, SHADOW_JOINTS.index("FFJ0")]
     )
     assert controls.ctrl[tick * controls.steps_per_tick, ffj0] == pytest.approx(expected)
-    assert expected != pytest.approx(scene3.pregrasp_ctrl[ffj0])  # the first finger flexes while twisting
+    # Independently of the glove mapping: the demonstrator's own plan of the index PIP + DIP (FFJ0
+    # couples J2 and J1), which the glove reports a few degrees late (60 Hz, 4-count steps).
+    plan = demo.plan_trial(55.0, demo.trial_rngs(demo.DEMO_SEED, 3, 1)[0])
+    planned = plan.joints((start + 2 * np.arange(45)) / demonstration.truth.rate_hz)
+    flexion = planned[:, demo.JOINTS.index("index_pip")] + planned[:, demo.JOINTS.index("index_dip")]
+    for tick in (10, 25, 40):  # 0.2, 0.5, 0.8 s into the twist
+        target = controls.ctrl[tick * controls.steps_per_tick, ffj0]
+        replayed = np.degrees(target - scene3.pregrasp_ctrl[ffj0])
+        assert replayed == pytest.approx(flexion[tick] - flexion[0], abs=8.0), tick  # a flipped sign: -19
 
 
 #: The joint-replay baseline's rotation per cap after the 1.2 s hold (measured; the baseline table of

@@ -257,22 +257,28 @@ def test_play_shows_the_states_in_time_order_at_the_slow_motion(replays) -> None
 
 def test_an_incomplete_mp4_is_an_error_and_leaves_the_old_video(tmp_path: Path, monkeypatch) -> None:
     """ffmpeg failing at the trailer (a full disk) left a file without its index, which was reported
-    written and replaced the video there; imageio-ffmpeg does not raise."""
-    from gist_sim.render import video
+    written and replaced the video there; imageio-ffmpeg does not raise. Here the writer's close
+    cuts the file short as the full disk did, under the real encoder and its check."""
+    import imageio.v2 as imageio
 
     frames = [np.full((32, 32, 3), k, dtype=np.uint8) for k in range(0, 250, 25)]
     path = tmp_path / "v.mp4"
-    assert video.write_video(frames, path) == len(frames)
+    assert render.write_video(frames, path) == len(frames)
     good = path.read_bytes()
-    video._check_mp4(path)  # a whole file passes
-    real = video._encode
+    real_writer = imageio.get_writer
 
-    def truncated(frames, temporary, fps, preset):  # what the full disk leaves: the file cut short
-        real(frames, temporary, fps, preset)
-        temporary.write_bytes(temporary.read_bytes()[: len(good) // 2])
-        video._check_mp4(temporary)
+    def cut_short_on_close(target, **options):  # noqa: ANN001, ANN202 (imageio's signature)
+        writer = real_writer(target, **options)
+        close = writer.close
 
-    monkeypatch.setattr(video, "_encode", truncated)
+        def close_then_cut() -> None:
+            close()
+            Path(target).write_bytes(Path(target).read_bytes()[: len(good) // 2])
+
+        writer.close = close_then_cut
+        return writer
+
+    monkeypatch.setattr(imageio, "get_writer", cut_short_on_close)
     with pytest.raises(GistSimError, match=r"cannot write .*v\.mp4: ffmpeg left an incomplete MP4"):
-        video.write_video(frames, path)
+        render.write_video(frames, path)
     assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]

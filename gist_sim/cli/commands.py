@@ -42,7 +42,7 @@ def _add_render_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--cap", type=int, default=3, choices=(1, 2, 3, 4), help="table cap 1-4 (default 3: 55 mm)"
     )
-    p.add_argument("--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm")
+    p.add_argument("--cap-diameter", type=float, metavar="MM", help="any cap size, 25-80 mm (not --cap)")
     p.add_argument("--hand-xml", metavar="PATH", help="another Shadow hand MJCF (e.g. Menagerie)")
     p.add_argument("-o", "--output", required=True, metavar="PNG", help="image to write (.png)")
     p.add_argument("--width", type=int, default=640, help="pixels (default 640)")
