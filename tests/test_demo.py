@@ -399,3 +399,10 @@ def test_rounding_residue_at_a_primitives_end_picks_no_truth_label() -> None:
     assert demo.truth_labels(np.cumsum(residue, axis=0) + 128.0).tolist() == [9, 9, 9]
     start = np.array([[0.0] * 4, [-9e-13, -1.6e-12, -8e-13, 4e-13], [-6e-5, -1.1e-4, -5.5e-5, 2.7e-5]])
     assert demo.truth_labels(np.cumsum(start, axis=0) + 128.0).tolist() == [2, 2, 2]  # the primitive's start
+
+
+def test_whole_sensor_counts_are_kept_as_whole_numbers() -> None:
+    """A truth file's hysteresis of 4.0 was kept as a float and written back as 4.0."""
+    model = demo.SensorModel(hysteresis_counts=4.0, flicker_counts=1.0, flicker_per_s=2.6)
+    assert type(model.hysteresis_counts) is int and type(model.flicker_counts) is int
+    assert json.dumps(model.to_json()).count('"hysteresis_counts": 4,') == 1

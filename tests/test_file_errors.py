@@ -99,8 +99,13 @@ CASES = [
      "cap3_trial1.truth.json", "phases must have 7 items, got 6"),
     ("truth rate contradicts", "gist-sim", "evaluate {d} --json {d}/e.json",
      {"cap3_trial1.csv": DEMO.read_text(),  # scored silently at 50 Hz
-      "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("rate_hz", 50.0))},
+      "cap3_trial1.truth.json": truth(lambda t: (t.__setitem__("rate_hz", 50.0),
+                                                 t["sensor_model"].__setitem__("rate_hz", 50.0)))},
      "cap3_trial1.truth.json", "rate_hz is 50 Hz, the recording's timestamps give 100 Hz"),
+    ("truth rate contradicts its sensor", "gist-sim", "evaluate {d} --json {d}/e.json",
+     {"cap3_trial1.csv": DEMO.read_text(),  # read with either rate
+      "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("rate_hz", 50.0))},
+     "cap3_trial1.truth.json", "sensor_model.rate_hz is 100 Hz but rate_hz 50 Hz; make them agree"),
     ("truth of another format", "gist-sim", "evaluate {d} --json {d}/e.json",
      {"cap3_trial1.csv": DEMO.read_text(),  # read as a truth file all the same
       "cap3_trial1.truth.json": truth(lambda t: t.__setitem__("format", "other"))},

@@ -109,8 +109,8 @@ class SensorModel:
         8-bit range, the flicker at most one toggle per update, the rest >= 0."""
         validate.number(self.rate_hz, "rate_hz", *glove.RATE_RANGE_HZ, unit="Hz")
         validate.number(self.update_hz, "update_hz", *glove.RATE_RANGE_HZ, unit="Hz")
-        validate.whole(self.hysteresis_counts, "hysteresis_counts", 0, 255)
-        validate.whole(self.flicker_counts, "flicker_counts", 1, 255)
+        for name, lowest in (("hysteresis_counts", 0), ("flicker_counts", 1)):  # kept as ints, not 4.0
+            object.__setattr__(self, name, validate.whole(getattr(self, name), name, lowest, 255))
         validate.number(self.flicker_per_s, "flicker_per_s", 0.0, self.update_hz, unit="1/s")
         for name in ("noise_counts", "wander_counts", "tremor_deg", "spike_deg", "unnecessary_deg"):
             validate.number(getattr(self, name), name, 0.0, MAX_SENSOR_SCALE)

@@ -180,18 +180,23 @@ class GroundTruth:
         for key, value in optional.items():
             if value is not None:
                 validate.whole(value, f"{source}: {key}", 0, 2**63 - 1)
+        rate_hz = validate.number(data["rate_hz"], f"{source}: rate_hz", *glove.RATE_RANGE_HZ, unit="Hz")
+        sensor = validate.from_fields(SensorModel, data.get("sensor_model", {}), f"{source}: sensor_model")
+        if "sensor_model" in data and sensor.rate_hz != rate_hz:  # one recording, one rate
+            raise validate.InputError(
+                f"{source}: sensor_model.rate_hz is {sensor.rate_hz:g} Hz but rate_hz {rate_hz:g} Hz; "
+                "make them agree"
+            )
         return cls(
             labels=labels,
             phases=tuple(phases),
-            rate_hz=validate.number(data["rate_hz"], f"{source}: rate_hz", *glove.RATE_RANGE_HZ, unit="Hz"),
+            rate_hz=rate_hz,
             cap_diameter_mm=validate.number(
                 data["cap_diameter_mm"], f"{source}: cap_diameter_mm", 1.0, 1000.0
             ),
             n_strokes=validate.whole(data.get("n_strokes", 1), f"{source}: n_strokes", 0, n),
             little_drifts=validate.flag(data.get("little_drifts", False), f"{source}: little_drifts"),
-            sensor_model=validate.from_fields(
-                SensorModel, data.get("sensor_model", {}), f"{source}: sensor_model"
-            ),
+            sensor_model=sensor,
             variant=validate.choice(data.get("variant", PAPER), f"{source}: variant", tuple(VARIANTS)),
             **optional,
         )
