@@ -66,7 +66,8 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
         "--cap-diameter",
         type=float,
         metavar="MM",
-        help="any cap size, 25-80 mm: the size law's travels there (data/refined/size_law.json) on its gist",
+        help="any cap size, 25-80 mm: the travels there of the size law of the gist's name "
+        "(data/refined/size_law_capN.json where committed, else size_law.json)",
     )
     p.add_argument(
         "--video",
