@@ -196,6 +196,12 @@ def whole(value: object, where: str, lo: int, hi: int, *, error: type[GistSimErr
     return int(value)  # type: ignore[call-overload]
 
 
+def seed(value: object, where: str = "seed") -> int:
+    """A random seed: a whole number in [0, MAX_SEED]. None would draw from the OS and a
+    negative seed (through CMA-ES's seed + 1 = 0) from the clock: neither is reproducible."""
+    return whole(value, where, 0, MAX_SEED, error=GistSimError)
+
+
 def is_power_of_two(n: int) -> bool:
     """Whether n is 1, 2, 4, ... (the sizes of a Sobol design)."""
     return n > 0 and not n & (n - 1)

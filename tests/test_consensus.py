@@ -140,3 +140,20 @@ def test_trials_shorter_than_their_consensus_give_every_finger_one_length() -> N
     assert result.n_frames == 3
     assert [s.motion for s in result.fingers["thumb"].segments] == [1, 5, 9]
     assert all(result.fingers[f].segments[-1].end == 3 for f in FINGERS)
+
+
+def test_the_consensus_is_the_same_in_any_order_of_its_trials() -> None:
+    """Rates estimated from timestamps differ in the last bits; the first trial's used to be taken,
+    so the consensus of the same files came out 99.99999999999999 or 99.99999999999991 Hz."""
+    import dataclasses
+    import itertools
+
+    rates = (99.99999999999999, 99.99999999999991, 100.00000000000102)
+    trials = [
+        dataclasses.replace(trial(name, [(9, 0, 20 + 5 * k), (7, 20 + 5 * k, 70), (9, 70, 100)]),
+                            rate_hz=rate)  # fmt: skip
+        for k, (name, rate) in enumerate(zip("abc", rates, strict=True))
+    ]
+    results = [consensus(list(order)) for order in itertools.permutations(trials)]
+    assert {r.rate_hz for r in results} == {99.99999999999999}  # the median
+    assert {r.fingers["thumb"].segments for r in results} == {results[0].fingers["thumb"].segments}

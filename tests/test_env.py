@@ -223,9 +223,18 @@ def test_ppo_baseline_reports_the_steps_it_trained_and_is_judged_on_the_perturbe
     """SB3 trains whole rollouts (64 steps here): a budget of 100 trains 128, and says so (20,000
     trained 20,480 and reported 20,000)."""
     pytest.importorskip("stable_baselines3")
+    import random
+
+    import torch
+
     from gist_sim.env.ppo_baseline import ppo_baseline
 
+    with pytest.raises(GistSimError, match="the PPO seed must be a whole number"):  # SB3 drew from the OS
+        ppo_baseline(3, budget=100, seed=None)
+    before = np.random.get_state()[1].copy(), random.getstate(), torch.get_num_threads()  # noqa: NPY002
     result = ppo_baseline(3, budget=100, samples=2)
+    after = np.random.get_state()[1], random.getstate(), torch.get_num_threads()  # noqa: NPY002
+    assert np.array_equal(before[0], after[0]) and before[1:] == after[1:]  # SB3 reseeded the caller's
     assert result.unit == "steps" and result.budget == 128 and result.robust_samples == 2
     assert result.to_reach is None or 1 <= result.to_reach <= 128
     assert np.isfinite(result.rotation_deg) and 0 <= result.robust_within <= 2

@@ -31,6 +31,7 @@ from gist_sim.refine import (
     Outcome,
     RefineSettings,
     RobustnessReport,
+    SeededCMA,
     TransferCell,
     gain_study,
     law_path,
@@ -257,6 +258,11 @@ def test_the_line_search_records_the_starting_candidates_grip() -> None:
 def test_perturbations_are_seeded_and_within_their_ranges() -> None:
     a, b = PERTURBATIONS.sample(32, seed=1), PERTURBATIONS.sample(32, seed=1)
     assert a == b and a != PERTURBATIONS.sample(32, seed=2)
+    # None drew from the OS, -1 (through CMA-ES's seed + 1) from the clock: no seed, no numbers
+    for draw in (lambda: PERTURBATIONS.sample(2, None), lambda: PERTURBATIONS.quasi_random(2, -1),
+                 lambda: SeededCMA(np.zeros(3), 0.5, {"verbose": -9}, -1)):  # fmt: skip
+        with pytest.raises(GistSimError, match="seed must be a whole number in \\[0, 4294967294\\]"):
+            draw()
     for v in a:
         assert 0.75 <= v.friction_scale <= 1.25 and 0.5 <= v.thread_friction_scale <= 1.5
         assert 0.8 <= v.kp_scale <= 1.2 and max(abs(x) for x in v.mount_offset) <= 0.002

@@ -11,8 +11,14 @@ Runs on one CPU thread (`torch.set_num_threads(1)`).
 
 from __future__ import annotations
 
+import contextlib
+import random
 import time
+from collections.abc import Iterator
 
+import numpy as np
+
+from gist_sim import validate
 from gist_sim.env.baselines import ROBUST_WINDOW_DEG, BaselineResult, perturbed_scenes
 from gist_sim.errors import GistSimError
 from gist_sim.refine import RefineSettings
@@ -46,8 +52,34 @@ def episode_angle(env, model, normaliser) -> tuple[float, int]:  # noqa: ANN001 
 def ppo_baseline(cap: int, budget: int = 20_000, seed: int = 0, samples: int = 32,
                  progress: bool = False) -> BaselineResult:  # fmt: skip
     """Train PPO for `budget` environment steps on cap `cap`, rounded up to whole rollouts of
-    `n_steps` as SB3 trains (20,000 -> 20 x 1,024 = 20,480); the result's budget is the steps trained."""
+    `n_steps` as SB3 trains (20,000 -> 20 x 1,024 = 20,480); the result's budget is the steps trained.
+
+    `seed` is required (SB3 draws from the OS without one); the caller's numpy, Python and torch
+    generators and torch's thread count are as they were afterwards (SB3 reseeds all three).
+    """
     require_sb3()
+    seed = validate.seed(seed, "the PPO seed")
+    with _callers_state_kept():
+        return _train_and_judge(cap, budget, seed, samples, progress)
+
+
+@contextlib.contextmanager
+def _callers_state_kept() -> Iterator[None]:
+    """Put back numpy's, Python's and torch's global generators and torch's thread count."""
+    import torch
+
+    saved = np.random.get_state(), random.getstate(), torch.get_rng_state(), torch.get_num_threads()  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(saved[0])  # noqa: NPY002
+        random.setstate(saved[1])
+        torch.set_rng_state(saved[2])
+        torch.set_num_threads(saved[3])
+
+
+def _train_and_judge(cap: int, budget: int, seed: int, samples: int, progress: bool) -> BaselineResult:
+    """`ppo_baseline`'s work, on the caller's generators (see there)."""
     import torch
     from gymnasium.wrappers import FlattenObservation
     from stable_baselines3 import PPO

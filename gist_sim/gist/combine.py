@@ -171,4 +171,5 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
     for finger, trials in simplified.items():
         fingers[finger], infos[finger] = _finger_consensus(trials, names, n_frames)
     info = ConsensusInfo(trials=names, fingers=infos, min_fraction=min_fraction)
-    return ActionGist(fingers, first.params, first.rate_hz, None, info, first.preset)
+    rate_hz = float(np.median([g.rate_hz for g in gists]))  # not the first's: the same for any order
+    return ActionGist(fingers, first.params, rate_hz, None, info, first.preset)

@@ -45,6 +45,7 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 import cma
 import numpy as np
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import GROUPS, StepMagnitudes
@@ -75,6 +76,7 @@ class SeededCMA:
     """
 
     def __init__(self, mean: np.ndarray, sigma: float, options: dict, seed: int) -> None:
+        seed = validate.seed(seed, "the CMA-ES seed")
         self._state = np.random.RandomState(seed + 1).get_state()
         with self._own_generator():
             self._es = cma.CMAEvolutionStrategy(mean, sigma, {**options, "seed": seed + 1})

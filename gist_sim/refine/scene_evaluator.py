@@ -13,13 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import qmc
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
 from gist_sim.refine.objective import Candidate, Evaluator, Outcome
 from gist_sim.scene import Scene, SceneVariation
 from gist_sim.sim import RolloutResult, Simulator
-from gist_sim.validate import is_power_of_two
 
 
 class SceneEvaluator(Evaluator):
@@ -86,7 +86,7 @@ class PerturbationRanges:
         `antithetic`: in pairs, each draw followed by its mirror image about the nominal scene
         (a small set of copies then brackets the nominal on every axis).
         """
-        rng = np.random.default_rng(seed)
+        rng = np.random.default_rng(validate.seed(seed, "the perturbation seed"))
         u = rng.uniform(-1.0, 1.0, size=((count + 1) // 2 if antithetic else count, 6))
         if antithetic:
             u = np.stack([u, -u], axis=1).reshape(-1, 6)[:count]
@@ -99,9 +99,9 @@ class PerturbationRanges:
         large random set may leave a corner empty: the misses sit in one (low contact friction
         with the wrist moved), and 64 random copies held 3-8 such scenes by the seed.
         """
-        if not is_power_of_two(count):
+        if not validate.is_power_of_two(count):
             raise GistSimError(f"a Sobol design takes a power of two scenes, got {count}")
-        sobol = qmc.Sobol(d=6, scramble=True, seed=seed)
+        sobol = qmc.Sobol(d=6, scramble=True, seed=validate.seed(seed, "the Sobol scramble seed"))
         return self._variations(2.0 * sobol.random_base2(count.bit_length() - 1) - 1.0)
 
     def _variations(self, u: np.ndarray) -> list[SceneVariation]:

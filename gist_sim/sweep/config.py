@@ -140,7 +140,7 @@ def parse_config(doc: dict, where: str, folder: Path = REPO_ROOT) -> SweepConfig
     hands = [_hand(h, f"{where}: axes.hands", folder) for h in _list(axes.get("hands", [PROJECT_HAND]),
                                                                       f"{where}: axes.hands")]  # fmt: skip
     seeds = [
-        validate.whole(s, f"{where}: axes.perturbation_seeds", NOMINAL, 2**32 - 1)
+        validate.whole(s, f"{where}: axes.perturbation_seeds", NOMINAL, validate.MAX_SEED)
         for s in _list(axes.get("perturbation_seeds", [NOMINAL]), f"{where}: axes.perturbation_seeds")
     ]
     refine = _table(doc.get("refine", {}), f"{where}: refine", ("budget", "controls", "seed"))
@@ -218,11 +218,11 @@ def _demonstrator(value: object, where: str) -> list[str]:
     seeds = table.get("seeds", [0])
     if isinstance(seeds, dict):
         span = _table(seeds, f"{where}.seeds", ("start", "stop"))
-        start = validate.whole(span.get("start", 0), f"{where}.seeds.start", 0, 2**32 - 1)
-        most = min(2**32, start + MAX_CELLS)
+        start = validate.whole(span.get("start", 0), f"{where}.seeds.start", 0, validate.MAX_SEED)
+        most = min(validate.MAX_SEED + 1, start + MAX_CELLS)
         stop = validate.whole(span.get("stop"), f"{where}.seeds.stop", start + 1, most)
         seeds = list(range(start, stop))
-    seeds = [validate.whole(s, f"{where}.seeds", 0, 2**32 - 1) for s in _list(seeds, where)]
+    seeds = [validate.whole(s, f"{where}.seeds", 0, validate.MAX_SEED) for s in _list(seeds, where)]
     cap = validate.whole(table.get("cap", 3), f"{where}.cap", 1, 4)
     trial = validate.whole(table.get("trial", 1), f"{where}.trial", 1, 1000)
     variant = validate.choice(table.get("variant", "paper"), f"{where}.variant", tuple(VARIANTS))
