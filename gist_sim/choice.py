@@ -44,6 +44,9 @@ class MagnitudeChoice:
     preset: str | None = None  # and the extractor preset of that gist
     gist: GistName | None = None  # the gist the magnitudes were refined for
     specificity: Specificity | None = None  # the controls of the refinement (None: not run)
+    #: A refined record's scene, (cap, diameter mm, hand as the record names it): its controls
+    #: were run there and stand for no other.
+    refined_on: tuple[object, object, object] | None = None
     #: A refinement run just now on the replay's own scene: its verdict (ablations included)
     #: stands for the replay's, which executes the same controls.
     certification: Certification | None = None
@@ -76,6 +79,7 @@ def read_magnitudes(path: str | Path, source: str | None = None) -> MagnitudeCho
         refined.magnitudes, source, grasp=refined.grasp, timing=refined.timing,
         demo=trial.demo, frames=trial.frames, preset=trial.preset, gist=name_of(record, str(path)),
         specificity=controls,
+        refined_on=(record.get("cap"), record.get("cap_diameter_mm"), record.get("hand")),
     )  # fmt: skip
 
 

@@ -47,6 +47,7 @@ from gist_sim.choice import law_magnitudes as law_magnitudes
 from gist_sim.choice import read_magnitudes as read_magnitudes
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
+from gist_sim.paths import HAND_XML, repo_relative
 from gist_sim.policy import (
     DEFAULT_TIMING,
     ControlSequence,
@@ -213,8 +214,12 @@ def replay(
             played_gist = GistName.of(load_trial(cap, demo, frames, preset or "robust").executed)
         choice = choose_magnitudes(cap, magnitudes, cap_diameter, played_gist)
     # The record's controls stand only for the record's own gist on its scene (or for a replay that
-    # executes exactly its controls: another demonstration or window of the same gist, below).
-    records_scene = all(a is None for a in (timing, hand_xml, cap_diameter))
+    # executes exactly its controls: another demonstration or window of the same gist, below): the
+    # table cap `cap` on the project hand, as the record was refined (cap 3's on cap 2 certified).
+    table_scene = (cap, scenes.CAPS[cap].diameter_mm, repo_relative(HAND_XML))
+    records_scene = all(a is None for a in (timing, hand_xml, cap_diameter)) and choice.refined_on in (
+        None, table_scene
+    )
     own_gist = records_scene and all(a is None for a in (demo, frames)) and preset in (None, choice.preset)
     timing = timing or choice.timing or DEFAULT_TIMING
     named_by = None
@@ -329,7 +334,8 @@ def _certify(
     if not own_gist:
         missing = (
             f"the controls of {choice.source} were run on its own gist and scene, not on this replay's "
-            "(--demo, --frames or --preset executing other controls, timing, --hand-xml or --cap-diameter)"
+            "(another cap, size or hand; --demo, --frames or --preset executing other controls, timing, "
+            "--hand-xml or --cap-diameter)"
         )
         return certify(None, held, trial.executed, rotation_deg=rotation_deg, missing_controls=missing,
                        axis_ablation=axes)

@@ -140,7 +140,7 @@ def test_the_decision_table(
     own: float, mirrored: float, held: dict, robust: bool, certified: bool, reason: str | None
 ) -> None:
     gist = robust_twist_gist() if robust else twist_gist()
-    verdict = certify(Specificity(own, mirrored, 0.2), held, gist)
+    verdict = certify(Specificity(own, mirrored, 0.2), held, gist, axis_ablation={} if robust else None)
     assert verdict.certified is certified
     if reason is not None:
         assert verdict.reasons == (reason,)
@@ -154,7 +154,7 @@ def test_a_carrying_digit_below_the_confidence_threshold_fails_and_reasons_add_u
     gist = robust_twist_gist()
     unsure = FingerGist(gist.fingers["first"].labels, confidence=MIN_CONFIDENCE / 2)
     gist = ActionGist({**gist.fingers, "first": unsure}, gist.params, gist.rate_hz, preset="robust")
-    verdict = certify(Specificity(70.0, 50.0, 0.2), {**ALL_HELD, "first": 10.0}, gist)
+    verdict = certify(Specificity(70.0, 50.0, 0.2), {**ALL_HELD, "first": 10.0}, gist, axis_ablation={})
     assert not verdict.certified
     assert verdict.reasons == (
         "rotation +70.0 deg is outside 90 +- 5 deg",
@@ -209,8 +209,15 @@ def test_an_undetermined_axis_that_carries_the_rotation_fails_certification() ->
     jointly = {"ring v4": 60.0, "first v4": 88.0, "first v4 + ring v4": 40.0}
     joint = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist, axis_ablation=jointly)
     assert joint.certified is False and joint.carrying_axes == ("first v4 + ring v4",)
-    unmeasured = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist).to_json()["certification"]
-    assert unmeasured["undetermined_axes"] is None and unmeasured["carrying_axes"] == []
+    unmeasured = certify(Specificity(90.0, 20.0, 0.2), ALL_HELD, gist)  # it came out certified
+    assert unmeasured.certified is None
+    assert unmeasured.reasons == (
+        "the undetermined axes (thumb v4, first v4, middle v4, ring v4) were not held: pass axis_ablation",
+    )
+    doc = unmeasured.to_json()["certification"]
+    assert doc["undetermined_axes"] is None and doc["carrying_axes"] == []
+    failing = certify(Specificity(80.0, 20.0, 0.2), ALL_HELD, gist)  # another condition fails: False
+    assert failing.certified is False and len(failing.reasons) == 2
 
 
 def test_the_axis_check_catches_a_turn_the_demonstration_did_not_orient_and_cap1_is_refined_again() -> None:

@@ -137,6 +137,10 @@ def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_contr
     assert other["specificity"] is None and other["certified"] is not True
     why = "run on its own gist and scene, not on this replay's"
     assert any(why in reason for reason in other["certification"]["reasons"])
+    # cap 3's record on cap 2's scene: its controls ran on 55 mm, not 40 (it printed 'certified')
+    elsewhere = replay.replay(cap=2, magnitudes=path, **QUIET).to_json()
+    assert elsewhere["cap"] == 2 and elsewhere["certified"] is None and elsewhere["specificity"] is None
+    assert any(why in reason for reason in elsewhere["certification"]["reasons"])
     record["specificity"] = {"mirrored_deg": "far", "idle_deg": 0.2}
     path.write_text(json.dumps(record))
     with pytest.raises(GistSimError, match=r"cap3\.json: specificity\.mirrored_deg must be a finite number"):

@@ -18,11 +18,12 @@ demonstration barely moved. Three measurements answer that:
 A refinement is certified by `certify_refinement` (a `refine` result) or `certify_cap` (a
 `refine_cap` one), which run both with the refinement's own settings; the pieces alone:
 
-    from gist_sim.certify import ablation, certify, specificity
+    from gist_sim.certify import ablation, axis_ablation, certify, specificity
 
     controls = specificity(scene, gist, rotation_deg, settings, timing=timing)
     held = ablation(refined_scene, gist, magnitudes, timing)  # refined_scene: built with the refined grasp
-    report.update(certify(controls, held, gist).to_json())  # specificity, ablation, certified, ...
+    axes = axis_ablation(refined_scene, gist, magnitudes, timing)  # without it, certified stays None
+    report.update(certify(controls, held, gist, axis_ablation=axes).to_json())  # specificity, ablation, ...
 
 Without the controls (skipped for speed, or a replay whose record has none),
 `certify(None, held, gist, rotation_deg=..., missing_controls=why)` still attributes the

@@ -15,6 +15,7 @@ from gist_sim.certify.specificity import Specificity
 from gist_sim.errors import GistSimError
 from gist_sim.gist import IDLE, ActionGist, FingerGist
 from gist_sim.glove import FINGERS
+from gist_sim.policy import unoriented_axes
 from gist_sim.refine import RefineSettings
 from gist_sim.refine.carrying import CARRY_FRACTION, carrying_axes, carrying_digits
 
@@ -107,11 +108,12 @@ def certify(
     `tolerance_deg`, its margin over the best control is at least `min_margin_deg`, no weak
     digit of `gist` carries it (`ablation`: per digit, the rotation with that digit held) and no
     undetermined axis carries it (`axis_ablation`, per axis the rotation with its travel held:
-    such a turn comes from the tie rule's direction, not the demonstration's; None skips it).
+    such a turn comes from the tie rule's direction, not the demonstration's).
 
     Without `specificity` (the controls were not run) the own rotation is `rotation_deg` and the
-    margin is unknown: `certified` is False when another condition fails, else None, with
-    `missing_controls` (why there are none) among the reasons.
+    margin is unknown; without `axis_ablation` for a gist with undetermined axes, whether they
+    carry the turn is unknown. Either way `certified` is False when another condition fails, else
+    None, with what is missing (`missing_controls`, or the axes not held) among the reasons.
 
     With hold-ablation a digit idle in the gist can never carry: holding it changes no control
     (a still digit that braces the cap is not measured; only the motions are attributed).
@@ -151,6 +153,12 @@ def certify(
     for axis in carrying_ones:
         held = f"held: {axes[axis]:+.1f} of {rotation:+.1f} deg"
         reasons.append(f"{axis} travel carries the rotation ({held}) but the demonstration did not orient it")
-    certified = None if reasons == [missing_controls] and specificity is None else not reasons
+    unknown = [missing_controls] if specificity is None else []
+    unoriented = unoriented_axes(gist)
+    if axis_ablation is None and unoriented:  # it passed as certified without the check
+        names = ", ".join(f"{digit} {axis}" for digit, axis in unoriented)
+        unknown.append(f"the undetermined axes ({names}) were not held: pass axis_ablation")
+        reasons.append(unknown[-1])
+    certified = None if unknown and len(reasons) == len(unknown) else not reasons
     return Certification(certified, tuple(reasons), specificity, dict(ablation), weak, carrying,
                          None if axis_ablation is None else axes, carrying_ones)  # fmt: skip
