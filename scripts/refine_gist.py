@@ -183,13 +183,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.hold is not None:  # checked here to name the option ('hold_s must be ...' did not)
             hold = validate.number(args.hold, "--hold", 0.0, MAX_HOLD_S, unit="s")
             timing = dataclasses.replace(DEFAULT_TIMING, hold_s=hold)
-        results, written, searches = [], [], {}
+        results, searches = [], {}
         for cap, demo in demos.items():
             refined = refine_cap(cap, args.hand_xml, args.cap_diameter, demo, settings=settings,
                                  tune_grasp=args.tune_grasp, robust_copies=args.robust, timing=timing,
                                  progress=not args.quiet, preset=args.preset)  # fmt: skip
             refined = certify_cap(refined, controls=not args.no_controls)
-            written.append((records[cap], refined.record()))
             results.append(refined.replay_json())
             searches[f"cap {cap} ({refined.scene.cap.diameter_mm:g} mm)"] = refined.result
             r, replayed = refined.result, refined.replay
@@ -203,8 +202,8 @@ def main(argv: list[str] | None = None) -> int:
             )
             notes = [axis_pass_note(p) for p in r.axis_passes] + report_lines(refined.certification)
             print("\n".join("  " + line for line in notes))
-        for path, record in written:
-            print(f"wrote {save_refined(record, path)}")
+            # at once: a later cap's failure must not lose this one's minutes of work
+            print(f"wrote {save_refined(refined.record(), records[cap])}")
         if args.json is not None:
             write_json(args.json, {"caps": results})
             print(f"wrote {args.json}")

@@ -18,6 +18,7 @@ from gist_sim.certify import (
     SKIPPED_CONTROLS,
     Specificity,
     ablation,
+    ablation_controls,
     axis_ablation,
     certify,
     certify_cap,
@@ -373,3 +374,38 @@ def test_the_certify_table_refines_each_demonstration_and_marks_the_targets() ->
     lines = table_markdown(rows).splitlines()
     assert lines[0].startswith("| cap | demo | converged | rotation | mirrored | idle | margin | carrying |")
     assert len(lines) == 4 and lines[3].startswith("| 3 | tighten_cap3_trial1 | no | ")
+
+
+def test_an_unstable_rollout_in_the_certification_counts_against_it_instead_of_ending_the_run(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """One unstable ablation or control rollout raised for its whole batch, ending refine_gist.py
+    with every finished cap unwritten. Now it is NaN: a held digit that blows up counts as
+    carrying, and a control with no rotation leaves the margin unknown."""
+    from gist_sim.files import finite_json
+    from gist_sim.sim import Simulator
+
+    refined = load_refined(replay.refined_path(3))
+    trial = recorded_trial(refined.record)
+    scene = scenes.load(cap=3, grasp_params=refined.grasp)
+    held_first = ablation_controls(scene, trial.executed, refined.magnitudes, refined.timing)[1]
+    unstable = held_first.ctrl
+    real_run = Simulator.run
+
+    def run(self, controls, scenes=None):  # noqa: ANN001, ANN202 (Simulator.run's signature)
+        if any(np.array_equal(c.ctrl, unstable) for c in controls):
+            raise GistSimError("rollout went unstable (simulated)")
+        return real_run(self, controls, scenes)
+
+    monkeypatch.setattr(Simulator, "run", run)
+    held = ablation(scene, trial.executed, refined.magnitudes, refined.timing)
+    assert math.isnan(held["first"]) and all(math.isfinite(held[d]) for d in FINGERS if d != "first")
+    own = refined.record["rotation_deg"]
+    unknown = certify(Specificity(own, math.nan, 0.3), held, trial.executed, axis_ablation={})
+    assert "first" in unknown.carrying_digits and unknown.certified is None
+    assert unknown.reasons == (
+        "a control gave no rotation (its rollouts all went unstable): the margin is unknown",
+    )
+    doc = finite_json(unknown.to_json())  # as records and reports are written
+    assert doc["specificity"]["mirrored_deg"] is None and doc["ablation"]["first"] is None
+    assert math.isnan(Specificity.from_json(doc["specificity"], own, "x").mirrored_deg)  # a record reads back

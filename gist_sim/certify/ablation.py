@@ -15,7 +15,7 @@ from gist_sim.policy import (
     scene_controls,
 )
 from gist_sim.scene import Scene
-from gist_sim.sim import rollout
+from gist_sim.sim import rotations
 
 
 def ablation_controls(
@@ -35,6 +35,7 @@ def ablation(
     """Per digit, the rotation (deg) of the refined policy with that digit held: one batch of rollouts.
 
     `scene` is built with the refined pre-grasp; `magnitudes` and `timing` are the refined ones.
+    A rollout that goes unstable gives NaN (it once ended the whole certification).
     """
-    results = rollout(scene, ablation_controls(scene, gist, magnitudes, timing), nthread=nthread)
-    return {digit: r.rotation_deg for digit, r in zip(FINGERS, results, strict=True)}
+    turned = rotations(scene, ablation_controls(scene, gist, magnitudes, timing), nthread=nthread)
+    return dict(zip(FINGERS, turned, strict=True))  # an unstable one NaN: it counts as carrying

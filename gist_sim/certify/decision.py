@@ -127,9 +127,14 @@ def certify(
     reasons = []
     if not abs(rotation - target_deg) <= tolerance_deg:
         reasons.append(f"rotation {rotation:+.1f} deg is outside {target_deg:g} +- {tolerance_deg:g} deg")
+    unknown = []  # what was not measured: certified is then None unless something failed
     if specificity is None:
-        reasons.append(missing_controls)
-    elif not specificity.margin_deg >= min_margin_deg:
+        unknown.append(missing_controls)
+    elif math.isnan(specificity.margin_deg) and math.isfinite(rotation):
+        unknown.append("a control gave no rotation (its rollouts all went unstable): the margin is unknown")
+    reasons += unknown
+    margin = math.nan if specificity is None else specificity.margin_deg
+    if specificity is not None and math.isfinite(margin) and margin < min_margin_deg:
         control, best = max(("mirrored", specificity.mirrored_deg), ("idle", specificity.idle_deg),
                             key=lambda c: c[1])  # fmt: skip
         reasons.append(
@@ -153,7 +158,6 @@ def certify(
     for axis in carrying_ones:
         held = f"held: {axes[axis]:+.1f} of {rotation:+.1f} deg"
         reasons.append(f"{axis} travel carries the rotation ({held}) but the demonstration did not orient it")
-    unknown = [missing_controls] if specificity is None else []
     unoriented = unoriented_axes(gist)
     if axis_ablation is None and unoriented:  # it passed as certified without the check
         names = ", ".join(f"{digit} {axis}" for digit, axis in unoriented)

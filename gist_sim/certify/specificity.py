@@ -11,7 +11,6 @@ from gist_sim.certify.controls import (
     idle_gist,
     mirrored_gist,
 )
-from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.grasp import GraspParams
 from gist_sim.policy import (
@@ -22,7 +21,7 @@ from gist_sim.policy import (
 )
 from gist_sim.refine import RefineResult, RefineSettings, refine
 from gist_sim.scene import Scene
-from gist_sim.sim import rollout
+from gist_sim.sim import rotations
 
 
 @dataclass(frozen=True)
@@ -30,7 +29,8 @@ class Specificity:
     """The own rotation beside the best rotation of each control (deg).
 
     `mirrored_held_deg` is the mirrored gist's furthest rotation among the candidates that
-    kept the cap held (None: none did); it is reported, the margin uses `mirrored_deg`.
+    kept the cap held (None: none did); it is reported, the margin uses `mirrored_deg`. A control
+    whose every rollout went unstable has NaN (null in JSON): its margin is unknown.
     """
 
     own_deg: float
@@ -60,10 +60,14 @@ class Specificity:
         """
         doc = validate.mapping(doc, where, ("mirrored_deg", "idle_deg"))
         held = doc.get("mirrored_held_deg")
+
+        def control(key: str) -> float:  # null: the control went unstable
+            return math.nan if doc[key] is None else validate.number(doc[key], f"{where}.{key}")
+
         return cls(
             float(own_deg),
-            validate.number(doc["mirrored_deg"], f"{where}.mirrored_deg"),
-            validate.number(doc["idle_deg"], f"{where}.idle_deg"),
+            control("mirrored_deg"),
+            control("idle_deg"),
             None if held is None else validate.number(held, f"{where}.mirrored_held_deg"),
         )
 
@@ -117,10 +121,8 @@ def specificity(
         robust_copies=robust_copies,
         nthread=nthread,
     )
-    furthest = furthest_rotation_deg(mirrored)
-    if furthest is None:
-        raise GistSimError("every candidate of the mirrored gist's refinement went unstable: no rotation")
+    furthest = furthest_rotation_deg(mirrored)  # None: every candidate went unstable
     still = scene_controls(scene, idle_gist(gist), initial or StepMagnitudes.default(), timing)
-    idle_deg = rollout(scene, still).rotation_deg
+    (idle_deg,) = rotations(scene, [still])
     held = furthest_rotation_deg(mirrored, held_only=True)
-    return Specificity(float(own_rotation_deg), furthest, idle_deg, held)
+    return Specificity(float(own_rotation_deg), math.nan if furthest is None else furthest, idle_deg, held)

@@ -25,7 +25,6 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gist_sim.env.task import cap_environment
-from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import GROUPS, ControlSequence, PolicyTiming, integrate_steps
 from gist_sim.refine import (
@@ -85,23 +84,6 @@ def velocity_controls(scene: Scene, velocity_deg: np.ndarray, timing: PolicyTimi
                            model.actuator_ctrlrange, model.opt.timestep, timing)  # fmt: skip
 
 
-def safe_rollouts(
-    simulator: Simulator, controls: list[ControlSequence], scenes: list[Scene] | None = None
-) -> list[RolloutResult | None]:
-    """`simulator.run`, with each rollout of a batch that went unstable as None."""
-    try:
-        return list(simulator.run(controls, scenes))
-    except GistSimError:
-        scenes = scenes or [simulator.scene] * len(controls)
-        out: list[RolloutResult | None] = []
-        for control, scene in zip(controls, scenes, strict=True):
-            try:
-                out.append(simulator.run([control], [scene])[0])
-            except GistSimError:
-                out.append(None)
-        return out
-
-
 def reached(result: RolloutResult | None, min_digits: int) -> bool:
     return (result is not None and abs(result.rotation_deg - TARGET_DEG) <= TOLERANCE_DEG
             and len(result.holding) >= min_digits)  # fmt: skip
@@ -134,7 +116,7 @@ def cma_baseline(
     ):
         while used < budget and found is None and not strategy.stop():
             candidates = strategy.ask()[: budget - used]
-            results = safe_rollouts(simulator, [velocity_controls(scene, x, timing) for x in candidates])
+            results = simulator.run_each([velocity_controls(scene, x, timing) for x in candidates])
             scores = [score(r) for r in results]
             for k, (x, r, s) in enumerate(zip(candidates, results, scores, strict=True)):
                 if s < best[0]:
@@ -148,9 +130,7 @@ def cma_baseline(
         bar.close()
         answer = (found[1], found[2]) if found else (best[1], best[2])
         scenes = perturbed_scenes(cap, samples)
-        perturbed = safe_rollouts(
-            simulator, [velocity_controls(s, answer[0], timing) for s in scenes], scenes
-        )
+        perturbed = simulator.run_each([velocity_controls(s, answer[0], timing) for s in scenes], scenes)
     return BaselineResult(
         cap=cap, method="CMA-ES, no gist", budget=budget, to_reach=found[0] if found else None,
         rotation_deg=float("nan") if answer[1] is None else answer[1].rotation_deg,

@@ -21,7 +21,7 @@ from gist_sim.policy import (
     unoriented_axes,
 )
 from gist_sim.scene import Scene
-from gist_sim.sim import rollout
+from gist_sim.sim import rotations
 
 #: A digit (or an axis) carries the rotation when holding it loses at least this fraction of it
 #: (90 -> 45 deg or less). Measured when it was chosen, on the records of that time (nominal
@@ -101,6 +101,5 @@ def axis_ablation(
     pairs = undetermined_axes(gist, magnitudes)
     held_sets = [[pair] for pair in pairs] + ([list(pairs)] if len(pairs) > 1 else [])
     controls = [scene_controls(scene, gist, magnitudes.without(held), timing) for held in held_sets]
-    results = rollout(scene, controls, nthread=nthread) if controls else []
     names = [JOINED.join(f"{digit} {axis}" for digit, axis in held) for held in held_sets]
-    return {name: r.rotation_deg for name, r in zip(names, results, strict=True)}
+    return dict(zip(names, rotations(scene, controls, nthread=nthread), strict=True))  # unstable: NaN

@@ -43,23 +43,14 @@ class SceneEvaluator(Evaluator):
     def __call__(self, candidates: Sequence[Candidate], with_copies: bool = False) -> list[Outcome]:
         n = 1 + (self.copies if with_copies else 0)
         jobs = [(scene, c.magnitudes) for c in candidates for scene in self.options[c.grasp][:n]]
-        try:
-            results: list[RolloutResult | None] = list(self.run(jobs))
-        except GistSimError:
-            # One unstable candidate must not end the refinement: run them one by one and
-            # score the unstable ones as failures.
-            results = []
-            for job in jobs:
-                try:
-                    results += self.run([job])
-                except GistSimError:
-                    results.append(None)
+        # one unstable candidate must not end the refinement: it scores as a failure
+        results = self.run(jobs)
         return [_outcome(results[k * n : (k + 1) * n]) for k in range(len(candidates))]
 
-    def run(self, jobs: Sequence[tuple[Scene, StepMagnitudes]]) -> list[RolloutResult]:
-        """Roll out (scene, magnitudes) pairs in one batch."""
+    def run(self, jobs: Sequence[tuple[Scene, StepMagnitudes]]) -> list[RolloutResult | None]:
+        """Roll out (scene, magnitudes) pairs in one batch; None where a rollout went unstable."""
         controls = [scene_controls(scene, self.gist, mags, self.timing) for scene, mags in jobs]
-        return self.simulator.run(controls, [scene for scene, _ in jobs])
+        return self.simulator.run_each(controls, [scene for scene, _ in jobs])
 
 
 def _outcome(results: Sequence[RolloutResult | None]) -> Outcome:

@@ -44,6 +44,7 @@ from gist_sim.sim.simulator import (
     default_threads,
     padded_controls,
     rollout,
+    rotations,
 )
 from gist_sim.sim.stability import BLOW_UP, BlowUpBounds, BlowUpCheck, blow_up, diagnose_instability
 from gist_sim.sim.state import FULLPHYSICS, StateLayout, pregrasp_state
@@ -51,5 +52,5 @@ from gist_sim.sim.state import FULLPHYSICS, StateLayout, pregrasp_state
 __all__ = [
     "BLOW_UP", "FULLPHYSICS", "MAX_THREADS", "PROBE_EVERY_S", "BlowUpBounds", "BlowUpCheck", "RolloutResult",
     "Simulator", "StateLayout", "blow_up", "default_threads", "diagnose_instability", "padded_controls",
-    "pregrasp_state", "rollout", "surface_slip_mm",
+    "pregrasp_state", "rollout", "rotations", "surface_slip_mm",
 ]  # fmt: skip

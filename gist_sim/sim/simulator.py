@@ -87,6 +87,25 @@ class Simulator:
             for k in range(len(controls))
         ]
 
+    def run_each(
+        self, controls: Sequence[ControlSequence], scenes: Sequence[Scene] | None = None
+    ) -> list[RolloutResult | None]:
+        """`run`, with each rollout that went unstable as None instead of an error for the batch
+        (one unstable rollout ended a whole certification): the batch once, and where it raised,
+        each rollout alone."""
+        controls = list(controls)
+        scenes = [self.scene] * len(controls) if scenes is None else list(scenes)
+        try:
+            return list(self.run(controls, scenes))
+        except GistSimError:
+            results: list[RolloutResult | None] = []
+            for control, scene in zip(controls, scenes, strict=True):
+                try:
+                    results += self.run([control], [scene])
+                except GistSimError:
+                    results.append(None)
+            return results
+
     def states(
         self, controls: Sequence[ControlSequence], scenes: Sequence[Scene] | None = None
     ) -> list[np.ndarray]:
@@ -199,6 +218,19 @@ def padded_controls(controls: Sequence[ControlSequence], nu: int) -> np.ndarray:
         ctrl[k, : c.nstep] = c.ctrl
         ctrl[k, c.nstep :] = c.ctrl[-1]
     return ctrl
+
+
+def rotations(
+    scene: Scene, controls: Sequence[ControlSequence], *, nthread: int | None = None
+) -> list[float]:
+    """The final cap angle (deg) of each control sequence from the pre-grasp, NaN where the rollout
+    went unstable (`Simulator.run_each`): what an ablation reads, where NaN counts as carrying."""
+    controls = list(controls)
+    if not controls:
+        return []
+    with Simulator(scene, nthread=min(nthread or default_threads(), len(controls))) as simulator:
+        results = simulator.run_each(controls)
+    return [float("nan") if r is None else r.rotation_deg for r in results]
 
 
 def rollout(
