@@ -460,6 +460,19 @@ def test_a_scene_given_as_the_hand_names_the_clash(tmp_path: Path, capsys) -> No
     assert list(tmp_path.iterdir()) == []
 
 
+def test_an_option_given_twice_that_keeps_one_value_is_refused(tmp_path: Path, capsys) -> None:
+    """argparse keeps the last: `robustness.py --seed 1 --seed 2` ran seed 2 alone, `plot -o a.png
+    --output b.png` wrote b.png. Options that collect (--law, --title) may repeat."""
+    message = "robustness.py: error: --seed is given twice: give it once with all its values"
+    fails_with("robustness", ["--seed", "1", "--seed", "2", "--cap", "3"], message, capsys)
+    argv = ["plot", "a.json", "-o", tmp_path / "a.png", f"--output={tmp_path / 'b.png'}"]
+    fails_with("gist-sim", argv, "plot: error: --output is given twice (as -o): give it once", capsys)
+    argv = ["plot", tmp_path / "nope.json", tmp_path / "b.json", "--title", "a", "--title", "b"]
+    argv += ["-o", tmp_path / "x.png"]
+    fails_with("gist-sim", argv, "nope.json", capsys)  # --title collects: the missing file is what fails
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize(
     ("name", "argv", "message"),
     [("gist-sim", ["extract", RECORDING, "-o", ""],  # the subcommand's help, not gist-sim's

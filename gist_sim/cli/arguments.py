@@ -74,18 +74,27 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
 
     def parse_known_args(self, args=None, namespace=None):  # noqa: ANN001, ANN201 (argparse's signature)
-        """argparse's, refusing an empty argument first: no option or file here takes one, and
-        `Path("")` is the current folder, so `--out-dir ""` wrote into it."""
+        """argparse's, refusing first an empty argument (no option or file here takes one, and
+        `Path("")` is the current folder, so `--out-dir ""` wrote into it) and an option given
+        twice that keeps one value (`--seed 1 --seed 2` ran seed 2 alone)."""
         argv = sys.argv[1:] if args is None else [str(a) for a in args]
         commands = {name for action in self._actions if isinstance(action, argparse._SubParsersAction)
                     for name in action.choices}  # fmt: skip
+        seen: dict[argparse.Action, str] = {}
         for i, arg in enumerate(argv):
-            if arg in commands:  # the rest is the subcommand's to check, and its --help to name
+            if arg in commands or arg == "--":  # the rest is the subcommand's (and its --help) or positional
                 break
-            if arg.strip() and not (arg.startswith("--") and arg.endswith("=")):
-                continue
-            where = f"in {arg}" if arg.strip() else f"after {argv[i - 1]}" if i else "first"
-            self.error(f"an empty argument {where}: give a value")
+            if not arg.strip() or (arg.startswith("--") and arg.endswith("=")):
+                where = f"in {arg}" if arg.strip() else f"after {argv[i - 1]}" if i else "first"
+                self.error(f"an empty argument {where}: give a value")
+            option = arg.split("=", 1)[0]
+            action = self._option_string_actions.get(option)
+            if isinstance(action, argparse._StoreAction):  # append, count and flags may repeat
+                if action in seen:
+                    also = "" if seen[action] == option else f" (as {seen[action]})"
+                    values = " with all its values" if action.nargs in ("+", "*") else ""
+                    self.error(f"{option} is given twice{also}: give it once{values}")
+                seen[action] = option
         return super().parse_known_args(argv, namespace)
 
 

@@ -248,7 +248,8 @@ def _run_plot(args: argparse.Namespace) -> int:
 
     check_outputs({"output": (args.output, ".png")}, args.gists)
     if args.title is not None and len(args.title) != len(args.gists):
-        raise GistSimError(f"{len(args.title)} --title for {len(args.gists)} gists; give one each")
+        gists = f"{len(args.gists)} gist{'s' * (len(args.gists) != 1)}"
+        raise GistSimError(f"{len(args.title)} --title for {gists}; give one each")
     gists = [ActionGist.load(path) for path in args.gists]
     plot_gists(gists, args.output, titles=args.title)
     print(f"wrote {args.output}")
