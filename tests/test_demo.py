@@ -406,3 +406,9 @@ def test_whole_sensor_counts_are_kept_as_whole_numbers() -> None:
     model = demo.SensorModel(hysteresis_counts=4.0, flicker_counts=1.0, flicker_per_s=2.6)
     assert type(model.hysteresis_counts) is int and type(model.flicker_counts) is int
     assert json.dumps(model.to_json()).count('"hysteresis_counts": 4,') == 1
+
+
+def test_a_sensor_too_slow_for_two_frames_is_refused() -> None:
+    """At 0.1 Hz a trial was 1 frame with 0 frames of truth, and its saved pair could not be read back."""
+    with pytest.raises(GistSimError, match="at 0.1 Hz the trial has 1 frame; a recording needs at least 2"):
+        demo.generate_trial(3, 1, sensor=demo.SensorModel(rate_hz=0.1, update_hz=0.1))

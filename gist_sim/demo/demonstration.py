@@ -95,6 +95,10 @@ def generate_trial(
     plan = plan_trial(cap_diameter_mm, motion_rng, variant)
     raw = sense(plan, sensor, sensor_rng)
     n = raw.shape[0]
+    if n < 2:  # its truth had 0 frames, and the saved pair could not be read back
+        raise GistSimError(
+            f"at {sensor.rate_hz:g} Hz the trial has {n} frame; a recording needs at least 2: raise rate_hz"
+        )
     frame_t = np.arange(n) / sensor.rate_hz
     intended = counts_of_joints(plan.joints(frame_t))
     recording = GloveRecording(
