@@ -86,11 +86,13 @@ def remove_made_folders(keep: bool = False) -> None:
 def regenerated_path(committed: Path, update_committed: bool) -> Path:
     """Where to regenerate the committed file or folder `committed` (inside the checkout):
     `committed` itself with `--update-committed`, else the same path under `OUT_DIR`, whose
-    folders are created (a folder's own, a file's parent)."""
+    folders are created (a folder's own, a file's parent; a path not made yet is a folder when it
+    has no suffix, as a new demonstration set's is)."""
     if update_committed:
         return committed
     target = OUT_DIR / committed.relative_to(REPO_ROOT)
-    make_folders(target if committed.is_dir() else target.parent)  # removed again if the command fails
+    folder = committed.is_dir() or (not committed.exists() and not committed.suffix)
+    make_folders(target if folder else target.parent)  # removed again if the command fails
     return target
 
 

@@ -252,6 +252,9 @@ def test_regenerated_path_goes_under_out_unless_asked(tmp_path: Path, monkeypatc
     assert (tmp_path / "out/data/refined").is_dir()
     assert regenerated_path(REPO_ROOT / "docs" / "x.png", update_committed=False) == Path("out/docs/x.png")
     assert (tmp_path / "out/docs").is_dir() and not (tmp_path / "out/docs/x.png").exists()
+    # a committed folder not made yet (a new demonstration set): its folder, not only its parent
+    new_set = regenerated_path(REPO_ROOT / "data" / "demos_new", update_committed=False)
+    assert new_set == Path("out/data/demos_new") and (tmp_path / new_set).is_dir()
 
 
 def test_make_scenes_by_default_leaves_the_committed_scenes_alone(
