@@ -286,3 +286,10 @@ def test_a_tick_that_is_no_whole_number_of_model_steps_is_refused() -> None:
     for tick in (0.003, 0.001, 0.0201):
         with pytest.raises(GistSimError, match=f"a tick of {tick:g} s is not a whole number of the model's"):
             steps_per_tick(tick, 0.002)
+
+
+def test_step_magnitudes_compare_and_hash_by_their_travels() -> None:
+    """`a == b` raised 'the truth value of an array is ambiguous', and `{a}` was unhashable."""
+    a, b = StepMagnitudes.uniform(40), StepMagnitudes.from_degrees(np.full((5, 3), 20.0))
+    assert a == b and len({a, b}) == 1 and a != StepMagnitudes.uniform(41)
+    assert a != StepMagnitudes.uniform(20, quantum_deg=1.0)  # the same degrees on another lattice

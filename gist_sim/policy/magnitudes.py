@@ -56,6 +56,15 @@ class StepMagnitudes:
         object.__setattr__(self, "quanta", quanta.astype(np.int64))
         object.__setattr__(self, "quantum_deg", quantum)
 
+    def __eq__(self, other: object) -> bool:
+        """Equal travels on an equal lattice (the generated `==` compared arrays and raised)."""
+        if not isinstance(other, StepMagnitudes):
+            return NotImplemented
+        return self.quantum_deg == other.quantum_deg and np.array_equal(self.quanta, other.quanta)
+
+    def __hash__(self) -> int:
+        return hash((self.quantum_deg, self.quanta.tobytes()))
+
     @classmethod
     def uniform(cls, quanta: int, quantum_deg: float = DEFAULT_QUANTUM_DEG) -> StepMagnitudes:
         return cls(np.full((len(FINGERS), len(GROUPS)), quanta), quantum_deg)
