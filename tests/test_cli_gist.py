@@ -175,6 +175,9 @@ def test_consensus_and_plot_reject_a_bad_gist_file(
         assert code == 2 and len(err.splitlines()) == 1
         assert err.startswith(f"error: {bad}: not a valid gist document")
         assert not (tmp_path / output).exists()
+    bad.write_text("{}")  # it said "'schema' is None"
+    code, _, err = run(capsys, "plot", bad, "-o", tmp_path / "p.png")
+    assert code == 2 and "not a valid gist document: missing key 'schema' ('gist-sim/action-gist')" in err
 
 
 def test_plot_writes_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -268,6 +268,25 @@ def test_a_later_run_of_the_same_pid_keeps_the_parts_of_a_killed_one(tmp_path: P
         assert sorted(third.finished()) == sorted(r["cell_id"] for r in rows[:2])
 
 
+
+def test_a_journal_part_that_cannot_be_written_names_its_file(tmp_path: Path, monkeypatch) -> None:
+    """On a full disk pyarrow said 'Error writing bytes to file. Detail: [errno 28] No space left on
+    device', naming no file, and left its temporary part."""
+    import pyarrow.parquet as pq
+
+    config = load_config(GATE)
+    rows, _ = read_results(BASELINE)
+    store = ResultStore(tmp_path / "r.parquet", config.fingerprint, len(config.cells))
+
+    def full_disk(table, where):  # noqa: ANN001, ANN202 (pyarrow's signature)
+        Path(where).write_bytes(b"PAR1")  # a start, then the disk is full
+        raise OSError("Error writing bytes to file. Detail: [errno 28] No space left on device")
+
+    monkeypatch.setattr(pq, "write_table", full_disk)
+    with store.locked(), pytest.raises(GistSimError, match=r"cannot write .*part-.*: Error writing bytes"):
+        store.append(rows[:1])
+    assert sorted(p.name for p in store.parts.iterdir()) == ["lock"]
+
 def test_the_gate_flags_a_cell_that_leaves_the_targets_tolerance_by_less_than_its_own() -> None:
     """A replay cell has certified None: 94.6 -> 95.4 deg (out of 90 +- 5, moved 0.8 < 1) passed."""
     from gist_sim.sweep.compare import compare_rows

@@ -298,8 +298,10 @@ class ActionGist:
     @classmethod
     def _from_checked_dict(cls, doc: object) -> ActionGist:
         doc = validate.mapping(doc, "the document")
-        if doc.get("schema") != SCHEMA:
-            raise InputError(f"'schema' is {doc.get('schema')!r:.60}, expected {SCHEMA!r}")
+        if "schema" not in doc:  # it said "'schema' is None"
+            raise InputError(f"missing key 'schema' ({SCHEMA!r}): is it a gist that gist-sim extract wrote?")
+        if doc["schema"] != SCHEMA:
+            raise InputError(f"'schema' is {doc['schema']!r:.60}, expected {SCHEMA!r}")
         doc = validate.mapping(doc, "the document", ("version", "n_frames", "rate_hz", "params", "fingers"),
                                only=DOCUMENT_KEYS)  # fmt: skip
         version = validate.whole(doc["version"], "version", 1, SCHEMA_VERSION)

@@ -141,9 +141,14 @@ class ResultStore:
         self._written += 1
         name = f"part-{self._run}-{self._written:06d}{PART_SUFFIX}"
         temporary, final = self.parts / (TEMP_PREFIX + name), self.parts / name
-        pq.write_table(pa.Table.from_pylist(list(rows), schema=schema(self.meta)), temporary)
-        _fsync(temporary)
-        os.replace(temporary, final)
+        try:
+            pq.write_table(pa.Table.from_pylist(list(rows), schema=schema(self.meta)), temporary)
+            _fsync(temporary)
+            os.replace(temporary, final)
+        except OSError as error:  # pyarrow's (a full disk) named no file
+            with contextlib.suppress(OSError):
+                temporary.unlink()
+            raise GistSimError(f"cannot write {final}: {error.strerror or error}") from None
         _fsync(self.parts)
         return final
 
