@@ -8,6 +8,7 @@ The recording is read from the shared folder (never part of the project); one pa
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -49,7 +50,9 @@ def main(argv: list[str] | None = None) -> int:
             committed=("output",) if args.update_committed else (),
         )
         if source is None:
-            raise GistSimError("../shared is absent; this script draws a recording from it")
+            given = os.environ.get("GIST_SIM_SHARED")
+            where = f"GIST_SIM_SHARED={given} is no folder" if given else "../shared is absent"
+            raise GistSimError(f"{where}; this script draws a recording from it")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             recording = load(source, format=args.format)

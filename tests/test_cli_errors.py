@@ -556,3 +556,10 @@ def test_a_demo_that_is_no_recording_says_so_before_asking_for_frames(tmp_path: 
     fails_with(
         "replay_gist", argv, f"{tmp_path / 'empty.csv'}: the file is empty; record at least 2 frames", capsys
     )
+
+
+def test_plot_real_gist_names_a_shared_variable_that_is_no_folder(tmp_path: Path, monkeypatch, capsys):
+    """It said '../shared is absent' when GIST_SIM_SHARED pointed nowhere."""
+    monkeypatch.setenv("GIST_SIM_SHARED", str(tmp_path / "nowhere"))
+    message = f"error: GIST_SIM_SHARED={tmp_path / 'nowhere'} is no folder; this script draws a recording"
+    fails_with("plot_real_gist", ["-o", tmp_path / "g.png"], message, capsys)
