@@ -47,7 +47,6 @@ from gist_sim.choice import law_magnitudes as law_magnitudes
 from gist_sim.choice import read_magnitudes as read_magnitudes
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
-from gist_sim.paths import HAND_XML, repo_relative
 from gist_sim.policy import (
     DEFAULT_TIMING,
     ControlSequence,
@@ -216,9 +215,8 @@ def replay(
     # The record's controls stand only for the record's own gist on its scene (or for a replay that
     # executes exactly its controls: another demonstration or window of the same gist, below): the
     # table cap `cap` on the project hand, as the record was refined (cap 3's on cap 2 certified).
-    table_scene = (cap, scenes.CAPS[cap].diameter_mm, repo_relative(HAND_XML))
     records_scene = all(a is None for a in (timing, hand_xml, cap_diameter)) and choice.refined_on in (
-        None, table_scene
+        None, refiner.table_scene(cap)
     )
     own_gist = records_scene and all(a is None for a in (demo, frames)) and preset in (None, choice.preset)
     timing = timing or choice.timing or DEFAULT_TIMING

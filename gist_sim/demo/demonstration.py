@@ -16,7 +16,7 @@ from gist_sim.demo.kinematics import counts_of_joints
 from gist_sim.demo.plan import PHASES, plan_trial
 from gist_sim.demo.sensor import DEFAULT_SENSOR, SensorModel, sense
 from gist_sim.demo.truth import GroundTruth, truth_labels
-from gist_sim.demo.variants import PAPER, VARIANTS
+from gist_sim.demo.variants import PAPER, check_variant
 from gist_sim.errors import GistSimError
 from gist_sim.glove import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, FINGERS, GloveRecording
 from gist_sim.validate import MAX_SEED
@@ -79,8 +79,7 @@ def generate_trial(
 ) -> Demonstration:
     """One seeded trial of unscrewing cap `cap` (1-4, or any `cap_diameter_mm`) with the twist
     `variant`: bit-for-bit reproducible for the same arguments."""
-    if variant not in VARIANTS:
-        raise GistSimError(f"unknown twist variant {variant!r}; the variants are {', '.join(VARIANTS)}")
+    check_variant(variant)
     if cap_diameter_mm is None:
         if cap not in CAP_DIAMETERS_MM:
             raise GistSimError(f"cap must be one of {sorted(CAP_DIAMETERS_MM)} (or give a diameter)")
@@ -89,7 +88,7 @@ def generate_trial(
     cap_diameter_mm = validate.number(
         cap_diameter_mm, "cap_diameter_mm", 1.0, 1000.0, unit="mm", error=GistSimError
     )
-    seed = validate.whole(seed, "seed", 0, MAX_SEED, error=GistSimError)  # numpy takes none below 0
+    seed = validate.seed(seed)  # numpy takes none below 0
     trial = validate.whole(trial, "trial", 0, MAX_SEED, error=GistSimError)
     motion_rng, sensor_rng = trial_rngs(seed, cap, trial)
     plan = plan_trial(cap_diameter_mm, motion_rng, variant)

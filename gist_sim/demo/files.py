@@ -14,7 +14,7 @@ from gist_sim import glove, validate
 from gist_sim.demo.demonstration import CAP_DIAMETERS_MM, DEMO_SEED, Demonstration, demo_name, generate_trial
 from gist_sim.demo.sensor import DEFAULT_SENSOR, SensorModel
 from gist_sim.demo.truth import GroundTruth
-from gist_sim.demo.variants import PAPER, VARIANTS
+from gist_sim.demo.variants import PAPER, check_variant
 from gist_sim.errors import GistSimError
 from gist_sim.files import write_text
 from gist_sim.paths import DATA_DIR
@@ -74,8 +74,7 @@ def demo_keys(caps: Iterable[int], trials: int, variants: Iterable[str]) -> list
         if cap not in CAP_DIAMETERS_MM:
             raise GistSimError(f"cap must be one of {sorted(CAP_DIAMETERS_MM)}, got {cap!r}")
     for variant in variants:
-        if variant not in VARIANTS:
-            raise GistSimError(f"unknown twist variant {variant!r}; the variants are {', '.join(VARIANTS)}")
+        check_variant(variant)
     return [(v, cap, trial) for v in variants for cap in caps for trial in range(1, trials + 1)]
 
 
@@ -83,7 +82,6 @@ def demo_files(caps: Iterable[int], trials: int, variants: Iterable[str]) -> lis
     """The file names `write_demos` writes: each demonstration's csv and its truth file."""
     names = [f"{demo_name(cap, trial, v)}.csv" for v, cap, trial in demo_keys(caps, trials, variants)]
     return [n for name in names for n in (name, truth_path(Path(name)).name)]
-
 
 
 #: The name of a demonstration file as `write_demos` writes it (`demo_name`, then .csv or .truth.json).
@@ -95,6 +93,7 @@ def demo_files_in(folder: str | Path) -> list[str]:
     folder = Path(folder)
     names = (p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else ()
     return sorted(name for name in names if _DEMO_FILE.fullmatch(name))
+
 
 def load_demo(path: str | Path) -> Demonstration:
     """Read a demonstration: the `.csv` (or its `.truth.json`) and the truth beside it."""

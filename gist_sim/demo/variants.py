@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gist_sim.errors import GistSimError
+
 #: The paper's common twist gist (Sec. 5, Fig. 5).
 TWIST_GIST: dict[str, int] = {"thumb": 7, "first": 5, "middle": 2, "ring": 1}
 
@@ -41,3 +43,10 @@ VARIANTS: dict[str, TwistVariant] = {
         TwistVariant("thumb_only", still=("first", "middle", "ring", "little")),
     )
 }
+
+
+def check_variant(variant: str) -> str:
+    """`variant` if it names a twist variant, else a one-line GistSimError listing them."""
+    if variant not in VARIANTS:
+        raise GistSimError(f"unknown twist variant {variant!r}; the variants are {', '.join(VARIANTS)}")
+    return variant

@@ -59,6 +59,7 @@ from gist_sim.refine.record import (
     refined_name,
     refined_policy,
     save_refined,
+    table_scene,
 )
 from gist_sim.refine.refinement import (
     COPY_SEED_OFFSET,
@@ -89,8 +90,8 @@ __all__ = [
     "load_refined", "optimise", "plot_history",
     "recorded_trial", "refine", "refine_cap", "refined_name", "refined_policy", "robustness",
     "off_diagonal_within", "save_refined", "score", "to_lattice", "transfer_markdown", "transfer_table",
-    "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes", "carrying_digits",
-    "undetermined_axes", "first_reached_rollout", "GainOutcome", "gain_study",
+    "table_scene", "tuned_mask", "CARRY_FRACTION", "axis_ablation", "axis_pass_note", "carrying_axes",
+    "carrying_digits", "undetermined_axes", "first_reached_rollout", "GainOutcome", "gain_study",
     "POLISH_GAINS", "POLISH_SQUEEZE_OFFSETS_MM", "GainCount", "Polish", "polish", "polish_squeezes",
     "is_robust",
 ]  # fmt: skip

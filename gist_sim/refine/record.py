@@ -100,6 +100,11 @@ def check_refined_dir(folder: Path) -> Path:
     return folder
 
 
+def table_scene(cap: int) -> tuple[int, float, str]:
+    """(cap, diameter mm, hand) of table cap `cap` on the project hand, as a record names its scene."""
+    return cap, CAPS[cap].diameter_mm, repo_relative(HAND_XML)
+
+
 def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> RefinedPolicy:
     """`load_refined(path)` for a command that needs table cap `cap`'s record: a missing one, or
     a folder in its place, says which `command` makes it (default: `refine_gist.py --cap cap`
@@ -116,7 +121,7 @@ def load_cap_record(path: str | Path, cap: int, command: str | None = None) -> R
     if record.get("cap", cap) != cap:
         other = record["cap"]
         raise GistSimError(f"{path} is cap {other}'s record, not cap {cap}'s: give cap {cap}'s or run {make}")
-    table_mm, hand = CAPS[cap].diameter_mm, repo_relative(HAND_XML)
+    _, table_mm, hand = table_scene(cap)
     if record.get("cap_diameter_mm", table_mm) != table_mm or record.get("hand", hand) != hand:
         raise GistSimError(
             f"{path} was refined at {record.get('cap_diameter_mm')} mm for {record.get('hand')}, not for "
