@@ -20,6 +20,7 @@ from typing import Any
 
 from gist_sim.certify import certify_cap
 from gist_sim.demo import DEMO_SEED, DEMO_SETS, PAPER, VARIANTS, demo_name, generate_trial, save_demo
+from gist_sim.progress import progress_bar
 from gist_sim.refine import CapRefinement, RefineSettings, refine_cap
 
 #: The variants whose gist is not the paper's twist.
@@ -98,9 +99,7 @@ def certify_table(
 
 
 def _progress(jobs: list[tuple[int, str]], shown: bool):
-    from tqdm import tqdm
-
-    return tqdm(jobs, desc="certify", unit="demo", disable=not shown, leave=False)
+    return progress_bar(jobs, desc="certify", unit="demo", shown=shown, leave=False)
 
 
 def _digits(names: Sequence[str]) -> str:

@@ -17,8 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-from tqdm import tqdm
-
 from gist_sim.cli import (
     ArgumentParser,
     add_update_committed,
@@ -38,6 +36,7 @@ from gist_sim.env.baselines import (
 )
 from gist_sim.files import check_outputs, regenerated_path, write_json, write_text
 from gist_sim.paths import REPO_ROOT
+from gist_sim.progress import progress_bar
 
 METHODS = ("gist", "cma", "ppo")
 
@@ -103,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
 
             require_sb3()
         results = []
-        for cap in tqdm(args.cap, desc="caps", disable=args.quiet or len(args.cap) == 1):
+        for cap in progress_bar(args.cap, desc="caps", shown=not args.quiet and len(args.cap) > 1):
             for method in args.methods:
                 if method == "gist":
                     results.append(_report(cap, gist_nominal_figures(cap, args.samples, args.seed)))

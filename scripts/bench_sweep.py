@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 from gist_sim.cli import ArgumentParser, positive_int, run_cli
+from gist_sim.progress import progress_bar
 from gist_sim.sim import default_threads
 from gist_sim.sweep import DEVICES, SweepConfig, WarpSettings, parse_config, require, run_sweep
 from gist_sim.sweep.warp_check import compare_backends, many_cells
@@ -53,9 +54,7 @@ def first_sizes(config: SweepConfig, cells: int) -> SweepConfig:
 
 def timed(config: SweepConfig, folder: Path, name: str, backend: str = "local") -> float:
     """The wall time of one fresh sweep of `config`, with a progress bar that is gone after it."""
-    from tqdm import tqdm
-
-    with tqdm(total=len(config.cells), desc=f"{name} ({backend})", unit="cell", leave=False) as bar:
+    with progress_bar(total=len(config.cells), desc=f"{name} ({backend})", unit="cell", leave=False) as bar:
         clock = time.perf_counter()
         run = run_sweep(config, folder / f"{name}.parquet", backend, progress=bar.update)
         wall = time.perf_counter() - clock

@@ -29,6 +29,7 @@ from pathlib import Path
 from gist_sim.cli import ArgumentParser, run_cli
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, make_folders
+from gist_sim.progress import progress_bar
 from gist_sim.sim import MAX_THREADS
 from gist_sim.sweep import (
     BACKENDS,
@@ -148,8 +149,6 @@ def report(args: argparse.Namespace) -> int:
 
 
 def sweep(args: argparse.Namespace, out: Path) -> int:
-    from tqdm import tqdm
-
     config = load_config(args.config)
     if args.compare is not None:
         # refuse a bad baseline before the work; an empty one passed every sweep
@@ -162,7 +161,7 @@ def sweep(args: argparse.Namespace, out: Path) -> int:
                 f"{numerics} (the backends' angles differ by degrees): gate against a baseline of the "
                 "same backend"
             )
-    bar = tqdm(total=len(config.cells), unit="cell", disable=args.no_progress, file=sys.stderr)
+    bar = progress_bar(total=len(config.cells), unit="cell", shown=not args.no_progress)
     finished = [0]  # cells in `out`, resumed or run (the bar counts none when disabled)
 
     def done(cells: int) -> None:

@@ -27,6 +27,7 @@ import numpy as np
 from gist_sim.env.task import cap_environment
 from gist_sim.glove import FINGERS
 from gist_sim.policy import GROUPS, ControlSequence, PolicyTiming, integrate_steps
+from gist_sim.progress import progress_bar
 from gist_sim.refine import (
     PERTURBATIONS,
     RefinedPolicy,
@@ -94,8 +95,6 @@ def cma_baseline(
     samples: int = 32, progress: bool = False,
 ) -> BaselineResult:  # fmt: skip
     """CMA-ES on the 15 group velocities (start 0, step `sigma_deg`, within +-`bound_deg` per tick)."""
-    from tqdm import tqdm
-
     clock = time.perf_counter()
     settings = RefineSettings()
     env = cap_environment(cap)
@@ -112,7 +111,7 @@ def cma_baseline(
     used, found, best = 0, None, (np.inf, None, None)
     with (
         Simulator(scene) as simulator,
-        tqdm(total=budget, desc=f"CMA-ES cap{cap}", disable=not progress) as bar,
+        progress_bar(total=budget, desc=f"CMA-ES cap{cap}", shown=progress) as bar,
     ):
         while used < budget and found is None and not strategy.stop():
             candidates = strategy.ask()[: budget - used]

@@ -21,6 +21,7 @@ import numpy as np
 from gist_sim import validate
 from gist_sim.env.baselines import ROBUST_WINDOW_DEG, BaselineResult, perturbed_scenes
 from gist_sim.errors import GistSimError
+from gist_sim.progress import progress_bar
 from gist_sim.refine import RefineSettings
 from gist_sim.replay import TARGET_DEG, TOLERANCE_DEG
 
@@ -85,7 +86,6 @@ def _train_and_judge(cap: int, budget: int, seed: int, samples: int, progress: b
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-    from tqdm import tqdm
 
     from gist_sim.env.gym_env import CapUnscrewEnv
 
@@ -116,7 +116,7 @@ def _train_and_judge(cap: int, budget: int, seed: int, samples: int, progress: b
     rollout = max(64, min(1024, budget // 64 * 64))  # steps per update: SB3 never runs less than one
     model = PPO("MlpPolicy", train, seed=seed, n_steps=rollout, batch_size=64, device="cpu", verbose=0)
     trained = -(-budget // rollout) * rollout  # SB3 runs whole rollouts
-    with tqdm(total=trained, desc=f"PPO cap{cap}", unit="step", disable=not progress) as bar:
+    with progress_bar(total=trained, desc=f"PPO cap{cap}", unit="step", shown=progress) as bar:
         model.learn(total_timesteps=budget, callback=first)
     train.training = False
     angle, _ = episode_angle(CapUnscrewEnv(cap=cap, **PPO_ENV), model, train)

@@ -14,6 +14,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.evaluate.fidelity import CEILING, twist_fidelity, visible_truth
 from gist_sim.evaluate.methods import Labelling, Method
 from gist_sim.evaluate.scores import MethodScores
+from gist_sim.progress import progress_bar
 
 
 def label_demo(demonstration: Demonstration, method: Method) -> dict[str, np.ndarray]:
@@ -25,11 +26,9 @@ def label_all(
 ) -> dict[str, list[Labelling]]:
     """Every method's labelling of every demonstration, in order; `progress` shows a bar (the
     labelling is most of an evaluation's time, PELT most of that)."""
-    from tqdm import tqdm
-
     runs = [(m, d) for m in methods for d in demonstrations]
     labellings: dict[str, list[Labelling]] = {m.name: [] for m in methods}
-    bar = tqdm(runs, desc="labelling (method x recording)", unit="run", disable=not progress, leave=False)
+    bar = progress_bar(runs, desc="labelling (method x recording)", unit="run", shown=progress, leave=False)
     for m, d in bar:
         labellings[m.name].append(m.run(d.recording))
     return labellings

@@ -11,6 +11,7 @@ from gist_sim.demo import Demonstration, SensorModel
 from gist_sim.errors import GistSimError
 from gist_sim.evaluate.methods import Method, gmrf
 from gist_sim.evaluate.scoring import SetResult, evaluate_set, score_methods
+from gist_sim.progress import progress_bar
 
 
 def resensable(d: Demonstration) -> bool:
@@ -80,12 +81,10 @@ def sensor_sweep(
     progress: bool = False,
 ) -> dict:
     """Accuracy and edit score of every method as one `SensorModel` parameter varies."""
-    from tqdm import tqdm
-
     base = demonstrations[0].truth.sensor_model
     out: dict = {"parameter": parameter, "values": list(values), "default": getattr(base, parameter)}
     rows = {m.name: {"accuracy": [], "edit": []} for m in methods}
-    for value in tqdm(values, desc=f"sweep {parameter}", disable=not progress):
+    for value in progress_bar(values, desc=f"sweep {parameter}", shown=progress):
         scores = score_methods(resense(demonstrations, replace(base, **{parameter: value})), methods)
         for name, s in scores.items():
             summary = s.overall().summary()

@@ -20,6 +20,7 @@ from gist_sim.gist import ActionGist
 from gist_sim.grasp import GraspParams
 from gist_sim.paths import repo_relative
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.progress import progress_bar
 from gist_sim.provenance import software_versions
 from gist_sim.refine.carrying import axis_ablation, axis_pairs, axis_pass_note, carrying_axes
 from gist_sim.refine.objective import (
@@ -246,9 +247,7 @@ def _polish(
 
 
 def _progress_bar(total: int, label: str):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=f"refine {label}", unit="rollout", leave=False)
+    return progress_bar(total=total, desc=f"refine {label}", unit="rollout", leave=False)
 
 
 @dataclass

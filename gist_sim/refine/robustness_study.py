@@ -12,6 +12,7 @@ import numpy as np
 
 from gist_sim.gist import ActionGist
 from gist_sim.policy import PolicyTiming
+from gist_sim.progress import progress_bar
 from gist_sim.refine.objective import Candidate
 from gist_sim.refine.record import RefinedPolicy
 from gist_sim.refine.scene_evaluator import PERTURBATIONS, PerturbationRanges, SceneEvaluator
@@ -145,12 +146,10 @@ def _scenes(
     progress: bool = False,
 ) -> list[Scene]:
     """Cap `cap`'s scene under each variation, each solving its own pre-grasp with `refined`'s options."""
-    from tqdm import tqdm
-
     spec = cap_spec(cap, cap_diameter)
     return [
         build(spec, hand_xml, v, refined.grasp)
-        for v in tqdm(variations, desc=f"perturbed scenes cap{cap}", leave=False, disable=not progress)
+        for v in progress_bar(variations, desc=f"perturbed scenes cap{cap}", leave=False, shown=progress)
     ]
 
 

@@ -22,6 +22,7 @@ from PIL import Image
 
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_output, write_atomically
+from gist_sim.progress import progress_bar
 from gist_sim.render.backend import import_mujoco
 from gist_sim.render.frames import OffscreenRenderer, View
 
@@ -161,14 +162,12 @@ def render_video(
     the renderer (views included), the strip and the encoder (the rest: feeding ffmpeg and
     waiting for it), and in all.
     """
-    from tqdm import tqdm
-
     if strip is not None and strip.width != width:
         raise GistSimError(f"the strip is {strip.width} px wide, the frames {width}")
     spent = dict.fromkeys(("advance", "render", "strip"), 0.0)
 
     def frames(renderer: OffscreenRenderer) -> Iterator[np.ndarray]:
-        for i in tqdm(range(n_frames), desc=f"video {Path(path).name}", unit="frame", disable=not progress):
+        for i in progress_bar(range(n_frames), desc=f"video {Path(path).name}", unit="frame", shown=progress):
             clock = time.perf_counter()
             advance(i)
             spent["advance"] += (now := time.perf_counter()) - clock
