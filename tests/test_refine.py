@@ -49,7 +49,7 @@ from gist_sim.refine import (
     save_refined,
     transfer_markdown,
 )
-from gist_sim.refine.directions import Line, line_proposals
+from gist_sim.refine.directions import Line, centre_proposals, line_proposals
 from gist_sim.refine.polish import polish, polish_squeezes
 from gist_sim.signature import GistName
 from gist_sim.validate import MAX_SEED
@@ -355,6 +355,28 @@ def test_the_line_search_records_the_starting_candidates_grip() -> None:
     lines: dict[int, Line] = {}
     line_proposals([unheld], lines, lambda e: e.candidate.magnitudes.quanta.ravel().astype(float), settings)
     assert [h for _, _, h in lines[0].points] == [True, False]
+
+
+def _evaluation(index: int, quanta: np.ndarray, rotation: float, held: bool = True) -> Evaluation:
+    magnitudes = dataclasses.replace(StepMagnitudes.default(), quanta=quanta.reshape(5, 3).astype(int))
+    return Evaluation(index, 0, "cma", Candidate(magnitudes), Outcome(rotation, ("thumb", "first"), 0.0),
+                      held, abs(rotation - 90) <= 5, abs(rotation - 90), 1, True, held)  # fmt: skip
+
+
+def test_the_centre_step_stays_on_the_hits_line_or_takes_none() -> None:
+    """A hit at +86 whose own line lost the cap one quantum past it has no step to offer; the
+    centre stage then runs nothing, not a secant step along another candidate's line (the
+    runner-up's at +80 offers one)."""
+    quanta_of = lambda e: e.candidate.magnitudes.quanta.ravel().astype(float)  # noqa: E731
+    settings = RefineSettings()
+    hit = _evaluation(0, np.full(15, 50), 86.0)
+    other = _evaluation(1, np.tile([80, 20, 50], 5), 80.0)
+    lost = _evaluation(2, np.r_[51, np.full(14, 50)], 95.0, held=False)  # on the hit's line, 1 quantum on
+    assert line_proposals([other], {}, quanta_of, settings)[0]  # the other line has a step
+    assert centre_proposals(hit, [hit, other, lost], {}, quanta_of, settings) == []
+    # Without the loss the hit's own line offers its secant step toward 90 deg.
+    (step,) = centre_proposals(hit, [hit, other], {}, quanta_of, settings)
+    assert np.all(step == step[0]) and np.sum(step) == pytest.approx(750 * 90 / 86, abs=15)
 
 
 def test_perturbations_are_seeded_and_within_their_ranges() -> None:

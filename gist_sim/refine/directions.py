@@ -9,7 +9,7 @@ that should hit the target next.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -112,6 +112,27 @@ def at_gain(x: np.ndarray, gain: float | None) -> np.ndarray:
     return x if gain is None or total <= 0 else x * (gain / total)
 
 
+def line_of(
+    e: Evaluation,
+    lines: dict[int, Line],
+    ranked: Sequence[Evaluation],
+    quanta_of: Callable[[Evaluation], np.ndarray],
+    settings: RefineSettings,
+) -> Line:
+    """The line of `lines` that holds `e`'s point, or a new one through it (entered in `lines`
+    under `e.index`) with the points of the `ranked` evaluations that lie on it."""
+    x = quanta_of(e)
+    line = next((line for line in lines.values() if line.holds(x)), None)
+    if line is None:
+        line = lines.setdefault(e.index, Line.through(x, aimed_rotation_deg(e.outcome, settings), e.held))
+        line.points += [
+            (float(np.sum(quanta_of(o))), aimed_rotation_deg(o.outcome, settings), o.held)
+            for o in ranked
+            if o.index != e.index and line.holds(quanta_of(o))
+        ]
+    return line
+
+
 def line_proposals(
     ranked: Sequence[Evaluation],
     lines: dict[int, Line],
@@ -132,14 +153,7 @@ def line_proposals(
         rotation = aimed_rotation_deg(e.outcome, settings)
         if np.sum(x) <= 0 or not rotation > 0 or any(line.holds(x) for line in used):
             continue
-        line = next((line for line in lines.values() if line.holds(x)), None)
-        if line is None:
-            line = lines.setdefault(e.index, Line.through(x, rotation, e.held))
-            line.points += [
-                (float(np.sum(quanta_of(o))), aimed_rotation_deg(o.outcome, settings), o.held)
-                for o in ranked
-                if o.index != e.index and line.holds(quanta_of(o))
-            ]
+        line = line_of(e, lines, ranked, quanta_of, settings)
         gain = line.next_gain(settings.target_deg, float(np.sum(x)))
         if gain is None:
             continue
@@ -150,3 +164,18 @@ def line_proposals(
         used.append(line)
         proposals.append(proposal)
     return proposals, best_gain
+
+
+def centre_proposals(
+    hit: Evaluation,
+    ranked: Sequence[Evaluation],
+    lines: dict[int, Line],
+    quanta_of: Callable[[Evaluation], np.ndarray],
+    settings: RefineSettings,
+) -> list[np.ndarray]:
+    """The one step the centre stage takes from `hit`: on the hit's own line (from `lines`, or
+    one through it with the points of `ranked` on it), none when that line has nothing to
+    offer. `lines` is not changed."""
+    own = {hit.index: line_of(hit, dict(lines), ranked, quanta_of, settings)}
+    proposals, _ = line_proposals([hit], own, quanta_of, replace(settings, line_candidates=1))
+    return proposals

@@ -50,7 +50,14 @@ from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.policy import GROUPS, StepMagnitudes
-from gist_sim.refine.directions import Line, at_gain, group_effects, informed_directions, line_proposals
+from gist_sim.refine.directions import (
+    Line,
+    at_gain,
+    centre_proposals,
+    group_effects,
+    informed_directions,
+    line_proposals,
+)
 from gist_sim.refine.objective import (
     Candidate,
     EvaluateFn,
@@ -344,10 +351,7 @@ def optimise(
         and hits
         and abs(hits[0].outcome.rotation_deg - settings.target_deg) > settings.tolerance_deg / 2
     ):
-        line = next((line for line in lines.values() if line.holds(quanta_of(hits[0]))), None)
-        ranked = [hits[0]] + [e for e in best_first(_current(history)) if e is not hits[0]]
-        proposals, _ = line_proposals(ranked, {} if line is None else {hits[0].index: line}, quanta_of,
-                                       dataclasses.replace(settings, line_candidates=1))  # fmt: skip
+        proposals = centre_proposals(hits[0], best_first(_current(history)), lines, quanta_of, settings)
         seen = {tuple(quanta_of(e)) for e in history}
         proposals = [x for x in proposals if tuple(x) not in seen]
         run(
