@@ -385,6 +385,30 @@ def test_an_edited_project_hand_is_not_resumed_on_its_old_rows(tmp_path: Path, m
     ]  # fmt: skip
 
 
+def test_the_menagerie_hand_fingerprints_the_same_wherever_the_shared_folder_lies(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """The shared folder's files were named by their absolute path, so a sweep of the Menagerie
+    hand did not resume on a machine that keeps the same folder elsewhere. They are named
+    `shared/...` now; their contents still count."""
+    from gist_sim.sweep import config
+
+    doc = {"axes": {"cap_diameters_mm": [55], "hands": ["menagerie"]}}
+    prints = {}
+    for place in ("here", "there"):
+        hand = tmp_path / place / "shared" / config.MENAGERIE_XML
+        (hand.parent / "assets").mkdir(parents=True)
+        hand.write_text('<mujoco><compiler meshdir="assets"/><asset><mesh file="palm.obj"/></asset></mujoco>')
+        (hand.parent / "assets" / "palm.obj").write_text("v 0 0 0\n")
+        monkeypatch.setenv("GIST_SIM_SHARED", str(hand.parents[1]))
+        names = config.input_files(parse_config(doc, "s.toml").cells[0])
+        assert "shared/menagerie_shadow_hand/assets/palm.obj" in names
+        prints[place] = parse_config(doc, "s.toml").fingerprint
+    assert prints["here"] == prints["there"]
+    (hand.parent / "assets" / "palm.obj").write_text("v 0 0 1\n")  # the mesh edited
+    assert parse_config(doc, "s.toml").fingerprint != prints["there"]
+
+
 def test_a_batch_interrupted_while_it_is_journaled_is_kept(tmp_path: Path, monkeypatch) -> None:
     """Ctrl-C during a part's write left the part on disk but not among the rows, and the
     consolidation then wrote the results without it and deleted the part."""

@@ -120,26 +120,37 @@ def model_files(xml: Path) -> list[Path]:
     return files + assets
 
 
-def input_files(cell: Cell) -> list[str]:
-    """The files a cell reads besides the code: its recording and truth, the hand's MJCF and
-    every file that pulls in (the Menagerie's in the shared folder), and the committed size laws
-    its travels come from."""
-    names = [] if parse_demonstrator(cell.demo) is not None else [cell.demo, str(truth_path(Path(cell.demo)))]
+def input_files(cell: Cell) -> dict[str, Path]:
+    """The files a cell reads besides the code, by the name the fingerprint gives them: its
+    recording and truth, the hand's MJCF and every file that pulls in (the Menagerie's in the
+    shared folder), and the committed size laws its travels come from."""
+    demo = Path(cell.demo)
+    paths = [] if parse_demonstrator(cell.demo) is not None else [demo, truth_path(demo)]
+    shared = shared_dir()
     if cell.hand == MENAGERIE_HAND:
-        shared = shared_dir()
         hand = MENAGERIE_XML if shared is None else shared / MENAGERIE_XML
     else:
         hand = HAND_XML if cell.hand == PROJECT_HAND else Path(cell.hand)
-    names += [repo_relative(path) for path in model_files(REPO_ROOT / hand)]
-    return names + [repo_relative(path) for path in law_files()]
+    paths += [*model_files(REPO_ROOT / hand), *law_files()]
+    return {_input_name(REPO_ROOT / path, shared): REPO_ROOT / path for path in paths}
+
+
+def _input_name(path: Path, shared: Path | None) -> str:
+    """`path` relative to the checkout, or as `shared/...` inside the shared folder (wherever
+    that lies on this machine, so that a sweep resumes on another one), else absolute."""
+    resolved = path.resolve()
+    if shared is not None and resolved.is_relative_to(shared.resolve()):
+        return str(Path("shared") / resolved.relative_to(shared.resolve()))
+    return repo_relative(resolved)
 
 
 def input_digest(cells: tuple[Cell, ...]) -> str:
-    """A digest of the contents of every file the cells read (relative paths from the repository;
-    a missing file counts as missing, and the run then says so)."""
+    """A digest of the contents of every file the cells read, by name (a missing file counts as
+    missing, and the run then says so)."""
+    files = {name: path for cell in cells for name, path in input_files(cell).items()}
     digest = hashlib.sha1()
-    for name in sorted({name for cell in cells for name in input_files(cell)}):
-        path = REPO_ROOT / name
+    for name in sorted(files):
+        path = files[name]
         digest.update(name.encode() + b"\0" + (path.read_bytes() if path.is_file() else b"missing") + b"\0")
     return digest.hexdigest()
 
