@@ -50,6 +50,7 @@ from gist_sim.refine import (
     transfer_markdown,
 )
 from gist_sim.refine.directions import Line, centre_proposals, line_proposals
+from gist_sim.refine.objective import MIN_BATCH_SIZE
 from gist_sim.refine.polish import polish, polish_squeezes
 from gist_sim.signature import GistName
 from gist_sim.validate import MAX_SEED
@@ -146,11 +147,35 @@ def test_a_seed_the_search_cannot_reproduce_is_refused(seed: object) -> None:
         ("target_deg", float("nan"), "the target must be finite"),
         ("robust_window_deg", -1.0, "the robust window must be positive"),  # could never accept
         ("polish_gains", (float("nan"),), "the polish gains must be positive"),
+        ("batch_size", 5, "the batch size must be at least 6"),  # cma mirrored it (1: a ValueError)
+        ("line_candidates", 7, "the line candidates within it"),
     ],
 )
 def test_settings_the_search_cannot_use_are_refused(field: str, value: object, message: str) -> None:
     with pytest.raises(GistSimError, match=message):
         RefineSettings(**{field: value})
+
+
+def test_cma_returns_the_line_proposals_first_and_unchanged_in_a_batch_of_the_smallest_size() -> None:
+    """The search labels and runs the first samples of each batch as its line proposals; `cma`
+    keeps that promise only from `MIN_BATCH_SIZE` on (at 5 it breaks on the second batch)."""
+
+    def proposals_back(popsize: int) -> list[bool]:
+        es = SeededCMA(np.full(12, 40.0), 8.0, {"popsize": popsize, "bounds": [0, 400], "verbose": -9,
+                                               "CMA_active": False}, 0)  # fmt: skip
+        back, near = [], np.full(12, 40.0)
+        for _ in range(6):
+            proposals = [np.round(near * (1.02 + 0.02 * j)) for j in range(2)]
+            es.inject(proposals)
+            xs = es.ask()
+            back.append(all(np.allclose(x, p, atol=1e-9) for x, p in zip(xs, proposals, strict=False)))
+            scores = [float(np.sum((np.asarray(x) - 60.0) ** 2)) for x in xs]
+            es.tell(xs, scores)
+            near = np.asarray(xs[int(np.argmin(scores))], dtype=float)
+        return back
+
+    assert all(proposals_back(MIN_BATCH_SIZE))
+    assert not all(proposals_back(MIN_BATCH_SIZE - 1))
 
 
 def test_the_top_refine_seed_draws_its_copies_from_a_seed_in_range() -> None:
@@ -298,6 +323,35 @@ def test_a_hit_the_budget_left_no_copies_for_is_not_called_unrobust() -> None:
     assert result.converged and result.best.robust is None and result.robust is None
     assert any("did not run on its 4 perturbed copies" in note for note in result.notes)
     assert not any("no hit had" in note for note in result.notes)
+
+
+class TwoPlacementCap:
+    """Pre-grasp option 0 turns the start 90 deg nominally but its 4 copies 50 (a hit the copies
+    refuse: score 0 nominal, 32 verified) and anything else 70; option 1 turns everything 84."""
+
+    copies = 4
+
+    def __init__(self, start: StepMagnitudes) -> None:
+        self.start = start.quanta
+
+    def __call__(self, candidates: list[Candidate], with_copies: bool = False) -> list[Outcome]:
+        out = []
+        for c in candidates:
+            at_start = np.array_equal(c.magnitudes.quanta, self.start)
+            nominal, copy = (84.0, 84.0) if c.grasp == 1 else (90.0, 50.0) if at_start else (70.0, 70.0)
+            out.append(Outcome(nominal, ("thumb", "first", "middle"), 0.3,
+                               (nominal, *[copy] * self.copies) if with_copies else ()))  # fmt: skip
+        return out
+
+
+def test_the_kept_pre_grasp_is_ranked_without_the_nominal_runs_the_copies_superseded() -> None:
+    """The start's nominal +90 on option 0 was superseded by its run on the copies (mean error
+    32); option 1's +84 (error 6) is then the best placement. The option was chosen over the
+    whole history, so the superseded nominal run (error 0) kept option 0."""
+    start = StepMagnitudes.default()
+    result = optimise(TwoPlacementCap(start), start, RefineSettings(seed=0, budget=80), grasp_options=2)
+    assert "pre-grasp option 1 kept after the screen" in result.notes
+    assert {e.candidate.grasp for e in result.history if e.stage in ("line", "cma")} == {1}
 
 
 def test_robust_objective_scores_every_candidate_on_the_copies() -> None:

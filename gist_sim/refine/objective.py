@@ -34,6 +34,12 @@ POLISH_GAINS: tuple[float, ...] = (0.90, 0.92, 0.94, 0.96, 0.98, 1.0, 1.02, 1.04
 #: 64 / 63 / 62 and cap 4 63 / 63 / 63 within 90 +- 10; 1.5 mm cost cap 1 most (44).
 POLISH_SQUEEZE_OFFSETS_MM: tuple[float, ...] = (-1.0, -0.5)
 
+#: The smallest search batch: `cma` mirrors populations below 6 (its `CMA_mirrors` default), and
+#: a mirrored `ask` does not return the injected line proposals first (measured with cma 4.6:
+#: altered or moved back on every second batch at 2 to 5), so the search would run and label
+#: other points than it proposed. From 6 on they come back first and unchanged.
+MIN_BATCH_SIZE = 6
+
 #: What a candidate is scored on: "nominal", the nominal scene (perturbed copies only verify its
 #: hits), or "robust", the nominal scene and every perturbed copy (the mean error over them).
 OBJECTIVES: tuple[str, ...] = ("nominal", "robust")
@@ -102,8 +108,12 @@ class RefineSettings:
             raise GistSimError(f"the objective must be one of {list(OBJECTIVES)}, got {self.objective!r:.40}")
         if not 0.0 < self.robust_share <= 1.0:
             raise GistSimError(f"the robust share must be in (0, 1], got {self.robust_share}")
-        if self.batch_size < 1 or not 0 <= self.line_candidates <= self.batch_size:
-            raise GistSimError("the batch size must be positive and the line candidates within it")
+        if self.batch_size < MIN_BATCH_SIZE or not 0 <= self.line_candidates <= self.batch_size:
+            raise GistSimError(
+                f"the batch size must be at least {MIN_BATCH_SIZE} (CMA-ES mirrors smaller populations and "
+                f"then returns other points than the line proposals it was given), got {self.batch_size}, "
+                "and the line candidates within it"
+            )
         if self.polish_copies and not is_power_of_two(self.polish_copies):
             raise GistSimError(f"the polish copies must be 0 or a power of two, got {self.polish_copies}")
         if not self.polish_gains or not all(math.isfinite(g) and g > 0 for g in self.polish_gains):

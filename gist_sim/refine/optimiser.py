@@ -292,12 +292,12 @@ def optimise(
             probes = [leaders[k] for k in unrun(leaders, grasp)]
             run(probes, [grasp] * len(probes), ["probe"] * len(probes))
             verify()
-    grasp = best_first(history)[0].candidate.grasp
+    grasp = best_first(_current(history))[0].candidate.grasp
     if grasp_options > 1:
         notes.append(f"pre-grasp option {grasp} kept after the screen")
 
     # 2. Search on the kept option: CMA-ES samples plus line-search proposals.
-    on_grasp = [e for e in history if e.candidate.grasp == grasp]
+    on_grasp = [e for e in _current(history) if e.candidate.grasp == grasp]
     best = best_first(on_grasp)[0]
     mean = quanta_of(best)
     sigma0 = settings.sigma_fraction * max(1.0, float(np.mean(mean)))
@@ -352,8 +352,7 @@ def optimise(
         and abs(hits[0].outcome.rotation_deg - settings.target_deg) > settings.tolerance_deg / 2
     ):
         proposals = centre_proposals(hits[0], best_first(_current(history)), lines, quanta_of, settings)
-        seen = {tuple(quanta_of(e)) for e in history}
-        proposals = [x for x in proposals if tuple(x) not in seen]
+        proposals = [proposals[k] for k in unrun(proposals, hits[0].candidate.grasp)]
         run(
             proposals,
             [hits[0].candidate.grasp] * len(proposals),
