@@ -85,6 +85,7 @@ class ReplayResult:
     refine: dict[str, Any] | None = None
     certification: Certification | None = None  # None for a baseline (it executes no gist)
     scene: scenes.Scene | None = field(default=None, repr=False)  # the scene it ran on (for a viewer)
+    pregrasp_off_cap: tuple[str, ...] = ()  # grasping digits that do not touch the cap at the pre-grasp
 
     @property
     def rotation_deg(self) -> float:
@@ -118,6 +119,7 @@ class ReplayResult:
             "contacts": r.summary()["contacts"],
             "slip_mm": r.slip_mm,
             "max_penetration_mm": r.max_penetration_mm,
+            "pregrasp_off_cap": list(self.pregrasp_off_cap),
             "clipped_ticks": r.clipped,
             "warnings": r.warnings,
             "demo": str(self.trial.path),
@@ -233,6 +235,11 @@ def replay(
     clock = time.perf_counter()
     scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)
     wall["load"] = time.perf_counter() - clock
+    off_cap = scene.pregrasp_off_cap()
+    if off_cap:
+        digits = " and the ".join(f if f == "thumb" else f"{f} finger" for f in off_cap)
+        notify(f"the pre-grasp leaves the {digits} off the {scene.cap.diameter_mm:g} mm cap: the turn "
+               "starts without it")  # fmt: skip
 
     clock = time.perf_counter()
     trial = load_trial(cap, demo, frames, preset, named_by)
@@ -275,6 +282,7 @@ def replay(
         refine=refine_report,
         certification=verdict,
         scene=scene,
+        pregrasp_off_cap=scene.pregrasp_off_cap(),  # a refinement may have placed the digits anew
     )
     if video_path is not None:
         info = write_replay_video(scene, replayed, video_path, slowmo=slowmo, target_deg=TARGET_DEG,

@@ -105,6 +105,17 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
     assert joints.to_json()["ablation"] is None and joints.to_json()["certified"] is None  # no gist
 
 
+def test_a_pre_grasp_that_leaves_a_digit_off_the_cap_says_so() -> None:
+    """At 80 mm the first finger's placement falls short and the scene loaded as any other (the
+    size law's +23.8 deg there started from it without a word); the table cap's pre-grasp has all
+    four grasping digits on the rim."""
+    notices: list[str] = []
+    large = replay.replay(cap=3, cap_diameter=80.0, progress=False, notify=notices.append)
+    assert notices == ["the pre-grasp leaves the first finger off the 80 mm cap: the turn starts without it"]
+    assert large.to_json()["pregrasp_off_cap"] == ["first"]
+    assert replay.replay(cap=3, **QUIET).to_json()["pregrasp_off_cap"] == []
+
+
 def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
     """The committed record carries its controls: its own gist replays certified; the same record
     without them is not certified either way; a window whose gist differs (250:350 reaches into

@@ -229,3 +229,12 @@ def test_a_scene_variation_out_of_range_is_a_one_line_error(variation: dict, mes
     with pytest.raises(GistSimError) as refused:
         scene.SceneVariation(**variation)
     assert message in str(refused.value)
+
+
+@pytest.mark.parametrize(
+    ("diameter", "off"), [(25.0, ("first", "middle")), (26.0, ()), (74.0, ()), (75.0, ("first",))]
+)
+def test_the_pre_grasp_reports_the_digits_it_leaves_off_the_cap(diameter: float, off: tuple) -> None:
+    """The documented size range is 25-80 mm, but the placement keeps all four grasping digits
+    on the rim only from 26 to 74 mm (measured 2026-12-17)."""
+    assert scene.load(cap=3, cap_diameter=diameter).pregrasp_off_cap() == off

@@ -17,6 +17,7 @@ import numpy as np
 from gist_sim.errors import GistSimError
 from gist_sim.glove import FINGERS
 from gist_sim.grasp import (
+    GRASP_FINGERS,
     HAND_PREFIX,
     CapGeometry,
     GraspParams,
@@ -132,6 +133,13 @@ class Scene:
             palm_or_wrist=tuple(sorted(base)),
             max_penetration_mm=1000.0 * depth,
         )
+
+    def pregrasp_off_cap(self) -> tuple[str, ...]:
+        """The grasping digits whose distal link does not touch the cap at the pre-grasp (the IK
+        or its reach fell short: at the ends of the size range, or with a placement far from the
+        default); the turn then starts without them."""
+        touching = self.cap_contacts(self.reset(mujoco.MjData(self.model))).touching
+        return tuple(f for f in GRASP_FINGERS if f not in touching)
 
 
 def _variation(variation: Mapping[str, object]) -> SceneVariation:
