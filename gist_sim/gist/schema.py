@@ -65,6 +65,20 @@ def kinetic_motions(sequence: Iterable[int]) -> list[int]:
     return out
 
 
+def _check_labels(labels: np.ndarray) -> None:
+    """Refuse labels that are not a sequence of meta motions 1-9 (the policy indexes its sign
+    table with them: 0 ran as idle, -1 as motion 8, 10 or NaN failed on an index)."""
+    if labels.ndim != 1 or labels.dtype.kind not in "iuf":
+        raise InputError(f"a finger's labels must be one sequence of meta motions 1 to {IDLE}, "
+                         f"got {labels.dtype} of shape {labels.shape}")  # fmt: skip
+    if not labels.size:
+        return
+    whole = labels.dtype.kind != "f" or bool(np.all(labels == np.floor(labels)))
+    if not (whole and labels.min() >= 1 and labels.max() <= IDLE):
+        wrong = labels[~((labels >= 1) & (labels <= IDLE) & (labels == np.floor(labels)))]
+        raise InputError(f"a finger's labels must be meta motions 1 to {IDLE}, got {wrong[0]:g}")
+
+
 @dataclass(frozen=True, eq=False)
 class FingerGist:
     """One finger's labels (N,) and their segments, with the robust preset's extras (else None).
@@ -80,6 +94,7 @@ class FingerGist:
     noise_floor: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
+        _check_labels(np.asarray(self.labels))
         for name in ("axes_determined", "margins"):
             values = getattr(self, name)
             if values is not None and len(values) != len(self.segments):
