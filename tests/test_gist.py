@@ -374,3 +374,20 @@ def test_a_gist_file_has_exactly_the_five_fingers(tmp_path, change, message) -> 
     path.write_text(json.dumps(doc))
     with pytest.raises(GistSimError, match=message):
         ActionGist.load(path)
+
+
+@pytest.mark.parametrize(
+    ("labels", "message"),
+    [
+        ([5, 0, 9], "got 0"),  # ran as idle
+        ([-1, 5], "got -1"),  # ran with motion 8's signs
+        ([10], "got 10"),  # an IndexError in the policy
+        ([5.0, float("nan")], "got nan"),
+        ([5.5], "got 5.5"),
+        ([[1, 2]], "one sequence of meta motions"),
+    ],
+)
+def test_a_finger_gist_takes_only_meta_motions_1_to_9(labels: list, message: str) -> None:
+    with pytest.raises(GistSimError, match=message):
+        FingerGist(np.asarray(labels))
+    assert FingerGist(np.array([5, 9, 1])).segments[0].motion == 5  # whole numbers 1-9 stand
