@@ -73,9 +73,10 @@ class VideoInfo:
 
 def default_slowmo(replayed: Replayed) -> float:
     """The slow motion that makes the twist (the rollout less its hold) last at least
-    `MIN_TWIST_VIDEO_S` of video, in steps of 0.5, never faster than real time."""
+    `MIN_TWIST_VIDEO_S` of video, in steps of 0.5, never faster than real time and never slower
+    than `--slowmo` allows (a 0.02 s joint-replay window asked for 250x: 9,151 frames)."""
     twist_s = max(replayed.rotation.sim_time_s - replayed.timing.hold_s, 1e-3)
-    return max(1.0, math.ceil(2 * MIN_TWIST_VIDEO_S / twist_s) / 2)
+    return min(max(1.0, math.ceil(2 * MIN_TWIST_VIDEO_S / twist_s) / 2), SLOWMO_RANGE[1])
 
 
 def cap_view(

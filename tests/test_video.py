@@ -282,3 +282,18 @@ def test_an_incomplete_mp4_is_an_error_and_leaves_the_old_video(tmp_path: Path, 
     with pytest.raises(GistSimError, match=r"cannot write .*v\.mp4: ffmpeg left an incomplete MP4"):
         render.write_video(frames, path)
     assert path.read_bytes() == good and sorted(p.name for p in tmp_path.iterdir()) == ["v.mp4"]
+
+
+def test_the_default_slow_motion_makes_a_twist_last_5_s_within_the_range_slowmo_allows() -> None:
+    """A 0.02 s joint-replay window asked for 250x (9,151 frames), which --slowmo refuses."""
+    from gist_sim.policy import DEFAULT_TIMING
+
+    default_slowmo, top = replay_video.default_slowmo, replay_video.SLOWMO_RANGE[1]
+
+    def replayed(sim_time_s: float) -> SimpleNamespace:
+        return SimpleNamespace(rotation=SimpleNamespace(sim_time_s=sim_time_s), timing=DEFAULT_TIMING)
+
+    hold = DEFAULT_TIMING.hold_s
+    assert default_slowmo(replayed(hold + 1.0)) == 5.0  # the gist's 1 s stroke: 5 s of video
+    assert default_slowmo(replayed(hold + 0.02)) == top == 100.0
+    assert default_slowmo(replayed(hold + 20.0)) == 1.0  # never faster than real time
