@@ -263,7 +263,7 @@ def _check_file(option: str, path: Path, suffixes: str | Sequence[str], inputs: 
     if path.is_dir():
         raise GistSimError(f"{name}{path} is a folder: give a file name ending in {' or '.join(allowed)}")
     if not path.parent.exists() and _in_out(Path(os.path.realpath(path.parent)), Path.cwd() / OUT_DIR):
-        path.parent.mkdir(parents=True)  # out/ is ours: `--video out/cap3.mp4` works on a fresh clone
+        make_folders(path.parent)  # out/ is ours: `--video out/cap3.mp4` works on a fresh clone
     if not path.parent.is_dir():
         if path.parent.exists():
             raise GistSimError(f"{name}{path}: {path.parent} is a file, not a folder; choose another output")

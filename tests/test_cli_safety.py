@@ -281,3 +281,7 @@ def test_a_failed_regenerating_script_leaves_no_empty_folder(
     assert capsys.readouterr().err == "error: nodir: no such folder of demonstrations\n"
     assert call(script("refine_gist").main, ["--budget", "0", "--quiet"], "refine_gist.py") == 2
     assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == ["out", "out/mine"]
+    (tmp_path / "bad.csv").write_text("time_s\n0\n")
+    # the output's folders under out/ were made with a bare mkdir and stayed after the refusal
+    assert call(runner("gist-sim"), ["extract", "bad.csv", "-o", "out/a/b/g.json"]) == 2
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == ["bad.csv", "out", "out/mine"]

@@ -88,6 +88,12 @@ CASES = [
      "r.csv", "not a text file"),
     ("csv one frame", "gist-sim", "extract {d}/r.csv -o {d}/g.json",
      {"r.csv": "".join(CSV_LINES[:2])}, "r.csv", "1 frame; a gist needs at least 2 frames"),
+    ("csv row commented out", "gist-sim", "extract {d}/r.csv -o {d}/g.json",
+     {"r.csv": "".join(CSV_LINES[:4]) + "#" + "".join(CSV_LINES[4:])},  # numpy dropped the row: 627 frames
+     "r.csv", "line 5: '#0.03' in time_s is not a number"),
+    ("cyberglove3 init column only", "gist-sim", "extract {d}/r.csv --format cyberglove3-csv -o {d}/g.json",
+     {"r.csv": "0\n" * 16},  # an IndexError ("a bug") before the frame count was checked
+     "r.csv", "0 frames; a gist needs at least 2 frames"),
     # -- demonstration truth: `gist-sim evaluate`, `replay_gist.py --demo`
     ("truth twist reversed", "gist-sim", "evaluate {d} --json {d}/e.json",
      {"cap3_trial1.csv": DEMO.read_text(),  # 'unexpected ...' after 81 lines of numpy warnings

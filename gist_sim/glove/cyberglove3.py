@@ -53,7 +53,7 @@ def read_cyberglove3_csv(path: Path, request: Request) -> GloveRecording:
     n_rows = stored.shape[0]
     table = stored[:, 1:].T
     locate = [f"column {c + 2}" for c in range(table.shape[0])]
-    time_s = (table[:, -1] - table[0, -1]) * 86400.0
+    time_s = (table[:, -1] - (table[0, -1] if len(table) else 0.0)) * 86400.0  # no frame: `finish` says so
     units = fixed_units(path, request, "rad", "cyberglove3-csv")
     if n_rows == len(CYBERGLOVE3_JOINTS) + 1:
         values, channels = with_constant(-table[:, :-1], CYBERGLOVE3_JOINTS, CYBERGLOVE3_ABSENT)

@@ -61,7 +61,10 @@ def parse_rows(
     if not texts:
         return np.empty((0, len(usecols) if usecols is not None else n_columns))
     try:
-        return np.loadtxt(texts, delimiter=delimiter, usecols=usecols, ndmin=2, dtype=np.float64)
+        # comments=None: numpy's default '#' dropped a row that the column check had counted
+        return np.loadtxt(
+            texts, delimiter=delimiter, usecols=usecols, ndmin=2, dtype=np.float64, comments=None
+        )
     except ValueError as error:
         for number, text in numbered:
             cells = split(text, delimiter)
