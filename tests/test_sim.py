@@ -109,3 +109,17 @@ def test_control_width_is_checked(scene: scenes.Scene) -> None:
     wrong = ControlSequence(np.zeros((10, 3)), np.full((1, 5), 9), np.zeros((5, 3), dtype=int), 10)
     with pytest.raises(GistSimError, match="expected"):
         rollout(scene, wrong)
+
+
+def test_a_simulator_refuses_a_scene_of_another_model(scene: scenes.Scene) -> None:
+    """Its MjData belong to its own scene's model: the Menagerie hand's scene run on a project-hand
+    simulator went unstable and was reported as a bug. A model with one more geom is refused."""
+    spec = mujoco.MjSpec.from_string(
+        '<mujoco><worldbody><geom size="0.01"/><geom size="0.01" pos="1 0 0"/></worldbody></mujoco>'
+    )
+    other = dataclasses.replace(scene, model=spec.compile())
+    controls = _controls(scene, TWIST, 10)
+    with Simulator(scene, nthread=1) as simulator:
+        with pytest.raises(GistSimError, match=r"scene 0 is another model \(nq 0 \(not"):
+            simulator.run([controls], scenes=[other])
+        assert simulator.run([controls], scenes=[scene])[0].steps > 0  # its own scene still runs

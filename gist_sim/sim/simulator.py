@@ -134,6 +134,7 @@ class Simulator:
             raise GistSimError(f"{len(scenes)} scenes for {len(controls)} control sequences: give one each")
         for k, scene in enumerate(scenes):
             check_timestep(scene.model.opt.timestep, f"scene {k}: the model's opt.timestep")
+            self._check_same_structure(scene, k)
         ctrl = padded_controls(controls, self.scene.model.nu)
         initial = [self.initial_state(s) for s in scenes]
         state0 = np.stack([s for s, _ in initial])
@@ -141,6 +142,20 @@ class Simulator:
         models = [s.model for s in scenes]
         out, _ = self._pool.rollout(models, self._datas, state0, ctrl, initial_warmstart=warm0)
         return [np.vstack([state0[k], out[k, : c.nstep]]) for k, c in enumerate(controls)]
+
+    def _check_same_structure(self, scene: Scene, index: int) -> None:
+        """Refuse a scene whose model is not laid out as the simulator's: its MjData (one per
+        thread, and the probe) are the simulator scene's, so another hand ran on the wrong sizes
+        (the Menagerie hand's scenes on a project-hand simulator went unstable)."""
+        own, other = self.scene.model, scene.model
+        sizes = ("nq", "nv", "nu", "na", "nbody", "ngeom", "njnt", "nsensordata", "nmocap")
+        differ = [f"{name} {getattr(other, name)} (not {getattr(own, name)})" for name in sizes
+                  if getattr(other, name) != getattr(own, name)]  # fmt: skip
+        if differ:
+            raise GistSimError(
+                f"scene {index} is another model ({', '.join(differ[:3])}) than the simulator's: "
+                "a simulator runs perturbed copies of its own scene; open one per hand"
+            )
 
     def _result(
         self, scene: Scene, control: ControlSequence, states: np.ndarray, warm0: np.ndarray, index: int
