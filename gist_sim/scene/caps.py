@@ -25,8 +25,12 @@ SIDE_CAMERA = "thumb_side"
 DIAMETER_RANGE_MM = (25.0, 80.0)
 TIMESTEP_S = 0.002
 BOTTLE_HEIGHT_M = 0.16
-#: Impedance of the thread's dry friction. MuJoCo's default (0.9) lets a held cap creep at
-#: about 5 deg/s under half its friction torque; 0.9999 brings that below 0.01 deg/s.
+#: Impedance of the thread's dry friction (`frictionloss`, a soft constraint). MuJoCo's default
+#: (0.9) lets a bare cap creep at 170 deg/s under half its friction torque (cap 3); 0.9999, the
+#: most MuJoCo takes (the second entry's 0.99999 is clamped to it), at 0.21 deg/s there (cap 1
+#: 1.7, cap 4 0.10; at 0.95 of the torque about twice that), measured 2026-12-17. The committed
+#: records end within 0.8 deg of where they end without creep (`noslip_iterations` 4: cap 1-4
+#: +90.5 / +90.0 / +88.4 / +86.5 against +90.1 / +90.5 / +89.2 / +86.5 deg).
 THREAD_SOLIMP = [0.9999, 0.99999, 0.001, 0.5, 2.0]
 
 
