@@ -238,3 +238,17 @@ def test_the_pre_grasp_reports_the_digits_it_leaves_off_the_cap(diameter: float,
     """The documented size range is 25-80 mm, but the placement keeps all four grasping digits
     on the rim only from 26 to 74 mm (measured 2026-12-17)."""
     assert scene.load(cap=3, cap_diameter=diameter).pregrasp_off_cap() == off
+
+
+@pytest.mark.parametrize(
+    ("offset", "message"),
+    [
+        ((True, 0.0, 0.0), "mount_offset (m)[0] must be a finite number, got True"),  # was a 1 m shift
+        ("abc", "mount_offset (x, y, z in m) must be a list, got str"),  # a bare ValueError
+        (5, "mount_offset (x, y, z in m) must be a list, got int"),  # a bare TypeError
+    ],
+)
+def test_a_loaded_scenes_mount_offset_is_checked_before_it_is_read(offset: object, message: str) -> None:
+    with pytest.raises(GistSimError) as refused:
+        scene.load(cap=3, mount_offset=offset)
+    assert message in str(refused.value)

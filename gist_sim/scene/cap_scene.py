@@ -148,9 +148,11 @@ def _variation(variation: Mapping[str, object]) -> SceneVariation:
     if unknown:
         raise GistSimError(f"unknown scene variation {', '.join(unknown)}: use {', '.join(sorted(known))}")
     values = dict(variation)
-    if "mount_offset" in values:
-        values["mount_offset"] = tuple(float(v) for v in values["mount_offset"])  # type: ignore[union-attr]
-    return SceneVariation(**values)  # type: ignore[arg-type]
+    offset = values.get("mount_offset")
+    if isinstance(offset, list | tuple):
+        values["mount_offset"] = tuple(offset)
+    checked = SceneVariation(**values)  # type: ignore[arg-type]  (float() first took True as 1 m)
+    return dataclasses.replace(checked, mount_offset=tuple(float(v) for v in checked.mount_offset))
 
 
 def build(
