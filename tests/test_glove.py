@@ -161,6 +161,19 @@ def test_npz_errors(tmp_path: Path) -> None:
         glove.load(tmp_path / "names.npz")
 
 
+def test_a_recording_over_max_values_is_refused_before_it_is_parsed(tmp_path: Path, monkeypatch) -> None:
+    """The npz limit counted bytes, so int8 or bool arrays got 8x MAX_VALUES (a 43 KB file loaded
+    44 million values at 0.9 GB); the text formats never counted values at all."""
+    np.savez_compressed(tmp_path / "i8.npz", values=np.zeros((1_200_000, 22), np.int8))  # 26.4 M values
+    with pytest.raises(GloveDataError, match=r"declares shape \(1200000, 22\); at most 25000000 values"):
+        glove.load(tmp_path / "i8.npz")
+    from gist_sim.glove import text
+
+    monkeypatch.setattr(text, "MAX_VALUES", 22 * 100)  # the demonstration has 673 frames of 23 cells
+    with pytest.raises(GloveDataError, match=r"673 rows of 23 values; at most 2200 values are supported"):
+        glove.load(Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv")
+
+
 # --- dbks -------------------------------------------------------------------------------------
 
 

@@ -83,7 +83,7 @@ def _npz_headers(path: Path, stream: IO[bytes]) -> dict[str, tuple[tuple[int, ..
                 raise GloveDataError(f"{path}: '{name}' holds {dtype}; expected {kind_text}")
             if len(shape) != ndim:
                 raise GloveDataError(f"{path}: '{name}' has shape {shape}; expected {shape_text}")
-            if np.prod(shape, dtype=float) * dtype.itemsize > 8 * MAX_VALUES:
+            if np.prod(shape, dtype=float) > MAX_VALUES:  # items, not bytes: int8 took 8x as many
                 raise GloveDataError(
                     f"{path}: '{name}' declares shape {shape}; at most {MAX_VALUES} values are supported"
                 )

@@ -9,6 +9,7 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.glove.errors import GloveDataError
+from gist_sim.glove.recording import MAX_VALUES
 
 #: Longest line of a text recording: a transposed CyberGlove III dump holds one channel of the
 #: whole recording on a line (the bundled 7-minute one: 169 kB).
@@ -49,6 +50,10 @@ def parse_rows(
     numpy parses the whole block at once; only when that fails do we walk the rows to find
     the first bad cell, so good files stay fast and bad files get a precise message.
     """
+    if len(numbered) * n_columns > MAX_VALUES:  # before the rows are split and parsed (gigabytes)
+        raise GloveDataError(
+            f"{path}: {len(numbered)} rows of {n_columns} values; at most {MAX_VALUES} values are supported"
+        )
     for number, text in numbered:
         found = len(split(text, delimiter))
         if found != n_columns:
