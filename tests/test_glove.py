@@ -174,6 +174,27 @@ def test_a_recording_over_max_values_is_refused_before_it_is_parsed(tmp_path: Pa
         glove.load(Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv")
 
 
+def test_timestamps_in_another_unit_or_with_a_gap_are_loaded_with_a_warning(tmp_path: Path) -> None:
+    """Milliseconds in time_s loaded silently as 0.1 Hz (the gist's rate), a 100 s gap as nothing."""
+    lines = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text().splitlines()
+    rows = [line.split(",", 1)[1] for line in lines[1:]]
+
+    def written(name: str, times: np.ndarray) -> Path:
+        text = "\n".join([lines[0], *(f"{t:.6f},{row}" for t, row in zip(times, rows, strict=True))])
+        return write(tmp_path / name, text + "\n")
+
+    steps = np.arange(len(rows)) * 0.01
+    with pytest.warns(GloveDataWarning, match="give 0.1 Hz, outside the 10 Hz to 2000 Hz gloves stream at"):
+        assert glove.load(written("ms.csv", steps * 1000.0)).rate_hz == pytest.approx(0.1)
+    gap = r"line 302: a gap of 100 s in the timestamps \(10001 frame steps\)"
+    with pytest.warns(GloveDataWarning, match=gap):
+        glove.load(written("gap.csv", steps + 100.0 * (np.arange(len(rows)) >= 300)))
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        glove.load(written("even.csv", steps))
+    assert not [w for w in seen if "a gap of" in str(w.message) or "stream at" in str(w.message)]  # 100 Hz
+
+
 # --- dbks -------------------------------------------------------------------------------------
 
 

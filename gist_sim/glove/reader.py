@@ -77,6 +77,8 @@ def finish(
         )
     validate_channel_map(mapping, len(channels), where)
     warn_repeats(path, values, rate_hz)
+    if time_s is not None:
+        warn_timing(path, time_s, rate_hz, locate)
     if limits is not None:
         absent = {channels.index(name) for name in missing}
         used = sorted({c.index for fingers in mapping.values() for c in fingers} - absent)
@@ -133,6 +135,28 @@ REPEAT_RUN_S = 0.1
 
 def warn(message: str) -> None:
     warnings.warn(GloveDataWarning(message), stacklevel=4)
+
+
+#: The frame rates gloves stream at (Hz): a rate from the timestamps outside them is most likely
+#: another time unit (milliseconds read as seconds give 0.1 Hz for a 100 Hz glove).
+GLOVE_RATES_HZ = (10.0, 2000.0)
+#: A time step this many times the median is a gap (the real recordings here: at most 8.7).
+GAP_STEPS = 50.0
+
+
+def warn_timing(path: Path, time_s: np.ndarray, rate_hz: float, locate: Sequence[str]) -> None:
+    """Warn of timestamps a glove would not write: a rate outside `GLOVE_RATES_HZ`, or a gap of
+    more than `GAP_STEPS` frame steps (the gist treats the frames as evenly spaced)."""
+    low, high = GLOVE_RATES_HZ
+    if not low <= rate_hz <= high:
+        warn(f"{path}: its timestamps give {rate_hz:.4g} Hz, outside the {low:g} Hz to {high:g} Hz "
+             "gloves stream at: are they in seconds?")  # fmt: skip
+    steps = np.diff(time_s)
+    i = int(np.argmax(steps))
+    if steps[i] > GAP_STEPS / rate_hz:
+        gap = steps[i]
+        warn(f"{path}, {locate[i + 1]}: a gap of {gap:.3g} s in the timestamps ({gap * rate_hz:.0f} frame "
+             "steps); the gist reads the frames as evenly spaced")  # fmt: skip
 
 
 def warn_repeats(path: Path, values: np.ndarray, rate_hz: float) -> None:
