@@ -340,6 +340,16 @@ def test_cyberglove3_free_motion_dump(tmp_path: Path) -> None:
     assert any("no sensor for thumb_abduction" in m and "thumb v4" in m for m in messages)
 
 
+@pytest.mark.parametrize("rows", [16, 25])
+def test_a_headerless_frame_table_of_16_or_25_rows_is_not_taken_for_a_dump(tmp_path: Path, rows: int) -> None:
+    """It opens with time 0 as a dump opens with its init sample, and was read as a dump ("time
+    goes backwards"); a dump opens every row with the init sample's 0."""
+    demo = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text().splitlines()
+    path = write(tmp_path / "frames.csv", "\n".join(demo[1 : 1 + rows]) + "\n")
+    with pytest.raises(GloveDataError, match="cannot tell the format from the content"):
+        glove.detect_format(path)
+
+
 def test_cyberglove3_pose_dump_has_the_manual_slots(tmp_path: Path) -> None:
     angles = np.tile(np.linspace(-1, 1, 24), (5, 1))
     path = cyberglove3_file(tmp_path / "pose.csv", angles, 738787.5 + np.arange(5) / 86400)

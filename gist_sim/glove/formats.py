@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Iterator
 from pathlib import Path
 
 from gist_sim import validate
@@ -56,12 +58,23 @@ def detect_format(path: str | Path) -> str:
             return "dbks"
         if n_comma == VMG30_COLUMNS:
             return "vmg30"
-        lead = first.split(",")[0].strip()
-        if n_comma > 2 and is_number(lead) and float(lead) == 0 and 1 + sum(1 for _ in lines) in (16, 25):
+        if n_comma > 2 and _is_cyberglove3_dump(first, lines):
             return "cyberglove3-csv"
     raise UnknownFormatError(
         f"{path}: cannot tell the format from the content; pass --format (one of {', '.join(FORMATS)})"
     )
+
+
+def _is_cyberglove3_dump(first: str, rest: Iterator[bytes]) -> bool:
+    """16 or 25 rows (channels, then time), each opening with the SDK's all-zero init sample; a
+    headerless frame table of as many rows opens with its times, 0 in its first row only."""
+    count = 0
+    for row in itertools.chain([first], (line.decode("utf-8", errors="replace") for line in rest)):
+        count += 1
+        lead = row.split(",")[0].strip()
+        if count > 25 or not (is_number(lead) and float(lead) == 0):
+            return False
+    return count in (16, 25)
 
 
 def load(
