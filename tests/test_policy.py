@@ -236,6 +236,16 @@ def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:
         PolicyTiming(hold_s=-1.0)
 
 
+def test_a_hold_of_part_of_a_tick_or_a_stroke_under_a_tick_is_refused() -> None:
+    """Rounded to whole ticks, a 0.01 s hold at 20 ms ticks held nothing and a 0.05 s stroke at
+    1 s ticks lasted 1 s."""
+    with pytest.raises(GistSimError, match="hold_s 0.01 s is not a whole number of 0.02 s ticks"):
+        PolicyTiming(hold_s=0.01)
+    with pytest.raises(GistSimError, match=r"stroke_s 0.05 s is shorter than a tick \(1 s\)"):
+        PolicyTiming(tick_s=1.0, hold_s=1.0, stroke_s=0.05)
+    assert PolicyTiming(tick_s=0.03, hold_s=0.3).hold_s == 0.3  # ten ticks, float rounding aside
+
+
 
 @pytest.mark.parametrize("rate_hz", [100.0, 99.99999999999991, 100.00000000000102])
 def test_a_tick_that_starts_on_a_frame_reads_that_frame_whatever_the_rate_rounding(rate_hz: float) -> None:

@@ -47,6 +47,15 @@ class PolicyTiming:
         validate.number(self.time_scale, "time_scale", *TIME_SCALE_RANGE)
         validate.number(self.hold_s, "hold_s", 0.0, MAX_HOLD_S, unit="s")
         validate.number(self.stroke_s, "stroke_s", *STROKE_RANGE_S, unit="s")
+        # The hold is whole ticks: rounded, 0.01 s at 20 ms ticks held nothing (the cap read mid-turn).
+        ticks = round(self.hold_s / self.tick_s)
+        if abs(ticks * self.tick_s - self.hold_s) > 1e-6 * self.tick_s:
+            raise GistSimError(
+                f"hold_s {self.hold_s:g} s is not a whole number of {self.tick_s:g} s ticks; "
+                f"use a multiple of tick_s"
+            )
+        if self.stroke_s < self.tick_s:  # one tick, then, of however long a tick is
+            raise GistSimError(f"stroke_s {self.stroke_s:g} s is shorter than a tick ({self.tick_s:g} s)")
 
 
 #: The default timing (20 ms ticks, real time, 1 s stroke, 1.2 s hold).
