@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 
 from gist_sim import scene as scenes
+from gist_sim import validate
 from gist_sim.policy import IDLE_MOTION, PolicyTiming, stroke_gist
 from gist_sim.sim import RolloutResult
 from gist_sim.trial import Trial
@@ -110,7 +111,8 @@ def write_replay_video(
     from gist_sim import render
 
     r, trial, timing = replayed.rotation, replayed.trial, replayed.timing
-    slowmo = default_slowmo(replayed) if slowmo is None else slowmo
+    slowmo = default_slowmo(replayed) if slowmo is None else validate.number(slowmo, "slowmo", *SLOWMO_RANGE)
+    validate.number(fps, "fps", *render.FPS_RANGE)
     width, height = VIDEO_SIZE
     times = r.time_s
     shown = np.arange(int(np.floor(times[-1] * fps * slowmo + 1e-9)) + 1) / (fps * slowmo)

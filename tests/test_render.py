@@ -156,6 +156,14 @@ def test_a_failed_video_leaves_no_file(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("fps", [float("nan"), 1e-9, 0.0, -1.0])
+def test_a_frame_rate_no_video_can_have_is_one_line(tmp_path, fps: float) -> None:
+    """NaN passed `fps <= 0` (a ValueError from deep in the encoder), 1e-9 broke ffmpeg's pipe."""
+    with pytest.raises(GistSimError, match="fps must be"):
+        write_video([np.zeros((16, 16, 3), np.uint8)] * 2, tmp_path / "v.mp4", fps=fps)
+    assert list(tmp_path.iterdir()) == []
+
+
 # --------------------------------------------------------------------------- strip
 
 
@@ -169,6 +177,9 @@ def test_strip_highlights_the_current_motion_and_moves_the_cursor():
     )
     assert strip.current_motions(0.5) == {"thumb": 7, "first": 5}
     assert strip.current_motions(1.5) == {"thumb": 3, "first": 5}
+    # the span's end is the video's last frame: its blocks are still current (none was)
+    assert strip.current_motions(2.0) == {"thumb": 3, "first": 5}
+    assert strip.current_motions(2.1) == {"thumb": None, "first": None}
     early, late = strip.draw(0.5), strip.draw(1.5)
     assert early.shape == (strip.height, 400, 3) and strip.height % 2 == 0
 

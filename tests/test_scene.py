@@ -72,6 +72,17 @@ def test_cap_diameter_outside_range_is_a_clear_error(diameter: float) -> None:
         scene.cap_spec(cap_diameter=diameter)
 
 
+@pytest.mark.parametrize("diameter", [float("nan"), float("inf")])
+def test_a_cap_diameter_that_is_no_number_is_said_to_be_none(diameter: float) -> None:
+    """NaN read "outside 25-80 mm" here and "the size law covers 25-80 mm, not nan mm" there."""
+    from gist_sim.refine import load_law
+
+    with pytest.raises(GistSimError, match="the cap diameter must be a finite number"):
+        scene.cap_spec(cap_diameter=diameter)
+    with pytest.raises(GistSimError, match="the cap diameter must be a finite number"):
+        load_law().magnitudes(diameter)
+
+
 def test_unknown_cap_number_is_a_clear_error() -> None:
     with pytest.raises(GistSimError, match="unknown cap 7"):
         scene.load(cap=7)

@@ -297,3 +297,14 @@ def test_the_default_slow_motion_makes_a_twist_last_5_s_within_the_range_slowmo_
     assert default_slowmo(replayed(hold + 1.0)) == 5.0  # the gist's 1 s stroke: 5 s of video
     assert default_slowmo(replayed(hold + 0.02)) == top == 100.0
     assert default_slowmo(replayed(hold + 20.0)) == 1.0  # never faster than real time
+
+
+@pytest.mark.parametrize(("options", "message"), [({"slowmo": 0.0}, "slowmo must be >= 0.1"),
+                                                  ({"fps": float("nan")}, "fps must be a finite number")])
+def test_the_video_checks_its_own_slow_motion_and_frame_rate(replays, tmp_path, options, message) -> None:
+    """Only `replay()` checked the slow motion: slowmo 0 raised an IndexError after two
+    RuntimeWarnings, -1 named the temporary file in its error."""
+    result = replays[3]
+    with pytest.raises(GistSimError, match=message):
+        replay_video.write_replay_video(result.scene, result, tmp_path / "v.mp4", progress=False, **options)
+    assert list(tmp_path.iterdir()) == []

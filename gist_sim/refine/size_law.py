@@ -69,6 +69,7 @@ class SizeLaw:
     def magnitudes(self, diameter_mm: float) -> StepMagnitudes:
         """The travels at `diameter_mm` (25-80 mm), on the lattice."""
         lo, hi = DIAMETER_RANGE_MM
+        validate.number(diameter_mm, "the cap diameter", unit="mm", error=GistSimError)  # NaN: not a size
         if not lo <= diameter_mm <= hi:
             raise GistSimError(f"the size law covers {lo:g}-{hi:g} mm, not {diameter_mm:g} mm")
         scale = (diameter_mm / REFERENCE_MM) ** np.asarray(self.exponents)

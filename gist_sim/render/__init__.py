@@ -25,6 +25,7 @@ from gist_sim.render.frames import OffscreenRenderer, View
 from gist_sim.render.joint_strip import JointStrip
 from gist_sim.render.strip import CURSOR_COLOUR, Strip, TimedSegment, TimelineStrip
 from gist_sim.render.video import (
+    FPS_RANGE,
     VIDEO_QUALITY,
     even_size,
     render_qpos_video,
@@ -36,6 +37,7 @@ from gist_sim.render.video import (
 __all__ = [
     "BACKEND_NAMES",
     "CURSOR_COLOUR",
+    "FPS_RANGE",
     "GL_PACKAGES",
     "VIDEO_QUALITY",
     "CapView",

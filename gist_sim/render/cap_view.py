@@ -64,7 +64,8 @@ class CapView:
         fovy = math.radians(model.vis.global_.fovy)
         self.camera = mj.MjvCamera()
         self.camera.type = mj.mjtCamera.mjCAMERA_FREE
-        self.camera.lookat[:] = model.body_pos[scene.cap_body_id] + [0.0, 0.0, height]
+        at_rest = scene.reset(mj.MjData(model))  # the cap's world position (body_pos is its parent's frame)
+        self.camera.lookat[:] = at_rest.xpos[scene.cap_body_id] + [0.0, 0.0, height]
         self.camera.distance = self.half_width_m / math.tan(fovy / 2)
         self.camera.azimuth, self.camera.elevation = 90.0, -90.0  # image up = world +y
         self.option = mj.MjvOption()

@@ -145,9 +145,15 @@ class TimelineStrip(Strip):
     def current_motions(self, t: float) -> dict[str, int | None]:
         """Each finger's meta motion at time `t` (None between or outside segments)."""
         return {
-            finger: next((s.motion for s in row if s.start_s <= t < s.end_s), None)
+            finger: None if (s := self._segment_at(row, t)) is None else s.motion
             for finger, row in self.segments.items()
         }
+
+    def _segment_at(self, segments: Sequence[TimedSegment], t: float) -> TimedSegment | None:
+        """The segment at `t`: [start, end), the one that ends the span also at its end (a
+        video's last frame showed no current block)."""
+        end = self.span[1]
+        return next((s for s in segments if s.start_s <= t < s.end_s or t == s.end_s == end), None)
 
     def _draw_static(self) -> tuple[np.ndarray, np.ndarray]:
         """The strip with every block at full colour, and with every block faded."""
@@ -176,7 +182,7 @@ class TimelineStrip(Strip):
         """The strip at time `t`: faded blocks, current blocks at full colour, a cursor."""
         image = self._faded.copy()
         for row, segments in enumerate(self.segments.values()):
-            current = next((s for s in segments if s.start_s <= t < s.end_s), None)
+            current = self._segment_at(segments, t)
             if current is None:
                 continue
             top, bottom = row * self.row_height, (row + 1) * self.row_height

@@ -20,11 +20,15 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from PIL import Image
 
+from gist_sim import validate
 from gist_sim.errors import GistSimError
 from gist_sim.files import check_output, write_atomically
 from gist_sim.progress import progress_bar
 from gist_sim.render.backend import import_mujoco
 from gist_sim.render.frames import OffscreenRenderer, View
+
+#: Frame rates a video may have (frames per second of video).
+FPS_RANGE = (1.0, 240.0)
 
 if TYPE_CHECKING:
     import mujoco
@@ -75,8 +79,7 @@ def write_video(
     `preset` is x264's speed preset (ultrafast ... veryslow: smaller files, slower).
     """
     path = check_output(path, ".mp4")
-    if fps <= 0:
-        raise GistSimError(f"fps must be positive, got {fps}")
+    validate.number(fps, "fps", *FPS_RANGE, error=GistSimError)  # NaN passed `fps <= 0`; 1e-9 broke ffmpeg
     counted: list[int] = []
     write_atomically(path, lambda temporary: counted.append(_encode(frames, temporary, fps, preset)))
     return counted[0]

@@ -94,6 +94,7 @@ def cap_spec(cap: int = 3, cap_diameter: float | None = None) -> CapSpec:
             raise GistSimError(f"unknown cap {cap!r}: choose one of {sorted(CAPS)} or give --cap-diameter MM")
         return CAPS[cap]
     lo, hi = DIAMETER_RANGE_MM
+    validate.number(cap_diameter, "the cap diameter", unit="mm", error=GistSimError)  # NaN: not a size
     if not lo <= float(cap_diameter) <= hi:
         raise GistSimError(
             f"cap diameter {cap_diameter:g} mm is outside {lo:g}-{hi:g} mm: choose a size in that range"
