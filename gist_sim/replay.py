@@ -56,6 +56,7 @@ from gist_sim.policy import (
 )
 from gist_sim.refine import REFINED_DIR as REFINED_DIR
 from gist_sim.refine import law_files
+from gist_sim.render import require_window_display
 from gist_sim.replay_video import SLOWMO_RANGE, VideoInfo, write_replay_video
 from gist_sim.replay_video import VIDEO_FPS as VIDEO_FPS  # re-exported: the public names stay here
 from gist_sim.replay_video import VIDEO_SIZE as VIDEO_SIZE
@@ -231,6 +232,8 @@ def replay(
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
     video_path, json_out = outputs["--video"], outputs["--json"]
+    if video_path is not None:
+        require_window_display()  # before the work, not after it
 
     clock = time.perf_counter()
     scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)

@@ -360,3 +360,18 @@ def test_renderers_opened_and_closed_in_a_loop_leave_one_exit_handler() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("handlers run 1"), done.stdout
+
+
+def test_a_window_backend_without_a_display_is_one_line_before_the_replay(tmp_path, monkeypatch) -> None:
+    """MUJOCO_GL=glfw on a headless machine gave five GLFW warning lines and then MuJoCo's failure,
+    blaming a missing context, after the replay and its ablation had run."""
+    from gist_sim import replay
+
+    monkeypatch.setenv("MUJOCO_GL", "glfw")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(GistSimError, match="MUJOCO_GL=glfw renders in a window, but no display is named"):
+        replay.replay(cap=3, video=tmp_path / "v.mp4", progress=False, notify=lambda m: None)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setenv("DISPLAY", ":0")
+    render.require_window_display()  # a display is named: GLFW is left to try it

@@ -18,6 +18,7 @@ from gist_sim.render.backend import (
     no_backend_message,
     platform_backends,
     probe_backend,
+    require_window_display,
     select_backend,
 )
 from gist_sim.render.cap_view import CapView
@@ -54,6 +55,7 @@ __all__ = [
     "no_backend_message",
     "platform_backends",
     "probe_backend",
+    "require_window_display",
     "render_qpos_video",
     "render_video",
     "save_png",

@@ -160,8 +160,21 @@ def gl_backend() -> str:
     return _backend
 
 
+def require_window_display(environ: Mapping[str, str] = os.environ) -> None:
+    """A one-line `GistSimError` when `MUJOCO_GL` asks for a window context (glfw, glx) and no
+    display is named: GLFW only warns when it cannot start (five warning lines, then MuJoCo's
+    own failure, blaming a missing context, after the whole replay had run)."""
+    asked = (environ.get("MUJOCO_GL") or "").strip().lower()
+    if asked in ("glfw", "glx") and not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
+        raise GistSimError(
+            f"MUJOCO_GL={asked} renders in a window, but no display is named (DISPLAY and "
+            "WAYLAND_DISPLAY are unset): start again with MUJOCO_GL=egl or osmesa"
+        )
+
+
 def create_gl_context(width: int, height: int) -> Any:
     """A current GL context of the selected backend; a one-line `GistSimError` if it fails."""
+    require_window_display()
     backend = gl_backend()
     try:
         context = importlib.import_module(_CONTEXT_MODULES[backend]).GLContext(width, height)
