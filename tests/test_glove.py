@@ -195,6 +195,19 @@ def test_timestamps_in_another_unit_or_with_a_gap_are_loaded_with_a_warning(tmp_
     assert not [w for w in seen if "a gap of" in str(w.message) or "stream at" in str(w.message)]  # 100 Hz
 
 
+def test_an_npz_with_vmg30_names_is_checked_against_the_vmg30s_limits(tmp_path: Path) -> None:
+    """It was checked against CyberGlove's 0/255: counts of 500 read as saturated."""
+    from gist_sim.glove import VMG30_CHANNELS
+
+    values = 500.0 + np.arange(100)[:, None] + np.zeros((1, len(VMG30_CHANNELS)))
+    names = np.array(VMG30_CHANNELS)
+    np.savez(tmp_path / "mid.npz", values=values, channels=names, units="raw", rate_hz=100.0)
+    assert not [m for m in load_quietly(tmp_path / "mid.npz")[1] if "sensor limit" in m]
+    values[:5] = 1000.0  # the VMG30's own top
+    np.savez(tmp_path / "top.npz", values=values, channels=names, units="raw", rate_hz=100.0)
+    assert [m for m in load_quietly(tmp_path / "top.npz")[1] if "sensor limit 0 or 1000" in m]
+
+
 # --- dbks -------------------------------------------------------------------------------------
 
 

@@ -152,13 +152,24 @@ VMG30_MAP_NAMES: dict[str, tuple[str, ...]] = {
 VMG30_MAP: ChannelMap = map_by_name(VMG30_CHANNELS, VMG30_MAP_NAMES)
 
 
+#: The gloves whose channel names a recording may carry, by name, with their maps by name.
+KNOWN_GLOVES: dict[str, dict[str, tuple[str, ...]]] = {
+    "cyberglove": CYBERGLOVE_MAP_NAMES, "manus": MANUS_MAP_NAMES, "vmg30": VMG30_MAP_NAMES,
+}
+
+
+def known_glove(channels: Sequence[str]) -> str | None:
+    """The first known glove (`KNOWN_GLOVES`) whose mapped names all appear in `channels`."""
+    for glove, names in KNOWN_GLOVES.items():
+        if {name.lstrip("-") for finger in names.values() for name in finger} <= set(channels):
+            return glove
+    return None
+
+
 def known_map(channels: Sequence[str]) -> ChannelMap | None:
     """The map of the first known glove (CyberGlove, Manus, VMG30) whose names all appear."""
-    for names in (CYBERGLOVE_MAP_NAMES, MANUS_MAP_NAMES, VMG30_MAP_NAMES):
-        needed = {name.lstrip("-") for finger in names.values() for name in finger}
-        if needed <= set(channels):
-            return map_by_name(channels, names)
-    return None
+    glove = known_glove(channels)
+    return None if glove is None else map_by_name(channels, KNOWN_GLOVES[glove])
 
 
 def load_channel_map(path: str | Path, channels: Sequence[str] = CYBERGLOVE_CHANNELS) -> ChannelMap:

@@ -12,11 +12,12 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.files import write_atomically
-from gist_sim.glove.channels import CYBERGLOVE_CHANNELS, CYBERGLOVE_RAW_LIMITS, known_map
+from gist_sim.glove.channels import CYBERGLOVE_CHANNELS, CYBERGLOVE_RAW_LIMITS, known_glove, known_map
 from gist_sim.glove.errors import GloveDataError
 from gist_sim.glove.reader import Request, finish, guess_units
 from gist_sim.glove.recording import MAX_VALUES, RATE_RANGE_HZ, UNITS, GloveRecording
 from gist_sim.glove.text import RECORDING
+from gist_sim.glove.vmg30 import VMG30_LIMITS
 
 
 def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -38,6 +39,12 @@ def save_npz(recording: GloveRecording, path: str | Path) -> Path:
     write_atomically(path, lambda temporary: _savez(temporary, arrays), GloveDataError)
     return path
 
+
+#: The sensor limits of raw counts, by the glove whose channel names the archive carries (a
+#: VMG30's were checked against CyberGlove's 0/255; Manus stores degrees).
+RAW_LIMITS: dict[str | None, tuple[float, float]] = {
+    "cyberglove": CYBERGLOVE_RAW_LIMITS, "vmg30": VMG30_LIMITS,
+}
 
 #: Per array of a recording .npz: the numpy dtype kinds it may have, its number of dimensions
 #: and how to say both. Object (pickled), complex and structured arrays are refused.
@@ -138,5 +145,5 @@ def read_npz(path: Path, request: Request) -> GloveRecording:
         channel_map=known_map(channels),
         time_s=time_s,
         rate_hz=rate_hz,
-        limits=CYBERGLOVE_RAW_LIMITS if units == "raw" and known_map(channels) else None,
+        limits=RAW_LIMITS.get(known_glove(channels)) if units == "raw" else None,
     )
