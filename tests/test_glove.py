@@ -619,3 +619,14 @@ def test_only_a_dbks_named_recording_has_an_annotation_path() -> None:
     assert annotation_path(recording) == folder / "01_11_ex03-rad-004-grasp-su04_annot-.txt"
     assert annotation_path(folder / "rec.csv") is None and annotation_path(folder / "r_take.csv") is None
     assert annotation_path(folder / "calib.txt") is None
+
+
+def test_a_short_row_of_a_headerless_format_names_no_header(tmp_path: Path) -> None:
+    """DB-KS, VMG30 and CyberGlove III files have no header, yet their short rows were said to
+    need "one value per column of the header"."""
+    path = dbks_file(tmp_path / "d.txt", np.zeros((5, 23)), np.arange(5) * 0.016)
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines[:3], " ".join(lines[3].split()[:5]), *lines[4:]]) + "\n")
+    with pytest.raises(GloveDataError) as refused:
+        glove.load(path)
+    assert str(refused.value).endswith("line 4: 5 columns, expected 30")

@@ -59,9 +59,8 @@ def parse_rows(
         if found != n_columns:
             raise GloveDataError(
                 f"{path}, line {number}: {found} column{'' if found == 1 else 's'}, "
-                f"expected {n_columns} "
-                "(one value per column of the header)"
-            )
+                f"expected {n_columns}" + (" (one value per column of the header)" if column_names else "")
+            )  # the headerless formats (DB-KS, VMG30, CyberGlove III) have no header to name
     texts = [text for _, text in numbered]
     if not texts:
         return np.empty((0, len(usecols) if usecols is not None else n_columns))
