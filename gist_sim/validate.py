@@ -114,7 +114,10 @@ def read_text(
     try:
         return read_bytes(path, what, max_bytes, error).decode("utf-8-sig")
     except UnicodeDecodeError as problem:
-        raise error(f"{path}: not a text file ({problem.reason} at byte {problem.start})") from None
+        raise error(
+            f"{path}: not UTF-8 text ({problem.reason} at byte {problem.start}); "
+            "save it as UTF-8 (a UTF-16 or Latin-1 export reads as this)"
+        ) from None
 
 
 def _bounded_int(digits: str) -> int:

@@ -85,7 +85,7 @@ CASES = [
      {"r.csv": "".join(CSV_LINES)[:14000]}, "r.csv", "columns, expected 23"),
     ("csv not UTF-8", "gist-sim", "extract {d}/r.csv -o {d}/g.json",
      {"r.csv": "".join(CSV_LINES[:50]).encode() + b"\xff\xfe" + "".join(CSV_LINES[50:]).encode()},
-     "r.csv", "not a text file"),
+     "r.csv", "not UTF-8 text"),
     ("csv one frame", "gist-sim", "extract {d}/r.csv -o {d}/g.json",
      {"r.csv": "".join(CSV_LINES[:2])}, "r.csv", "1 frame; a gist needs at least 2 frames"),
     ("csv row commented out", "gist-sim", "extract {d}/r.csv -o {d}/g.json",
@@ -253,7 +253,7 @@ EVALUATE = "evaluate {d}/demos --json {d}/e.json --quiet"
         # read with Path.read_text and drawn: 'unexpected RuntimeError: ... raster overflow'
         ("plot_real_gist", f"--recording {DBKS.removeprefix('shared/')}/{RECORDING} -o {{d}}/g.png",
          ANNOTATION, b"1 24 .rest\n25 99999 reach\n", "line 2: expected 'FIRST LAST NAME' with frames 1 <="),
-        ("gist-sim", EVALUATE, ANNOTATION, b"\xff\xfe", "not a text file"),  # UnicodeDecodeError
+        ("gist-sim", EVALUATE, ANNOTATION, b"\xff\xfe", "not UTF-8 text"),  # UnicodeDecodeError
         ("gist-sim", EVALUATE, "00_calib-rad-su01.txt", b"", "the file is empty"),  # np.loadtxt: IndexError
     ],
     ids=["plot_real_gist annotation beyond", "evaluate annotation not UTF-8", "evaluate real file empty"],

@@ -467,7 +467,7 @@ def test_bad_arguments(tmp_path: Path) -> None:
         glove.load(tmp_path)
     binary = tmp_path / "b.csv"
     binary.write_bytes(b"\xff\xfe\x00garbage")
-    with pytest.raises(GloveDataError, match="not a text file"):
+    with pytest.raises(GloveDataError, match="not UTF-8 text"):
         glove.load(binary, format="dbks")
 
 
@@ -630,3 +630,22 @@ def test_a_short_row_of_a_headerless_format_names_no_header(tmp_path: Path) -> N
     with pytest.raises(GloveDataError) as refused:
         glove.load(path)
     assert str(refused.value).endswith("line 4: 5 columns, expected 30")
+
+
+def test_a_cell_numpy_cannot_read_is_named_with_its_line(tmp_path: Path) -> None:
+    """Python's float took '1_0', so the walk for the bad cell found none and the message gave
+    numpy's 0-based row of the data block instead of the file's line."""
+    lines = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text().splitlines()
+    cells = lines[101].split(",")
+    cells[5] = "1_0"
+    path = write(tmp_path / "r.csv", "\n".join([*lines[:101], ",".join(cells), *lines[102:]]) + "\n")
+    with pytest.raises(GloveDataError, match=r"line 102: '1_0' in index_mcp is not a number"):
+        glove.load(path)
+
+
+def test_a_damaged_mat_file_is_told_to_be_resaved_only_when_it_is_v7_3(tmp_path: Path) -> None:
+    scipy.io.savemat(tmp_path / "g.mat", {"glove": np.zeros((50, 22))})
+    (tmp_path / "cut.mat").write_bytes((tmp_path / "g.mat").read_bytes()[:300])
+    with pytest.raises(GloveDataError) as refused:
+        glove.load(tmp_path / "cut.mat")
+    assert "not a readable MATLAB file" in str(refused.value) and "v7.3" not in str(refused.value)

@@ -234,7 +234,7 @@ MALFORMED: list[tuple[str, Callable[[Path], Callable[[], object]], str]] = [
     ("quantum-1e-300", lambda tmp: magnitudes_file(tmp, 0.5, 1e-300), "quantum_deg must be >= 0.0001"),
     ("magnitude-negative", lambda tmp: magnitudes_file(tmp, -0.5), "thumb.v3 must be >= 0"),
     ("magnitudes-binary", lambda tmp: (tmp / "m.json").write_bytes(b"\x89PNG\xff\xfe\x00") and (
-        lambda: replay.read_magnitudes(tmp / "m.json")), "not a text file"),
+        lambda: replay.read_magnitudes(tmp / "m.json")), "not UTF-8 text"),
     ("refined-no-magnitudes", lambda tmp: refined_file(tmp, "magnitudes", ...), "missing key 'magnitudes'"),
     ("refined-grasp-list", lambda tmp: refined_file(tmp, "grasp", [1.0, 2.0]), "grasp must be an object"),
     ("refined-travel-list", lambda tmp: refined_file(tmp, "magnitudes.travel_deg", [0.5]),

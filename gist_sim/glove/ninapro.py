@@ -55,10 +55,8 @@ def _read_mat_glove(path: Path, data: bytes) -> np.ndarray:
     except GloveDataError:
         raise
     except Exception as error:  # scipy's parser fails in many ways on a damaged file
-        raise GloveDataError(
-            f"{path}: not a readable MATLAB file ({error}); a v7.3 file must be re-saved "
-            "with save(..., '-v7')"
-        ) from None
+        hint = "; a v7.3 file must be re-saved with save(..., '-v7')" if b"MATLAB 7.3" in data[:128] else ""
+        raise GloveDataError(f"{path}: not a readable MATLAB file ({error}){hint}") from None
     if not isinstance(glove, np.ndarray) or glove.dtype.kind not in "biuf":
         raise GloveDataError(
             f"{path}: 'glove' holds {getattr(glove, 'dtype', type(glove))}; it must be real numbers"

@@ -82,6 +82,10 @@ def parse_rows(
 
 
 def is_number(cell: str) -> bool:
+    """Whether numpy reads `cell` as a number: Python's float also takes "1_0" and non-ASCII
+    digits, which numpy refuses (the bad cell was then not found, and its line not named)."""
+    if "_" in cell or not cell.isascii():
+        return False
     try:
         float(cell)
     except ValueError:
