@@ -88,6 +88,8 @@ def stroke_gist(gist: ActionGist, timing: PolicyTiming = DEFAULT_TIMING) -> Acti
 
     What a demonstration's timing adds to its gist (pauses, finger onsets, stroke lengths and
     count) is left out, so every demonstration of one gist executes (nearly) the same controls.
+    The fingers carry labels only: the robust preset's per-segment extras (`axes_determined`,
+    `margins`, `confidence`) stay with the demonstration's gist, where the callers read them.
     """
     n = max(1, round(timing.stroke_s * gist.rate_hz))
     fingers = {}

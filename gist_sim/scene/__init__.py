@@ -8,9 +8,7 @@ names, attached palm-down at a fixed wrist mount; `groups` names each digit's jo
 found by name, so the project hand and the MuJoCo Menagerie hand both work. Every name that the
 module defined before the split stays importable from `gist_sim.scene`.
 
-Conventions: the cap axis is world +z, the cap angle is the hinge angle in degrees and
-positive = unscrewing = anticlockwise seen from above. The hand's fingers point along world
-+x (the far side of the cap), its thumb side is world +y.
+The conventions (cap axis, angle sign, hand orientation) are stated once, in `caps`.
 """
 
 from gist_sim.grasp import FINGER_CODES, GRASP_FINGERS, HAND_PREFIX, distal_body_name, tip_site_name
