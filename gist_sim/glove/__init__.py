@@ -30,6 +30,7 @@ from gist_sim.glove.channels import (
     MANUS_MAP_NAMES,
     VMG30_ABSENT,
     VMG30_CHANNELS,
+    VMG30_LIMITS,
     VMG30_MAP,
     VMG30_MAP_NAMES,
     VMG30_SENSORS,
@@ -57,7 +58,7 @@ from gist_sim.glove.recording import (
     GloveRecording,
 )
 from gist_sim.glove.text import MAX_LINE_CHARS, RECORDING
-from gist_sim.glove.vmg30 import VMG30_COLUMNS, VMG30_LIMITS
+from gist_sim.glove.vmg30 import VMG30_COLUMNS
 
 __all__ = [
     "CYBERGLOVE3_ABSENT", "CYBERGLOVE3_JOINTS", "CYBERGLOVE_CHANNELS", "CYBERGLOVE_MAP",

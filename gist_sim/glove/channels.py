@@ -28,6 +28,8 @@ CYBERGLOVE_CHANNELS: tuple[str, ...] = (
 
 #: Raw CyberGlove counts are 8-bit: a channel at 0 or 255 has hit the end of its range.
 CYBERGLOVE_RAW_LIMITS: tuple[float, float] = (0.0, 255.0)
+#: The VMG30 reports 0-1000.
+VMG30_LIMITS: tuple[float, float] = (0.0, 1000.0)
 
 
 class SignedChannel(NamedTuple):

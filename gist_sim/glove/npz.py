@@ -12,12 +12,17 @@ import numpy as np
 
 from gist_sim import validate
 from gist_sim.files import write_atomically
-from gist_sim.glove.channels import CYBERGLOVE_CHANNELS, CYBERGLOVE_RAW_LIMITS, known_glove, known_map
+from gist_sim.glove.channels import (
+    CYBERGLOVE_CHANNELS,
+    CYBERGLOVE_RAW_LIMITS,
+    VMG30_LIMITS,
+    known_glove,
+    known_map,
+)
 from gist_sim.glove.errors import GloveDataError
 from gist_sim.glove.reader import Request, finish, guess_units
 from gist_sim.glove.recording import MAX_VALUES, RATE_RANGE_HZ, UNITS, GloveRecording
 from gist_sim.glove.text import RECORDING
-from gist_sim.glove.vmg30 import VMG30_LIMITS
 
 
 def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:

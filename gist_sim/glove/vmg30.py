@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gist_sim.glove.channels import VMG30_ABSENT, VMG30_MAP, VMG30_SENSORS
+from gist_sim.glove.channels import VMG30_ABSENT, VMG30_LIMITS, VMG30_MAP, VMG30_SENSORS
 from gist_sim.glove.reader import Request, finish, fixed_units, with_constant
 from gist_sim.glove.recording import GloveRecording
 from gist_sim.glove.text import parse_rows, read_lines
-
-VMG30_LIMITS: tuple[float, float] = (0.0, 1000.0)
-
 
 VMG30_COLUMNS = 2 + len(VMG30_SENSORS) + 8  # packet tick, time_s, sensors, two quaternions
 
