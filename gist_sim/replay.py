@@ -238,11 +238,8 @@ def replay(
     clock = time.perf_counter()
     scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)
     wall["load"] = time.perf_counter() - clock
-    off_cap = scene.pregrasp_off_cap()
-    if off_cap:
-        digits = " and the ".join(f if f == "thumb" else f"{f} finger" for f in off_cap)
-        notify(f"the pre-grasp leaves the {digits} off the {scene.cap.diameter_mm:g} mm cap: the turn "
-               "starts without it")  # fmt: skip
+    if (notice := scene.pregrasp_notice()) is not None:
+        notify(notice)
 
     clock = time.perf_counter()
     trial = load_trial(cap, demo, frames, preset, named_by)

@@ -944,3 +944,8 @@ def test_a_refinement_from_a_records_pre_grasp_builds_its_copies_and_report_on_i
     assert report["grasp"]["squeeze_mm"] == 2.0 and choice.grasp.squeeze_mm == 2.0
     with pytest.raises(GistSimError, match="the scene was built with the pre-grasp"):
         refine(scene, trial.executed, settings=settings, grasp=GraspParams(), robust_copies=0)
+
+
+def test_a_refinement_says_when_its_pre_grasp_leaves_a_digit_off_the_cap() -> None:
+    with pytest.warns(UserWarning, match="the pre-grasp leaves the first finger off the 79 mm cap"):
+        refine_cap(3, cap_diameter=79.0, settings=RefineSettings(budget=6), robust_copies=0)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -365,6 +366,8 @@ def refine_cap(
     robust_copies = default_copies(settings) if robust_copies is None else robust_copies
     clock = time.perf_counter()
     scene = load_scene(cap, hand_xml=hand_xml, cap_diameter=cap_diameter)
+    if (notice := scene.pregrasp_notice()) is not None:
+        warnings.warn(notice, stacklevel=2)  # the scripts print it as one warning line
     trial = load_trial(cap, demo, preset=preset)
     result = refine(scene, trial.executed, timing=timing, settings=settings, tune_grasp=tune_grasp,
                     robust_copies=robust_copies, progress=progress)  # fmt: skip

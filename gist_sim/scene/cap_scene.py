@@ -141,6 +141,15 @@ class Scene:
         touching = self.cap_contacts(self.reset(mujoco.MjData(self.model))).touching
         return tuple(f for f in GRASP_FINGERS if f not in touching)
 
+    def pregrasp_notice(self) -> str | None:
+        """What a replay or refinement says of `pregrasp_off_cap` (None: all four are on)."""
+        off = self.pregrasp_off_cap()
+        if not off:
+            return None
+        digits = " and the ".join(f if f == "thumb" else f"{f} finger" for f in off)
+        size = f"{self.cap.diameter_mm:g} mm"
+        return f"the pre-grasp leaves the {digits} off the {size} cap: the turn starts without it"
+
 
 def _variation(variation: Mapping[str, object]) -> SceneVariation:
     known = {f.name for f in dataclasses.fields(SceneVariation)}
