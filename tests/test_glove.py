@@ -208,6 +208,21 @@ def test_an_npz_with_vmg30_names_is_checked_against_the_vmg30s_limits(tmp_path: 
     assert [m for m in load_quietly(tmp_path / "top.npz")[1] if "sensor limit 0 or 1000" in m]
 
 
+def test_an_npz_that_contradicts_itself_is_refused(tmp_path: Path) -> None:
+    """Repeated channel names were mapped by name from the first, the columns after by shifted
+    names; a stored rate_hz of 30 beside 100 Hz timestamps was read at 100 Hz without a word."""
+    names = list(CYBERGLOVE_CHANNELS)
+    names[3] = names[2]
+    np.savez(tmp_path / "names.npz", values=np.zeros((5, 22)), channels=np.array(names))
+    with pytest.raises(GloveDataError, match=f"'channels' names '{names[2]}' more than once"):
+        glove.load(tmp_path / "names.npz")
+    np.savez(tmp_path / "rate.npz", values=ramp(), time_s=np.arange(40) * 0.01, rate_hz=30.0)
+    with pytest.raises(GloveDataError, match="its timestamps give 100 Hz, its stored rate 30 Hz"):
+        glove.load(tmp_path / "rate.npz")
+    np.savez(tmp_path / "agree.npz", values=ramp(), time_s=np.arange(40) * 0.01, rate_hz=100.0)
+    assert load_quietly(tmp_path / "agree.npz")[0].rate_hz == pytest.approx(100.0)
+
+
 # --- dbks -------------------------------------------------------------------------------------
 
 

@@ -124,6 +124,9 @@ def read_npz(path: Path, request: Request) -> GloveRecording:
         channels = CYBERGLOVE_CHANNELS
     else:
         channels = tuple(f"channel_{c}" for c in range(values.shape[1]))
+    repeated = sorted({c for c in channels if channels.count(c) > 1})
+    if repeated:  # a map by name took the first, and the columns after it by shifted names
+        raise GloveDataError(f"{path}: 'channels' names {', '.join(map(repr, repeated[:3]))} more than once")
     if len(channels) != values.shape[1]:
         raise GloveDataError(
             f"{path}: 'values' has {values.shape[1]} columns but 'channels' names {len(channels)}"

@@ -50,7 +50,12 @@ def finish(
         raise GloveDataError(f"{path}: {n} frame{'' if n == 1 else 's'}; a gist needs at least 2 frames")
     check_values(str(path), values, locate, channels)
     if time_s is not None:
-        rate_hz = rate_from_time(path, time_s, locate)
+        stored, rate_hz = rate_hz, rate_from_time(path, time_s, locate)
+        if stored and not math.isclose(stored, rate_hz, rel_tol=0.01):  # read at the timestamps' silently
+            raise GloveDataError(
+                f"{path}: its timestamps give {rate_hz:.4g} Hz, its stored rate {stored:g} Hz; "
+                "fix one of them"
+            )
         if request.rate_hz and not math.isclose(request.rate_hz, rate_hz, rel_tol=0.01):
             raise GloveDataError(  # the duration would follow the timestamps, the rate not
                 f"{path}: its timestamps give {rate_hz:.4g} Hz, not the {request.rate_hz:g} Hz of --rate; "
