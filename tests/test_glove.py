@@ -664,3 +664,16 @@ def test_a_damaged_mat_file_is_told_to_be_resaved_only_when_it_is_v7_3(tmp_path:
     with pytest.raises(GloveDataError) as refused:
         glove.load(tmp_path / "cut.mat")
     assert "not a readable MATLAB file" in str(refused.value) and "v7.3" not in str(refused.value)
+
+
+def test_a_few_fractional_values_among_counts_are_said_to_decide_the_units(tmp_path: Path) -> None:
+    """One 78.5 among whole counts read the recording as degrees (saturation check off) silently."""
+    lines = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text().splitlines()
+    cells = lines[10].split(",")
+    cells[5] = "78.5"
+    path = write(tmp_path / "r.csv", "\n".join([*lines[:10], ",".join(cells), *lines[11:]]) + "\n")
+    loaded, messages = load_quietly(path)
+    assert loaded.units == "deg"
+    assert [m for m in messages if "read as deg because 1 of its" in m and "--units raw" in m]
+    demo = Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv"
+    assert load_quietly(demo)[0].units == "raw" and not [m for m in load_quietly(demo)[1] if "read as" in m]

@@ -9,7 +9,7 @@ import numpy as np
 from gist_sim.files import write_atomically
 from gist_sim.glove.channels import CYBERGLOVE_CHANNELS, CYBERGLOVE_MAP, CYBERGLOVE_RAW_LIMITS
 from gist_sim.glove.errors import GloveDataError
-from gist_sim.glove.reader import Request, finish, guess_units
+from gist_sim.glove.reader import Request, finish, guessed_units
 from gist_sim.glove.recording import GloveRecording
 from gist_sim.glove.text import is_number, parse_rows, read_lines, split
 
@@ -47,7 +47,7 @@ def read_cyberglove_csv(path: Path, request: Request) -> GloveRecording:
     body = numbered[1:]
     table = parse_rows(path, body, ",", len(header), column_names=header)
     values = table[:, 1:] if has_time else table
-    units = request.units or guess_units(values)
+    units = request.units or guessed_units(path, values)
     return finish(
         path,
         values,

@@ -20,7 +20,7 @@ from gist_sim.glove.channels import (
     known_map,
 )
 from gist_sim.glove.errors import GloveDataError
-from gist_sim.glove.reader import Request, finish, guess_units
+from gist_sim.glove.reader import Request, finish, guessed_units
 from gist_sim.glove.recording import MAX_VALUES, RATE_RANGE_HZ, UNITS, GloveRecording
 from gist_sim.glove.text import RECORDING
 
@@ -141,7 +141,7 @@ def read_npz(path: Path, request: Request) -> GloveRecording:
                                   error=GloveDataError)  # fmt: skip
     if time_s is not None and time_s.shape != (values.shape[0],):
         raise GloveDataError(f"{path}: 'time_s' has {time_s.size} entries for {len(values)} frames")
-    units = request.units or stored_units or guess_units(values)
+    units = request.units or stored_units or guessed_units(path, values)
     return finish(
         path,
         values,

@@ -216,6 +216,23 @@ def guess_units(values: np.ndarray) -> str:
     return "deg" if finite.size and finite.max() > 2 * np.pi else "rad"
 
 
+#: Guessed as angles although at least this share of the values are whole numbers: a few
+#: fractional cells in a file of counts, most likely, so the guess is said.
+WHOLE_SHARE_WARNED = 0.99
+
+
+def guessed_units(path: Path, values: np.ndarray) -> str:
+    """`guess_units`, with a warning where a few fractional values decided it (one 78.5 among
+    counts read the whole recording as degrees, its saturation check off)."""
+    units = guess_units(values)
+    whole = np.mean(values == np.round(values)) if values.size else 1.0
+    if units != "raw" and whole >= WHOLE_SHARE_WARNED:
+        fractional = int(np.count_nonzero(values != np.round(values)))
+        warn(f"{path}: read as {units} because {fractional} of its {values.size} values are not whole "
+             "numbers; pass --units raw if they are counts")  # fmt: skip
+    return units
+
+
 def fixed_units(path: Path, request: Request, units: str, fmt: str) -> str:
     """Formats that store one unit: refuse a contradicting `units=` instead of mislabelling."""
     if request.units not in (None, units):
