@@ -677,3 +677,14 @@ def test_a_few_fractional_values_among_counts_are_said_to_decide_the_units(tmp_p
     assert [m for m in messages if "read as deg because 1 of its" in m and "--units raw" in m]
     demo = Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv"
     assert load_quietly(demo)[0].units == "raw" and not [m for m in load_quietly(demo)[1] if "read as" in m]
+
+
+@pytest.mark.parametrize(("cell", "shown"), [("nan", "nan 9 15"), ("2014.5", "2014.5 9 15")])
+def test_a_dbks_date_that_is_not_whole_numbers_names_its_line(tmp_path: Path, cell: str, shown: str) -> None:
+    """A NaN year failed in datetime without a line; a fractional one was truncated silently."""
+    path = dbks_file(tmp_path / "d.txt", np.zeros((5, 23)), np.arange(5) * 0.016)
+    lines = path.read_text().splitlines()
+    lines[2] = cell + lines[2][4:]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(GloveDataError, match=f"line 3: the date {shown} is not whole numbers"):
+        glove.load(path)

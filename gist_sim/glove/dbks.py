@@ -43,9 +43,15 @@ def read_dbks(path: Path, request: Request) -> GloveRecording:
     tools do); the four DIP slots hold estimates, not measurements, and read as 0.
     """
     table, locate = read_dbks_table(path)
+    dates = table[:, :3]
+    bad = np.flatnonzero(~np.all(np.isfinite(dates) & (dates == np.round(dates)), axis=1))
+    if bad.size:  # NaN failed deep in datetime without a line; a fractional day was truncated
+        raise GloveDataError(
+            f"{path}, {locate[bad[0]]}: the date {' '.join(f'{v:g}' for v in dates[bad[0]])} is not "
+            "whole numbers (year month day)"
+        )
     try:
-        with np.errstate(invalid="ignore"):  # a NaN or huge date cell fails in datetime.date below
-            time_s = _wall_clock_seconds(table)
+        time_s = _wall_clock_seconds(table)
     except (ValueError, OverflowError) as error:
         raise GloveDataError(f"{path}: the date columns are not a valid date ({error})") from None
     values = -table[:, 7:]
