@@ -688,3 +688,15 @@ def test_a_dbks_date_that_is_not_whole_numbers_names_its_line(tmp_path: Path, ce
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(GloveDataError, match=f"line 3: the date {shown} is not whole numbers"):
         glove.load(path)
+
+
+def test_a_recording_built_by_hand_must_agree_with_itself() -> None:
+    """Two timestamps for ten frames gave a 5 s recording; a map with no channels for the thumb
+    failed later on a bare KeyError; an unknown missing channel passed."""
+    values = np.zeros((10, 22))
+    with pytest.raises(GloveDataError, match=r"time_s has shape \(2,\) for 10 frames"):
+        GloveRecording(values, 100.0, CYBERGLOVE_CHANNELS, "raw", time_s=np.array([0.0, 5.0]))
+    with pytest.raises(GloveDataError, match="channel_map"):
+        GloveRecording(values, 100.0, CYBERGLOVE_CHANNELS, "raw", channel_map={"thumb": ()})
+    with pytest.raises(GloveDataError, match="missing names nonexistent, not among its channels"):
+        GloveRecording(values, 100.0, CYBERGLOVE_CHANNELS, "raw", missing=("nonexistent",))

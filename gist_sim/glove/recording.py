@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gist_sim import validate
-from gist_sim.glove.channels import CYBERGLOVE_MAP, ChannelMap
+from gist_sim.glove.channels import CYBERGLOVE_MAP, ChannelMap, validate_channel_map
 from gist_sim.glove.errors import GloveDataError
 
 UNITS: tuple[str, ...] = ("raw", "rad", "deg")
@@ -51,7 +51,8 @@ class GloveRecording:
     missing: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
-        """Refuse what the extractor cannot use: a bad rate, non-finite, complex or huge values."""
+        """Refuse what the extractor cannot use: a bad rate, non-finite, complex or huge values,
+        and fields that disagree (time_s per frame, a map that fits the channels, known missing)."""
         where = self.source or "recording"
         validate.number(self.rate_hz, f"{where}: rate_hz", *RATE_RANGE_HZ, unit="Hz", error=GloveDataError)
         validate.choice(self.units, f"{where}: units", UNITS, error=GloveDataError)
@@ -63,6 +64,13 @@ class GloveRecording:
                 f"{where}: {values.shape[1]} value columns for {len(self.channels)} channels"
             )
         check_values(where, values, None, self.channels)
+        if self.time_s is not None and np.shape(self.time_s) != (values.shape[0],):
+            shape = np.shape(self.time_s)
+            raise GloveDataError(f"{where}: time_s has shape {shape} for {values.shape[0]} frames")
+        validate_channel_map(self.channel_map, len(self.channels), f"{where}: channel_map")
+        unknown = sorted(set(self.missing) - set(self.channels))
+        if unknown:
+            raise GloveDataError(f"{where}: missing names {', '.join(unknown)}, not among its channels")
 
     @property
     def n_frames(self) -> int:
