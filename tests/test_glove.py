@@ -700,3 +700,11 @@ def test_a_recording_built_by_hand_must_agree_with_itself() -> None:
         GloveRecording(values, 100.0, CYBERGLOVE_CHANNELS, "raw", channel_map={"thumb": ()})
     with pytest.raises(GloveDataError, match="missing names nonexistent, not among its channels"):
         GloveRecording(values, 100.0, CYBERGLOVE_CHANNELS, "raw", missing=("nonexistent",))
+
+
+def test_a_recording_after_4_kb_of_blank_lines_is_not_empty(tmp_path: Path) -> None:
+    """Only the first 4 KB were looked at, so the file was called empty."""
+    demo = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text()
+    assert glove.detect_format(write(tmp_path / "r.csv", "\n" * 4100 + demo)) == "cyberglove-csv"
+    with pytest.raises(GloveDataError, match="the file is empty"):
+        glove.detect_format(write(tmp_path / "blank.csv", "\n" * 5000))
