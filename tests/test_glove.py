@@ -184,7 +184,8 @@ def test_timestamps_in_another_unit_or_with_a_gap_are_loaded_with_a_warning(tmp_
         return write(tmp_path / name, text + "\n")
 
     steps = np.arange(len(rows)) * 0.01
-    with pytest.warns(GloveDataWarning, match="give 0.1 Hz, outside the 10 Hz to 2000 Hz gloves stream at"):
+    unit = "give 0.1 Hz, outside the 10 Hz to 2000 Hz gloves stream at: check the unit"
+    with pytest.warns(GloveDataWarning, match=unit):
         assert glove.load(written("ms.csv", steps * 1000.0)).rate_hz == pytest.approx(0.1)
     gap = r"line 302: a gap of 100 s in the timestamps \(10001 frame steps\)"
     with pytest.warns(GloveDataWarning, match=gap):
@@ -708,3 +709,21 @@ def test_a_recording_after_4_kb_of_blank_lines_is_not_empty(tmp_path: Path) -> N
     assert glove.detect_format(write(tmp_path / "r.csv", "\n" * 4100 + demo)) == "cyberglove-csv"
     with pytest.raises(GloveDataError, match="the file is empty"):
         glove.detect_format(write(tmp_path / "blank.csv", "\n" * 5000))
+
+
+def test_an_npz_keeps_the_channels_a_glove_has_no_sensor_for(tmp_path: Path) -> None:
+    """save_npz dropped `missing`: a VMG30 recording reloaded lost its "no sensor" notice and had
+    its constant DIP columns counted as saturated."""
+    from gist_sim.glove import VMG30_ABSENT, VMG30_CHANNELS
+
+    values = 500.0 + np.arange(50)[:, None] + np.zeros((1, len(VMG30_CHANNELS)))
+    for name in VMG30_ABSENT:
+        values[:, VMG30_CHANNELS.index(name)] = 0.0
+    original = GloveRecording(values, 100.0, VMG30_CHANNELS, "raw", missing=VMG30_ABSENT,
+                              channel_map=glove.VMG30_MAP)  # fmt: skip
+    loaded, messages = load_quietly(glove.save_npz(original, tmp_path / "v.npz"))
+    assert loaded.missing == VMG30_ABSENT
+    assert [m for m in messages if "no sensor for" in m] and not [m for m in messages if "sensor limit" in m]
+    np.savez(tmp_path / "bad.npz", values=values, channels=np.array(VMG30_CHANNELS), missing=np.array(["x"]))
+    with pytest.raises(GloveDataError, match="'missing' names 'x', not among its channels"):
+        glove.load(tmp_path / "bad.npz")

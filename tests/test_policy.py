@@ -239,7 +239,8 @@ def test_timing_maps_gist_frames_to_ticks_and_steps() -> None:
 def test_a_hold_of_part_of_a_tick_or_a_stroke_under_a_tick_is_refused() -> None:
     """Rounded to whole ticks, a 0.01 s hold at 20 ms ticks held nothing and a 0.05 s stroke at
     1 s ticks lasted 1 s."""
-    with pytest.raises(GistSimError, match="hold_s 0.01 s is not a whole number of 0.02 s ticks"):
+    hold = r"a hold of 0.01 s \(hold_s, --hold\) is not a whole number of the policy's 0.02 s ticks"
+    with pytest.raises(GistSimError, match=hold):
         PolicyTiming(hold_s=0.01)
     with pytest.raises(GistSimError, match=r"stroke_s 0.05 s is shorter than a tick \(1 s\)"):
         PolicyTiming(tick_s=1.0, hold_s=1.0, stroke_s=0.05)

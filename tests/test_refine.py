@@ -148,7 +148,7 @@ def test_a_seed_the_search_cannot_reproduce_is_refused(seed: object) -> None:
         ("robust_window_deg", -1.0, "the robust window must be positive"),  # could never accept
         ("polish_gains", (float("nan"),), "the polish gains must be positive"),
         ("batch_size", 5, "the batch size must be at least 6"),  # cma mirrored it (1: a ValueError)
-        ("line_candidates", 7, "the line candidates within it"),
+        ("line_candidates", 7, "the line candidates must be 0 to the batch size 6, got 7"),
     ],
 )
 def test_settings_the_search_cannot_use_are_refused(field: str, value: object, message: str) -> None:

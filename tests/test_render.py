@@ -370,8 +370,13 @@ def test_a_window_backend_without_a_display_is_one_line_before_the_replay(tmp_pa
     monkeypatch.setenv("MUJOCO_GL", "glfw")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    def no_work(*args, **kwargs):  # the check comes before the scene, not after the replay
+        raise AssertionError("the replay started its work")
+
+    monkeypatch.setattr(replay.scenes, "load", no_work)
     with pytest.raises(GistSimError, match="MUJOCO_GL=glfw renders in a window, but no display is named"):
         replay.replay(cap=3, video=tmp_path / "v.mp4", progress=False, notify=lambda m: None)
     assert list(tmp_path.iterdir()) == []
+    render.require_window_display(platform="darwin")  # macOS names no display in the environment
     monkeypatch.setenv("DISPLAY", ":0")
     render.require_window_display()  # a display is named: GLFW is left to try it

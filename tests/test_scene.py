@@ -248,7 +248,13 @@ def test_a_scene_variation_out_of_range_is_a_one_line_error(variation: dict, mes
 def test_the_pre_grasp_reports_the_digits_it_leaves_off_the_cap(diameter: float, off: tuple) -> None:
     """The documented size range is 25-80 mm, but the placement keeps all four grasping digits
     on the rim only from 26 to 74 mm (measured 2026-12-17)."""
-    assert scene.load(cap=3, cap_diameter=diameter).pregrasp_off_cap() == off
+    loaded = scene.load(cap=3, cap_diameter=diameter)
+    assert loaded.pregrasp_off_cap() == off
+    if len(off) == 2:
+        assert loaded.pregrasp_notice() == (
+            "the pre-grasp leaves the first finger and the middle finger off the 25 mm cap: the turn starts "
+            "without them"
+        )
 
 
 @pytest.mark.parametrize(
@@ -263,3 +269,5 @@ def test_a_loaded_scenes_mount_offset_is_checked_before_it_is_read(offset: objec
     with pytest.raises(GistSimError) as refused:
         scene.load(cap=3, mount_offset=offset)
     assert message in str(refused.value)
+    shifted = scene.load(cap=3, mount_offset=np.array([0.001, 0.0, 0.0]))  # an array, as before
+    assert shifted.variation.mount_offset == (0.001, 0.0, 0.0)

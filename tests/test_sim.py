@@ -122,4 +122,6 @@ def test_a_simulator_refuses_a_scene_of_another_model(scene: scenes.Scene) -> No
     with Simulator(scene, nthread=1) as simulator:
         with pytest.raises(GistSimError, match=r"scene 0 is another model \(nq 0 \(not"):
             simulator.run([controls], scenes=[other])
+        with pytest.raises(GistSimError, match="is another model"):  # not retried as an unstable rollout
+            simulator.run_each([controls], [other])
         assert simulator.run([controls], scenes=[scene])[0].steps > 0  # its own scene still runs

@@ -51,7 +51,8 @@ def read_dbks(path: Path, request: Request) -> GloveRecording:
             "whole numbers (year month day)"
         )
     try:
-        time_s = _wall_clock_seconds(table)
+        with np.errstate(invalid="ignore"):  # a huge whole date fails in datetime.date below
+            time_s = _wall_clock_seconds(table)
     except (ValueError, OverflowError) as error:
         raise GloveDataError(f"{path}: the date columns are not a valid date ({error})") from None
     values = -table[:, 7:]

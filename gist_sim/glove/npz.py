@@ -31,7 +31,8 @@ def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def save_npz(recording: GloveRecording, path: str | Path) -> Path:
-    """Write any recording as `.npz` (values, rate_hz, channels, units, time_s if known)."""
+    """Write any recording as `.npz` (values, rate_hz, channels, units, time_s if known, and the
+    channels the glove has no sensor for as `missing`)."""
     path = Path(path)
     arrays: dict[str, np.ndarray] = {
         "values": recording.values,
@@ -41,6 +42,8 @@ def save_npz(recording: GloveRecording, path: str | Path) -> Path:
     }
     if recording.time_s is not None:
         arrays["time_s"] = recording.time_s
+    if recording.missing:  # else a VMG30's constant DIP columns read as saturated on reload
+        arrays["missing"] = np.array(recording.missing)
     write_atomically(path, lambda temporary: _savez(temporary, arrays), GloveDataError)
     return path
 
@@ -59,6 +62,7 @@ NPZ_ARRAYS: dict[str, tuple[str, int, str, str]] = {
     "rate_hz": ("iuf", 0, "() (one number)", "a real number"),
     "channels": ("US", 1, "(C,)", "channel names"),
     "units": ("US", 0, "() (one name)", "a name"),
+    "missing": ("US", 1, "(M,)", "channel names"),
 }
 
 #: Failures of numpy's and zipfile's parsers on a damaged archive (numpy parses a .npy header
@@ -141,6 +145,11 @@ def read_npz(path: Path, request: Request) -> GloveRecording:
                                   error=GloveDataError)  # fmt: skip
     if time_s is not None and time_s.shape != (values.shape[0],):
         raise GloveDataError(f"{path}: 'time_s' has {time_s.size} entries for {len(values)} frames")
+    missing = tuple(str(c) for c in arrays["missing"]) if "missing" in arrays else ()
+    unknown = sorted(set(missing) - set(channels))
+    if unknown:
+        named = ", ".join(map(repr, unknown[:3]))
+        raise GloveDataError(f"{path}: 'missing' names {named}, not among its channels")
     units = request.units or stored_units or guessed_units(path, values)
     return finish(
         path,
@@ -154,4 +163,5 @@ def read_npz(path: Path, request: Request) -> GloveRecording:
         time_s=time_s,
         rate_hz=rate_hz,
         limits=RAW_LIMITS.get(known_glove(channels)) if units == "raw" else None,
+        missing=missing,
     )

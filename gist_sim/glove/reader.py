@@ -145,7 +145,8 @@ def warn(message: str) -> None:
 #: The frame rates gloves stream at (Hz): a rate from the timestamps outside them is most likely
 #: another time unit (milliseconds read as seconds give 0.1 Hz for a 100 Hz glove).
 GLOVE_RATES_HZ = (10.0, 2000.0)
-#: A time step this many times the median is a gap (the real recordings here: at most 8.7).
+#: A time step this many times the median is a gap: the real recordings here reach 8.7 but for
+#: one VMG30 file (vmg30_palumbo/pen/0.txt, a 0.66 s gap of 66 steps, which warns).
 GAP_STEPS = 50.0
 
 
@@ -155,7 +156,7 @@ def warn_timing(path: Path, time_s: np.ndarray, rate_hz: float, locate: Sequence
     low, high = GLOVE_RATES_HZ
     if not low <= rate_hz <= high:
         warn(f"{path}: its timestamps give {rate_hz:.4g} Hz, outside the {low:g} Hz to {high:g} Hz "
-             "gloves stream at: are they in seconds?")  # fmt: skip
+             "gloves stream at: check the unit of its time column")  # fmt: skip
     steps = np.diff(time_s)
     i = int(np.argmax(steps))
     if steps[i] > GAP_STEPS / rate_hz:

@@ -51,8 +51,8 @@ class PolicyTiming:
         ticks = round(self.hold_s / self.tick_s)
         if abs(ticks * self.tick_s - self.hold_s) > 1e-6 * self.tick_s:
             raise GistSimError(
-                f"hold_s {self.hold_s:g} s is not a whole number of {self.tick_s:g} s ticks; "
-                f"use a multiple of tick_s"
+                f"a hold of {self.hold_s:g} s (hold_s, --hold) is not a whole number of the policy's "
+                f"{self.tick_s:g} s ticks; use a multiple of {self.tick_s:g} s"
             )
         if self.stroke_s < self.tick_s:  # one tick, then, of however long a tick is
             raise GistSimError(f"stroke_s {self.stroke_s:g} s is shorter than a tick ({self.tick_s:g} s)")

@@ -108,11 +108,15 @@ class RefineSettings:
             raise GistSimError(f"the objective must be one of {list(OBJECTIVES)}, got {self.objective!r:.40}")
         if not 0.0 < self.robust_share <= 1.0:
             raise GistSimError(f"the robust share must be in (0, 1], got {self.robust_share}")
-        if self.batch_size < MIN_BATCH_SIZE or not 0 <= self.line_candidates <= self.batch_size:
+        if self.batch_size < MIN_BATCH_SIZE:
             raise GistSimError(
                 f"the batch size must be at least {MIN_BATCH_SIZE} (CMA-ES mirrors smaller populations and "
-                f"then returns other points than the line proposals it was given), got {self.batch_size}, "
-                "and the line candidates within it"
+                f"then returns other points than the line proposals it was given), got {self.batch_size}"
+            )
+        if not 0 <= self.line_candidates <= self.batch_size:
+            raise GistSimError(
+                f"the line candidates must be 0 to the batch size {self.batch_size}, "
+                f"got {self.line_candidates}"
             )
         if self.polish_copies and not is_power_of_two(self.polish_copies):
             raise GistSimError(f"the polish copies must be 0 or a power of two, got {self.polish_copies}")

@@ -160,12 +160,14 @@ def gl_backend() -> str:
     return _backend
 
 
-def require_window_display(environ: Mapping[str, str] = os.environ) -> None:
-    """A one-line `GistSimError` when `MUJOCO_GL` asks for a window context (glfw, glx) and no
-    display is named: GLFW only warns when it cannot start (five warning lines, then MuJoCo's
-    own failure, blaming a missing context, after the whole replay had run)."""
+def require_window_display(environ: Mapping[str, str] = os.environ, platform: str = sys.platform) -> None:
+    """On Linux, a one-line `GistSimError` when `MUJOCO_GL` asks for a window context (glfw, glx)
+    and no display is named: GLFW only warns when it cannot start (five warning lines, then
+    MuJoCo's own failure, blaming a missing context, after the whole replay had run). macOS and
+    Windows name no display in the environment."""
     asked = (environ.get("MUJOCO_GL") or "").strip().lower()
-    if asked in ("glfw", "glx") and not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
+    named = environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")
+    if platform.startswith("linux") and asked in ("glfw", "glx") and not named:
         raise GistSimError(
             f"MUJOCO_GL={asked} renders in a window, but no display is named (DISPLAY and "
             "WAYLAND_DISPLAY are unset): start again with MUJOCO_GL=egl or osmesa"

@@ -148,7 +148,8 @@ class Scene:
             return None
         digits = " and the ".join(f if f == "thumb" else f"{f} finger" for f in off)
         size = f"{self.cap.diameter_mm:g} mm"
-        return f"the pre-grasp leaves the {digits} off the {size} cap: the turn starts without it"
+        them = "it" if len(off) == 1 else "them"
+        return f"the pre-grasp leaves the {digits} off the {size} cap: the turn starts without {them}"
 
 
 def _variation(variation: Mapping[str, object]) -> SceneVariation:
@@ -158,7 +159,7 @@ def _variation(variation: Mapping[str, object]) -> SceneVariation:
         raise GistSimError(f"unknown scene variation {', '.join(unknown)}: use {', '.join(sorted(known))}")
     values = dict(variation)
     offset = values.get("mount_offset")
-    if isinstance(offset, list | tuple):
+    if isinstance(offset, list | tuple | np.ndarray):
         values["mount_offset"] = tuple(offset)
     checked = SceneVariation(**values)  # type: ignore[arg-type]  (float() first took True as 1 m)
     return dataclasses.replace(checked, mount_offset=tuple(float(v) for v in checked.mount_offset))

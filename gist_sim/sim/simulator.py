@@ -151,8 +151,8 @@ class Simulator:
         sizes = ("nq", "nv", "nu", "na", "nbody", "ngeom", "njnt", "nsensordata", "nmocap")
         differ = [f"{name} {getattr(other, name)} (not {getattr(own, name)})" for name in sizes
                   if getattr(other, name) != getattr(own, name)]  # fmt: skip
-        if differ:
-            raise GistSimError(
+        if differ:  # not one rollout gone unstable: run_groups must let it through, not retry it
+            raise SimulatorLimitError(
                 f"scene {index} is another model ({', '.join(differ[:3])}) than the simulator's: "
                 "a simulator runs perturbed copies of its own scene; open one per hand"
             )
