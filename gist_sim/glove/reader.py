@@ -209,26 +209,21 @@ def warn_missing(
     )
 
 
-def guess_units(values: np.ndarray) -> str:
-    """Whole numbers are raw counts; otherwise radians, or degrees beyond one turn."""
-    if values.size == 0 or np.all(values == np.round(values)):
-        return "raw"
-    finite = np.abs(values[np.isfinite(values)])  # NaN and inf are refused later, naming the frame
-    return "deg" if finite.size and finite.max() > 2 * np.pi else "rad"
-
-
 #: Guessed as angles although at least this share of the values are whole numbers: a few
 #: fractional cells in a file of counts, most likely, so the guess is said.
 WHOLE_SHARE_WARNED = 0.99
 
 
 def guessed_units(path: Path, values: np.ndarray) -> str:
-    """`guess_units`, with a warning where a few fractional values decided it (one 78.5 among
-    counts read the whole recording as degrees, its saturation check off)."""
-    units = guess_units(values)
-    whole = np.mean(values == np.round(values)) if values.size else 1.0
-    if units != "raw" and whole >= WHOLE_SHARE_WARNED:
-        fractional = int(np.count_nonzero(values != np.round(values)))
+    """Whole numbers are raw counts; otherwise radians, or degrees beyond one turn. A warning says
+    where a few fractional values decided it (one 78.5 among counts read the whole recording as
+    degrees, its saturation check off)."""
+    fractional = int(np.count_nonzero(values != np.round(values)))  # one pass over the values
+    if not fractional:
+        return "raw"
+    finite = np.abs(values[np.isfinite(values)])  # NaN and inf are refused later, naming the frame
+    units = "deg" if finite.size and finite.max() > 2 * np.pi else "rad"
+    if fractional <= (1.0 - WHOLE_SHARE_WARNED) * values.size:
         warn(f"{path}: read as {units} because {fractional} of its {values.size} values are not whole "
              "numbers; pass --units raw if they are counts")  # fmt: skip
     return units
