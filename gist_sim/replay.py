@@ -238,7 +238,8 @@ def replay(
     clock = time.perf_counter()
     scene = scenes.load(cap=cap, hand_xml=hand_xml, cap_diameter=cap_diameter, grasp_params=choice.grasp)
     wall["load"] = time.perf_counter() - clock
-    if (notice := scene.pregrasp_notice()) is not None:
+    off_cap = scene.pregrasp_off_cap()
+    if (notice := scene.pregrasp_notice(off_cap)) is not None:
         notify(notice)
 
     clock = time.perf_counter()
@@ -282,7 +283,7 @@ def replay(
         refine=refine_report,
         certification=verdict,
         scene=scene,
-        pregrasp_off_cap=scene.pregrasp_off_cap(),  # a refinement may have placed the digits anew
+        pregrasp_off_cap=scene.pregrasp_off_cap() if refine else off_cap,  # a refinement may place anew
     )
     if video_path is not None:
         info = write_replay_video(scene, replayed, video_path, slowmo=slowmo, target_deg=TARGET_DEG,

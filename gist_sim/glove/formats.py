@@ -40,7 +40,7 @@ def detect_format(path: str | Path) -> str:
     path = Path(path)
     with validate.open_regular(path, text.RECORDING, validate.MAX_RECORDING_BYTES, GloveDataError) as stream:
         head = stream.read(4096)
-        if not head.strip() and not any(line.strip() for line in iter(lambda: stream.read(1 << 20), b"")):
+        if not head.strip() and not any(chunk.strip() for chunk in iter(lambda: stream.read(1 << 20), b"")):
             raise GloveDataError(f"{path}: the file is empty; record at least 2 frames")  # blank through
         if head.startswith(b"PK\x03\x04"):
             return "npz"

@@ -141,9 +141,10 @@ class Scene:
         touching = self.cap_contacts(self.reset(mujoco.MjData(self.model))).touching
         return tuple(f for f in GRASP_FINGERS if f not in touching)
 
-    def pregrasp_notice(self) -> str | None:
-        """What a replay or refinement says of `pregrasp_off_cap` (None: all four are on)."""
-        off = self.pregrasp_off_cap()
+    def pregrasp_notice(self, off: tuple[str, ...] | None = None) -> str | None:
+        """What a replay or refinement says of `pregrasp_off_cap` (`off`, when the caller has it;
+        None: all four are on)."""
+        off = self.pregrasp_off_cap() if off is None else off
         if not off:
             return None
         digits = " and the ".join(f if f == "thumb" else f"{f} finger" for f in off)
