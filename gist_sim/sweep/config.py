@@ -147,7 +147,10 @@ def _input_name(path: Path, shared: Path | None) -> str:
 def input_digest(cells: tuple[Cell, ...]) -> str:
     """A digest of the contents of every file the cells read, by name (a missing file counts as
     missing, and the run then says so)."""
-    files = {name: path for cell in cells for name, path in input_files(cell).items()}
+    # The files depend on a cell's demonstration and hand only: each pair is read once (the hand's
+    # MJCF was parsed again for every cell, 1.25 s for 1,680 cells).
+    distinct = {(cell.demo, cell.hand): cell for cell in cells}.values()
+    files = {name: path for cell in distinct for name, path in input_files(cell).items()}
     digest = hashlib.sha1()
     for name in sorted(files):
         path = files[name]
