@@ -257,6 +257,9 @@ def replay(
         scene, choice, refine_report = refine_on_scene(scene, trial, timing, choice, progress, controls)
         wall["refine"] = time.perf_counter() - clock
         own_gist = True
+        if (placed := scene.pregrasp_off_cap()) != off_cap:  # the refiner chose another pre-grasp
+            notify(scene.pregrasp_notice(placed) or "the refined pre-grasp puts all four digits on the cap")
+            off_cap = placed
     elif baseline is None and choice.notice:
         notify(choice.notice)
 
@@ -283,7 +286,7 @@ def replay(
         refine=refine_report,
         certification=verdict,
         scene=scene,
-        pregrasp_off_cap=scene.pregrasp_off_cap() if refine else off_cap,  # a refinement may place anew
+        pregrasp_off_cap=off_cap,
     )
     if video_path is not None:
         info = write_replay_video(scene, replayed, video_path, slowmo=slowmo, target_deg=TARGET_DEG,

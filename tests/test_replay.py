@@ -116,6 +116,25 @@ def test_a_pre_grasp_that_leaves_a_digit_off_the_cap_says_so() -> None:
     assert replay.replay(cap=3, **QUIET).to_json()["pregrasp_off_cap"] == []
 
 
+def test_a_refinement_that_places_the_pre_grasp_anew_says_what_it_leaves_off(monkeypatch) -> None:
+    """The notice used to describe the pre-grasp before `--refine`, also where the refiner chose
+    another one: here a stand-in refiner returns the 80 mm placement, then the 55 mm one."""
+    def refined_on(diameter: float):
+        def refine_on_scene(scene, trial, timing, start, progress, controls):
+            return scenes.load(cap=3, cap_diameter=diameter), start, {}
+        return refine_on_scene
+
+    for start, placed, said, off in [
+        (None, 80.0, "the pre-grasp leaves the first finger off the 80 mm cap: the turn starts without it",
+         ["first"]),
+        (80.0, 55.0, "the refined pre-grasp puts all four digits on the cap", []),
+    ]:  # fmt: skip
+        monkeypatch.setattr(replay, "refine_on_scene", refined_on(placed))
+        notices: list[str] = []
+        result = replay.replay(cap=3, cap_diameter=start, refine=True, progress=False, notify=notices.append)
+        assert notices[-1] == said and result.to_json()["pregrasp_off_cap"] == off
+
+
 def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
     """The committed record carries its controls: its own gist replays certified; the same record
     without them is not certified either way; a window whose gist differs (250:350 reaches into
