@@ -4,7 +4,7 @@ Items 3 and 4 of the design in `gist_sim.gist.robust`: per node the paper's kine
 of the dead-zone-tracked differences in typical steps (`motion_scale`), the idle intensity
 `idle_weight` on nodes where nothing moved, the Gaussian spread of all nine (`spread`, cut at
 `truncate` sigma, in float32), and the chain MRF's unary costs 1 - P^j / max_k P^k
-(`unary_costs`, and `_cost_blocks` laid out step-major for `gist_sim.gist.potts.map_labels`).
+(`unary_costs`, and `cost_blocks` laid out step-major for `gist_sim.gist.potts.map_labels`).
 """
 
 from __future__ import annotations
@@ -17,14 +17,14 @@ from gist_sim.gist.tracking import CHUNK, nonzero_quantile, sample_step
 
 #: Labels per node: the 8 kinetic motions and idle.
 N_LABELS = IDLE
-#: Output block of the Gaussian spreading (`_spread`).
+#: Output block of the Gaussian spreading (`spread_blocks`).
 SPREAD_BLOCK = 32
-#: Viterbi blocks whose costs are computed and transposed together (`_cost_blocks`).
+#: Viterbi blocks whose costs are computed and transposed together (`cost_blocks`).
 COST_GROUP = 32
 
 
-def _spread_buffer(channels: int, m: int, sigma: float, truncate: float) -> tuple[np.ndarray, np.ndarray]:
-    """The zero-padded float32 input of `_spread` for (channels, m) intensities and the (channels, m)
+def spread_buffer(channels: int, m: int, sigma: float, truncate: float) -> tuple[np.ndarray, np.ndarray]:
+    """The zero-padded float32 input of `spread_blocks` for (channels, m) intensities and the (channels, m)
     view of it that the intensities go into."""
     radius = max(1, int(np.ceil(truncate * sigma)))
     width = -(-m // SPREAD_BLOCK) * SPREAD_BLOCK + 2 * radius
@@ -34,8 +34,8 @@ def _spread_buffer(channels: int, m: int, sigma: float, truncate: float) -> tupl
     return flat, flat[:, radius : radius + m]
 
 
-def _spread(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarray:
-    """Eq. 2 of the intensities in a `_spread_buffer`: (channels, m) float32.
+def spread_blocks(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarray:
+    """Eq. 2 of the intensities in a `spread_buffer`: (channels, m) float32.
 
     Each output block of b nodes is the product of its (b + 2R)-node input window with a fixed
     (b + 2R, b) Gaussian matrix. Taking every p-th block (p b >= b + 2R), the windows are rows
@@ -65,14 +65,14 @@ def _spread(flat: np.ndarray, m: int, sigma: float, truncate: float) -> np.ndarr
 
 
 def spread(intensities: np.ndarray, sigma: float, truncate: float) -> np.ndarray:
-    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M) (`_spread`).
+    """Eq. 2 with the Gaussian cut at `truncate` sigma, in float32: (C, M) -> (C, M) (`spread_blocks`).
 
     Cutting at 4 sigma drops a relative 3e-4 of the kernel, immaterial for costs; float32
     halves the work.
     """
-    flat, data = _spread_buffer(intensities.shape[0], intensities.shape[1], sigma, truncate)
+    flat, data = spread_buffer(intensities.shape[0], intensities.shape[1], sigma, truncate)
     data[...] = intensities
-    return _spread(flat, intensities.shape[1], sigma, truncate)
+    return spread_blocks(flat, intensities.shape[1], sigma, truncate)
 
 
 def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -85,7 +85,7 @@ def motion_scale(diffs: np.ndarray, width: np.ndarray) -> np.ndarray:
     return np.where(scale > 0, scale, 1.0).reshape(diffs.shape[:-1])
 
 
-def _evidence(
+def evidence_into(
     diffs: np.ndarray,
     scale: np.ndarray,
     eps: float,
@@ -118,7 +118,7 @@ def finger_evidence(
     Magnitudes are in typical steps (`motion_scale`), so `idle_weight` means the same on any glove.
     """
     out = np.empty((1, N_LABELS, tracked_diffs.shape[1]), dtype=np.float32)
-    _evidence(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], eps, idle_weight, out, None)
+    evidence_into(np.asarray(tracked_diffs).T[:, None], np.asarray(scale)[None], eps, idle_weight, out, None)
     return out[0]
 
 
@@ -137,7 +137,7 @@ def unary_costs(evidence: np.ndarray) -> np.ndarray:
     return np.swapaxes(_costs(evidence, np.empty_like(evidence)), -1, -2)
 
 
-def _cost_blocks(evidence: np.ndarray, b: int) -> np.ndarray:
+def cost_blocks(evidence: np.ndarray, b: int) -> np.ndarray:
     """Step-major unary costs (b, 9, F * nb) of (F, 9, M) spread evidence for `_map_labels`:
     node block * b + t of finger f at [t, :, f * nb + block], nb = M // b + 1, padding nodes of
     zero cost. Computed on `COST_GROUP` blocks at a time, each transposed while in cache."""

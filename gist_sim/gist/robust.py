@@ -93,7 +93,14 @@ from typing import NamedTuple
 import numpy as np
 
 from gist_sim import validate
-from gist_sim.gist.evidence import N_LABELS, _cost_blocks, _evidence, _spread, _spread_buffer, motion_scale
+from gist_sim.gist.evidence import (
+    N_LABELS,
+    cost_blocks,
+    evidence_into,
+    motion_scale,
+    spread_blocks,
+    spread_buffer,
+)
 from gist_sim.gist.paper import MAX_EPS, TRUNCATE_SIGMAS, check_magnitudes, check_sigma
 from gist_sim.gist.potts import map_labels
 from gist_sim.gist.robust_segments import RobustFingerResult, RobustSegment, finger_result
@@ -200,13 +207,13 @@ def _labels(columns: np.ndarray, params: RobustParams) -> list[RobustFingerResul
     diffs = steps[1:].reshape(n - 1, f, 4)  # node-major tracked differences
     floors = floors.reshape(f, 4)
     scales = motion_scale(diffs.transpose(1, 2, 0), floors / params.floor_scale)
-    flat, intensities = _spread_buffer(f * N_LABELS, n - 1, params.sigma, params.truncate)
+    flat, intensities = spread_buffer(f * N_LABELS, n - 1, params.sigma, params.truncate)
     by_channel = np.empty((f, 4, n - 1))
     intensities = intensities.reshape(f, N_LABELS, n - 1)
-    _evidence(diffs, scales, params.eps, params.idle_weight, intensities, by_channel)
-    evidence = _spread(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
+    evidence_into(diffs, scales, params.eps, params.idle_weight, intensities, by_channel)
+    evidence = spread_blocks(flat, n - 1, params.sigma, params.truncate).reshape(f, N_LABELS, n - 1)
     b = block_length(f * (n - 1))
-    nodes = map_labels(_cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
+    nodes = map_labels(cost_blocks(evidence, b), f, params.switch_penalty)[:, : n - 1] + 1
     return [finger_result(nodes[i], by_channel[i], evidence[i], floors[i]) for i in range(f)]
 
 

@@ -28,7 +28,7 @@ from gist_sim.grasp import (
 )
 from gist_sim.scene.caps import CAP_BODY, CAP_GEOM, CAP_JOINT, CapSpec, SceneVariation, cap_spec
 from gist_sim.scene.compose import compose_spec, quiet_hand_attach, resolve_hand_xml
-from gist_sim.scene.groups import FingerGroups, _id, finger_groups
+from gist_sim.scene.groups import FingerGroups, element_id, finger_groups
 
 
 @dataclass(frozen=True)
@@ -180,9 +180,9 @@ def build(
     data = mujoco.MjData(model)
     named = f"hand model {hand_path}"
     groups = finger_groups(model, named)
-    tips = {f: _id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f), named) for f in FINGERS}
+    tips = {f: element_id(model, mujoco.mjtObj.mjOBJ_SITE, tip_site_name(f), named) for f in FINGERS}
     for f in FINGERS:  # the pre-grasp keeps each distal link off the cap: a missing one is the model's fault
-        _id(model, mujoco.mjtObj.mjOBJ_BODY, distal_body_name(f), named)
+        element_id(model, mujoco.mjtObj.mjOBJ_BODY, distal_body_name(f), named)
     data_top = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data_top)
     geometry = CapGeometry(

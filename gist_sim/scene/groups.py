@@ -48,7 +48,10 @@ def _finger_joint_names(finger: str) -> tuple[str, ...]:
     return tuple(f"{HAND_PREFIX}{code}J{n}" for n in numbers)
 
 
-def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, model_name: str = "the hand model") -> int:
+def element_id(
+    model: mujoco.MjModel, kind: mujoco.mjtObj, name: str, model_name: str = "the hand model"
+) -> int:
+    """The id of the model's element `name` of `kind`; a hand without it is refused by name."""
     index = mujoco.mj_name2id(model, kind, name)
     if index < 0:
         kind_name = kind.name.removeprefix("mjOBJ_").lower()  # it said '_actuator'
@@ -63,8 +66,8 @@ def finger_groups(model: mujoco.MjModel, model_name: str = "the hand model") -> 
     actuator, joint = mujoco.mjtObj.mjOBJ_ACTUATOR, mujoco.mjtObj.mjOBJ_JOINT
     for finger in FINGERS:
         names = _group_names(finger)
-        ids = {g: tuple(_id(model, actuator, n, model_name) for n in ns) for g, ns in names.items()}
-        joints = tuple(_id(model, joint, n, model_name) for n in _finger_joint_names(finger))
+        ids = {g: tuple(element_id(model, actuator, n, model_name) for n in ns) for g, ns in names.items()}
+        joints = tuple(element_id(model, joint, n, model_name) for n in _finger_joint_names(finger))
         groups[finger] = FingerGroups(
             finger, ids["flexion"], ids["v3"], ids["v4"], names["flexion"], names["v3"], names["v4"], joints
         )
