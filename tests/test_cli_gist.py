@@ -151,6 +151,12 @@ def test_consensus_of_trials(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     popular = gist.ActionGist.load(output)
     assert popular.consensus is not None and len(popular.consensus.trials) == 3
     assert out.splitlines()[0] == "consensus of 3 gists"
+    robust = [tmp_path / f"robust{k}.json" for k in range(3)]
+    for k, path in enumerate(robust):
+        assert run(capsys, "extract", tmp_path / f"t{k}.csv", "--preset", "robust", "-o", path)[0] == 0
+    code, said, err = run(capsys, "consensus", *robust, "-o", tmp_path / "robust.json")
+    assert code == 0, err
+    assert said.splitlines()[0] == "consensus of 3 gists (medoid-lcs-majority, idle abstains)"
     lines = out.splitlines()
     rows = {line.split()[0]: line.split()[2:] for line in lines[2:7]}
     agreement = {line.split()[0]: line.split()[1:] for line in lines[8:13]}

@@ -9,6 +9,7 @@ from gist_sim.gist import (
     ActionGist,
     FingerGist,
     GistParams,
+    RobustParams,
     Segment,
     consensus,
     edit_distance,
@@ -17,12 +18,13 @@ from gist_sim.gist import (
 from gist_sim.glove import FINGERS
 
 
-def trial(source: str, segments: list[tuple[int, int, int]], **others) -> ActionGist:
+def trial(source: str, segments: list[tuple[int, int, int]], preset: str = "paper", **others) -> ActionGist:
     """A gist whose thumb has `segments`; other fingers as given, else idle throughout."""
     n = segments[-1][2]
     fingers = {f: FingerGist.from_segments(others.get(f, [(9, 0, n)])) for f in FINGERS}
     fingers["thumb"] = FingerGist.from_segments(segments)
-    return ActionGist(fingers, GistParams(), 100.0, source)
+    params = RobustParams() if preset == "robust" else GistParams()
+    return ActionGist(fingers, params, 100.0, source, preset=preset)
 
 
 def test_agreeing_trials_give_their_sequence_with_median_timing() -> None:
@@ -157,3 +159,42 @@ def test_the_consensus_is_the_same_in_any_order_of_its_trials() -> None:
     results = [consensus(list(order)) for order in itertools.permutations(trials)]
     assert {r.rate_hz for r in results} == {99.99999999999999}  # the median
     assert {r.fingers["thumb"].segments for r in results} == {results[0].fingers["thumb"].segments}
+
+
+STROKE = [(9, 0, 30), (5, 30, 60), (9, 60, 100)]
+STILL = [(9, 0, 100)]
+
+
+@pytest.mark.parametrize(
+    ("thumbs", "paper", "robust"),
+    [
+        ([STROKE, STROKE, STILL, STILL, STILL], (9,), (9, 5, 9)),  # two of five moved, the same way
+        ([STROKE, STILL, STILL, STILL, STILL], (9,), (9,)),  # one odd trial: a still finger stays idle
+        ([STROKE, [(9, 0, 30), (7, 30, 60), (9, 60, 100)], STILL, STILL, STILL], (9,), (9,)),  # disagree
+        ([STROKE, STROKE, *[STILL] * 8], (9,), (9,)),  # two of ten: under a third
+        ([STROKE, STROKE, STROKE, STILL, *[STILL] * 5], (9,), (9, 5, 9)),  # three of nine
+    ],
+)
+def test_robust_idle_abstains_where_enough_trials_agree_on_a_motion(thumbs, paper, robust) -> None:
+    """A robust gist's idle says only that nothing moved above the noise floor, which a slow stroke
+    on a coarse glove gives too: its trials that read idle abstain. The paper's consensus is a
+    majority of all trials."""
+    assert consensus([trial(f"t{k}", t) for k, t in enumerate(thumbs)]).fingers["thumb"].motions == paper
+    result = consensus([trial(f"t{k}", t, "robust") for k, t in enumerate(thumbs)])
+    assert result.fingers["thumb"].motions == robust
+    assert result.consensus.method == "medoid-lcs-majority, idle abstains"
+    if robust != (9,):
+        assert result.fingers["thumb"].segments[1] == Segment(5, 30, 60)  # the median timing of its trials
+        assert result.consensus.fingers["thumb"].support[1] == sum(t is STROKE for t in thumbs)
+
+
+def test_abstaining_motions_sit_inside_the_consensus_idle_and_skip_matched_segments() -> None:
+    """A trial whose kept stroke runs late is matched to the consensus stroke and does not vote
+    again inside the idle after it; two trials agreeing on a later motion add it after the stroke."""
+    late = [(9, 0, 50), (5, 50, 90), (9, 90, 100)]  # its midpoint in the consensus idle after 5
+    second = [(9, 0, 30), (5, 30, 60), (9, 60, 70), (1, 70, 85), (9, 85, 100)]
+    robust = [trial("a", STROKE, "robust"), trial("b", late, "robust"), trial("c", late, "robust"),
+              trial("d", second, "robust"), trial("e", second, "robust")]  # fmt: skip
+    assert consensus(robust).fingers["thumb"].motions == (9, 5, 9, 1, 9)
+    paper = [trial(g.source or "", list(g.fingers["thumb"].segments)) for g in robust]
+    assert consensus(paper).fingers["thumb"].motions == (9, 5, 9)

@@ -211,7 +211,7 @@ def _add_consensus_arguments(p: argparse.ArgumentParser) -> None:
     _add_consensus_arguments,
 )
 def _run_consensus(args: argparse.Namespace) -> int:
-    from gist_sim.gist import ActionGist, consensus
+    from gist_sim.gist import ActionGist, ConsensusInfo, consensus
 
     check_outputs({"output": (args.output, ".json")}, args.gists)
     for i, path in enumerate(args.gists):  # the same trial twice would count its vote twice
@@ -227,7 +227,9 @@ def _run_consensus(args: argparse.Namespace) -> int:
         popular = consensus(gists)
     except ValueError as error:
         raise GistSimError(f"cannot combine these gists: {error}") from None
-    print(f"consensus of {len(gists)} gist{'s' * (len(gists) != 1)}")
+    assert popular.consensus is not None
+    how = "" if popular.consensus.method == ConsensusInfo.method else f" ({popular.consensus.method})"
+    print(f"consensus of {len(gists)} gist{'s' * (len(gists) != 1)}{how}")
     _print_summary(popular)
     _print_agreement(popular)
     popular.save(args.output)

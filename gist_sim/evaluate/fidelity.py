@@ -10,7 +10,7 @@ import numpy as np
 
 from gist_sim import demo, gist, glove
 from gist_sim.demo import FINGERS, IDLE, TWIST_GIST, Demonstration, kinetic_motions
-from gist_sim.evaluate.methods import SIGMAS, Labelling
+from gist_sim.evaluate.methods import ROBUST, SIGMAS, Labelling
 from gist_sim.evaluate.metrics import segments
 
 
@@ -22,15 +22,16 @@ def consensus_group(d: Demonstration) -> str:
 
 
 def _twist_consensus_of(
-    demonstrations: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]]
+    demonstrations: Sequence[Demonstration], labels: Sequence[dict[str, np.ndarray]], preset: str = "paper"
 ) -> dict[str, dict[str, list[int]]]:
-    """Per consensus group, each finger's consensus motion sequence over the trials' twist phases."""
+    """Per consensus group, each finger's consensus motion sequence over the trials' twist phases,
+    taken as `gist.consensus` takes it for gists of `preset` (robust: idle abstains)."""
+    params = gist.PRESETS[preset][0]()
     groups: dict[str, list[gist.ActionGist]] = {}
     for d, fingers in zip(demonstrations, labels, strict=True):
         start, end = d.truth.phase_range("twist")
-        g = gist.ActionGist(
-            {f: gist.FingerGist(np.asarray(fingers[f])) for f in FINGERS}, gist.GistParams(), d.truth.rate_hz
-        )
+        labelled = {f: gist.FingerGist(np.asarray(fingers[f])) for f in FINGERS}
+        g = gist.ActionGist(labelled, params, d.truth.rate_hz, preset=preset)
         groups.setdefault(consensus_group(d), []).append(g.slice(start, end))
     return {
         group: {f: list(c.fingers[f].motions) for f in FINGERS}
@@ -64,7 +65,8 @@ def twist_fidelity(
         }
     out: dict[str, dict] = {}
     for name, results in labellings.items():
-        found = _twist_consensus_of(demonstrations, [r.labels for r in results])
+        preset = ROBUST if name == ROBUST else "paper"  # the baselines and the ceiling: a majority
+        found = _twist_consensus_of(demonstrations, [r.labels for r in results], preset)
         groups = {}
         for group, truth in sorted(demonstrated.items()):
             fingers = {

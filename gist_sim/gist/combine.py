@@ -12,7 +12,11 @@ from typing import NamedTuple
 import numpy as np
 
 from gist_sim.errors import GistSimError
+from gist_sim.gist.paper import IDLE
 from gist_sim.gist.schema import ActionGist, ConsensusInfo, FingerConsensus, FingerGist, Segment
+
+#: `ConsensusInfo.method` of a consensus of robust gists, where idle abstains.
+ABSTAINING_METHOD = "medoid-lcs-majority, idle abstains"
 
 
 class _Span(NamedTuple):
@@ -74,31 +78,101 @@ def _trial_names(gists: Sequence[ActionGist]) -> tuple[str, ...]:
     return tuple(f"{name} #{k + 1}" if names.count(name) > 1 else name for k, name in enumerate(names))
 
 
-def _finger_consensus(
-    trials: list[list[_Span]], names: tuple[str, ...], n_frames: int
-) -> tuple[FingerGist, FingerConsensus]:
-    """The medoid-LCS-majority consensus of one finger's simplified trials."""
+#: Consensus segments with their support (trials containing them).
+_Supported = list[tuple[_Span, int]]
+
+
+def _majority(trials: list[list[_Span]], fallback: bool) -> tuple[_Supported, set[tuple[int, int]]]:
+    """The medoid-LCS-majority of simplified trials: the medoid's motions that a strict majority
+    of trials contain (all of them when none does and `fallback`), as (median span, support) with
+    equal neighbours merged, and the (trial, span) indices matched to a kept one."""
     sequences = [tuple(s.motion for s in spans) for spans in trials]
     n = len(trials)
     totals = [sum(edit_distance(a, b) for b in sequences) for a in sequences]
     medoid = totals.index(min(totals))
-    matches: list[list[_Span]] = [[] for _ in trials[medoid]]
-    for spans, sequence in zip(trials, sequences, strict=True):
+    matches: list[list[tuple[int, int]]] = [[] for _ in trials[medoid]]
+    for k, sequence in enumerate(sequences):
         for i, j in lcs_pairs(sequences[medoid], sequence):
-            matches[i].append(spans[j])
-    keep = [i for i, m in enumerate(matches) if 2 * len(m) > n] or list(range(len(matches)))
-    merged: list[tuple[_Span, int]] = []  # (median span, support)
+            matches[i].append((k, j))
+    keep = [i for i, m in enumerate(matches) if 2 * len(m) > n]
+    if not keep and fallback:
+        keep = list(range(len(matches)))
+    merged: _Supported = []
     for i in keep:
+        spans = [trials[k][j] for k, j in matches[i]]
         span = _Span(
             trials[medoid][i].motion,
-            float(np.median([s.start for s in matches[i]])),
-            float(np.median([s.end for s in matches[i]])),
+            float(np.median([s.start for s in spans])),
+            float(np.median([s.end for s in spans])),
         )
-        if merged and merged[-1][0].motion == span.motion:
-            last, support = merged[-1]
-            merged[-1] = (last._replace(end=span.end), min(support, len(matches[i])))
+        _append(merged, span, len(spans))
+    return merged, {pair for i in keep for pair in matches[i]}
+
+
+def _append(supported: _Supported, span: _Span, support: int) -> None:
+    """Append a segment, joining an equal neighbour (the joined support is the smaller)."""
+    if supported and supported[-1][0].motion == span.motion:
+        last, before = supported[-1]
+        supported[-1] = (last._replace(end=span.end), min(before, support))
+    else:
+        supported.append((span, support))
+
+
+def _abstaining(trials: list[list[_Span]], merged: _Supported, used: set[tuple[int, int]]) -> _Supported:
+    """Idle as abstention: inside each consensus idle span, the motions that the trials moving
+    there agree on (a strict majority of them, and at least `abstaining_support` trials), from
+    the trials' kinetic segments that the consensus did not already match."""
+    need = abstaining_support(len(trials))
+    out: _Supported = []
+    for span, support in merged:
+        found: _Supported = []
+        if span.motion == IDLE:
+            voters = []
+            for k, spans in enumerate(trials):
+                inside = [s for j, s in enumerate(spans) if s.motion != IDLE and (k, j) not in used
+                          and span.start <= (s.start + s.end) / 2 < span.end]  # fmt: skip
+                if inside:
+                    voters.append(_merge_equal(inside))
+            if len(voters) >= need:
+                found = [(s, n) for s, n in _majority(voters, fallback=False)[0] if n >= need]
+        if not found:
+            out.append((span, support))
+            continue
+        pieces = [(_Span(IDLE, span.start, found[0][0].start), support), *found,
+                  (_Span(IDLE, found[-1][0].end, span.end), support)]  # fmt: skip
+        for piece, n in pieces:
+            if piece.motion != IDLE or piece.end > piece.start:
+                _append(out, piece, n)
+    return out
+
+
+def abstaining_support(n_trials: int) -> int:
+    """Trials that must show a motion where the consensus is idle (robust gists): two, and a
+    third of the trials."""
+    return max(2, -(-n_trials // 3))
+
+
+def _merge_equal(spans: list[_Span]) -> list[_Span]:
+    """Equal neighbours joined (kinetic segments of a trial once its idle ones are dropped)."""
+    out: list[_Span] = []
+    for s in spans:
+        if out and out[-1].motion == s.motion:
+            out[-1] = out[-1]._replace(end=s.end)
         else:
-            merged.append((span, len(matches[i])))
+            out.append(s)
+    return out
+
+
+def _finger_consensus(
+    trials: list[list[_Span]], names: tuple[str, ...], n_frames: int, idle_abstains: bool
+) -> tuple[FingerGist, FingerConsensus]:
+    """The medoid-LCS-majority consensus of one finger's simplified trials (`idle_abstains`:
+    then with `_abstaining`)."""
+    sequences = [tuple(s.motion for s in spans) for spans in trials]
+    n = len(trials)
+    merged, used = _majority(trials, fallback=True)
+    if idle_abstains:
+        merged = _abstaining(trials, merged, used)
     motions = tuple(span.motion for span, _ in merged)
     cuts = [0.0] + [(a.end + b.start) / 2 for (a, _), (b, _) in pairwise(merged)] + [1.0]
     frames = np.round(np.maximum.accumulate(cuts) * n_frames).astype(int)
@@ -129,6 +203,12 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
        medoid's if none reaches a majority), merging equal neighbours;
     4. timing: the median relative start and end of the matched segments; boundaries halfway
        between neighbours, scaled to the median trial length.
+
+    Robust gists (a departure from the paper): their idle says only that no channel moved above
+    the noise floor, which a slow stroke on a coarse glove also gives. So idle abstains: inside
+    each consensus idle span, the motions on which the trials that moved there agree by a strict
+    majority are kept when at least `abstaining_support` trials (two, and a third of them) show
+    them (`_abstaining`). A still finger, idle in all but an odd trial, stays idle.
 
     The result records per finger the agreement (trials whose simplified sequence equals the
     consensus), the disagreeing trials, each segment's support and each trial's edit distance.
@@ -168,8 +248,10 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
     n_frames = max(int(np.round(np.median([g.n_frames for g in gists]))), most)
     fingers: dict[str, FingerGist] = {}
     infos: dict[str, FingerConsensus] = {}
+    idle_abstains = first.preset == "robust"
     for finger, trials in simplified.items():
-        fingers[finger], infos[finger] = _finger_consensus(trials, names, n_frames)
-    info = ConsensusInfo(trials=names, fingers=infos, min_fraction=min_fraction)
+        fingers[finger], infos[finger] = _finger_consensus(trials, names, n_frames, idle_abstains)
+    method = ABSTAINING_METHOD if idle_abstains else ConsensusInfo.method
+    info = ConsensusInfo(trials=names, fingers=infos, min_fraction=min_fraction, method=method)
     rate_hz = float(np.median([g.rate_hz for g in gists]))  # not the first's: the same for any order
     return ActionGist(fingers, first.params, rate_hz, None, info, first.preset)
