@@ -198,3 +198,20 @@ def test_abstaining_motions_sit_inside_the_consensus_idle_and_skip_matched_segme
     assert consensus(robust).fingers["thumb"].motions == (9, 5, 9, 1, 9)
     paper = [trial(g.source or "", list(g.fingers["thumb"].segments)) for g in robust]
     assert consensus(paper).fingers["thumb"].motions == (9, 5, 9)
+
+
+def test_a_motion_found_in_an_idle_span_joins_an_equal_neighbour() -> None:
+    """A motion found across a whole idle span met the equal motion after it: the consensus kept
+    two 2s side by side, and its support listed one segment more than the gist had (a fuzz case)."""
+    thumbs = [
+        [(2, 0, 1000)],
+        [(2, 0, 30), (9, 30, 152), (5, 152, 212), (9, 212, 879), (2, 879, 1000)],
+        [(9, 0, 149), (3, 149, 248), (7, 248, 302), (3, 302, 505), (9, 505, 1000)],
+        [(6, 0, 56), (5, 56, 167), (9, 167, 278), (2, 278, 556), (9, 556, 722), (2, 722, 889),
+         (1, 889, 1000)],
+        [(3, 0, 443), (5, 443, 614), (2, 614, 644), (9, 644, 689), (1, 689, 909), (2, 909, 1000)],
+    ]  # fmt: skip
+    result = consensus([trial(f"t{k}", t, "robust") for k, t in enumerate(thumbs)])
+    thumb, info = result.fingers["thumb"], result.consensus.fingers["thumb"]
+    assert thumb.motions == (5, 2)
+    assert len(info.support) == len(thumb.segments)

@@ -136,7 +136,7 @@ def _abstaining(trials: list[list[_Span]], merged: _Supported, used: set[tuple[i
             if len(voters) >= need:
                 found = [(s, n) for s, n in _majority(voters, fallback=False)[0] if n >= need]
         if not found:
-            out.append((span, support))
+            _append(out, span, support)  # it may follow an equal motion found in the idle before it
             continue
         pieces = [(_Span(IDLE, span.start, found[0][0].start), support), *found,
                   (_Span(IDLE, found[-1][0].end, span.end), support)]  # fmt: skip
