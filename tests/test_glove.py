@@ -174,6 +174,7 @@ def test_a_recording_over_max_values_is_refused_before_it_is_parsed(tmp_path: Pa
         glove.load(Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv")
 
 
+@pytest.mark.filterwarnings("ignore:.*repeat the previous frame exactly")  # the demo's sample-and-hold
 def test_timestamps_in_another_unit_or_with_a_gap_are_loaded_with_a_warning(tmp_path: Path) -> None:
     """Milliseconds in time_s loaded silently as 0.1 Hz (the gist's rate), a 100 s gap as nothing."""
     lines = (Path(__file__).parents[1] / "data" / "demos" / "cap3_trial1.csv").read_text().splitlines()
@@ -380,8 +381,8 @@ def test_a_headerless_frame_table_of_16_or_25_rows_is_not_taken_for_a_dump(tmp_p
 
 
 def test_cyberglove3_pose_dump_has_the_manual_slots(tmp_path: Path) -> None:
-    angles = np.tile(np.linspace(-1, 1, 24), (5, 1))
-    path = cyberglove3_file(tmp_path / "pose.csv", angles, 738787.5 + np.arange(5) / 86400)
+    angles = np.tile(np.linspace(-1, 1, 24), (5, 1)) + 0.01 * np.arange(5)[:, None]  # a hand that moves
+    path = cyberglove3_file(tmp_path / "pose.csv", angles, 738787.5 + np.arange(5) / 86400 / 100)  # 100 Hz
     loaded = glove.load(path)
     assert loaded.channels == DBKS_CHANNELS
     np.testing.assert_allclose(loaded.values, angles[:, :23])
