@@ -157,6 +157,9 @@ def test_consensus_of_trials(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     code, said, err = run(capsys, "consensus", *robust, "-o", tmp_path / "robust.json")
     assert code == 0, err
     assert said.splitlines()[0] == "consensus of 3 gists (medoid-lcs-majority, idle abstains)"
+    written = gist.ActionGist.load(tmp_path / "robust.json")
+    assert written.preset == "robust" and written.consensus is not None
+    assert written.consensus.method == "medoid-lcs-majority, idle abstains"
     lines = out.splitlines()
     rows = {line.split()[0]: line.split()[2:] for line in lines[2:7]}
     agreement = {line.split()[0]: line.split()[1:] for line in lines[8:13]}

@@ -163,6 +163,7 @@ def test_the_consensus_is_the_same_in_any_order_of_its_trials() -> None:
 
 STROKE = [(9, 0, 30), (5, 30, 60), (9, 60, 100)]
 STILL = [(9, 0, 100)]
+OTHER = [(9, 0, 30), (7, 30, 60), (9, 60, 100)]
 
 
 @pytest.mark.parametrize(
@@ -170,9 +171,11 @@ STILL = [(9, 0, 100)]
     [
         ([STROKE, STROKE, STILL, STILL, STILL], (9,), (9, 5, 9)),  # two of five moved, the same way
         ([STROKE, STILL, STILL, STILL, STILL], (9,), (9,)),  # one odd trial: a still finger stays idle
-        ([STROKE, [(9, 0, 30), (7, 30, 60), (9, 60, 100)], STILL, STILL, STILL], (9,), (9,)),  # disagree
+        ([STROKE, OTHER, STILL, STILL, STILL], (9,), (9,)),  # disagree
         ([STROKE, STROKE, *[STILL] * 8], (9,), (9,)),  # two of ten: under a third
-        ([STROKE, STROKE, STROKE, STILL, *[STILL] * 5], (9,), (9, 5, 9)),  # three of nine
+        ([STROKE] * 3 + [STILL] * 7, (9,), (9,)),  # three of ten: under a third still
+        ([STROKE] * 3 + [STILL] * 6, (9,), (9, 5, 9)),  # three of nine
+        ([STROKE, STROKE, OTHER, OTHER, STILL, STILL], (9,), (9,)),  # the movers split: no majority of them
     ],
 )
 def test_robust_idle_abstains_where_enough_trials_agree_on_a_motion(thumbs, paper, robust) -> None:
@@ -185,7 +188,8 @@ def test_robust_idle_abstains_where_enough_trials_agree_on_a_motion(thumbs, pape
     assert result.consensus.method == "medoid-lcs-majority, idle abstains"
     if robust != (9,):
         assert result.fingers["thumb"].segments[1] == Segment(5, 30, 60)  # the median timing of its trials
-        assert result.consensus.fingers["thumb"].support[1] == sum(t is STROKE for t in thumbs)
+        strokes = sum(t is STROKE for t in thumbs)  # the idle pieces keep the support of the idle span
+        assert result.consensus.fingers["thumb"].support == (len(thumbs), strokes, len(thumbs))
 
 
 def test_abstaining_motions_sit_inside_the_consensus_idle_and_skip_matched_segments() -> None:
@@ -215,3 +219,13 @@ def test_a_motion_found_in_an_idle_span_joins_an_equal_neighbour() -> None:
     thumb, info = result.fingers["thumb"], result.consensus.fingers["thumb"]
     assert thumb.motions == (5, 2)
     assert len(info.support) == len(thumb.segments)
+
+
+def test_motions_found_in_very_short_trials_still_get_a_frame_each() -> None:
+    """Idle abstaining found 9 5 9 in trials of one and two frames, more segments than any trial
+    has, and the consensus failed on 'bad segment [9, 0, 0]' (a review's fuzz case)."""
+    thumbs = [[(9, 0, 1)], [(5, 0, 1), (9, 1, 2)], [(9, 0, 1), (5, 1, 2)]]
+    assert consensus([trial(f"t{k}", t) for k, t in enumerate(thumbs)]).fingers["thumb"].motions == (9,)
+    result = consensus([trial(f"t{k}", t, "robust") for k, t in enumerate(thumbs)])
+    assert result.fingers["thumb"].segments == (Segment(9, 0, 1), Segment(5, 1, 2), Segment(9, 2, 3))
+    assert all(finger.segments[-1].end == 3 for finger in result.fingers.values())

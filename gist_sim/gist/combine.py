@@ -132,7 +132,7 @@ def _abstaining(trials: list[list[_Span]], merged: _Supported, used: set[tuple[i
                 inside = [s for j, s in enumerate(spans) if s.motion != IDLE and (k, j) not in used
                           and span.start <= (s.start + s.end) / 2 < span.end]  # fmt: skip
                 if inside:
-                    voters.append(_merge_equal(inside))
+                    voters.append(inside)
             if len(voters) >= need:
                 found = [(s, n) for s, n in _majority(voters, fallback=False)[0] if n >= need]
         if not found:
@@ -152,27 +152,18 @@ def abstaining_support(n_trials: int) -> int:
     return max(2, -(-n_trials // 3))
 
 
-def _merge_equal(spans: list[_Span]) -> list[_Span]:
-    """Equal neighbours joined (kinetic segments of a trial once its idle ones are dropped)."""
-    out: list[_Span] = []
-    for s in spans:
-        if out and out[-1].motion == s.motion:
-            out[-1] = out[-1]._replace(end=s.end)
-        else:
-            out.append(s)
-    return out
+def _consensus_segments(trials: list[list[_Span]], idle_abstains: bool) -> _Supported:
+    """The medoid-LCS-majority consensus of one finger's simplified trials (`idle_abstains`:
+    then with `_abstaining`), in relative time."""
+    merged, used = _majority(trials, fallback=True)
+    return _abstaining(trials, merged, used) if idle_abstains else merged
 
 
 def _finger_consensus(
-    trials: list[list[_Span]], names: tuple[str, ...], n_frames: int, idle_abstains: bool
+    trials: list[list[_Span]], merged: _Supported, names: tuple[str, ...], n_frames: int
 ) -> tuple[FingerGist, FingerConsensus]:
-    """The medoid-LCS-majority consensus of one finger's simplified trials (`idle_abstains`:
-    then with `_abstaining`)."""
+    """One finger's consensus segments in frames (at least one each) and how its trials agree."""
     sequences = [tuple(s.motion for s in spans) for spans in trials]
-    n = len(trials)
-    merged, used = _majority(trials, fallback=True)
-    if idle_abstains:
-        merged = _abstaining(trials, merged, used)
     motions = tuple(span.motion for span, _ in merged)
     cuts = [0.0] + [(a.end + b.start) / 2 for (a, _), (b, _) in pairwise(merged)] + [1.0]
     frames = np.round(np.maximum.accumulate(cuts) * n_frames).astype(int)
@@ -184,7 +175,7 @@ def _finger_consensus(
     )
     agree = [sequence == motions for sequence in sequences]
     info = FingerConsensus(
-        agreement=sum(agree) / n,
+        agreement=sum(agree) / len(trials),
         disagreeing=tuple(name for name, ok in zip(names, agree, strict=True) if not ok),
         support=tuple(support for _, support in merged),
         distances=tuple(edit_distance(sequence, motions) for sequence in sequences),
@@ -243,14 +234,16 @@ def consensus(gists: Sequence[ActionGist], min_fraction: float = 0.02) -> Action
     simplified = {
         f: [simplify(g.fingers[f].segments, g.n_frames, min_fraction) for g in gists] for f in first.fingers
     }
-    # one length for every finger, long enough for a frame per consensus segment (very short trials)
-    most = max(len(spans) for trials in simplified.values() for spans in trials)
+    idle_abstains = first.preset == "robust"
+    merged = {f: _consensus_segments(trials, idle_abstains) for f, trials in simplified.items()}
+    # one length for every finger, long enough for a frame per consensus segment (very short trials;
+    # idle abstaining can find more segments than any trial has)
+    most = max(len(spans) for spans in [*merged.values(), *(s for t in simplified.values() for s in t)])
     n_frames = max(int(np.round(np.median([g.n_frames for g in gists]))), most)
     fingers: dict[str, FingerGist] = {}
     infos: dict[str, FingerConsensus] = {}
-    idle_abstains = first.preset == "robust"
     for finger, trials in simplified.items():
-        fingers[finger], infos[finger] = _finger_consensus(trials, names, n_frames, idle_abstains)
+        fingers[finger], infos[finger] = _finger_consensus(trials, merged[finger], names, n_frames)
     method = ABSTAINING_METHOD if idle_abstains else ConsensusInfo.method
     info = ConsensusInfo(trials=names, fingers=infos, min_fraction=min_fraction, method=method)
     rate_hz = float(np.median([g.rate_hz for g in gists]))  # not the first's: the same for any order
