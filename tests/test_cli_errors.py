@@ -145,7 +145,7 @@ def test_frames_outside_an_unannotated_recording_is_the_only_line(tmp_path: Path
 
 def test_an_empty_folder_of_demonstrations_points_to_writing_one_there(tmp_path: Path, capsys) -> None:
     """It advised `make_demos.py --update-committed`, which rewrites the committed sets, not this folder."""
-    message = f"{tmp_path}: no demonstrations (capN_trialK.csv with .truth.json); write a set there with"
+    message = f"{tmp_path}: no demonstrations (a .csv with its .truth.json); write a set there with"
     err = fails_with("gist-sim", ["evaluate", tmp_path, "--quiet"], message, capsys)
     assert "make_demos.py --out DIR" in err and "--update-committed" not in err
 

@@ -99,6 +99,15 @@ CASES = [
      {"cap3_trial1.csv": DEMO.read_text(),  # 'unexpected ...' after 81 lines of numpy warnings
       "cap3_trial1.truth.json": truth(lambda t: t["phases"].__setitem__(3, ["twist", 414, 314]))},
      "cap3_trial1.truth.json", "phases[3]: twist is [414, 314); it must start at frame 314"),
+    ("truth twist empty", "gist-sim", "evaluate {d} --json {d}/e.json",
+     {"cap3_trial1.csv": DEMO.read_text(),  # 'unexpected ValueError ... (a bug)' from the twist's consensus
+      "cap3_trial1.truth.json": truth(lambda t: (t["phases"].__setitem__(3, ["twist", 314, 314]),
+                                                 t["phases"][4].__setitem__(1, 314)))},
+     "cap3_trial1.truth.json", "phases[3]: twist is [314, 314), empty; it must hold a frame"),
+    ("truth missing for one csv", "gist-sim", "evaluate {d} --json {d}/e.json",
+     {"cap3_trial1.csv": DEMO.read_text(), "cap3_trial1.truth.json": truth(lambda t: None),
+      "cap3_trial2.csv": DEMO.read_text()},  # scored the other trial alone, without a word
+     "cap3_trial2.csv", "no .truth.json beside it; add the truth or move the csv out"),
     ("truth without twist", "replay_gist", "--demo {d}/cap3_trial1.csv --quiet --json {d}/o.json",
      {"cap3_trial1.csv": DEMO.read_text(),  # "no phase 'twist'", the file unnamed
       "cap3_trial1.truth.json": truth(lambda t: t["phases"].pop(3))},

@@ -88,6 +88,8 @@ def _phases(value: object, n: int, source: str) -> tuple[tuple[str, int, int], .
                 f"{at}: {name} is [{start}, {end}); it must start at frame {frame}, where the phase "
                 "before ends, and end no earlier"
             )
+        if name == "twist" and end == start:  # the replay, the refiner and the evaluation cut it out
+            raise validate.InputError(f"{at}: twist is [{start}, {end}), empty; it must hold a frame")
         phases.append((name, start, end))
         frame = end
     if frame != n:

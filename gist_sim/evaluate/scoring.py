@@ -65,8 +65,14 @@ def demo_paths(directory: str | Path) -> list[Path]:
     paths = demo.bundled_demos(directory)
     if not paths:
         raise GistSimError(
-            f"{directory}: no demonstrations (capN_trialK.csv with .truth.json); "
+            f"{directory}: no demonstrations (a .csv with its .truth.json); "
             "write a set there with `python scripts/make_demos.py --out DIR`"
+        )
+    alone = sorted(p.name for p in directory.glob("*.csv") if p not in paths)
+    if alone:  # scoring the others would change every figure without a word
+        more = f" and {len(alone) - 1} more" if len(alone) > 1 else ""
+        raise GistSimError(
+            f"{directory / alone[0]}{more}: no .truth.json beside it; add the truth or move the csv out"
         )
     return paths
 
