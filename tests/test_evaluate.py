@@ -239,6 +239,9 @@ def test_still_finger_and_rest_idle_scores():
     assert summary["still_finger_idle"] == summary["still_finger_idle_min"] == pytest.approx(80.0)
     assert summary["still_finger_trials"] == 1 and summary["confidence"] == pytest.approx(0.5)
     assert summary["segments_per_finger_trial"] == pytest.approx(2.0)
+    moving = ev.Scores()
+    moving.add(np.array([1, 1, 2]), np.array([1, 1, 2]))  # no idle truth: nothing to score, not 0%
+    assert np.isnan(moving.summary()["rest_pause_idle"]) and np.isnan(moving.summary()["still_finger_idle"])
 
 
 @pytest.fixture(scope="module")
@@ -286,6 +289,19 @@ def test_flicker_levels_resense_the_committed_set():
                             [ev.robust_method()])  # fmt: skip
     ours = levels[f"{demo.FLICKER_PER_S:g}"].methods["robust"].overall().summary()
     assert ours == again.methods["robust"].overall().summary()
+
+
+def test_a_target_with_nothing_to_measure_is_not_applicable(tmp_path: Path):
+    """Cap 1's first trial holds no finger still through its twist (its little finger drifts):
+    the still-finger target read 'nan | NO', a failure of something never measured."""
+    flicker = demo.DEMO_SETS["demos_flicker"].folder
+    for suffix in (".csv", ".truth.json"):
+        (tmp_path / f"cap1_trial1{suffix}").write_bytes((flicker / f"cap1_trial1{suffix}").read_bytes())
+    result = ev.evaluate(tmp_path, methods=[ev.robust_method()])
+    still = result.targets()["robust_flicker_still_finger_idle_ge_99_every_trial"]
+    assert np.isnan(still["value"]) and still["met"] is None
+    assert "| robust_flicker_still_finger_idle_ge_99_every_trial | - | - | n/a |" in result.markdown()
+    assert result.targets()["robust_flicker_rest_pause_idle_ge_95"]["met"] is not None  # measured
 
 
 def test_evaluate_options_add_flicker_levels_and_the_robust_targets(tmp_path: Path):

@@ -126,8 +126,8 @@ class Evaluation:
             ),
         }
         out = {}
-        for name, (key, value, met) in rows.items():
-            out[f"robust_flicker_{name}"] = {"value": value, "met": bool(met)}
+        for name, (key, value, met) in rows.items():  # no value (e.g. no still finger-trial): n/a
+            out[f"robust_flicker_{name}"] = {"value": value, "met": None if np.isnan(value) else bool(met)}
             if key in ceiling:
                 out[f"robust_flicker_{name}"]["ceiling"] = ceiling[key]
         return {**out, **self.real_targets()}
@@ -222,8 +222,7 @@ class Evaluation:
             lines += fidelity_table(r.methods, r.twist)
         lines += ["", f"| target | measured | {CEILING} | met |", "|---|---|---|---|"]
         for name, t in self.targets().items():
-            value = f"{t['value']:.1f}" if "value" in t else ""
-            ceiling = f"{t['ceiling']:.1f}" if "ceiling" in t else ""
+            value, ceiling = (_target_cell(t.get(k)) for k in ("value", "ceiling"))
             met = "n/a" if t["met"] is None else "yes" if t["met"] else "NO"
             lines.append(f"| {name} | {value} | {ceiling} | {met} |")
         lines += ["", "| twist consensus (kinetic motions) | " + " | ".join(TWIST_GIST) + " |"]
@@ -253,6 +252,11 @@ class Evaluation:
                 )
         lines += real_data_table(self.real_data)
         return "\n".join(lines) + "\n"
+
+
+def _target_cell(value: float | None) -> str:
+    """A target table's figure: blank where the target has none, '-' where nothing was measured."""
+    return "" if value is None else "-" if np.isnan(value) else f"{value:.1f}"
 
 
 def _consensus_cell(row: dict) -> str:
@@ -359,7 +363,7 @@ def evaluate(
         directory=repo_relative(directory),
         n_trials=len(demonstrations),
         methods=own.methods,
-        consensus=consensus_summary(demonstrations, sigmas),
+        consensus=consensus_summary(demonstrations if preset != ROBUST else [], sigmas),  # the paper's GMRF
         calibration=calibration_comparison(shared, demonstrations),
         real_data=real_data_agreement(shared, presets=(preset,) if preset else tuple(PRESETS)),
         twist=own.twist,

@@ -81,7 +81,8 @@ class Scores:
 
     def summary(self) -> dict[str, float]:
         """Accuracy and scores in percent; segments per truth segment (1 = as concise as the truth)
-        and per finger-trial; `rest_pause_idle`: % of the truth's idle frames labelled idle;
+        and per finger-trial; `rest_pause_idle`: % of the truth's idle frames labelled idle (NaN
+        without any);
         `still_finger_idle` (mean) and `_min` (worst finger-trial): % of the twist labelled idle
         on fingers the truth holds still through it (NaN without any); `confidence`: the mean
         of the method's per-finger confidences (NaN if it reports none)."""
@@ -97,7 +98,8 @@ class Scores:
         trials = max(len(self.edits), 1)
         out["segments_per_finger_trial"] = self.n_segments / trials
         out["true_segments_per_finger_trial"] = self.n_true_segments / trials
-        out["rest_pause_idle"] = 100.0 * self.idle_correct / max(self.idle_frames, 1)
+        idle = self.idle_frames
+        out["rest_pause_idle"] = 100.0 * self.idle_correct / idle if idle else float("nan")
         still = np.array(self.still_idle)
         out["still_finger_idle"] = 100.0 * float(still.mean()) if still.size else float("nan")
         out["still_finger_idle_min"] = 100.0 * float(still.min()) if still.size else float("nan")
