@@ -126,7 +126,7 @@ class ReplayResult:
             "demo": str(self.trial.path),
             "frames": list(self.trial.frames),
             "window": self.trial.window,
-            "preset": self.trial.gist.preset,
+            "preset": None if self.magnitudes is None else self.trial.gist.preset,  # baseline: no gist
             "timing": dataclasses.asdict(self.timing),  # as a record writes it, the stroke included
             "video": None if self.video is None else str(self.video),
             "video_info": None if self.video_info is None else dataclasses.asdict(self.video_info),
@@ -223,12 +223,14 @@ def replay(
     )
     own_gist = records_scene and all(a is None for a in (demo, frames)) and preset in (None, choice.preset)
     timing = timing or choice.timing or DEFAULT_TIMING
-    named_by = None
-    if demo is None and frames is None:  # a refined record replays the gist it was refined on
-        demo, frames, named_by = choice.demo, choice.frames, choice.named_by
+    named_by, frames_given = None, frames is not None
+    if demo is None:  # a refined record replays the recording it was refined on (--frames: a window of it)
+        demo, named_by = choice.demo, choice.named_by
+        frames = choice.frames if frames is None else frames
     preset = preset or choice.preset or "robust"
     played = demo_path(cap, demo)
-    read = [played, demos.truth_path(played), hand_xml, refined_path(cap), *law_files(),
+    recorded = [] if choice.demo is None else [Path(choice.demo), demos.truth_path(Path(choice.demo))]
+    read = [played, demos.truth_path(played), *recorded, hand_xml, refined_path(cap), *law_files(),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
     video_path, json_out = outputs["--video"], outputs["--json"]
@@ -243,10 +245,10 @@ def replay(
         notify(notice)
 
     clock = time.perf_counter()
-    trial = load_trial(cap, demo, frames, preset, named_by)
+    trial = load_trial(cap, demo, frames, preset, named_by, frames_given)
     wall["extract"] = time.perf_counter() - clock
     mismatch = None if choice.gist is None else check_match(choice.gist, trial.executed, choice.source)
-    if mismatch is not None and baseline is None:
+    if mismatch is not None and baseline is None and not refine:  # a refinement refines this very gist
         notify(mismatch)
     if not own_gist and records_scene and mismatch is None and choice.specificity is not None:
         own_gist = _executes_the_records_controls(cap, scene, trial, choice, timing)
@@ -314,7 +316,7 @@ def _executes_the_records_controls(
     """Whether `trial` executes exactly the controls of the demonstration `choice`'s record was
     refined and certified on (the travel policy gives every demonstration of one gist name the
     same controls, so the record's controls then stand for this replay too)."""
-    if choice.demo is None:
+    if choice.demo is None or not Path(choice.demo).is_file():  # moved or not shared: certification unknown
         return False
     recorded = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust", choice.named_by)
     ours = scene_controls(scene, trial.executed, choice.magnitudes, timing).ctrl

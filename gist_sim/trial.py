@@ -58,12 +58,14 @@ def load_trial(
     frames: tuple[int, int] | None = None,
     preset: str = "paper",
     named_by: str | None = None,
+    frames_given: bool = False,
 ) -> Trial:
     """Cap `cap`'s bundled trial `DEFAULT_TRIALS[cap]` (or the recording `demo`) with its window,
     its gist extracted with `preset` ("paper" or "robust").
 
     `named_by` is where `demo` and `frames` came from when not the options --demo and --frames
-    (e.g. "cap3.json: gist_source"): the messages send the user there.
+    (e.g. "cap3.json: gist_source"): the messages send the user there; `frames_given`: the
+    frames came from --frames all the same (a record's recording, the user's window).
     """
     path = demo_path(cap, demo)
     if not path.is_file():
@@ -96,7 +98,9 @@ def load_trial(
     window = frames if frames is not None else annotated
     start, end = window
     if not 0 <= start < end <= recording.n_frames:
-        given = f"--frames {start}:{end}" if named_by is None else f"{named_by}.frames [{start}, {end}]"
+        given = f"{named_by}.frames [{start}, {end}]"
+        if named_by is None or frames_given:
+            given = f"--frames {start}:{end}"
         n = recording.n_frames
         what = "is empty or reversed" if start >= end else f"is outside the recording's {n} frames"
         raise GistSimError(f"{given} {what}: choose 0 <= START < END <= {n}")

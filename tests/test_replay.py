@@ -103,6 +103,7 @@ def test_without_a_refined_record_the_defaults_run_with_a_notice(
     joints = replay.replay(cap=3, baseline="joint-replay", progress=False, notify=baseline.append)
     assert baseline == []  # the baseline uses no magnitudes: nothing to say
     assert joints.to_json()["ablation"] is None and joints.to_json()["certified"] is None  # no gist
+    assert joints.to_json()["preset"] is None  # it wrote the robust preset, which it never ran
 
 
 def test_a_pre_grasp_that_leaves_a_digit_off_the_cap_says_so() -> None:
@@ -114,6 +115,41 @@ def test_a_pre_grasp_that_leaves_a_digit_off_the_cap_says_so() -> None:
     assert notices == ["the pre-grasp leaves the first finger off the 80 mm cap: the turn starts without it"]
     assert large.to_json()["pregrasp_off_cap"] == ["first"]
     assert replay.replay(cap=3, **QUIET).to_json()["pregrasp_off_cap"] == []
+
+
+def record_naming(folder: Path, demo: Path) -> Path:
+    """Cap 3's committed record with its gist_source.demo moved to `demo`."""
+    record = json.loads(replay.refined_path(3).read_text())
+    record["gist_source"]["demo"] = str(demo)
+    path = folder / f"record_{demo.stem}.json"
+    path.write_text(json.dumps(record))
+    return path
+
+
+def test_the_records_own_demonstration_is_an_input_and_may_be_absent(tmp_path: Path) -> None:
+    """With --demo X the replay also reads the record's own demonstration (to tell whether X executes
+    its controls): --json could overwrite that truth file, and a record whose demonstration was
+    moved refused to replay anything, although that file is never executed."""
+    for suffix in (".csv", ".truth.json"):
+        shutil.copy(demo.DEMOS_DIR / f"cap3_trial1{suffix}", tmp_path)
+    record = record_naming(tmp_path, tmp_path / "cap3_trial1.csv")
+    other = demo.DEMOS_DIR / "cap3_trial2.csv"
+    truth = tmp_path / "cap3_trial1.truth.json"
+    with pytest.raises(GistSimError, match="writing it would destroy the input"):
+        replay.replay(cap=3, magnitudes=record, demo=other, json_path=truth, **QUIET)
+    gone = record_naming(tmp_path, tmp_path / "gone.csv")
+    moved = replay.replay(cap=3, magnitudes=gone, demo=other, **QUIET)
+    assert moved.to_json()["certified"] is None and moved.trial.path == other  # unknown, not refused
+
+
+def test_frames_without_a_demo_cut_the_recording_the_replay_executes() -> None:
+    """Cap 4 at 70 mm replays the size law's recording (cap 3's trial 1, frames 314:414); given those
+    frames it switched to cap 4's own trial 1 (+41.6 deg instead of +86.5)."""
+    law = replay.replay(cap=4, cap_diameter=70.0, **QUIET)
+    window = replay.replay(cap=4, cap_diameter=70.0, frames=law.trial.frames, **QUIET)
+    assert window.trial.path == law.trial.path and window.rotation_deg == pytest.approx(law.rotation_deg)
+    with pytest.raises(GistSimError, match=r"^--frames 314:99999 is outside the recording's 673 frames"):
+        replay.replay(cap=4, cap_diameter=70.0, frames=(314, 99999), **QUIET)
 
 
 def test_a_refinement_that_places_the_pre_grasp_anew_says_what_it_leaves_off(monkeypatch) -> None:
@@ -133,6 +169,13 @@ def test_a_refinement_that_places_the_pre_grasp_anew_says_what_it_leaves_off(mon
         notices: list[str] = []
         result = replay.replay(cap=3, cap_diameter=start, refine=True, progress=False, notify=notices.append)
         assert notices[-1] == said and result.to_json()["pregrasp_off_cap"] == off
+    # a refinement of another gist refines that gist: it is not "not the refined one"
+    other = demo.DEMOS_DIR / "cap4_trial4.csv"
+    for refine, said in [(False, True), (True, False)]:
+        notices = []
+        replay.replay(cap=3, demo=other, magnitudes=replay.refined_path(3), refine=refine, progress=False,
+                      notify=notices.append)  # fmt: skip
+        assert any("is not the gist" in n for n in notices) is said
 
 
 def test_a_replay_reports_its_ablation_and_certifies_only_with_its_records_controls(tmp_path: Path) -> None:
