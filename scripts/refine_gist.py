@@ -14,12 +14,14 @@ give) carry the turn, then certifies it (gist_sim.certify: the mirrored gist ref
 same budget, the idle gist, the ablation; --no-controls skips the controls and leaves certified
 null), and writes out/data/refined/capN.json (magnitudes, the pre-grasp used, rotation,
 converged, specificity, ablation, certified, rollouts of every search, held_axes, axis_passes,
-history, seed, versions), or into --out-dir. Only
+history, seed, versions), or into --out-dir, each cap's as soon as it is done (interrupted,
+--cap all keeps the caps already finished). Only
 --update-committed rewrites the committed data/refined/capN.json that the replay reads. Other
 hands (--hand-xml) and sizes (--cap-diameter) get their own file names.
 --law refines the size law of each --cap's gist instead (gist_sim.refine.refine_law: the gist
 of that cap's bundled trial on every size of TRAINING_MM at once) and writes size_law.json
-there for cap 3's gist (the paper's common twist), size_law_capN.json for another cap's.
+there for cap 3's gist (the paper's common twist), size_law_capN.json for another cap's; a cap
+whose gist has the name of one refined before it (cap 4's is cap 3's) gets no second law.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from gist_sim.refine import (
     save_refined,
 )
 from gist_sim.replay import REFINED_DIR, demo_path
+from gist_sim.signature import GistName
 from gist_sim.trial import load_trial
 
 #: Options of a cap's refinement that `--law` does not take.
@@ -231,10 +234,17 @@ def refine_size_law(args: argparse.Namespace, out_dir: Path) -> int:
         committed=list(outputs) if args.update_committed else (),
     )
     settings = RefineSettings(budget=LAW_BUDGET if args.budget is None else args.budget, seed=args.seed)
-    converged = True
+    converged, refined_for = True, {}  # cap whose law was refined here -> its gist's name
     for cap, demo in demos.items():
         trial = load_trial(cap, demo, preset=args.preset)
-        refined = refine_law(trial.executed, args.preset, settings=settings, screen=not args.every_size)
+        name = GistName.of(trial.executed)
+        same = next((c for c, n in refined_for.items() if n.matches(name)), None)
+        if same is not None:  # caps 3 and 4 share the common twist: one law serves both
+            print(f"cap {cap}'s gist is cap {same}'s ({name}): {paths[same].name} serves both")
+            continue
+        refined_for[cap] = name
+        refined = refine_law(trial.executed, args.preset, settings=settings, screen=not args.every_size,
+                             progress=not args.quiet)  # fmt: skip
         refined.gist_source = {"demo": str(played[cap].relative_to(REPO_ROOT)), "frames": list(trial.frames)}
         law = refined.best.law
         print(

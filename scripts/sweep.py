@@ -135,7 +135,7 @@ def report(args: argparse.Namespace) -> int:
     stem = Path(args.figures) if args.figures else Path(args.report).with_suffix("")
     if stem.is_dir():  # a folder: the figures go inside it, named after the results
         stem = stem / Path(args.report).stem
-    elif stem.suffix.lower() == ".png":  # figs.png made figs.png_rotation.png
+    elif stem.suffix.lower() in (".png", ".parquet"):  # figs.png made figs.png_rotation.png
         stem = stem.with_suffix("")
     if not stem.parent.is_dir():
         raise GistSimError(f"--figures {stem}: the folder {stem.parent} does not exist")

@@ -332,6 +332,9 @@ def test_sweep_report_keeps_its_figures_out_of_the_checkout(tmp_path: Path, monk
     assert script("sweep").main(["--report", str(results), "--figures", str(figures / "f.png")]) == 0
     written = sorted(p.name for p in figures.glob("f*"))  # not f.png_rotation.png
     assert written == [f"f_{n}.png" for n in ("heatmap", "rates", "rotation")]
+    assert script("sweep").main(["--report", str(results), "--figures", str(figures / "g.parquet")]) == 0
+    written = sorted(p.name for p in figures.glob("g*"))  # not g.parquet_rotation.png
+    assert written == [f"g_{n}.png" for n in ("heatmap", "rates", "rotation")]
 
 
 def test_sweep_ray_address_of_the_wrong_form_is_one_line(tmp_path: Path, capsys) -> None:

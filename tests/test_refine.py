@@ -770,6 +770,16 @@ def test_the_law_of_another_caps_gist_is_refined_on_every_size(tmp_path) -> None
     assert sorted(p.name for p in tmp_path.iterdir()) == ["size_law_cap1.json"]
 
 
+def test_caps_that_share_a_gist_get_one_law(tmp_path) -> None:
+    """`--law --cap all` refined the common twist twice (caps 3 and 4) and wrote size_law_cap4.json,
+    a copy of size_law.json, doubling the time (a review). A budget of one candidate each."""
+    done = _script("--law", "--cap", "all", "--budget", "6", "--quiet", "--out-dir", str(tmp_path))
+    assert done.returncode == 1, done.stderr  # nothing converges on one candidate
+    assert "cap 4's gist is cap 3's (thumb 7, first 5, middle 2, ring 1, little idle)" in done.stdout
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert written == ["size_law.json", "size_law_cap1.json", "size_law_cap2.json"]
+
+
 def test_a_turn_an_undetermined_axis_carries_is_searched_again_with_that_travel_held() -> None:
     """From cap 1's travels before the rule (their ring v3 travel, a direction its robust gist
     did not give, carried the turn: +93.3 deg, held +5.1), the search meets the target at once;

@@ -29,6 +29,7 @@ from gist_sim.errors import GistSimError
 from gist_sim.gist import ActionGist
 from gist_sim.glove import FINGERS
 from gist_sim.policy import DEFAULT_TIMING, PolicyTiming, StepMagnitudes, scene_controls
+from gist_sim.progress import progress_bar
 from gist_sim.provenance import software_versions
 from gist_sim.refine.objective import Outcome, RefineSettings, is_held, score
 from gist_sim.refine.optimiser import SeededCMA, tuned_mask
@@ -129,9 +130,10 @@ def refine_law(
     diameters_mm: Sequence[float] = TRAINING_MM,
     nthread: int | None = None,
     screen: bool = True,
+    progress: bool = False,
 ) -> LawRefinement:
     """Refine the size law of `gist` jointly on `diameters_mm` (see the module docstring; `screen`:
-    the check sizes only for laws that meet the table caps).
+    the check sizes only for laws that meet the table caps; `progress`: a bar of the rollouts).
 
     `start` (default `StepMagnitudes.default()`) is the travel at 55 mm of the proportional
     start; `settings.budget` counts rollouts (default `LAW_BUDGET` when `settings` is None).
@@ -182,7 +184,8 @@ def refine_law(
     checks = [d for d in scenes if d not in table]
     spent = [0]
 
-    with Simulator(next(iter(scenes.values())), nthread=nthread) as simulator:
+    bar = progress_bar(total=settings.budget, desc="size law", unit="rollout", shown=progress)
+    with bar, Simulator(next(iter(scenes.values())), nthread=nthread) as simulator:
 
         def roll(laws: Sequence[SizeLaw], sizes: Sequence[float]) -> list[dict[float, Outcome]]:
             jobs = [(law, d) for law in laws for d in sizes]
@@ -190,6 +193,7 @@ def refine_law(
             # An unstable rollout scores as lost (NaN) instead of ending the whole refinement.
             results = simulator.run_each(controls, [scenes[d] for _, d in jobs]) if jobs else []
             spent[0] += len(jobs)
+            bar.update(len(jobs))
             return [
                 {d: outcome_of([r])
                  for d, r in zip(sizes, results[i * len(sizes) : (i + 1) * len(sizes)], strict=True)}
