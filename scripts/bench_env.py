@@ -1,12 +1,12 @@
 """The cap environment's step cost against raw mj_step at the same control tick, per table cap.
 
-Each cap runs the gist agent's episode (gist_sim.env.GistAgent, 60 ticks of 10 steps) through
-the dm_env environment, and the same controls through a bare loop of `data.ctrl = target;
-mj_step` from the same pre-grasp, one right after the other, --repeats times. The verdict is the
-median of the pairs' ratios: a pair shares the machine's state, so a burst of load on this
-shared machine moves both of its timings and not their ratio. The best timings of each are
-printed too. Also prints how far the environment's final cap angle is from the replay's
-(target: 0 within 1e-9 deg). Target: environment step <= 1.2x the raw ticks.
+Each cap runs the gist agent's episode (gist_sim.env.GistAgent, 110 ticks of 10 steps: the
+stroke and the hold) through the dm_env environment, and the same controls through a bare loop
+of `data.ctrl = target; mj_step` from the same pre-grasp, one right after the other, --repeats
+times. The verdict is the median of the pairs' ratios: a pair shares the machine's state, so a
+burst of load on this shared machine moves both of its timings and not their ratio. The best
+timings of each are printed too. Also prints how far the environment's final cap angle is from
+the replay's (target: 0 within 1e-9 deg). Target: environment step <= 1.2x the raw ticks.
 """
 
 from __future__ import annotations

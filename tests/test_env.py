@@ -19,6 +19,7 @@ from gist_sim.glove import FINGERS
 from gist_sim.paths import HAND_XML, REPO_ROOT
 from gist_sim.refine import load_refined, recorded_trial
 from gist_sim.replay import refined_path, replay
+from gist_sim.scene import SceneVariation, build, cap_spec
 
 QUIET = {"progress": False, "notify": lambda message: None, "controls": False}
 
@@ -121,12 +122,32 @@ def test_opening_the_hand_ends_the_episode_on_a_lost_grasp() -> None:
     assert env.info()["holding"] == ()
 
 
+def test_a_cap_at_the_target_with_no_digit_on_it_is_no_success() -> None:
+    """A cap knocked to 90 deg with the hand open ended the episode as "target" (return ~1), found
+    by a review with random actions; the target asks the cap held too. Here the hand is mounted
+    6 cm too high to reach the cap, and the target is the cap's start (1 +- 5 deg)."""
+    scene = build(cap_spec(3), None, SceneVariation(mount_offset=(0.0, 0.0, 0.06)))
+    assert scene.pregrasp_off_cap() == ("thumb", "first", "middle", "ring")
+    env = cap_environment(3, scene=scene, target_deg=1.0, min_digits=0, time_limit_s=0.1)
+    env.reset()
+    timestep = env.step(np.zeros(env.action_spec().shape))
+    assert abs(env.info()["cap_angle_deg"] - 1.0) <= 5.0 and env.info()["holding"] == ()
+    assert env.outcome is None and not timestep.last(), env.message
+    with pytest.raises(GistSimError, match="a given scene has its hand and cap"):
+        cap_environment(3, scene=scene, cap_diameter=70.0)  # it built the 55 mm scene without a word
+    held = cap_environment(3, target_deg=1.0, time_limit_s=0.1)  # the pre-grasp holds it: success
+    held.reset()
+    held.step(np.zeros(held.action_spec().shape))
+    assert held.outcome == "target" and held.message.endswith("held by 4"), held.message
+
+
 def test_an_instability_ends_the_episode_and_says_what(env3) -> None:
     env3.reset()
     env3.physics.data.qpos[env3.task.observer.cap_qpos] = np.radians(4000.0)  # past BlowUpBounds' ten turns
     timestep = env3.step(np.zeros((5, 3)))
     assert env3.outcome == "unstable" and timestep.last() and timestep.discount == 0.0
-    assert env3.message == "blew up at t = 0.020 s: the cap angle 4000 deg (bound 3600 deg)"
+    assert env3.message == "blew up in the tick from t = 0.000 s: the cap angle 4000 deg (bound 3600 deg)"
+    assert timestep.reward == pytest.approx(0.0, abs=1e-12)  # it was -43.4: the angle's 4000 deg as progress
     env3.reset()
     env3.physics.data.qvel[0] = np.nan  # MuJoCo warns and resets the data
     env3.step(np.zeros((5, 3)))

@@ -110,7 +110,8 @@ def test_an_unstable_scene_ends_the_episode_and_the_next_reset_works(env3) -> No
             timestep = env.step(spec.maximum if ticks % 2 else spec.minimum)
             ticks += 1
         assert env.outcome == "unstable" and timestep.discount == 0.0, env.message
-        assert env.message.startswith("MuJoCo mjWARN_BADQACC at t = ") and ticks < 60
+        assert env.message.startswith("MuJoCo mjWARN_BADQACC in the tick from t = ") and ticks < 60
+        assert float(env.message.split("t = ")[1].split()[0]) == pytest.approx((ticks - 1) * 0.02)
         assert math.isfinite(timestep.reward)
         assert all(np.isfinite(v).all() for v in timestep.observation.values())
 

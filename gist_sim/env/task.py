@@ -9,10 +9,12 @@ does, so an agent emitting the policy's steps reproduces the replay (`GistAgent`
 
 Reward: the tick's progress toward the target, (|target - angle before| - |target - angle
 after|) / target, so an episode's return is 1 - (final error) / target. The episode ends
-(discount 0) at the target (within `tolerance_deg` and turning slower than `settle_deg_s`), on a
+(discount 0) at the target (within `tolerance_deg`, turning slower than `settle_deg_s` and held by
+at least max(1, `min_digits`) distal links: a cap knocked to 90 deg is no success), on a
 lost grasp (fewer than `min_digits` distal links on the cap for `lost_grasp_s`) or an
-instability (a MuJoCo warning, a non-finite state or a blow-up, `gist_sim.sim.BlowUpCheck`), and is
-cut (discount 1) at `time_limit_s`. `CapEnvironment.outcome` says which, `message` why.
+instability (a MuJoCo warning, a non-finite state or a blow-up, `gist_sim.sim.BlowUpCheck`), whose
+tick's reward takes back the episode's progress (its return is 0), and is cut (discount 1) at
+`time_limit_s`. `CapEnvironment.outcome` says which, `message` why.
 """
 
 from __future__ import annotations
@@ -129,7 +131,8 @@ class CapTask(control.Task):
         self.message = ""
         self.clipped = np.zeros((len(FINGERS), len(GROUPS)), dtype=np.int64)
         self._targets = scene.pregrasp_ctrl.astype(float)
-        self._angle = self._previous = 0.0
+        self._angle = self._previous = self._start = 0.0
+        self._tick_from_s = 0.0  # when the tick being judged began (MuJoCo may reset data.time)
         self._off_ticks = 0
 
     def initialize_episode(self, physics: CapPhysics) -> None:
@@ -142,7 +145,7 @@ class CapTask(control.Task):
         mujoco.mj_forward(physics.model, data)  # contacts and sensors for the first observation
         self.outcome, self.message, self._off_ticks = None, "", 0
         self.clipped[:] = 0
-        self._angle = self._previous = float(np.degrees(data.qpos[self.observer.cap_qpos]))
+        self._angle = self._previous = self._start = float(np.degrees(data.qpos[self.observer.cap_qpos]))
         self._touching = self.observer.touching(data)
 
     def action_spec(self, physics: CapPhysics) -> dm_env.specs.BoundedArray:
@@ -161,6 +164,7 @@ class CapTask(control.Task):
         else:
             self._targets = action
         physics.set_control(self._targets)
+        self._tick_from_s = physics.data.time
 
     def after_step(self, physics: CapPhysics) -> None:
         """Judge the new state: an instability first, then the target and the grasp."""
@@ -173,11 +177,11 @@ class CapTask(control.Task):
             self._end_unstable(physics)
             return
         speed = abs(math.degrees(qvel[observer.cap_dof]))
-        if (self.end_at_target and abs(self._angle - self.target_deg) <= self.tolerance_deg
-                and speed <= self.settle_deg_s):  # fmt: skip
-            self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s")
-            return
         held = np.count_nonzero(self._touching)
+        if (self.end_at_target and abs(self._angle - self.target_deg) <= self.tolerance_deg
+                and speed <= self.settle_deg_s and held >= max(1, self.min_digits)):  # fmt: skip
+            self._end("target", f"cap at {self._angle:.1f} deg, turning {speed:.1f} deg/s, held by {held}")
+            return
         self._off_ticks = self._off_ticks + 1 if held < self.min_digits else 0
         if self._off_ticks >= self.lost_grasp_ticks:
             self._end(
@@ -191,11 +195,12 @@ class CapTask(control.Task):
         fired = [mujoco.mjtWarning(i).name for i, w in enumerate(data.warning) if w.number]
         if fired or not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
             what = ", ".join(fired) or "non-finite state"
-            self._end("unstable", f"MuJoCo {what} at t = {data.time:.3f} s")
+            self._end("unstable", f"MuJoCo {what} in the tick from t = {self._tick_from_s:.3f} s")
             return
         mujoco.mj_getState(physics.model, data, self._state, FULLPHYSICS)
         blown = self._blow_up(self._state[None], self._layout)
-        self._end("unstable", f"blew up at t = {data.time:.3f} s: {blown.split(': ', 1)[1]}")
+        why = blown.split(": ", 1)[1]
+        self._end("unstable", f"blew up in the tick from t = {self._tick_from_s:.3f} s: {why}")
 
     def _end(self, outcome: str, message: str) -> None:
         self.outcome, self.message = outcome, message
@@ -204,7 +209,9 @@ class CapTask(control.Task):
         return self.observer.observe(physics.data, self._touching)
 
     def get_reward(self, physics: CapPhysics) -> float:
-        progress = abs(self.target_deg - self._previous) - abs(self.target_deg - self._angle)
+        """The tick's progress toward the target; an unstable tick takes back the episode's."""
+        after = self._start if self.outcome == "unstable" else self._angle
+        progress = abs(self.target_deg - self._previous) - abs(self.target_deg - after)
         return float(progress / self.target_deg)
 
     def get_termination(self, physics: CapPhysics) -> float | None:
@@ -285,6 +292,8 @@ def cap_environment(
         raise GistSimError(
             f"unknown environment option(s) {', '.join(unknown)}; choose from {', '.join(options)}"
         )
+    if scene is not None and (hand_xml is not None or cap_diameter is not None):  # the scene has its own
+        raise GistSimError("a given scene has its hand and cap: pass hand_xml and cap_diameter to its build")
     choice = choose_magnitudes(cap, None, cap_diameter)
     timing = timing or choice.timing or DEFAULT_TIMING
     if time_limit_s is None:
