@@ -63,7 +63,8 @@ from gist_sim.trial import load_trial
 
 #: Options of a cap's refinement that `--law` does not take.
 NOT_WITH_LAW = (
-    "hand_xml", "cap_diameter", "tune_grasp", "robust", "polish", "hold", "json", "plot", "no_controls",
+    "hand_xml", "cap_diameter", "tune_grasp", "objective", "robust", "polish", "hold", "json", "plot",
+    "no_controls",
 )
 
 
@@ -81,9 +82,9 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
                    help="--law: run every candidate on every size, not the check sizes only for laws "
                         "that meet the table caps (2.25x the rollouts a candidate; for a gist whose "
                         "search does not meet the table)")  # fmt: skip
-    p.add_argument("--objective", choices=OBJECTIVES, default="robust",
+    p.add_argument("--objective", choices=OBJECTIVES,
                    help="score every candidate on the perturbed copies (robust, default) or on the "
-                        "nominal scene, the copies verifying its hits (nominal; --law: nominal)")  # fmt: skip
+                        "nominal scene, the copies verifying its hits (nominal; --law: always)")  # fmt: skip
     p.add_argument("--budget", type=rollout_budget,
                    help=f"rollouts per search, every scene copy counted; a search again without undetermined "
                         "axes that carried the turn gets it again and the polish adds its own "
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         out_dir = args.out_dir or regenerated_path(REFINED_DIR, args.update_committed)
         if args.law:
             return refine_size_law(args, out_dir)
+        args.objective = args.objective or "robust"
         for option, copies in (("--robust", args.robust), ("--polish", args.polish)):
             if copies is not None:
                 validate.whole(copies, option, 0, validate.MAX_SCENES)

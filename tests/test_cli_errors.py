@@ -99,6 +99,7 @@ def test_a_sweep_refine_seed_beyond_what_cma_es_takes_is_refused(tmp_path: Path)
         ["--robust", "0"],
         ["--hold", "1"],
         ["--no-controls"],
+        ["--objective", "robust"],  # the law's search is nominal: it ran that without a word
     ],
 )
 def test_refine_law_refuses_the_options_it_would_ignore(tmp_path: Path, options: list[str], capsys) -> None:
