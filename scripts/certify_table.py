@@ -25,6 +25,7 @@ import sys
 
 from gist_sim.certify_table import OTHER_VARIANTS, TABLE_SEED, certify_table, table_markdown
 from gist_sim.cli import ArgumentParser, random_seed, run_cli
+from gist_sim.errors import GistSimError
 from gist_sim.files import check_outputs, write_json
 from gist_sim.gist import PRESETS
 from gist_sim.refine import OBJECTIVES, ROBUST_REFINEMENT, RefineSettings
@@ -38,7 +39,7 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--variants", nargs="*", choices=OTHER_VARIANTS, default=list(OTHER_VARIANTS),
                    metavar="NAME", help=f"twist variants, none or of {', '.join(OTHER_VARIANTS)} "
                                         "(default: all)")  # fmt: skip
-    p.add_argument("--seed", type=random_seed, default=TABLE_SEED,
+    p.add_argument("--seed", type=random_seed,
                    help=f"demonstrator seed of the variants (default {TABLE_SEED})")  # fmt: skip
     p.add_argument(
         "--preset", choices=tuple(PRESETS), default="robust", help="gist extractor (default: robust)"
@@ -54,10 +55,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parse(argv)
 
     def run() -> int:
+        if args.seed is not None and not args.variants:
+            raise GistSimError("--seed generates the variants' trials: with no --variants it does nothing")
         check_outputs({"--json": (args.json, ".json")})
         settings = ROBUST_REFINEMENT if args.objective == "robust" else RefineSettings()
         caps, variants = list(dict.fromkeys(args.caps)), list(dict.fromkeys(args.variants))  # each once
-        rows = certify_table(caps, variants, args.seed, settings=settings, preset=args.preset,
+        seed = TABLE_SEED if args.seed is None else args.seed
+        rows = certify_table(caps, variants, seed, settings=settings, preset=args.preset,
                              progress=not args.quiet)  # fmt: skip
         print(table_markdown(rows))
         targeted = [r for r in rows if r.expected is not None]

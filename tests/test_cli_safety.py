@@ -101,6 +101,7 @@ OVER_INPUT = [
     ("transfer_table", "--refined-dir {w}/refined --json {w}/refined/cap1.json", "is the input"),
     ("transfer_table", "--json {w}/t.txt", "must end in .json"),
     ("certify_table", "--caps 3 --json {w}/t.txt", "must end in .json"),
+    ("certify_table", "--caps 3 --variants --seed 7", "with no --variants it does nothing"),
     (
         "evaluate_demos",
         "--demos {w}/demos --out {w} --json {w}/demos/cap1_trial1.truth.json --markdown {w}/e.md",
