@@ -229,7 +229,7 @@ def replay(
         frames = choice.frames if frames is None else frames
     preset = preset or choice.preset or "robust"
     played = demo_path(cap, demo)
-    recorded = [] if choice.demo is None else [Path(choice.demo), demos.truth_path(Path(choice.demo))]
+    recorded = [] if choice.demo is None else [choice.demo, demos.truth_path(choice.demo)]
     read = [played, demos.truth_path(played), *recorded, hand_xml, refined_path(cap), *law_files(),
             None if isinstance(magnitudes, StepMagnitudes) else magnitudes]  # fmt: skip
     outputs = check_outputs({"--video": (video, ".mp4"), "--json": (json_path, ".json")}, read)
@@ -316,7 +316,7 @@ def _executes_the_records_controls(
     """Whether `trial` executes exactly the controls of the demonstration `choice`'s record was
     refined and certified on (the travel policy gives every demonstration of one gist name the
     same controls, so the record's controls then stand for this replay too)."""
-    if choice.demo is None or not Path(choice.demo).is_file():  # moved or not shared: certification unknown
+    if choice.demo is None or not choice.demo.is_file():  # moved or not shared: certification unknown
         return False
     recorded = load_trial(cap, choice.demo, choice.frames, choice.preset or "robust", choice.named_by)
     ours = scene_controls(scene, trial.executed, choice.magnitudes, timing).ctrl
